@@ -1,0 +1,134 @@
+//! Time-varying values and the time axis they are sampled on.
+
+use serde::{Deserialize, Serialize};
+
+/// The time axis of a scene: which frames are rendered and where varying values are sampled.
+///
+/// Times are USD time codes. `frames` are the frames the job renders (in order, as the FrameSpec
+/// gave them). `samples` is the sorted, de-duplicated list of every time code at which varying data
+/// is sampled: each frame, plus the shutter sub-samples of each frame when the camera's shutter is
+/// open. Every [`Animated::Sampled`] holds exactly one value per entry of `samples`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimeDesc {
+    /// The frames to render, as time codes.
+    pub frames: Vec<f64>,
+    /// Every sample time (frames and shutter sub-samples), ascending.
+    pub samples: Vec<f64>,
+    /// The stage's `timeCodesPerSecond`.
+    pub time_codes_per_second: f64,
+    /// The stage's `framesPerSecond` (playback rate; usually equal to `time_codes_per_second`).
+    pub frames_per_second: f64,
+}
+
+impl TimeDesc {
+    /// A time axis whose samples are exactly its frames (no motion blur).
+    pub fn from_frames(frames: Vec<f64>, fps: f64) -> Self {
+        let mut samples = frames.clone();
+        samples.sort_by(f64::total_cmp);
+        samples.dedup();
+        Self {
+            frames,
+            samples,
+            time_codes_per_second: fps,
+            frames_per_second: fps,
+        }
+    }
+
+    /// The index in `samples` of time `t`, if `t` is one of the sample times.
+    pub fn sample_index(&self, t: f64) -> Option<usize> {
+        self.samples.binary_search_by(|s| s.total_cmp(&t)).ok()
+    }
+
+    /// The index in `samples` of frame `frame_index` (an index into `frames`).
+    pub fn frame_sample_index(&self, frame_index: usize) -> Option<usize> {
+        self.frames
+            .get(frame_index)
+            .and_then(|&t| self.sample_index(t))
+    }
+}
+
+/// A value that is either constant over the shot (stored once) or sampled at every
+/// [`TimeDesc::samples`] entry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Animated<T> {
+    /// Constant over the whole shot.
+    Static(T),
+    /// One value per sample time.
+    Sampled(Vec<T>),
+}
+
+impl<T> Animated<T> {
+    /// The value at sample index `i` (the static value for any `i`).
+    pub fn at(&self, i: usize) -> &T {
+        match self {
+            Animated::Static(v) => v,
+            Animated::Sampled(vs) => &vs[i.min(vs.len().saturating_sub(1))],
+        }
+    }
+
+    /// True when the value is stored once.
+    pub fn is_static(&self) -> bool {
+        matches!(self, Animated::Static(_))
+    }
+
+    /// Number of stored values (1 when static).
+    pub fn stored_len(&self) -> usize {
+        match self {
+            Animated::Static(_) => 1,
+            Animated::Sampled(vs) => vs.len(),
+        }
+    }
+
+    /// Every stored value.
+    pub fn values(&self) -> std::slice::Iter<'_, T> {
+        match self {
+            Animated::Static(v) => std::slice::from_ref(v).iter(),
+            Animated::Sampled(vs) => vs.iter(),
+        }
+    }
+
+    /// Applies `f` to every stored value, keeping the static/sampled shape.
+    pub fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> Animated<U> {
+        match self {
+            Animated::Static(v) => Animated::Static(f(v)),
+            Animated::Sampled(vs) => Animated::Sampled(vs.iter().map(f).collect()),
+        }
+    }
+}
+
+impl<T: PartialEq> Animated<T> {
+    /// Builds from per-sample values, collapsing to `Static` when all are equal.
+    pub fn from_samples(mut values: Vec<T>) -> Self {
+        if values.windows(2).all(|w| w[0] == w[1]) {
+            values.truncate(1);
+            if let Some(v) = values.pop() {
+                return Animated::Static(v);
+            }
+        }
+        Animated::Sampled(values)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn collapses_equal_samples() {
+        assert_eq!(Animated::from_samples(vec![1, 1, 1]), Animated::Static(1));
+        assert_eq!(
+            Animated::from_samples(vec![1, 2]),
+            Animated::Sampled(vec![1, 2])
+        );
+        assert_eq!(*Animated::Sampled(vec![1, 2]).at(1), 2);
+        assert_eq!(*Animated::Static(7).at(5), 7);
+    }
+
+    #[test]
+    fn sample_index_finds_frames() {
+        let t = TimeDesc::from_frames(vec![3.0, 1.0, 2.0], 24.0);
+        assert_eq!(t.samples, vec![1.0, 2.0, 3.0]);
+        assert_eq!(t.frame_sample_index(0), Some(2));
+        assert_eq!(t.sample_index(2.5), None);
+    }
+}

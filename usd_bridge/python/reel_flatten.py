@@ -1,0 +1,908 @@
+"""Flatten a composed, time-sampled USD stage into plain data for Reel's SceneDesc.
+
+Runs inside the interpreter that the `usd_bridge` crate embeds. `flatten(path, options)` returns
+a dict of plain Python values; every large array is a `bytes` object of little-endian values
+(moved out of `Vt` arrays in bulk through numpy, never element by element), which the Rust side
+reinterprets without another copy per element.
+
+Everything is returned as USD authored it: in the stage's up axis and units, with USD's row-major
+matrices. The Rust side (`usd_bridge::convert`) applies Reel's Y-up and metre conversion once.
+
+Animated values are `{"static": v}` or `{"sampled": [v0, v1, ...]}`, one entry per sample time.
+"""
+
+import math
+import os
+
+import numpy as np
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdRender, UsdShade, UsdSkel
+
+
+class FlattenError(Exception):
+    """An error the user must fix; its message names the file, prim or option."""
+
+
+# Prim types that carry no renderable geometry of their own and need no warning.
+_QUIET_TYPES = {
+    "", "Xform", "Scope", "SkelRoot", "Skeleton", "SkelAnimation", "BlendShape", "Material",
+    "Shader", "NodeGraph", "Camera", "GeomSubset", "RenderSettings", "RenderProduct", "RenderVar",
+    "RenderPass", "PointInstancer", "Mesh", "Sphere", "Cube", "Cylinder", "Cone", "Capsule",
+    "Plane", "Cylinder_1", "Capsule_1", "GeometryLight", "LightFilter", "PluginLight",
+    "PluginLightFilter", "PortalLight",
+}
+_LIGHT_TYPES = {"RectLight", "DiskLight", "SphereLight", "DistantLight", "DomeLight", "DomeLight_1",
+                "CylinderLight"}
+_IMPLICIT = {"Sphere", "Cube", "Cylinder", "Cylinder_1", "Cone", "Capsule", "Capsule_1", "Plane"}
+_KNOWN_REEL = {"reel:samples": int, "reel:integrator": str, "reel:reuse": bool,
+               "reel:window": int, "reel:motionSamples": int, "reel:seed": int}
+
+
+def _anim(values, equal=None):
+    """One value per sample -> {"static": v} when all are equal, else {"sampled": values}."""
+    first = values[0]
+    if equal is None:
+        equal = lambda a, b: a == b  # noqa: E731
+    if all(equal(first, v) for v in values[1:]):
+        return {"static": first}
+    return {"sampled": list(values)}
+
+
+def _f32(a):
+    return np.ascontiguousarray(np.asarray(a, dtype="<f4")).tobytes()
+
+
+def _f64(a):
+    return np.ascontiguousarray(np.asarray(a, dtype="<f8")).tobytes()
+
+
+def _u32(a):
+    return np.ascontiguousarray(np.asarray(a, dtype="<u4")).tobytes()
+
+
+def _i32(a):
+    return np.ascontiguousarray(np.asarray(a, dtype="<i4")).tobytes()
+
+
+def _matrix(m):
+    """A GfMatrix4d as 16 row-major float64 values (bytes)."""
+    return np.asarray(m, dtype="<f8").reshape(16).tobytes()
+
+
+class _Flattener:
+    def __init__(self, path, options):
+        self.path = path
+        self.options = options
+        self.warnings = []
+        self.meshes = []
+        self.objects = []
+        self.instancers = []
+        self.lights = []
+        self.materials = []
+        self.material_ids = {}
+        self.unsupported = {}
+        self.subdivided = []
+        self.dropped_primvars = []
+
+    # -----------------------------------------------------------------------------------------
+    # Stage and time
+
+    def open(self):
+        path = self.path
+        if not os.path.exists(path):
+            raise FlattenError(f"{path}: no such file")
+        if not Usd.Stage.IsSupportedFile(path):
+            raise FlattenError(f"{path}: not a USD file (expected .usd, .usda, .usdc or .usdz)")
+        try:
+            stage = Usd.Stage.Open(path, Usd.Stage.LoadAll)
+        except Tf.ErrorException as e:
+            raise FlattenError(f"{path}: USD could not open it: {str(e).strip()}") from None
+        if stage is None:
+            raise FlattenError(f"{path}: USD could not open it")
+        for err in stage.GetCompositionErrors():
+            self.warnings.append(f"composition error: {str(err).strip()}")
+        self.stage = stage
+        self.up_axis = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
+        self.mpu = UsdGeom.GetStageMetersPerUnit(stage)
+        if not self.mpu > 0:
+            self.warnings.append(f"metersPerUnit {self.mpu} is not positive; using 0.01")
+            self.mpu = 0.01
+
+    def setup_time(self, settings):
+        stage = self.stage
+        tcps = stage.GetTimeCodesPerSecond()
+        fps = stage.GetFramesPerSecond()
+        frames = self.options.get("frames")
+        if frames is None:
+            start, end = stage.GetStartTimeCode(), stage.GetEndTimeCode()
+            end = max(end, start)
+            n = int(math.floor(end - start + 1e-9)) + 1
+            frames = [start + i for i in range(n)]
+        self.frames = [float(f) for f in frames]
+        # Shutter sub-samples: only when the render camera's shutter is open.
+        samples = set(self.frames)
+        self.shutter = (0.0, 0.0)
+        cam = self.camera_prim
+        if cam is not None:
+            c = UsdGeom.Camera(cam)
+            open_, close = c.GetShutterOpenAttr().Get(), c.GetShutterCloseAttr().Get()
+            open_ = float(open_ or 0.0)
+            close = float(close or 0.0)
+            self.shutter = (open_, close)
+            m = settings["reel"].get("motion_samples") or 2
+            if close > open_ and m >= 2:
+                for f in self.frames:
+                    for k in range(m):
+                        samples.add(f + open_ + (close - open_) * k / (m - 1))
+        self.samples = sorted(samples)
+        self.xform_caches = [UsdGeom.XformCache(t) for t in self.samples]
+        self.time = {"frames": self.frames, "samples": self.samples, "tcps": tcps, "fps": fps}
+
+    # -----------------------------------------------------------------------------------------
+    # Render settings
+
+    def read_settings(self):
+        stage = self.stage
+        rs = UsdRender.Settings.GetStageRenderSettings(stage)
+        if not rs:
+            for prim in stage.Traverse():
+                if prim.IsA(UsdRender.Settings):
+                    rs = UsdRender.Settings(prim)
+                    break
+        out = {"path": None, "resolution": [640, 480], "pixel_aspect": 1.0, "camera": None,
+               "products": [], "purposes": ["default", "render"], "reel": {}}
+        if not rs:
+            self.settings = out
+            return out
+        prim = rs.GetPrim()
+        out["path"] = str(prim.GetPath())
+        res = rs.GetResolutionAttr().Get()
+        if res is not None:
+            out["resolution"] = [int(res[0]), int(res[1])]
+        par = rs.GetPixelAspectRatioAttr().Get()
+        if par:
+            out["pixel_aspect"] = float(par)
+        cams = rs.GetCameraRel().GetForwardedTargets()
+        if cams:
+            out["camera"] = str(cams[0])
+        purposes = rs.GetIncludedPurposesAttr().Get()
+        if purposes is not None:
+            out["purposes"] = sorted(set(["default"] + [str(p) for p in purposes]))
+        for ppath in rs.GetProductsRel().GetForwardedTargets():
+            pprim = stage.GetPrimAtPath(ppath)
+            if not pprim or not pprim.IsA(UsdRender.Product):
+                self.warnings.append(f"{prim.GetPath()}: product {ppath} is not a RenderProduct; ignored")
+                continue
+            product = UsdRender.Product(pprim)
+            name = product.GetProductNameAttr().Get()
+            vars_ = []
+            for vpath in product.GetOrderedVarsRel().GetForwardedTargets():
+                vprim = stage.GetPrimAtPath(vpath)
+                if not vprim or not vprim.IsA(UsdRender.Var):
+                    self.warnings.append(f"{ppath}: RenderVar {vpath} not found; ignored")
+                    continue
+                v = UsdRender.Var(vprim)
+                vars_.append({
+                    "path": str(vpath), "name": vprim.GetName(),
+                    "source_name": str(v.GetSourceNameAttr().Get() or ""),
+                    "source_type": str(v.GetSourceTypeAttr().Get() or "raw"),
+                    "data_type": str(v.GetDataTypeAttr().Get() or "color3f"),
+                })
+            out["products"].append({"path": str(ppath), "name": str(name) if name else None,
+                                    "vars": vars_})
+        reel = {}
+        for attr in prim.GetAuthoredAttributes():
+            name = attr.GetName()
+            if not name.startswith("reel:"):
+                continue
+            if name not in _KNOWN_REEL:
+                self.warnings.append(
+                    f"{prim.GetPath()}: unknown setting '{name}' ignored "
+                    f"(known: {', '.join(sorted(_KNOWN_REEL))})")
+                continue
+            value = attr.Get()
+            kind = _KNOWN_REEL[name]
+            ok = (isinstance(value, bool) if kind is bool else
+                  isinstance(value, int) and not isinstance(value, bool) if kind is int else
+                  isinstance(value, str))
+            if not ok:
+                raise FlattenError(
+                    f"{prim.GetPath()}.{name}: expected a {kind.__name__} value, found {value!r} "
+                    f"({attr.GetTypeName()})")
+            if kind is int and value < 0:
+                raise FlattenError(f"{prim.GetPath()}.{name}: must not be negative (found {value})")
+            key = {"reel:motionSamples": "motion_samples"}.get(name, name[len("reel:"):])
+            reel[key] = value
+        out["reel"] = reel
+        self.settings = out
+        return out
+
+    # -----------------------------------------------------------------------------------------
+    # Camera
+
+    def choose_camera(self, settings):
+        stage = self.stage
+        wanted = self.options.get("camera")
+        cameras = [p for p in stage.Traverse() if p.IsA(UsdGeom.Camera)]
+        listing = ", ".join(str(p.GetPath()) for p in cameras) or "none"
+        if wanted:
+            prim = stage.GetPrimAtPath(wanted) if Sdf.Path.IsValidPathString(wanted) else None
+            if not prim or not prim.IsA(UsdGeom.Camera):
+                raise FlattenError(
+                    f"--camera {wanted}: no camera prim at that path in {self.path} "
+                    f"(cameras in the stage: {listing})")
+            self.camera_prim = prim
+            return
+        if settings["camera"]:
+            prim = stage.GetPrimAtPath(settings["camera"])
+            if prim and prim.IsA(UsdGeom.Camera):
+                self.camera_prim = prim
+                return
+            self.warnings.append(
+                f"{settings['path']}: camera {settings['camera']} is not a camera; ignored")
+        if not cameras:
+            self.camera_prim = None
+            if self.options.get("require_camera"):
+                raise FlattenError(
+                    f"{self.path}: the stage has no camera; add one or pass --camera PATH")
+            self.warnings.append("the stage has no camera: rendering it needs --camera PATH")
+            return
+        if len(cameras) > 1:
+            self.warnings.append(
+                f"{len(cameras)} cameras and no render settings camera: using "
+                f"{cameras[0].GetPath()} (pass --camera to choose; cameras: {listing})")
+        self.camera_prim = cameras[0]
+
+    def read_camera(self):
+        prim = self.camera_prim
+        if prim is None:
+            return None
+        cam = UsdGeom.Camera(prim)
+        xforms, lenses = [], []
+        for t in self.samples:
+            gc = cam.GetCamera(Usd.TimeCode(t))
+            xforms.append(_matrix(gc.transform))
+            clip = gc.clippingRange
+            lenses.append((gc.focalLength, gc.horizontalAperture, gc.verticalAperture,
+                           gc.horizontalApertureOffset, gc.verticalApertureOffset,
+                           clip.min, clip.max, gc.fStop, gc.focusDistance))
+        proj = cam.GetProjectionAttr().Get()
+        return {"path": str(prim.GetPath()), "transform": _anim(xforms), "lens": _anim(lenses),
+                "projection": str(proj or "perspective"), "shutter": list(self.shutter)}
+
+    # -----------------------------------------------------------------------------------------
+    # Traversal
+
+    def traverse(self):
+        self.purposes = set(self.settings["purposes"]) | {"default"}
+        if self.options.get("purposes"):
+            self.purposes = set(self.options["purposes"]) | {"default"}
+        root = self.stage.GetPseudoRoot()
+        for child in root.GetFilteredChildren(Usd.PrimDefaultPredicate):
+            self.visit(child, False, False)
+        for type_name, count in sorted(self.unsupported.items()):
+            self.warnings.append(f"unsupported prim type {type_name}: {count} prim(s) skipped")
+        if self.subdivided:
+            self.warnings.append(
+                f"{len(self.subdivided)} subdivision mesh(es) rendered from their control cage "
+                f"(true subdivision is not implemented), e.g. {self.subdivided[0]}")
+        if self.dropped_primvars:
+            self.warnings.append("primvars with the wrong number of values were ignored: "
+                                 + "; ".join(self.dropped_primvars[:10]))
+
+    def _purpose_ok(self, prim):
+        if not prim.IsA(UsdGeom.Imageable):
+            return True
+        attr = UsdGeom.Imageable(prim).GetPurposeAttr()
+        if not attr.HasAuthoredValue():
+            return True
+        return str(attr.Get()) in self.purposes
+
+    def visit(self, prim, xform_varying, vis_varying):
+        # Purpose is inherited: a pruned subtree stays pruned.
+        if not self._purpose_ok(prim):
+            return
+        if prim.IsA(UsdGeom.Xformable):
+            xf = UsdGeom.Xformable(prim)
+            if xf.GetResetXformStack():
+                xform_varying = False
+            xform_varying = xform_varying or xf.TransformMightBeTimeVarying()
+        if prim.IsA(UsdGeom.Imageable):
+            vis_varying = vis_varying or UsdGeom.Imageable(prim).GetVisibilityAttr().ValueMightBeTimeVarying()
+        type_name = prim.GetTypeName()
+        if prim.IsInstance():
+            self.add_native_instance(prim, xform_varying, vis_varying)
+            return
+        if prim.IsA(UsdGeom.PointInstancer):
+            self.add_point_instancer(prim, xform_varying, vis_varying)
+            return
+        if prim.IsA(UsdGeom.Mesh) or type_name in _IMPLICIT:
+            mesh_id = self.add_mesh(prim)
+            if mesh_id is not None:
+                self.objects.append({
+                    "path": str(prim.GetPath()), "mesh": mesh_id,
+                    "transform": self.world_xform(prim, xform_varying),
+                    "visible": self.visibility(prim, vis_varying),
+                    "material": self.bound_material(prim),
+                })
+        elif type_name in _LIGHT_TYPES:
+            self.add_light(prim, xform_varying, vis_varying)
+        elif type_name not in _QUIET_TYPES:
+            self.unsupported[type_name] = self.unsupported.get(type_name, 0) + 1
+        for child in prim.GetFilteredChildren(Usd.PrimDefaultPredicate):
+            self.visit(child, xform_varying, vis_varying)
+
+    def world_xform(self, prim, varying):
+        if not varying:
+            return {"static": _matrix(self.xform_caches[0].GetLocalToWorldTransform(prim))}
+        return _anim([_matrix(c.GetLocalToWorldTransform(prim)) for c in self.xform_caches])
+
+    def relative_xform(self, prim, ancestor):
+        ms = [_matrix(c.ComputeRelativeTransform(prim, ancestor)[0]) for c in self.xform_caches]
+        return _anim(ms)
+
+    def visibility(self, prim, varying):
+        img = UsdGeom.Imageable(prim)
+        times = self.samples if varying else self.samples[:1]
+        vis = [img.ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for t in times]
+        return _anim(vis)
+
+    # -----------------------------------------------------------------------------------------
+    # Instancing
+
+    def prototype_parts(self, root, under):
+        """Meshes under `root` (inclusive), placed relative to `under` (root's frame)."""
+        parts = []
+        rng = Usd.PrimRange(root, Usd.PrimDefaultPredicate)
+        for p in rng:
+            if not self._purpose_ok(p):
+                rng.PruneChildren()
+                continue
+            if p.IsInstance() or p.IsA(UsdGeom.PointInstancer):
+                self.warnings.append(f"{p.GetPath()}: nested instancing inside a prototype is not "
+                                     "supported yet; skipped")
+                rng.PruneChildren()
+                continue
+            if p.IsA(UsdGeom.Mesh) or p.GetTypeName() in _IMPLICIT:
+                mesh_id = self.add_mesh(p)
+                if mesh_id is None:
+                    continue
+                if p == under:
+                    xform = {"static": _matrix(Gf.Matrix4d(1.0))}
+                else:
+                    xform = self.relative_xform(p, under)
+                vis = _anim([UsdGeom.Imageable(p).ComputeVisibility(Usd.TimeCode(t))
+                             != UsdGeom.Tokens.invisible for t in self.samples])
+                parts.append({"mesh": mesh_id, "transform": xform,
+                              "material": self.bound_material(p), "visible": vis})
+        return parts
+
+    def add_point_instancer(self, prim, xform_varying, vis_varying):
+        pi = UsdGeom.PointInstancer(prim)
+        path = str(prim.GetPath())
+        targets = pi.GetPrototypesRel().GetForwardedTargets()
+        prototypes = []
+        for t in targets:
+            proto = self.stage.GetPrimAtPath(t)
+            if not proto:
+                self.warnings.append(f"{path}: prototype {t} does not exist; its instances are skipped")
+                prototypes.append({"path": str(t), "parts": []})
+                continue
+            # The prototype root's own transform is part of each instance transform
+            # (IncludeProtoXform), so parts are placed relative to the root itself.
+            prototypes.append({"path": str(t), "parts": self.prototype_parts(proto, proto)})
+        indices = pi.GetProtoIndicesAttr()
+        proto_idx = np.asarray(indices.Get(Usd.TimeCode(self.samples[0])) or [], dtype=np.int64)
+        n = len(proto_idx)
+        if n and (proto_idx.min() < 0 or proto_idx.max() >= len(targets)):
+            raise FlattenError(f"{path}: protoIndices refer to prototype {int(proto_idx.max())}, "
+                               f"but only {len(targets)} prototypes are targeted")
+        varying = xform_varying or any(
+            a.ValueMightBeTimeVarying() for a in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(),
+                                                  pi.GetOrientationsfAttr(), pi.GetScalesAttr(),
+                                                  pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr()))
+        if indices.ValueMightBeTimeVarying():
+            self.warnings.append(f"{path}: time-varying protoIndices: the first sample is used")
+        times = self.samples if varying else self.samples[:1]
+        xforms = []
+        for k, t in enumerate(times):
+            tc = Usd.TimeCode(t)
+            inst = pi.ComputeInstanceTransformsAtTime(tc, tc)
+            arr = np.asarray(inst, dtype="<f8").reshape(-1, 4, 4) if len(inst) else np.zeros((0, 4, 4))
+            if arr.shape[0] != n:
+                raise FlattenError(
+                    f"{path}: at time {t}, {arr.shape[0]} instance transforms for {n} protoIndices "
+                    "(positions/orientations/scales disagree in length)")
+            world = np.asarray(self.xform_caches[self.samples.index(t)].GetLocalToWorldTransform(prim))
+            xforms.append(np.ascontiguousarray(arr @ world).astype("<f8").tobytes())
+        transforms = _anim(xforms)
+        mask_varying = vis_varying or pi.GetInvisibleIdsAttr().ValueMightBeTimeVarying()
+        masks = []
+        for t in (self.samples if mask_varying else self.samples[:1]):
+            tc = Usd.TimeCode(t)
+            vis = UsdGeom.Imageable(prim).ComputeVisibility(tc) != UsdGeom.Tokens.invisible
+            mask = np.asarray(pi.ComputeMaskAtTime(tc), dtype=bool) if n else np.zeros(0, bool)
+            if mask.size == 0:
+                mask = np.ones(n, dtype=bool)
+            masks.append((mask & vis).astype(np.uint8).tobytes())
+        self.instancers.append({
+            "path": path, "prototypes": prototypes, "proto_indices": _u32(proto_idx),
+            "transforms": transforms, "visible": _anim(masks), "instance_paths": [],
+            "instance_materials": b"",
+        })
+
+    def add_native_instance(self, prim, xform_varying, vis_varying):
+        proto = prim.GetPrototype()
+        key = str(proto.GetPath())
+        group = self.native_groups.get(key)
+        if group is None:
+            parts = self.prototype_parts(proto, proto)
+            group = {"path": key, "prototypes": [{"path": key, "parts": parts}],
+                     "xforms": [], "visible": [], "paths": [], "materials": []}
+            self.native_groups[key] = group
+            self.native_order.append(key)
+        group["paths"].append(str(prim.GetPath()))
+        cache0 = self.xform_caches[0]
+        if xform_varying:
+            group["xforms"].append([np.asarray(c.GetLocalToWorldTransform(prim)) for c in self.xform_caches])
+        else:
+            group["xforms"].append([np.asarray(cache0.GetLocalToWorldTransform(prim))])
+        img = UsdGeom.Imageable(prim)
+        times = self.samples if vis_varying else self.samples[:1]
+        group["visible"].append([img.ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible
+                                 for t in times])
+        group["materials"].append(self.bound_material(prim))
+
+    def finish_native_groups(self):
+        ns = len(self.samples)
+        for key in self.native_order:
+            g = self.native_groups[key]
+            n = len(g["paths"])
+            per_sample = []
+            for s in range(ns):
+                per_sample.append(np.stack([x[min(s, len(x) - 1)] for x in g["xforms"]]).astype("<f8").tobytes())
+            vis = [np.array([v[min(s, len(v) - 1)] for v in g["visible"]], dtype=np.uint8).tobytes()
+                   for s in range(ns)]
+            mats = g["materials"]
+            self.instancers.append({
+                "path": key, "prototypes": g["prototypes"], "proto_indices": _u32(np.zeros(n)),
+                "transforms": _anim(per_sample), "visible": _anim(vis),
+                "instance_paths": g["paths"],
+                "instance_materials": b"" if all(m is None for m in mats)
+                else _i32([-1 if m is None else m for m in mats]),
+            })
+
+    # -----------------------------------------------------------------------------------------
+    # Meshes
+
+    def add_mesh(self, prim):
+        path = str(prim.GetPath())
+        cached = self.mesh_ids.get(path)
+        if cached is not None:
+            return cached
+        if prim.IsA(UsdGeom.Mesh):
+            mesh = self.read_mesh(prim)
+        else:
+            mesh = self.read_implicit(prim)
+        if mesh is None:
+            return None
+        mesh_id = len(self.meshes)
+        self.meshes.append(mesh)
+        self.mesh_ids[path] = mesh_id
+        return mesh_id
+
+    def read_mesh(self, prim):
+        path = str(prim.GetPath())
+        mesh = UsdGeom.Mesh(prim)
+        t0 = Usd.TimeCode(self.samples[0])
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(t0) or [], dtype=np.int64)
+        indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(t0) or [], dtype=np.int64)
+        if mesh.GetFaceVertexIndicesAttr().ValueMightBeTimeVarying() or \
+                mesh.GetFaceVertexCountsAttr().ValueMightBeTimeVarying():
+            self.warnings.append(f"{path}: time-varying topology: the first sample's is used")
+        points_attr = mesh.GetPointsAttr()
+        varying = points_attr.ValueMightBeTimeVarying()
+        times = self.samples if varying else self.samples[:1]
+        points = [np.asarray(points_attr.Get(Usd.TimeCode(t)) or [], dtype="<f4").reshape(-1, 3)
+                  for t in times]
+        n_points = len(points[0])
+        if any(len(p) != n_points for p in points):
+            raise FlattenError(f"{path}: the number of points changes over time "
+                               "(topology-changing meshes are not supported)")
+        for p, t in zip(points, times):
+            if not np.isfinite(p).all():
+                bad = int(np.argwhere(~np.isfinite(p).all(axis=1))[0][0])
+                raise FlattenError(f"{path}: points[{bad}] is {p[bad].tolist()} at time {t}: "
+                                   "NaN or infinite points are not allowed")
+        if counts.sum() != len(indices):
+            raise FlattenError(f"{path}: faceVertexCounts sum to {int(counts.sum())}, but there "
+                               f"are {len(indices)} faceVertexIndices")
+        if len(indices) and (indices.min() < 0 or indices.max() >= n_points):
+            raise FlattenError(f"{path}: faceVertexIndices refer to point {int(indices.max())}, but "
+                               f"the mesh has {n_points} points")
+        # Fan triangulation, vectorised over all faces.
+        valid = counts >= 3
+        if not valid.all():
+            self.warnings.append(f"{path}: {int((~valid).sum())} face(s) with fewer than 3 "
+                                 "vertices skipped")
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if len(counts) else counts
+        ntri = np.where(valid, counts - 2, 0)
+        total = int(ntri.sum())
+        tri_face = np.repeat(np.arange(len(counts)), ntri)
+        tri_start = np.concatenate([[0], np.cumsum(ntri)[:-1]]) if len(ntri) else ntri
+        local = np.arange(total) - np.repeat(tri_start, ntri)
+        c0 = starts[tri_face]
+        c1 = c0 + local + 1
+        c2 = c0 + local + 2
+        if mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded:
+            c1, c2 = c2, c1
+        corners = np.stack([c0, c1, c2], axis=1)
+        tris = indices[corners]
+        all_triangles = bool((counts == 3).all())
+        ctx = {"n_points": n_points, "faces": len(counts), "corners": corners,
+               "tri_face": tri_face, "path": path}
+
+        normals = None
+        pv_api = UsdGeom.PrimvarsAPI(prim)
+        npv = pv_api.GetPrimvar("normals")
+        if npv and npv.HasAuthoredValue():
+            normals = self.read_primvar(npv, ctx, 3)
+        elif mesh.GetNormalsAttr().HasAuthoredValue():
+            normals = self.read_attr_primvar(mesh.GetNormalsAttr(), mesh.GetNormalsInterpolation(), ctx, 3)
+        st = None
+        st_pv = pv_api.GetPrimvar("st")
+        if not (st_pv and st_pv.HasAuthoredValue()):
+            st_pv = next((p for p in pv_api.GetPrimvarsWithAuthoredValues()
+                          if p.GetTypeName().role == Sdf.ValueRoleNames.TextureCoordinate), None)
+        if st_pv:
+            st = self.read_primvar(st_pv, ctx, 2)
+        dc = pv_api.GetPrimvar("displayColor")
+        display_color = self.read_primvar(dc, ctx, 3) if dc and dc.HasAuthoredValue() else None
+
+        tri_materials = b""
+        subsets = UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()
+        if subsets:
+            face_mat = np.full(len(counts), -1, dtype=np.int64)
+            for subset in subsets:
+                mat = self.bound_material(subset.GetPrim())
+                if mat is None:
+                    continue
+                ids = np.asarray(subset.GetIndicesAttr().Get(t0) or [], dtype=np.int64)
+                ids = ids[(ids >= 0) & (ids < len(counts))]
+                face_mat[ids] = mat
+            if (face_mat >= 0).any():
+                tri_materials = _i32(face_mat[tri_face])
+
+        scheme = mesh.GetSubdivisionSchemeAttr().Get()
+        subdivided = scheme is not None and scheme != UsdGeom.Tokens.none
+        if subdivided:
+            self.subdivided.append(path)
+        return {
+            "path": path, "triangles": _u32(tris),
+            "triangle_faces": b"" if all_triangles else _u32(tri_face),
+            "points": _anim([_f32(p) for p in points]),
+            "normals": normals, "st": st, "display_color": display_color,
+            "triangle_materials": tri_materials,
+            "double_sided": bool(mesh.GetDoubleSidedAttr().Get()), "subdivided": subdivided,
+        }
+
+    def _expand(self, values, interp, ctx, width, name):
+        n = len(values)
+        if interp == UsdGeom.Tokens.constant:
+            expected, kind = 1, "constant"
+        elif interp == UsdGeom.Tokens.uniform:
+            expected, kind = ctx["faces"], "uniform"
+        elif interp in (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying):
+            expected, kind = ctx["n_points"], "vertex"
+        elif interp == UsdGeom.Tokens.faceVarying:
+            expected, kind = int(ctx["corners"].max()) + 1 if len(ctx["corners"]) else 0, "faceVarying"
+        else:
+            return None, None
+        if kind == "faceVarying":
+            if n < expected:
+                return None, None
+            values = values[ctx["corners"].reshape(-1)]
+        elif n != expected and not (kind == "constant" and n >= 1):
+            return None, None
+        if kind == "constant":
+            values = values[:1]
+        return values.reshape(-1, width), kind
+
+    def read_attr_primvar(self, attr, interp, ctx, width):
+        varying = attr.ValueMightBeTimeVarying()
+        times = self.samples if varying else self.samples[:1]
+        out, kind = [], None
+        for t in times:
+            raw = np.asarray(attr.Get(Usd.TimeCode(t)) or [], dtype="<f4").reshape(-1, width)
+            vals, kind = self._expand(raw, interp, ctx, width, attr.GetName())
+            if vals is None:
+                self.dropped_primvars.append(
+                    f"{ctx['path']}.{attr.GetName()} ({len(raw)} values, {interp})")
+                return None
+            if not np.isfinite(vals).all():
+                vals = np.nan_to_num(vals, nan=0.0, posinf=0.0, neginf=0.0)
+            out.append(_f32(vals))
+        return {"interpolation": kind, "values": _anim(out)}
+
+    def read_primvar(self, pv, ctx, width):
+        varying = pv.ValueMightBeTimeVarying()
+        times = self.samples if varying else self.samples[:1]
+        out, kind = [], None
+        interp = pv.GetInterpolation()
+        for t in times:
+            raw = pv.ComputeFlattened(Usd.TimeCode(t))
+            raw = np.asarray(raw if raw is not None else [], dtype="<f4")
+            if raw.ndim == 1 and width > 1:
+                if raw.size % width:
+                    self.dropped_primvars.append(f"{ctx['path']}.{pv.GetPrimvarName()}")
+                    return None
+            raw = raw.reshape(-1, width)
+            vals, kind = self._expand(raw, interp, ctx, width, pv.GetPrimvarName())
+            if vals is None:
+                self.dropped_primvars.append(
+                    f"{ctx['path']}.{pv.GetPrimvarName()} ({len(raw)} values, {interp})")
+                return None
+            if not np.isfinite(vals).all():
+                vals = np.nan_to_num(vals, nan=0.0, posinf=0.0, neginf=0.0)
+            out.append(_f32(vals))
+        return {"interpolation": kind, "values": _anim(out)}
+
+    # -----------------------------------------------------------------------------------------
+    # Implicit gprims
+
+    def read_implicit(self, prim):
+        from reel_tessellate import tessellate  # noqa: PLC0415 (a sibling module)
+        path = str(prim.GetPath())
+        attrs = [a for a in prim.GetAttributes()
+                 if a.GetName() in ("radius", "size", "height", "axis", "width", "length",
+                                    "radiusTop", "radiusBottom")]
+        varying = any(a.ValueMightBeTimeVarying() for a in attrs)
+        times = self.samples if varying else self.samples[:1]
+        pts_list, tris = [], None
+        for t in times:
+            params = {a.GetName(): a.Get(Usd.TimeCode(t)) for a in attrs}
+            pts, tris = tessellate(prim.GetTypeName(), params)
+            if not np.isfinite(pts).all():
+                raise FlattenError(f"{path}: its size parameters are not finite at time {t}")
+            pts_list.append(_f32(pts))
+        gprim = UsdGeom.Gprim(prim)
+        dc = UsdGeom.PrimvarsAPI(prim).GetPrimvar("displayColor")
+        display_color = None
+        if dc and dc.HasAuthoredValue():
+            vals = np.asarray(dc.ComputeFlattened() or [], dtype="<f4").reshape(-1, 3)
+            if len(vals):
+                display_color = {"interpolation": "constant", "values": {"static": _f32(vals[:1])}}
+        return {
+            "path": path, "triangles": _u32(tris), "triangle_faces": b"",
+            "points": _anim(pts_list), "normals": None, "st": None,
+            "display_color": display_color, "triangle_materials": b"",
+            "double_sided": bool(gprim.GetDoubleSidedAttr().Get()), "subdivided": False,
+        }
+
+    # -----------------------------------------------------------------------------------------
+    # Materials
+
+    def bound_material(self, prim):
+        mat, _rel = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        if not mat:
+            return None
+        key = str(mat.GetPath())
+        if key in self.material_ids:
+            return self.material_ids[key]
+        desc = self.read_material(mat)
+        mid = len(self.materials)
+        self.materials.append(desc)
+        self.material_ids[key] = mid
+        return mid
+
+    def read_material(self, mat):
+        path = str(mat.GetPath())
+        out = {"path": path, "inputs": {}, "use_specular_workflow": False, "ior": 1.5,
+               "normal": None}
+        shader = mat.ComputeSurfaceSource()[0]
+        if not shader:
+            shader = mat.ComputeSurfaceSource(["reel", "glslfx"])[0]
+        shader_id = shader.GetIdAttr().Get() if shader else None
+        if shader_id != "UsdPreviewSurface":
+            self.warnings.append(f"{path}: surface shader is {shader_id or 'missing'}, not "
+                                 "UsdPreviewSurface; UsdPreviewSurface defaults used")
+            return out
+        for name, width in (("diffuseColor", 3), ("emissiveColor", 3), ("specularColor", 3),
+                            ("metallic", 1), ("roughness", 1), ("clearcoat", 1),
+                            ("clearcoatRoughness", 1), ("opacity", 1)):
+            inp = shader.GetInput(name)
+            if inp:
+                v = self.read_input(inp, width, path)
+                if v is not None:
+                    out["inputs"][name] = v
+        for name in ("useSpecularWorkflow", "ior"):
+            inp = shader.GetInput(name)
+            if inp:
+                v = self.read_input(inp, 1, path)
+                if v is not None and v[0] == "const":
+                    if name == "ior":
+                        out["ior"] = float(v[1][0])
+                    else:
+                        out["use_specular_workflow"] = bool(v[1][0])
+        inp = shader.GetInput("normal")
+        if inp:
+            v = self.read_input(inp, 3, path)
+            if v is not None and v[0] == "tex":
+                out["normal"] = v[1]
+        return out
+
+    def read_input(self, inp, width, mat_path):
+        attrs = UsdShade.Utils.GetValueProducingAttributes(inp)
+        if not attrs:
+            return None
+        attr = attrs[0]
+        if UsdShade.Utils.GetBaseNameAndType(attr.GetName())[1] == UsdShade.AttributeType.Output:
+            src = UsdShade.Shader(attr.GetPrim())
+            src_id = src.GetIdAttr().Get()
+            if src_id == "UsdUVTexture":
+                return ("tex", self.read_texture(src, attr.GetBaseName(), mat_path))
+            if src_id and str(src_id).startswith("UsdPrimvarReader"):
+                var = src.GetInput("varname")
+                varname = str(var.Get()) if var and var.Get() is not None else ""
+                fb = src.GetInput("fallback")
+                fallback = _vec(fb.Get() if fb else None, width)
+                return ("primvar", varname, fallback)
+            self.warnings.append(f"{mat_path}.{inp.GetBaseName()}: connected to {src_id}, which "
+                                 "Reel does not evaluate; its value is ignored")
+            return None
+        value = attr.Get()
+        if value is None:
+            return None
+        return ("const", _vec(value, width))
+
+    def read_texture(self, tex, output, mat_path):
+        def get(name, default):
+            i = tex.GetInput(name)
+            if not i:
+                return default
+            vals = UsdShade.Utils.GetValueProducingAttributes(i)
+            v = vals[0].Get() if vals else None
+            return default if v is None else v
+        asset = get("file", None)
+        resolved = ""
+        if asset is not None:
+            resolved = asset.resolvedPath or ""
+            if not resolved:
+                self.warnings.append(f"{mat_path}: texture {asset.path} not found; its fallback "
+                                     "value is used")
+        st_name = "st"
+        st_in = tex.GetInput("st")
+        if st_in:
+            attrs = UsdShade.Utils.GetValueProducingAttributes(st_in)
+            if attrs and UsdShade.Utils.GetBaseNameAndType(attrs[0].GetName())[1] == UsdShade.AttributeType.Output:
+                reader = UsdShade.Shader(attrs[0].GetPrim())
+                var = reader.GetInput("varname")
+                if var:
+                    vv = UsdShade.Utils.GetValueProducingAttributes(var)
+                    if vv and vv[0].Get():
+                        st_name = str(vv[0].Get())
+        return {
+            "file": resolved, "channel": output,
+            "wrap_s": str(get("wrapS", "useMetadata")), "wrap_t": str(get("wrapT", "useMetadata")),
+            "scale": _vec(get("scale", (1, 1, 1, 1)), 4), "bias": _vec(get("bias", (0, 0, 0, 0)), 4),
+            "fallback": _vec(get("fallback", (0, 0, 0, 1)), 4),
+            "source_color_space": str(get("sourceColorSpace", "auto")), "st_primvar": st_name,
+        }
+
+    # -----------------------------------------------------------------------------------------
+    # Lights
+
+    def add_light(self, prim, xform_varying, vis_varying):
+        path = str(prim.GetPath())
+        type_name = prim.GetTypeName()
+
+        def attr(name):
+            for spelling in ("inputs:" + name, name):
+                a = prim.GetAttribute(spelling)
+                if a and a.HasAuthoredValue():
+                    return a
+            return prim.GetAttribute("inputs:" + name)
+
+        def get(name, default, t=None):
+            a = attr(name)
+            if not a:
+                return default
+            v = a.Get(Usd.TimeCode(t)) if t is not None else a.Get()
+            return default if v is None else v
+
+        emission_attrs = [attr(n) for n in ("intensity", "exposure", "color", "colorTemperature",
+                                            "enableColorTemperature", "diffuse", "specular")]
+        varying = any(a and a.ValueMightBeTimeVarying() for a in emission_attrs)
+        emissions = []
+        for t in (self.samples if varying else self.samples[:1]):
+            temp = float(get("colorTemperature", 6500.0, t)) if get("enableColorTemperature", False, t) else None
+            emissions.append((float(get("intensity", 1.0, t)), float(get("exposure", 0.0, t)),
+                              _vec(get("color", (1, 1, 1), t), 3), temp,
+                              float(get("diffuse", 1.0, t)), float(get("specular", 1.0, t))))
+        shape = {"type": type_name}
+        if type_name == "RectLight":
+            tex = get("texture:file", None)
+            shape.update(width=float(get("width", 1.0)), height=float(get("height", 1.0)),
+                         texture=(tex.resolvedPath or None) if tex else None)
+        elif type_name == "DiskLight":
+            shape.update(radius=float(get("radius", 0.5)))
+        elif type_name == "SphereLight":
+            shape.update(radius=float(get("radius", 0.5)),
+                         treat_as_point=bool(get("treatAsPoint", False)))
+        elif type_name == "DistantLight":
+            shape.update(angle=float(get("angle", 0.53)))
+        elif type_name in ("DomeLight", "DomeLight_1"):
+            shape["type"] = "DomeLight"
+            tex = get("texture:file", None)
+            resolved = (tex.resolvedPath or None) if tex else None
+            if resolved:
+                self.warnings.append(f"{path}: dome textures are not rendered yet; the dome's "
+                                     "colour is used")
+            shape.update(texture=resolved)
+        elif type_name == "CylinderLight":
+            shape.update(length=float(get("length", 1.0)), radius=float(get("radius", 0.5)),
+                         treat_as_line=bool(get("treatAsLine", False)))
+        shape_attrs = [a for a in prim.GetAttributes()
+                       if a.GetName().split(":")[-1] in ("width", "height", "radius", "length", "angle")]
+        if any(a.ValueMightBeTimeVarying() for a in shape_attrs):
+            self.warnings.append(f"{path}: animated light size is not supported; the first "
+                                 "sample is used")
+        self.lights.append({
+            "path": path, "shape": shape, "transform": self.world_xform(prim, xform_varying),
+            "emission": _anim(emissions), "normalize": bool(get("normalize", False)),
+            "visible": self.visibility(prim, vis_varying),
+        })
+
+    # -----------------------------------------------------------------------------------------
+
+    def run(self):
+        self.open()
+        settings = self.read_settings()
+        if self.stage.GetPrimAtPath("/") and any(p.IsA(UsdSkel.Root) for p in self.stage.Traverse()):
+            self.bake_skinning()
+        self.choose_camera(settings)
+        self.setup_time(settings)
+        self.mesh_ids = {}
+        self.native_groups = {}
+        self.native_order = []
+        self.traverse()
+        self.finish_native_groups()
+        camera = self.read_camera()
+        return {
+            "source": self.path, "up_axis": self.up_axis, "meters_per_unit": self.mpu,
+            "time": self.time, "meshes": self.meshes, "objects": self.objects,
+            "instancers": self.instancers, "materials": self.materials, "lights": self.lights,
+            "camera": camera, "render": settings, "warnings": self.warnings,
+        }
+
+    def bake_skinning(self):
+        """Skinned meshes become deforming meshes, posed by pxr's own UsdSkelBakeSkinning.
+
+        The bake writes into the stage's session layer, which lives and dies with this stage:
+        the user's files are never touched.
+        """
+        stage = self.stage
+        stage.SetEditTarget(stage.GetSessionLayer())
+        frames = self.options.get("frames")
+        if frames:
+            interval = Gf.Interval(min(frames), max(frames))
+        else:
+            interval = Gf.Interval(stage.GetStartTimeCode(), stage.GetEndTimeCode())
+        if not UsdSkel.BakeSkinning(stage.Traverse(), interval):
+            self.warnings.append("UsdSkel skinning could not be baked; skinned meshes are shown "
+                                 "in their rest pose")
+
+
+def _vec(value, width):
+    if value is None:
+        return [0.0] * width
+    if isinstance(value, (int, float, bool)):
+        return [float(value)] * width if width > 1 else [float(value)]
+    vals = [float(v) for v in value]
+    if len(vals) >= width:
+        return vals[:width]
+    return vals + [vals[-1] if vals else 0.0] * (width - len(vals))
+
+
+def flatten(path, options):
+    """Flattens the stage at `path`. Raises FlattenError with a user-facing message."""
+    return _Flattener(path, options).run()

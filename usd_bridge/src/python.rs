@@ -1,0 +1,116 @@
+//! The embedded interpreter: finding usd-core and loading the bridge's Python modules.
+//!
+//! The interpreter is the libpython this crate linked (pinned by an rpath, see `build.rs`). It
+//! does not know about any virtual environment, so before the first import the project venv's
+//! `site-packages` is put at the front of `sys.path`: the venv named by `REEL_VENV` at run time,
+//! else the one baked in at build time (`REEL_DEFAULT_VENV`). This works from any shell, with or
+//! without the venv activated.
+
+use std::ffi::CString;
+use std::sync::OnceLock;
+
+use pyo3::prelude::*;
+use pyo3::types::PyModule;
+
+use crate::error::BridgeError;
+
+const TESSELLATE_PY: &str = include_str!("../python/reel_tessellate.py");
+const FLATTEN_PY: &str = include_str!("../python/reel_flatten.py");
+
+const SETUP_PY: &str = r#"
+import os, site, sys
+
+def add_venv(venv):
+    ver = "python%d.%d" % sys.version_info[:2]
+    sp = os.path.join(venv, "lib", ver, "site-packages")
+    if os.path.isdir(sp) and sp not in sys.path:
+        before = list(sys.path)
+        site.addsitedir(sp)
+        added = [p for p in sys.path if p not in before]
+        sys.path[:] = added + before
+    return sp
+
+def describe(venv, sp):
+    return ("Python %s (prefix %s) looked in %s%s" % (
+        sys.version.split()[0], sys.prefix, sp,
+        "" if os.path.isdir(sp) else " (missing)"))
+"#;
+
+/// The virtual environment the embedded interpreter takes packages from.
+pub fn venv_path() -> String {
+    std::env::var("REEL_VENV").unwrap_or_else(|_| env!("REEL_DEFAULT_VENV").to_string())
+}
+
+fn code(src: &str) -> Result<CString, BridgeError> {
+    CString::new(src).map_err(|e| BridgeError::Internal(e.to_string()))
+}
+
+fn load_modules(py: Python<'_>) -> Result<(), BridgeError> {
+    let internal = |e: PyErr| BridgeError::Internal(format_err(py, &e));
+    let setup = PyModule::from_code(py, &code(SETUP_PY)?, c"reel_setup.py", c"reel_setup")
+        .map_err(internal)?;
+    let venv = venv_path();
+    let sp: String = setup
+        .call_method1("add_venv", (&venv,))
+        .and_then(|v| v.extract())
+        .map_err(internal)?;
+    if let Err(e) = py.import("pxr.Usd") {
+        let where_ = setup
+            .call_method1("describe", (&venv, &sp))
+            .and_then(|v| v.extract::<String>())
+            .unwrap_or_default();
+        return Err(BridgeError::UsdMissing {
+            detail: format!("{} ({where_})", e.value(py)),
+        });
+    }
+    let sys_modules = py
+        .import("sys")
+        .and_then(|s| s.getattr("modules"))
+        .map_err(internal)?;
+    let tess = PyModule::from_code(
+        py,
+        &code(TESSELLATE_PY)?,
+        c"reel_tessellate.py",
+        c"reel_tessellate",
+    )
+    .map_err(internal)?;
+    sys_modules
+        .set_item("reel_tessellate", tess)
+        .map_err(internal)?;
+    let flatten = PyModule::from_code(py, &code(FLATTEN_PY)?, c"reel_flatten.py", c"reel_flatten")
+        .map_err(internal)?;
+    sys_modules
+        .set_item("reel_flatten", flatten)
+        .map_err(internal)?;
+    Ok(())
+}
+
+/// Runs `f` with the GIL held and the bridge's `reel_flatten` module loaded.
+pub fn with_flatten_module<R>(
+    f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
+) -> Result<R, BridgeError> {
+    static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
+    Python::attach(|py| {
+        let loaded = LOADED.get_or_init(|| load_modules(py).map_err(|e| e.to_string()));
+        if let Err(msg) = loaded {
+            // Re-run once to get the typed error (the cached string keeps later calls cheap).
+            return Err(match load_modules(py) {
+                Err(e) => e,
+                Ok(()) => BridgeError::Internal(msg.clone()),
+            });
+        }
+        let module = py
+            .import("reel_flatten")
+            .map_err(|e| BridgeError::Internal(format_err(py, &e)))?;
+        f(py, &module)
+    })
+}
+
+/// A Python exception with its traceback, as text.
+pub fn format_err(py: Python<'_>, err: &PyErr) -> String {
+    let tb = err
+        .traceback(py)
+        .and_then(|tb| tb.format().ok())
+        .unwrap_or_default();
+    format!("{tb}{}", err.value(py))
+}
