@@ -6,6 +6,10 @@
 //! makes this crate's test binaries load that same `libpython` at run time instead of whichever the
 //! loader finds first. The `reel` binary's build script does the same for itself.
 //!
+//! `REEL_PYTHON_HOME` (that interpreter's `sys.base_prefix`) is baked in and set as the embedded
+//! interpreter's home before it starts: otherwise CPython derives its home from the first
+//! `python3` on PATH (Debian's, say) and loads another build's standard library.
+//!
 //! `REEL_DEFAULT_VENV` is baked in so the embedded interpreter can find usd-core without any
 //! environment: the venv that `PYO3_PYTHON` lives in, else `<workspace>/.venv`.
 
@@ -18,6 +22,17 @@ fn main() {
     if let Some(dir) = &config.lib_dir {
         println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
     }
+    // The interpreter's home (sys.base_prefix), so the embedded interpreter loads the standard
+    // library that belongs to the linked libpython whatever `python3` is first on PATH.
+    let python = std::env::var("PYO3_PYTHON").unwrap_or_else(|_| "python3".into());
+    let home = std::process::Command::new(&python)
+        .args(["-c", "import sys; print(sys.base_prefix)"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    println!("cargo:rustc-env=REEL_PYTHON_HOME={home}");
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_default());
     let venv = std::env::var("REEL_VENV")
         .ok()

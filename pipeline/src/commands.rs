@@ -30,6 +30,9 @@ pub fn run(command: Command) -> Result<()> {
 
 fn flatten(shot_path: &Path, output: &Path, job: &JobArgs) -> Result<()> {
     let scene = shot::load(shot_path, job, false)?;
+    for w in &scene.warnings {
+        tracing::warn!("{}: {w}", shot_path.display());
+    }
     scene.save(output)?;
     let stats = scene.stats();
     eprintln!(

@@ -12,3 +12,18 @@ pub mod logging;
 pub mod shot;
 
 pub use commands::run;
+
+/// The whole `reel` program: parses the command line, runs one command, returns the exit code
+/// (0 success, 1 failure; usage errors exit 2 through clap).
+pub fn main() -> std::process::ExitCode {
+    use clap::Parser;
+    let cli = cli::Cli::parse();
+    logging::init(cli.verbose);
+    match run(cli.command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("reel: error: {e:#}");
+            std::process::ExitCode::from(1)
+        }
+    }
+}

@@ -34,7 +34,8 @@ pub fn is_reel_file(path: &Path) -> bool {
     path.extension().is_some_and(|e| e == "reel")
 }
 
-/// Loads `path`: a `.reel` file as is, anything else through usd-core.
+/// Loads `path`: a `.reel` file as is, anything else through usd-core. The scene's warnings are
+/// the caller's to report.
 pub fn load(path: &Path, job: &JobArgs, require_camera: bool) -> Result<SceneDesc> {
     let options = flatten_options(job, require_camera)?;
     if is_reel_file(path) {
@@ -47,9 +48,5 @@ pub fn load(path: &Path, job: &JobArgs, require_camera: bool) -> Result<SceneDes
         }
         return Ok(SceneDesc::load(path)?);
     }
-    let scene = usd_bridge::flatten(path, &options)?;
-    for w in &scene.warnings {
-        tracing::warn!("{}: {w}", path.display());
-    }
-    Ok(scene)
+    Ok(usd_bridge::flatten(path, &options)?)
 }

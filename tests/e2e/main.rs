@@ -1,1 +1,10 @@
+//! End-to-end tests: the real `reel` command line on generated fixtures (written by usd-core,
+//! with pxr's own answers beside them) and on the real third-party scenes in
+//! `../shared/testdata/real`.
 
+mod util;
+
+mod bridge;
+mod cli;
+mod real;
+mod skel;

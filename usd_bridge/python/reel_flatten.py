@@ -349,10 +349,16 @@ class _Flattener:
     # -----------------------------------------------------------------------------------------
     # Instancing
 
-    def prototype_parts(self, root, under):
-        """Meshes under `root` (inclusive), placed relative to `under` (root's frame)."""
+    def prototype_parts(self, root, under, display_root=None):
+        """Meshes under `root` (inclusive), placed relative to `under` (root's frame).
+
+        `display_root` renames the meshes for reports: scene-graph prototypes (`/__Prototype_1`)
+        have unstable names, so their meshes are named under their first instance instead.
+        """
         parts = []
-        rng = Usd.PrimRange(root, Usd.PrimDefaultPredicate)
+        # Prototypes are often kept under an `over` or a class so they do not render on their
+        # own; only activity and loading matter inside one.
+        rng = Usd.PrimRange(root, Usd.PrimIsActive & Usd.PrimIsLoaded)
         for p in rng:
             if not self._purpose_ok(p):
                 rng.PruneChildren()
@@ -363,7 +369,10 @@ class _Flattener:
                 rng.PruneChildren()
                 continue
             if p.IsA(UsdGeom.Mesh) or p.GetTypeName() in _IMPLICIT:
-                mesh_id = self.add_mesh(p)
+                name = None
+                if display_root is not None:
+                    name = str(p.GetPath().ReplacePrefix(root.GetPath(), display_root))
+                mesh_id = self.add_mesh(p, name)
                 if mesh_id is None:
                     continue
                 if p == under:
@@ -406,7 +415,8 @@ class _Flattener:
         xforms = []
         for k, t in enumerate(times):
             tc = Usd.TimeCode(t)
-            inst = pi.ComputeInstanceTransformsAtTime(tc, tc)
+            inst = pi.ComputeInstanceTransformsAtTime(
+                tc, tc, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask)
             arr = np.asarray(inst, dtype="<f8").reshape(-1, 4, 4) if len(inst) else np.zeros((0, 4, 4))
             if arr.shape[0] != n:
                 raise FlattenError(
@@ -435,7 +445,7 @@ class _Flattener:
         key = str(proto.GetPath())
         group = self.native_groups.get(key)
         if group is None:
-            parts = self.prototype_parts(proto, proto)
+            parts = self.prototype_parts(proto, proto, prim.GetPath())
             group = {"path": key, "prototypes": [{"path": key, "parts": parts}],
                      "xforms": [], "visible": [], "paths": [], "materials": []}
             self.native_groups[key] = group
@@ -474,7 +484,7 @@ class _Flattener:
     # -----------------------------------------------------------------------------------------
     # Meshes
 
-    def add_mesh(self, prim):
+    def add_mesh(self, prim, name=None):
         path = str(prim.GetPath())
         cached = self.mesh_ids.get(path)
         if cached is not None:
@@ -485,6 +495,8 @@ class _Flattener:
             mesh = self.read_implicit(prim)
         if mesh is None:
             return None
+        if name is not None:
+            mesh["path"] = name
         mesh_id = len(self.meshes)
         self.meshes.append(mesh)
         self.mesh_ids[path] = mesh_id

@@ -36,6 +36,38 @@ def describe(venv, sp):
         "" if os.path.isdir(sp) else " (missing)"))
 "#;
 
+/// Starts the interpreter with its home set to the one it was built against (`REEL_PYTHON_HOME`),
+/// unless the user set `PYTHONHOME` or an interpreter is already running.
+///
+/// Without this, CPython derives its home from the first `python3` on PATH: with a Debian
+/// `/usr/bin/python3` first, a pyenv libpython would load Debian's standard library and fail in
+/// odd places (numpy's import of `datetime`, for one).
+#[allow(unsafe_code)]
+fn initialize() {
+    use pyo3::ffi;
+    let home = env!("REEL_PYTHON_HOME");
+    // SAFETY: runs once, before any other use of the C API in this process (guarded by `INIT`),
+    // with a config initialised by `PyConfig_InitPythonConfig` and cleared after use; the C
+    // string outlives the calls that read it.
+    unsafe {
+        if ffi::Py_IsInitialized() != 0 {
+            return;
+        }
+        let mut config = std::mem::MaybeUninit::<ffi::PyConfig>::uninit();
+        ffi::PyConfig_InitPythonConfig(config.as_mut_ptr());
+        let mut config = config.assume_init();
+        if std::env::var_os("PYTHONHOME").is_none() && !home.is_empty() {
+            if let Ok(home) = CString::new(home) {
+                let _ = ffi::PyConfig_SetBytesString(&mut config, &mut config.home, home.as_ptr());
+            }
+        }
+        let _ = ffi::Py_InitializeFromConfig(&config);
+        ffi::PyConfig_Clear(&mut config);
+        // Release the GIL taken by initialisation so pyo3 can attach from any thread.
+        ffi::PyEval_SaveThread();
+    }
+}
+
 /// The virtual environment the embedded interpreter takes packages from.
 pub fn venv_path() -> String {
     std::env::var("REEL_VENV").unwrap_or_else(|_| env!("REEL_DEFAULT_VENV").to_string())
@@ -89,14 +121,25 @@ fn load_modules(py: Python<'_>) -> Result<(), BridgeError> {
 pub fn with_flatten_module<R>(
     f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
 ) -> Result<R, BridgeError> {
-    static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
+    // Loading runs once per process (a CPython extension such as numpy cannot be imported again
+    // after a failed first import); a failure is remembered and returned to every later call.
+    static LOADED: OnceLock<Result<(), (bool, String)>> = OnceLock::new();
+    static INIT: OnceLock<()> = OnceLock::new();
+    INIT.get_or_init(initialize);
     Python::attach(|py| {
-        let loaded = LOADED.get_or_init(|| load_modules(py).map_err(|e| e.to_string()));
-        if let Err(msg) = loaded {
-            // Re-run once to get the typed error (the cached string keeps later calls cheap).
-            return Err(match load_modules(py) {
-                Err(e) => e,
-                Ok(()) => BridgeError::Internal(msg.clone()),
+        let loaded = LOADED.get_or_init(|| {
+            load_modules(py).map_err(|e| match e {
+                BridgeError::UsdMissing { detail } => (true, detail),
+                other => (false, other.to_string()),
+            })
+        });
+        if let Err((usd_missing, msg)) = loaded {
+            return Err(if *usd_missing {
+                BridgeError::UsdMissing {
+                    detail: msg.clone(),
+                }
+            } else {
+                BridgeError::Internal(msg.clone())
             });
         }
         let module = py

@@ -1,0 +1,108 @@
+//! The harness: the `reel` binary, the project's Python, generated fixtures and
+//! the real third-party scenes in `../shared/testdata/real`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent")
+        .to_path_buf()
+}
+
+/// The real scenes shipped beside the checkout.
+pub fn real(rel: &str) -> PathBuf {
+    root().join("../shared/testdata/real").join(rel)
+}
+
+/// The project venv's Python (with usd-core), for writing fixtures and reading pxr's answers.
+pub fn python() -> PathBuf {
+    std::env::var_os("REEL_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join(".venv/bin/python"))
+}
+
+/// Runs a Python script of this crate's `fixtures/` folder with `args`, panicking with its output
+/// on failure.
+pub fn run_python(script: &str, args: &[&Path]) {
+    let out = Command::new(python())
+        .arg(root().join("tests/fixtures").join(script))
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!(
+                "running {}: {e} (run through pipeline/bootstrap.sh)",
+                python().display()
+            )
+        });
+    assert!(
+        out.status.success(),
+        "{script} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The generated fixture shots (written once per test process).
+pub fn fixtures() -> &'static Path {
+    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("temp dir");
+        run_python("make_fixtures.py", &[dir.path()]);
+        dir
+    })
+    .path()
+}
+
+/// A finished `reel` run.
+pub struct Run {
+    pub output: Output,
+}
+
+impl Run {
+    pub fn ok(&self) -> bool {
+        self.output.status.success()
+    }
+    pub fn stdout(&self) -> String {
+        String::from_utf8_lossy(&self.output.stdout).into_owned()
+    }
+    pub fn stderr(&self) -> String {
+        String::from_utf8_lossy(&self.output.stderr).into_owned()
+    }
+    /// Asserts success and returns stdout.
+    pub fn success(&self) -> String {
+        assert!(
+            self.ok(),
+            "reel failed ({}):\n{}",
+            self.output.status,
+            self.stderr()
+        );
+        self.stdout()
+    }
+    /// Asserts failure and returns stderr.
+    pub fn failure(&self) -> String {
+        assert!(
+            !self.ok(),
+            "reel should have failed; stdout:\n{}",
+            self.stdout()
+        );
+        self.stderr()
+    }
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::from_str(&self.success()).expect("reel printed valid JSON")
+    }
+}
+
+/// A `reel` command, ready for arguments.
+pub fn reel_cmd() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_reel"))
+}
+
+/// Runs `reel ARGS`.
+pub fn reel<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    Run {
+        output: reel_cmd().args(args).output().expect("running reel"),
+    }
+}
