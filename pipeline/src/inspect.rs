@@ -112,7 +112,7 @@ impl Bounds {
     }
 
     fn to_array(self) -> Option<[f64; 6]> {
-        (!self.is_empty()).then(|| {
+        (!self.is_empty()).then_some({
             [
                 self.min.x, self.min.y, self.min.z, self.max.x, self.max.y, self.max.z,
             ]

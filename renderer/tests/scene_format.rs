@@ -11,13 +11,24 @@ fn sample_scene() -> SceneDesc {
         path: "/World/Quad".into(),
         triangles: vec![[0, 1, 2], [0, 2, 3]],
         triangle_faces: vec![0, 0],
-        points: Animated::Static(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]),
-        normals: Some(Primvar { interpolation: Interpolation::Constant, values: Animated::Static(vec![[0.0, 0.0, 1.0]]) }),
+        points: Animated::Static(vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ]),
+        normals: Some(Primvar {
+            interpolation: Interpolation::Constant,
+            values: Animated::Static(vec![[0.0, 0.0, 1.0]]),
+        }),
         st: Some(Primvar {
             interpolation: Interpolation::FaceVarying,
             values: Animated::Static(vec![[0.0, 0.0]; 6]),
         }),
-        display_color: Some(Primvar { interpolation: Interpolation::Uniform, values: Animated::Static(vec![[0.5; 3]]) }),
+        display_color: Some(Primvar {
+            interpolation: Interpolation::Uniform,
+            values: Animated::Static(vec![[0.5; 3]]),
+        }),
         triangle_materials: vec![Some(0), None],
         double_sided: true,
         subdivided: false,
@@ -25,7 +36,11 @@ fn sample_scene() -> SceneDesc {
     let mut deforming = tri.clone();
     deforming.path = "/World/Cloth".into();
     deforming.points = Animated::Sampled((0..3).map(|i| vec![[i as f32, 0.0, 0.0]; 4]).collect());
-    let moving = Animated::Sampled((0..3).map(|i| DAffine3::from_translation(DVec3::new(i as f64, 0.0, 0.0))).collect());
+    let moving = Animated::Sampled(
+        (0..3)
+            .map(|i| DAffine3::from_translation(DVec3::new(i as f64, 0.0, 0.0)))
+            .collect(),
+    );
     let mut material = MaterialDesc::preview_surface_default("/World/Looks/Red");
     material.diffuse_color = Input::Texture(TextureDesc {
         file: "/maps/red.exr".into(),
@@ -38,7 +53,10 @@ fn sample_scene() -> SceneDesc {
         source_color_space: "raw".into(),
         st_primvar: "st".into(),
     });
-    material.emissive_color = Input::Primvar { name: "displayColor".into(), fallback: [0.0; 3] };
+    material.emissive_color = Input::Primvar {
+        name: "displayColor".into(),
+        fallback: [0.0; 3],
+    };
     SceneDesc {
         source: "/shots/a.usda".into(),
         up_axis: UpAxis::Z,
@@ -64,7 +82,10 @@ fn sample_scene() -> SceneDesc {
                 }],
             }],
             proto_indices: vec![0, 0],
-            transforms: Animated::Static(vec![DAffine3::IDENTITY, DAffine3::from_scale(DVec3::splat(2.0))]),
+            transforms: Animated::Static(vec![
+                DAffine3::IDENTITY,
+                DAffine3::from_scale(DVec3::splat(2.0)),
+            ]),
             visible: Animated::Static(vec![true, false]),
             instance_paths: vec![],
             instance_materials: vec![Some(0), None],
@@ -72,7 +93,11 @@ fn sample_scene() -> SceneDesc {
         materials: vec![material],
         lights: vec![LightDesc {
             path: "/World/Key".into(),
-            shape: LightShape::Rect { width: 1.0, height: 2.0, texture: None },
+            shape: LightShape::Rect {
+                width: 1.0,
+                height: 2.0,
+                texture: None,
+            },
             transform: moving.clone(),
             emission: Animated::Static(LightEmission {
                 intensity: 10.0,
@@ -102,7 +127,11 @@ fn sample_scene() -> SceneDesc {
             shutter: [-0.25, 0.25],
         }),
         render: RenderSettingsDesc {
-            reel: ReelSettings { samples: Some(64), integrator: Some("bdpt".into()), ..Default::default() },
+            reel: ReelSettings {
+                samples: Some(64),
+                integrator: Some("bdpt".into()),
+                ..Default::default()
+            },
             ..Default::default()
         },
         warnings: vec!["one warning".into()],
@@ -130,10 +159,18 @@ fn damaged_files_are_refused() {
     let mut flipped = bytes.clone();
     let last = flipped.len() - 1;
     flipped[last] ^= 0xff;
-    assert!(SceneDesc::from_bytes(&flipped, p).unwrap_err().to_string().contains("checksum"));
+    assert!(
+        SceneDesc::from_bytes(&flipped, p)
+            .unwrap_err()
+            .to_string()
+            .contains("checksum")
+    );
     let mut version = bytes.clone();
     version[8] = 99;
-    assert!(matches!(SceneDesc::from_bytes(&version, p), Err(SceneError::Version { found: 99, .. })));
+    assert!(matches!(
+        SceneDesc::from_bytes(&version, p),
+        Err(SceneError::Version { found: 99, .. })
+    ));
     let usd = SceneDesc::from_bytes(b"#usda 1.0\n(\n)\n                      ", p).unwrap_err();
     assert!(usd.to_string().contains("reel flatten"), "{usd}");
 }
@@ -150,7 +187,10 @@ fn static_data_is_stored_once() {
     // length byte and 4 × 12 bytes of points) and the sample list's length byte.
     let mut still = scene.clone();
     still.meshes[1].points = Animated::Static(vec![[0.0; 3]; 4]);
-    assert_eq!(scene.to_bytes().len() - still.to_bytes().len(), 1 + 2 * (1 + 4 * 12));
+    assert_eq!(
+        scene.to_bytes().len() - still.to_bytes().len(),
+        1 + 2 * (1 + 4 * 12)
+    );
 }
 
 fn expect_invalid(scene: SceneDesc, prim: &str, needle: &str) {
@@ -182,12 +222,18 @@ fn validation_names_prim_and_field() {
     expect_invalid(s, "/World/Scatter", "protoIndices");
 
     let mut s = sample_scene();
-    s.meshes[0].st = Some(Primvar { interpolation: Interpolation::Vertex, values: Animated::Static(vec![[0.0; 2]; 3]) });
+    s.meshes[0].st = Some(Primvar {
+        interpolation: Interpolation::Vertex,
+        values: Animated::Static(vec![[0.0; 2]; 3]),
+    });
     expect_invalid(s, "/World/Quad", "st has 3 values");
 
     let mut s = sample_scene();
     if let Some(cam) = &mut s.camera {
-        cam.lens = Animated::Static(LensDesc { clipping_range_m: [1.0, 0.5], ..*cam.lens.at(0) });
+        cam.lens = Animated::Static(LensDesc {
+            clipping_range_m: [1.0, 0.5],
+            ..*cam.lens.at(0)
+        });
     }
     expect_invalid(s, "/World/Cam", "clippingRange");
 

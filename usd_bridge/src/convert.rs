@@ -383,8 +383,7 @@ fn material(m: &Py<'_>) -> PyResult<MaterialDesc> {
 
 fn render_settings(r: &Py<'_>) -> PyResult<RenderSettingsDesc> {
     let reel = get(r, "reel")?;
-    let reel_get =
-        |k: &str| -> PyResult<Option<Py<'_>>> { Ok(reel.cast::<PyDict>()?.get_item(k)?) };
+    let reel_get = |k: &str| -> PyResult<Option<Py<'_>>> { reel.cast::<PyDict>()?.get_item(k) };
     let u = |k: &str| -> PyResult<Option<u32>> { reel_get(k)?.map(|v| v.extract()).transpose() };
     Ok(RenderSettingsDesc {
         path: get(r, "path")?.extract()?,

@@ -18,7 +18,11 @@ impl SceneDesc {
         if time.frames.is_empty() {
             return Err(SceneError::invalid(&self.source, "no frames to render"));
         }
-        if time.samples.windows(2).any(|w| !(w[0] < w[1])) {
+        if time
+            .samples
+            .windows(2)
+            .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
+        {
             return Err(SceneError::invalid(
                 &self.source,
                 "sample times are not strictly ascending",
@@ -34,7 +38,7 @@ impl SceneDesc {
                 format!("frame {f} is not a sample time"),
             ));
         }
-        if !(time.time_codes_per_second > 0.0) || !(self.meters_per_unit > 0.0) {
+        if !positive(time.time_codes_per_second) || !positive(self.meters_per_unit) {
             return Err(SceneError::invalid(
                 &self.source,
                 "timeCodesPerSecond and metersPerUnit must be positive",
@@ -76,9 +80,9 @@ impl SceneDesc {
             check_transforms(p, "transform", &cam.transform, n)?;
             check_len(p, "lens", &cam.lens, n)?;
             for lens in cam.lens.values() {
-                if !(lens.focal_length_mm > 0.0)
-                    || !(lens.horizontal_aperture_mm > 0.0)
-                    || !(lens.vertical_aperture_mm > 0.0)
+                if !positive(lens.focal_length_mm as f64)
+                    || !positive(lens.horizontal_aperture_mm as f64)
+                    || !positive(lens.vertical_aperture_mm as f64)
                 {
                     return Err(SceneError::invalid(
                         p,
@@ -233,6 +237,11 @@ fn validate_instancer(
         }
     }
     Ok(())
+}
+
+/// `v > 0`, false for NaN.
+fn positive(v: f64) -> bool {
+    v > 0.0
 }
 
 fn check_id(prim: &str, what: &str, id: usize, len: usize) -> Result<(), SceneError> {
