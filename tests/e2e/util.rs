@@ -97,7 +97,7 @@ impl Run {
 
 /// A `reel` command, ready for arguments.
 pub fn reel_cmd() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_reel"))
+    Command::new(env!("CARGO_BIN_EXE_reel-e2e"))
 }
 
 /// Runs `reel ARGS`.
