@@ -597,7 +597,7 @@ class _Flattener:
             "double_sided": bool(mesh.GetDoubleSidedAttr().Get()), "subdivided": subdivided,
         }
 
-    def _expand(self, values, interp, ctx, width, name):
+    def _expand(self, values, interp, ctx, width):
         n = len(values)
         if interp == UsdGeom.Tokens.constant:
             expected, kind = 1, "constant"
@@ -620,38 +620,28 @@ class _Flattener:
         return values.reshape(-1, width), kind
 
     def read_attr_primvar(self, attr, interp, ctx, width):
-        varying = attr.ValueMightBeTimeVarying()
-        times = self.samples if varying else self.samples[:1]
-        out, kind = [], None
-        for t in times:
-            raw = np.asarray(attr.Get(Usd.TimeCode(t)) or [], dtype="<f4").reshape(-1, width)
-            vals, kind = self._expand(raw, interp, ctx, width, attr.GetName())
-            if vals is None:
-                self.dropped_primvars.append(
-                    f"{ctx['path']}.{attr.GetName()} ({len(raw)} values, {interp})")
-                return None
-            if not np.isfinite(vals).all():
-                vals = np.nan_to_num(vals, nan=0.0, posinf=0.0, neginf=0.0)
-            out.append(_f32(vals))
-        return {"interpolation": kind, "values": _anim(out)}
+        """A plain attribute with an interpolation (UsdGeomMesh `normals`)."""
+        return self._read_values(lambda t: attr.Get(t), attr.ValueMightBeTimeVarying(), interp,
+                                 ctx, width, attr.GetName())
 
     def read_primvar(self, pv, ctx, width):
-        varying = pv.ValueMightBeTimeVarying()
+        """A primvar, de-indexed by `ComputeFlattened`."""
+        return self._read_values(lambda t: pv.ComputeFlattened(t), pv.ValueMightBeTimeVarying(),
+                                 pv.GetInterpolation(), ctx, width, pv.GetPrimvarName())
+
+    def _read_values(self, read, varying, interp, ctx, width, name):
         times = self.samples if varying else self.samples[:1]
         out, kind = [], None
-        interp = pv.GetInterpolation()
         for t in times:
-            raw = pv.ComputeFlattened(Usd.TimeCode(t))
+            raw = read(Usd.TimeCode(t))
             raw = np.asarray(raw if raw is not None else [], dtype="<f4")
-            if raw.ndim == 1 and width > 1:
-                if raw.size % width:
-                    self.dropped_primvars.append(f"{ctx['path']}.{pv.GetPrimvarName()}")
-                    return None
+            if raw.size % width:
+                self.dropped_primvars.append(f"{ctx['path']}.{name} ({raw.size} floats)")
+                return None
             raw = raw.reshape(-1, width)
-            vals, kind = self._expand(raw, interp, ctx, width, pv.GetPrimvarName())
+            vals, kind = self._expand(raw, interp, ctx, width)
             if vals is None:
-                self.dropped_primvars.append(
-                    f"{ctx['path']}.{pv.GetPrimvarName()} ({len(raw)} values, {interp})")
+                self.dropped_primvars.append(f"{ctx['path']}.{name} ({len(raw)} values, {interp})")
                 return None
             if not np.isfinite(vals).all():
                 vals = np.nan_to_num(vals, nan=0.0, posinf=0.0, neginf=0.0)
