@@ -49,7 +49,7 @@ pub struct MeshReport {
     pub is_static: bool,
     pub instances: usize,
     pub subdivided: bool,
-    pub world_bounds: Vec<Option<[f64; 6]>>,
+    pub world_bounds: Vec<Bounds>,
 }
 
 #[derive(Debug, Serialize)]
@@ -65,9 +65,9 @@ pub struct MaterialReport {
     pub emissive: bool,
 }
 
-/// An axis-aligned box being grown.
-#[derive(Clone, Copy)]
-struct Bounds {
+/// An axis-aligned box; serialized as `[xmin, ymin, zmin, xmax, ymax, zmax]`, or `null` when empty.
+#[derive(Clone, Copy, Debug)]
+pub struct Bounds {
     min: DVec3,
     max: DVec3,
 }
@@ -110,14 +110,6 @@ impl Bounds {
         self.min = self.min.min(min);
         self.max = self.max.max(max);
     }
-
-    fn to_array(self) -> Option<[f64; 6]> {
-        (!self.is_empty()).then_some({
-            [
-                self.min.x, self.min.y, self.min.z, self.max.x, self.max.y, self.max.z,
-            ]
-        })
-    }
 }
 
 impl Report {
@@ -142,7 +134,7 @@ impl Report {
             report.instances += 1;
             for (f, &s) in frame_samples.iter().enumerate() {
                 if *obj.visible.at(s) {
-                    report.grow(f, &local_at(m, s), obj.transform.at(s));
+                    report.world_bounds[f].add_transformed(&local_at(m, s), obj.transform.at(s));
                 }
             }
         }
@@ -156,7 +148,7 @@ impl Report {
                     for (f, &s) in frame_samples.iter().enumerate() {
                         if inst.visible.at(s)[i] && *part.visible.at(s) {
                             let world = inst.transforms.at(s)[i] * *part.transform.at(s);
-                            report.grow(f, &local_at(m, s), &world);
+                            report.world_bounds[f].add_transformed(&local_at(m, s), &world);
                         }
                     }
                 }
@@ -298,22 +290,15 @@ fn mesh_entry<'a>(
             is_static: m.points.is_static(),
             instances: 0,
             subdivided: m.subdivided,
-            world_bounds: vec![None; frames],
+            world_bounds: vec![Bounds::EMPTY; frames],
         })
 }
 
-impl MeshReport {
-    /// Grows frame `f`'s bounds by `local` placed with `m`.
-    fn grow(&mut self, f: usize, local: &Bounds, m: &DAffine3) {
-        let mut b = self.world_bounds[f].map_or(Bounds::EMPTY, from_array);
-        b.add_transformed(local, m);
-        self.world_bounds[f] = b.to_array();
-    }
-}
-
-fn from_array(a: [f64; 6]) -> Bounds {
-    Bounds {
-        min: DVec3::new(a[0], a[1], a[2]),
-        max: DVec3::new(a[3], a[4], a[5]),
+impl Serialize for Bounds {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let (min, max) = (self.min, self.max);
+        (!self.is_empty())
+            .then_some([min.x, min.y, min.z, max.x, max.y, max.z])
+            .serialize(serializer)
     }
 }

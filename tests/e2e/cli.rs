@@ -27,23 +27,23 @@ fn non_usd_file_is_refused() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// `reel inspect FIXTURE EXTRA...`, which must fail; its stderr.
+fn inspect_fails(fixture: &str, extra: &[&str]) -> String {
+    let f = fixtures().join(fixture);
+    let mut args: Vec<&std::ffi::OsStr> = vec!["inspect".as_ref(), f.as_os_str()];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    reel(&args).failure()
+}
+
 #[test]
 fn nan_points_are_rejected_naming_the_prim() {
-    let f = fixtures().join("nan.usda");
-    let err = reel(&["inspect".as_ref(), f.as_os_str()]).failure();
+    let err = inspect_fails("nan.usda", &[]);
     assert!(err.contains("/World/Bad") && err.contains("NaN"), "{err}");
 }
 
 #[test]
 fn unknown_camera_names_the_flag_and_lists_cameras() {
-    let f = fixtures().join("nested_yup.usda");
-    let err = reel(&[
-        "inspect".as_ref(),
-        f.as_os_str(),
-        "--camera".as_ref(),
-        "/World/Nope".as_ref(),
-    ])
-    .failure();
+    let err = inspect_fails("nested_yup.usda", &["--camera", "/World/Nope"]);
     assert!(
         err.contains("--camera /World/Nope") && err.contains("/World/Cam"),
         "{err}"
@@ -52,14 +52,7 @@ fn unknown_camera_names_the_flag_and_lists_cameras() {
 
 #[test]
 fn bad_frame_spec_is_a_clear_error() {
-    let f = fixtures().join("nested_yup.usda");
-    let err = reel(&[
-        "inspect".as_ref(),
-        f.as_os_str(),
-        "--frames".as_ref(),
-        "1:x".as_ref(),
-    ])
-    .failure();
+    let err = inspect_fails("nested_yup.usda", &["--frames", "1:x"]);
     assert!(
         err.contains("--frames") && err.contains("invalid frame spec"),
         "{err}"

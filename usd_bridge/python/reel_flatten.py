@@ -15,7 +15,8 @@ import math
 import os
 
 import numpy as np
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdRender, UsdShade, UsdSkel
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdRender, UsdShade, UsdSkel
+from reel_tessellate import tessellate  # registered in sys.modules by the bridge
 
 
 class FlattenError(Exception):
@@ -82,6 +83,21 @@ class _Flattener:
         self.unsupported = {}
         self.subdivided = []
         self.dropped_primvars = []
+        self.mesh_ids = {}
+        self.native_groups = {}
+        self.native_order = []
+
+    def survey(self):
+        """One pass over the stage for what must be known before the walk: cameras, render
+        settings prims and skeleton roots."""
+        self.cameras, self.settings_prims, self.has_skel = [], [], False
+        for prim in self.stage.Traverse():
+            if prim.IsA(UsdGeom.Camera):
+                self.cameras.append(prim)
+            elif prim.IsA(UsdRender.Settings):
+                self.settings_prims.append(prim)
+            elif prim.IsA(UsdSkel.Root):
+                self.has_skel = True
 
     # -----------------------------------------------------------------------------------------
     # Stage and time
@@ -134,7 +150,6 @@ class _Flattener:
                     for k in range(m):
                         samples.add(f + open_ + (close - open_) * k / (m - 1))
         self.samples = sorted(samples)
-        self.xform_caches = [UsdGeom.XformCache(t) for t in self.samples]
         self.time = {"frames": self.frames, "samples": self.samples, "tcps": tcps, "fps": fps}
 
     # -----------------------------------------------------------------------------------------
@@ -143,11 +158,8 @@ class _Flattener:
     def read_settings(self):
         stage = self.stage
         rs = UsdRender.Settings.GetStageRenderSettings(stage)
-        if not rs:
-            for prim in stage.Traverse():
-                if prim.IsA(UsdRender.Settings):
-                    rs = UsdRender.Settings(prim)
-                    break
+        if not rs and self.settings_prims:
+            rs = UsdRender.Settings(self.settings_prims[0])
         out = {"path": None, "resolution": [640, 480], "pixel_aspect": 1.0, "camera": None,
                "products": [], "purposes": ["default", "render"], "reel": {}}
         if not rs:
@@ -222,7 +234,7 @@ class _Flattener:
     def choose_camera(self, settings):
         stage = self.stage
         wanted = self.options.get("camera")
-        cameras = [p for p in stage.Traverse() if p.IsA(UsdGeom.Camera)]
+        cameras = self.cameras
         listing = ", ".join(str(p.GetPath()) for p in cameras) or "none"
         if wanted:
             prim = stage.GetPrimAtPath(wanted) if Sdf.Path.IsValidPathString(wanted) else None
@@ -337,14 +349,40 @@ class _Flattener:
         return _anim([_matrix(c.GetLocalToWorldTransform(prim)) for c in self.xform_caches])
 
     def relative_xform(self, prim, ancestor):
-        ms = [_matrix(c.ComputeRelativeTransform(prim, ancestor)[0]) for c in self.xform_caches]
-        return _anim(ms)
+        """`ancestor` from `prim` (identity when they are the same prim)."""
+        if prim == ancestor:
+            return {"static": _matrix(Gf.Matrix4d(1.0))}
+        varying = any(UsdGeom.Xformable(p).TransformMightBeTimeVarying()
+                      for p in self._chain(prim, ancestor) if p.IsA(UsdGeom.Xformable))
+        caches = self.xform_caches if varying else self.xform_caches[:1]
+        return _anim([_matrix(c.ComputeRelativeTransform(prim, ancestor)[0]) for c in caches])
 
-    def visibility(self, prim, varying):
+    def visible_at(self, prim, varying):
+        """Computed visibility at every sample time (at the first only when not varying)."""
         img = UsdGeom.Imageable(prim)
         times = self.samples if varying else self.samples[:1]
-        vis = [img.ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for t in times]
-        return _anim(vis)
+        return [img.ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for t in times]
+
+    def visibility(self, prim, varying):
+        return _anim(self.visible_at(prim, varying))
+
+    @staticmethod
+    def _chain(prim, stop):
+        """`prim` and its ancestors up to, not including, `stop`."""
+        while prim and prim != stop:
+            yield prim
+            prim = prim.GetParent()
+
+    def chain_visibility(self, prim, root):
+        """Visibility inside a prototype: only `prim` up to the prototype `root` count (what is
+        above a prototype, such as an invisible scope keeping it from rendering on its own, does
+        not hide its instances)."""
+        attrs = [UsdGeom.Imageable(p).GetVisibilityAttr()
+                 for p in self._chain(prim, root.GetParent()) if p.IsA(UsdGeom.Imageable)]
+        varying = any(a.ValueMightBeTimeVarying() for a in attrs)
+        times = self.samples if varying else self.samples[:1]
+        return _anim([all(a.Get(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for a in attrs)
+                      for t in times])
 
     # -----------------------------------------------------------------------------------------
     # Instancing
@@ -375,14 +413,10 @@ class _Flattener:
                 mesh_id = self.add_mesh(p, name)
                 if mesh_id is None:
                     continue
-                if p == under:
-                    xform = {"static": _matrix(Gf.Matrix4d(1.0))}
-                else:
-                    xform = self.relative_xform(p, under)
-                vis = _anim([UsdGeom.Imageable(p).ComputeVisibility(Usd.TimeCode(t))
-                             != UsdGeom.Tokens.invisible for t in self.samples])
-                parts.append({"mesh": mesh_id, "transform": xform,
-                              "material": self.bound_material(p), "visible": vis})
+                parts.append({"mesh": mesh_id,
+                              "transform": self.relative_xform(p, under),
+                              "material": self.bound_material(p),
+                              "visible": self.chain_visibility(p, under)})
         return parts
 
     def add_point_instancer(self, prim, xform_varying, vis_varying):
@@ -422,7 +456,7 @@ class _Flattener:
                 raise FlattenError(
                     f"{path}: at time {t}, {arr.shape[0]} instance transforms for {n} protoIndices "
                     "(positions/orientations/scales disagree in length)")
-            world = np.asarray(self.xform_caches[self.samples.index(t)].GetLocalToWorldTransform(prim))
+            world = np.asarray(self.xform_caches[k].GetLocalToWorldTransform(prim))
             xforms.append(np.ascontiguousarray(arr @ world).astype("<f8").tobytes())
         transforms = _anim(xforms)
         mask_varying = vis_varying or pi.GetInvisibleIdsAttr().ValueMightBeTimeVarying()
@@ -451,31 +485,26 @@ class _Flattener:
             self.native_groups[key] = group
             self.native_order.append(key)
         group["paths"].append(str(prim.GetPath()))
-        cache0 = self.xform_caches[0]
-        if xform_varying:
-            group["xforms"].append([np.asarray(c.GetLocalToWorldTransform(prim)) for c in self.xform_caches])
-        else:
-            group["xforms"].append([np.asarray(cache0.GetLocalToWorldTransform(prim))])
-        img = UsdGeom.Imageable(prim)
-        times = self.samples if vis_varying else self.samples[:1]
-        group["visible"].append([img.ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible
-                                 for t in times])
+        caches = self.xform_caches if xform_varying else self.xform_caches[:1]
+        group["xforms"].append([np.asarray(c.GetLocalToWorldTransform(prim)) for c in caches])
+        group["visible"].append(self.visible_at(prim, vis_varying))
         group["materials"].append(self.bound_material(prim))
 
     def finish_native_groups(self):
-        ns = len(self.samples)
+        def per_sample(rows, dtype):
+            """Per-instance rows (one value, or one per sample) -> one array per sample."""
+            ns = len(self.samples) if any(len(r) > 1 for r in rows) else 1
+            return _anim([np.array([r[min(s, len(r) - 1)] for r in rows], dtype=dtype).tobytes()
+                          for s in range(ns)])
+
         for key in self.native_order:
             g = self.native_groups[key]
             n = len(g["paths"])
-            per_sample = []
-            for s in range(ns):
-                per_sample.append(np.stack([x[min(s, len(x) - 1)] for x in g["xforms"]]).astype("<f8").tobytes())
-            vis = [np.array([v[min(s, len(v) - 1)] for v in g["visible"]], dtype=np.uint8).tobytes()
-                   for s in range(ns)]
             mats = g["materials"]
             self.instancers.append({
                 "path": key, "prototypes": g["prototypes"], "proto_indices": _u32(np.zeros(n)),
-                "transforms": _anim(per_sample), "visible": _anim(vis),
+                "transforms": per_sample(g["xforms"], "<f8"),
+                "visible": per_sample(g["visible"], np.uint8),
                 "instance_paths": g["paths"],
                 "instance_materials": b"" if all(m is None for m in mats)
                 else _i32([-1 if m is None else m for m in mats]),
@@ -550,8 +579,7 @@ class _Flattener:
         corners = np.stack([c0, c1, c2], axis=1)
         tris = indices[corners]
         all_triangles = bool((counts == 3).all())
-        ctx = {"n_points": n_points, "faces": len(counts), "corners": corners,
-               "tri_face": tri_face, "path": path}
+        ctx = {"n_points": n_points, "faces": len(counts), "corners": corners, "path": path}
 
         normals = None
         pv_api = UsdGeom.PrimvarsAPI(prim)
@@ -652,7 +680,6 @@ class _Flattener:
     # Implicit gprims
 
     def read_implicit(self, prim):
-        from reel_tessellate import tessellate  # noqa: PLC0415 (a sibling module)
         path = str(prim.GetPath())
         attrs = [a for a in prim.GetAttributes()
                  if a.GetName() in ("radius", "size", "height", "axis", "width", "length",
@@ -716,15 +743,12 @@ class _Flattener:
                 v = self.read_input(inp, width, path)
                 if v is not None:
                     out["inputs"][name] = v
-        for name in ("useSpecularWorkflow", "ior"):
+        for name, key, kind in (("useSpecularWorkflow", "use_specular_workflow", bool),
+                                ("ior", "ior", float)):
             inp = shader.GetInput(name)
-            if inp:
-                v = self.read_input(inp, 1, path)
-                if v is not None and v[0] == "const":
-                    if name == "ior":
-                        out["ior"] = float(v[1][0])
-                    else:
-                        out["use_specular_workflow"] = bool(v[1][0])
+            v = self.read_input(inp, 1, path) if inp else None
+            if v is not None and v[0] == "const":
+                out[key] = kind(v[1][0])
         inp = shader.GetInput("normal")
         if inp:
             v = self.read_input(inp, 3, path)
@@ -858,14 +882,14 @@ class _Flattener:
 
     def run(self):
         self.open()
+        self.survey()
         settings = self.read_settings()
-        if self.stage.GetPrimAtPath("/") and any(p.IsA(UsdSkel.Root) for p in self.stage.Traverse()):
-            self.bake_skinning()
         self.choose_camera(settings)
         self.setup_time(settings)
-        self.mesh_ids = {}
-        self.native_groups = {}
-        self.native_order = []
+        if self.has_skel:
+            self.bake_skinning()
+        # After the bake: skinned prims' transforms come from the session layer.
+        self.xform_caches = [UsdGeom.XformCache(t) for t in self.samples]
         self.traverse()
         self.finish_native_groups()
         camera = self.read_camera()
@@ -884,11 +908,8 @@ class _Flattener:
         """
         stage = self.stage
         stage.SetEditTarget(stage.GetSessionLayer())
-        frames = self.options.get("frames")
-        if frames:
-            interval = Gf.Interval(min(frames), max(frames))
-        else:
-            interval = Gf.Interval(stage.GetStartTimeCode(), stage.GetEndTimeCode())
+        # Every sample time, shutter sub-samples included.
+        interval = Gf.Interval(self.samples[0], self.samples[-1])
         if not UsdSkel.BakeSkinning(stage.Traverse(), interval):
             self.warnings.append("UsdSkel skinning could not be baked; skinned meshes are shown "
                                  "in their rest pose")

@@ -19,6 +19,11 @@ pub enum BridgeError {
     )]
     UsdMissing { detail: String },
 
+    /// The embedded interpreter could not be started or set up (usd-core missing, say); the
+    /// message is the first failure's, repeated for every later call in the process.
+    #[error("{0}")]
+    Startup(String),
+
     /// An unexpected failure inside the bridge's Python code: a bug, reported with its traceback.
     #[error("internal error in the USD bridge (please report it): {0}")]
     Internal(String),

@@ -43,29 +43,41 @@ def describe(venv, sp):
 /// `/usr/bin/python3` first, a pyenv libpython would load Debian's standard library and fail in
 /// odd places (numpy's import of `datetime`, for one).
 #[allow(unsafe_code)]
-fn initialize() {
+fn initialize() -> Result<(), BridgeError> {
     use pyo3::ffi;
     let home = env!("REEL_PYTHON_HOME");
-    // SAFETY: runs once, before any other use of the C API in this process (guarded by `INIT`),
-    // with a config initialised by `PyConfig_InitPythonConfig` and cleared after use; the C
-    // string outlives the calls that read it.
+    // SAFETY: called once per process (from `with_flatten_module`'s `OnceLock`) before any other
+    // use of the C API, with a config initialised by `PyConfig_InitPythonConfig` and cleared
+    // after use; the C string outlives the calls that read it. The GIL that a successful
+    // initialisation holds is released, as pyo3's own initialisation does.
     unsafe {
         if ffi::Py_IsInitialized() != 0 {
-            return;
+            return Ok(());
         }
         let mut config = std::mem::MaybeUninit::<ffi::PyConfig>::uninit();
         ffi::PyConfig_InitPythonConfig(config.as_mut_ptr());
         let mut config = config.assume_init();
+        let home_c = CString::new(home).unwrap_or_default();
         if std::env::var_os("PYTHONHOME").is_none() && !home.is_empty() {
-            if let Ok(home) = CString::new(home) {
-                let _ = ffi::PyConfig_SetBytesString(&mut config, &mut config.home, home.as_ptr());
-            }
+            let _ = ffi::PyConfig_SetBytesString(&mut config, &mut config.home, home_c.as_ptr());
         }
-        let _ = ffi::Py_InitializeFromConfig(&config);
+        let status = ffi::Py_InitializeFromConfig(&config);
         ffi::PyConfig_Clear(&mut config);
-        // Release the GIL taken by initialisation so pyo3 can attach from any thread.
+        if ffi::PyStatus_Exception(status) != 0 {
+            let why = if status.err_msg.is_null() {
+                "unknown error".to_string()
+            } else {
+                std::ffi::CStr::from_ptr(status.err_msg)
+                    .to_string_lossy()
+                    .into_owned()
+            };
+            return Err(BridgeError::Startup(format!(
+                "the embedded Python could not start (home {home}; set PYTHONHOME to override): {why}"
+            )));
+        }
         ffi::PyEval_SaveThread();
     }
+    Ok(())
 }
 
 /// The virtual environment the embedded interpreter takes packages from.
@@ -121,27 +133,19 @@ fn load_modules(py: Python<'_>) -> Result<(), BridgeError> {
 pub fn with_flatten_module<R>(
     f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
 ) -> Result<R, BridgeError> {
-    // Loading runs once per process (a CPython extension such as numpy cannot be imported again
-    // after a failed first import); a failure is remembered and returned to every later call.
-    static LOADED: OnceLock<Result<(), (bool, String)>> = OnceLock::new();
-    static INIT: OnceLock<()> = OnceLock::new();
-    INIT.get_or_init(initialize);
+    // Starting and loading run once per process (a CPython extension such as numpy cannot be
+    // imported again after a failed first import); a failure is remembered and returned to every
+    // later call.
+    static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
+    let loaded = LOADED.get_or_init(|| {
+        initialize()
+            .and_then(|()| Python::attach(load_modules))
+            .map_err(|e| e.to_string())
+    });
+    if let Err(msg) = loaded {
+        return Err(BridgeError::Startup(msg.clone()));
+    }
     Python::attach(|py| {
-        let loaded = LOADED.get_or_init(|| {
-            load_modules(py).map_err(|e| match e {
-                BridgeError::UsdMissing { detail } => (true, detail),
-                other => (false, other.to_string()),
-            })
-        });
-        if let Err((usd_missing, msg)) = loaded {
-            return Err(if *usd_missing {
-                BridgeError::UsdMissing {
-                    detail: msg.clone(),
-                }
-            } else {
-                BridgeError::Internal(msg.clone())
-            });
-        }
         let module = py
             .import("reel_flatten")
             .map_err(|e| BridgeError::Internal(format_err(py, &e)))?;

@@ -71,27 +71,11 @@ impl<T> Animated<T> {
         matches!(self, Animated::Static(_))
     }
 
-    /// Number of stored values (1 when static).
-    pub fn stored_len(&self) -> usize {
-        match self {
-            Animated::Static(_) => 1,
-            Animated::Sampled(vs) => vs.len(),
-        }
-    }
-
     /// Every stored value.
     pub fn values(&self) -> std::slice::Iter<'_, T> {
         match self {
             Animated::Static(v) => std::slice::from_ref(v).iter(),
             Animated::Sampled(vs) => vs.iter(),
-        }
-    }
-
-    /// Applies `f` to every stored value, keeping the static/sampled shape.
-    pub fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> Animated<U> {
-        match self {
-            Animated::Static(v) => Animated::Static(f(v)),
-            Animated::Sampled(vs) => Animated::Sampled(vs.iter().map(f).collect()),
         }
     }
 }

@@ -10,7 +10,6 @@ use super::error::SceneError;
 /// A parsed frame specification.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameSpec {
-    spec: String,
     frames: Vec<f64>,
 }
 
@@ -67,34 +66,12 @@ impl FrameSpec {
                 }
             }
         }
-        Ok(Self {
-            spec: spec.to_string(),
-            frames,
-        })
-    }
-
-    /// A spec covering `start..=end` by whole frames.
-    pub fn range(start: f64, end: f64) -> Self {
-        let spec = format!("{start}:{end}");
-        let count = if end >= start {
-            (end - start).floor() as usize + 1
-        } else {
-            1
-        };
-        Self {
-            spec,
-            frames: (0..count).map(|i| start + i as f64).collect(),
-        }
+        Ok(Self { frames })
     }
 
     /// The frames, in the spec's order.
     pub fn frames(&self) -> &[f64] {
         &self.frames
-    }
-
-    /// The text the spec was parsed from.
-    pub fn as_str(&self) -> &str {
-        &self.spec
     }
 }
 
