@@ -13,5 +13,6 @@ pub mod tlas;
 mod traverse;
 pub mod triangle;
 
+pub use crate::geometry::Motion;
 pub use blas::Blas;
-pub use tlas::{Accel, Hit, Instance, Motion};
+pub use tlas::{Accel, Hit, Instance};

@@ -63,6 +63,10 @@ pub struct CameraConnection {
     /// Direction from the world point to the lens point, and the distance.
     pub wi: Vec3,
     pub dist: f32,
+    /// Where the segment from the world point to the lens point crosses the near clipping
+    /// plane: camera rays start there, so a shadow ray toward the lens ends there (the lens
+    /// point itself without clipping).
+    pub near_point: Vec3,
     /// Importance arriving along `-wi`, and the solid-angle density of choosing this lens point
     /// from the world point.
     pub importance: f32,
@@ -173,6 +177,13 @@ impl Camera {
 
     pub fn resolution(&self) -> [u32; 2] {
         self.resolution
+    }
+
+    /// False when no light path can reach the film by connecting to the lens: an orthographic
+    /// camera sees along one direction per film point (a delta direction), so the light-tracing
+    /// strategy (t = 1) cannot produce its paths and must get no MIS weight.
+    pub fn connectible(&self) -> bool {
+        self.projection == Projection::Perspective
     }
 
     /// The time at shutter position `u` in [0, 1).
@@ -365,6 +376,7 @@ impl Camera {
         }
         let raster = self.film_position(lens_cam, p_cam)?;
         let lens_point = m.transform_point3(lens_cam);
+        let near_point = m.transform_point3(lens_cam + (p_cam - lens_cam) * (self.near / depth));
         let to_lens = lens_point - p;
         let dist = to_lens.length();
         if !(dist > 0.0) {
@@ -384,6 +396,7 @@ impl Camera {
             lens_point,
             wi,
             dist,
+            near_point,
             importance: we,
             pdf,
             forward,

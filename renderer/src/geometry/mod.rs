@@ -3,10 +3,12 @@
 
 mod aabb;
 mod frame;
+mod motion;
 mod ray;
 
 pub use aabb::Aabb;
 pub use frame::Frame;
+pub use motion::Motion;
 pub use ray::{Ray, offset_origin};
 
 /// RGB radiance, throughput or reflectance, in linear Rec.709.

@@ -79,7 +79,7 @@ fn trace(
                 }
                 let w = if prev_pdf > 0.0 {
                     let pl = frame.selector.pmf(li as usize)
-                        * light.pdf_li(prev_p, dir, Vec3::ZERO, Vec3::ZERO);
+                        * light.pdf_li(prev_p, dir, Vec3::ZERO, Vec3::ZERO, ray.time);
                     weight(settings, prev_pdf, pl)
                 } else {
                     1.0
@@ -105,7 +105,8 @@ fn trace(
             let le = light.radiance_at(n, -dir, st);
             if le != Rgb::ZERO {
                 let w = if prev_pdf > 0.0 {
-                    let pl = frame.selector.pmf(li as usize) * light.pdf_li(prev_p, dir, p, n);
+                    let pl =
+                        frame.selector.pmf(li as usize) * light.pdf_li(prev_p, dir, p, n, ray.time);
                     weight(settings, prev_pdf, pl)
                 } else {
                     1.0
@@ -128,7 +129,7 @@ fn trace(
         let u_pos = sampler.next_2d();
         if let Some((li, pmf)) = frame.selector.sample(u_light) {
             let light = &frame.lights[li];
-            if let Some(ls) = light.sample_li(s.p, u_pos, &frame.sphere) {
+            if let Some(ls) = light.sample_li(s.p, u_pos, &frame.sphere, ray.time) {
                 if ls.pdf > 0.0 && ls.li != Rgb::ZERO {
                     let f = bsdf.eval(wo, ls.wi) * bsdf.cos(ls.wi);
                     if f != Rgb::ZERO {

@@ -19,7 +19,7 @@ mod shapes;
 
 use glam::{Vec2, Vec3};
 
-pub use shapes::{Light, LightShapeKind};
+pub use shapes::{Light, LightShapeKind, MovingTriangle};
 
 use crate::geometry::Rgb;
 

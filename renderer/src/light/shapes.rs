@@ -6,7 +6,7 @@ use std::sync::Arc;
 use glam::{Vec2, Vec3};
 
 use super::{EmissionSample, LightSample, SceneSphere, disk_around};
-use crate::geometry::{Frame, Ray, Rgb};
+use crate::geometry::{Frame, Motion, Ray, Rgb};
 use crate::material::{Material, ShadingContext};
 use crate::sampling::warp;
 
@@ -37,23 +37,43 @@ pub enum LightShapeKind {
     Point {
         position: Vec3,
     },
-    /// Light from the directions within `acos(cos_max)` of `toward` (the direction to the light);
-    /// `cos_max >= 1` is a delta direction whose radiance is an irradiance.
+    /// Light from the directions within θmax of `toward` (the direction to the light), given by
+    /// `versine` = 1 − cos θmax (exact for the narrow cones of real suns); `versine == 0` is a
+    /// delta direction whose radiance is an irradiance.
     Distant {
         toward: Vec3,
-        cos_max: f32,
+        versine: f32,
     },
     /// Constant radiance from every direction.
     Dome,
-    /// One triangle of an emissive mesh, emitting from both faces.
+    /// One triangle of an emissive mesh, emitting from both faces. `p`, `normal` and `area` are
+    /// its placement at the frame's time; a triangle of an instance that moves inside the shutter
+    /// also carries that motion, and is sampled where it is at each sample's time (where rays
+    /// find it).
     Triangle {
         p: [Vec3; 3],
         normal: Vec3,
         area: f32,
+        moving: Option<MovingTriangle>,
         st: [Vec2; 3],
         display_color: Option<Rgb>,
         material: Arc<Material>,
     },
+}
+
+/// The corners of an emissive triangle in its object's space, and the object's motion.
+#[derive(Clone, Debug)]
+pub struct MovingTriangle {
+    pub motion: Arc<Motion>,
+    pub object: [Vec3; 3],
+}
+
+/// A triangle's corners, unit normal and area at one time.
+fn placed_triangle(p: [Vec3; 3]) -> ([Vec3; 3], Vec3, f32) {
+    let cross = (p[1] - p[0]).cross(p[2] - p[0]);
+    let len = cross.length();
+    let n = if len > 0.0 { cross / len } else { Vec3::ZERO };
+    (p, n, 0.5 * len)
 }
 
 /// A light of one frame.
@@ -73,7 +93,7 @@ impl Light {
     }
 
     pub fn is_delta_direction(&self) -> bool {
-        matches!(self.shape, LightShapeKind::Distant { cos_max, .. } if cos_max >= 1.0)
+        matches!(self.shape, LightShapeKind::Distant { versine, .. } if versine <= 0.0)
     }
 
     pub fn is_delta(&self) -> bool {
@@ -108,11 +128,11 @@ impl Light {
             | LightShapeKind::Disk { .. }
             | LightShapeKind::Sphere { .. } => PI * self.area() * self.radiance,
             LightShapeKind::Point { .. } => 4.0 * PI * self.radiance,
-            LightShapeKind::Distant { cos_max, .. } => {
-                if *cos_max >= 1.0 {
+            LightShapeKind::Distant { versine, .. } => {
+                if *versine <= 0.0 {
                     disk * self.radiance
                 } else {
-                    disk * self.radiance * PI * (1.0 - cos_max * cos_max)
+                    disk * self.radiance * PI * versine * (2.0 - versine)
                 }
             }
             LightShapeKind::Dome => disk * PI * self.radiance,
@@ -152,8 +172,8 @@ impl Light {
     pub fn radiance_escaping(&self, dir: Vec3) -> Rgb {
         match &self.shape {
             LightShapeKind::Dome => self.radiance,
-            LightShapeKind::Distant { toward, cos_max } if *cos_max < 1.0 => {
-                if dir.dot(*toward) >= *cos_max {
+            LightShapeKind::Distant { toward, versine } if *versine > 0.0 => {
+                if warp::in_cone(dir, *toward, *versine) {
                     self.radiance
                 } else {
                     Rgb::ZERO
@@ -205,30 +225,44 @@ impl Light {
                 (u * u + v * v <= 1.0).then_some((t, p, *normal))
             }
             LightShapeKind::Sphere { center, radius } => {
-                let oc = ray.origin - *center;
-                let b = oc.dot(ray.dir);
-                let c = oc.length_squared() - radius * radius;
-                let a = ray.dir.length_squared();
-                let disc = b * b - a * c;
-                if disc < 0.0 {
-                    return None;
-                }
-                let sq = disc.sqrt();
-                let t0 = (-b - sq) / a;
-                let t1 = (-b + sq) / a;
-                let t = if t0 > 1e-6 * radius.max(1.0) { t0 } else { t1 };
-                if !(t > 0.0 && t < ray.t_max) {
-                    return None;
-                }
-                let p = ray.at(t);
-                Some((t, p, (p - *center).normalize()))
+                sphere_hit(*center, *radius, ray).map(|(t, p)| (t, p, (p - *center).normalize()))
             }
             _ => None,
         }
     }
 
-    /// A point on the surface, uniform by area, with its normal.
-    fn sample_area(&self, u: Vec2) -> Option<(Vec3, Vec3, Vec2)> {
+    /// An emissive triangle's corners, unit normal and area at `time`.
+    pub fn triangle_at(&self, time: f32) -> Option<([Vec3; 3], Vec3, f32)> {
+        let LightShapeKind::Triangle {
+            p,
+            normal,
+            area,
+            moving,
+            ..
+        } = &self.shape
+        else {
+            return None;
+        };
+        Some(match moving {
+            None => (*p, *normal, *area),
+            Some(m) => {
+                let x = m.motion.at(time);
+                placed_triangle(m.object.map(|c| x.transform_point3(c)))
+            }
+        })
+    }
+
+    /// Surface area at `time` (differs from [`Light::area`] only for emissive triangles whose
+    /// object scales inside the shutter).
+    fn area_at(&self, time: f32) -> f32 {
+        match self.triangle_at(time) {
+            Some((_, _, a)) => a,
+            None => self.area(),
+        }
+    }
+
+    /// A point on the surface at `time`, uniform by area, with its normal.
+    fn sample_area(&self, u: Vec2, time: f32) -> Option<(Vec3, Vec3, Vec2)> {
         match &self.shape {
             LightShapeKind::Quad {
                 corner,
@@ -251,12 +285,13 @@ impl Light {
                 let n = warp::uniform_sphere(u);
                 Some((*center + n * *radius, n, Vec2::ZERO))
             }
-            LightShapeKind::Triangle { p, normal, st, .. } => {
+            LightShapeKind::Triangle { st, .. } => {
+                let (p, normal, _) = self.triangle_at(time)?;
                 let (b1, b2) = warp::uniform_triangle(u);
                 let b0 = 1.0 - b1 - b2;
                 Some((
                     p[0] * b0 + p[1] * b1 + p[2] * b2,
-                    *normal,
+                    normal,
                     st[0] * b0 + st[1] * b1 + st[2] * b2,
                 ))
             }
@@ -264,8 +299,14 @@ impl Light {
         }
     }
 
-    /// Samples a direction from `p` toward the light.
-    pub fn sample_li(&self, p: Vec3, u: Vec2, sphere: &SceneSphere) -> Option<LightSample> {
+    /// Samples a direction from `p` toward the light as it is at `time`.
+    pub fn sample_li(
+        &self,
+        p: Vec3,
+        u: Vec2,
+        sphere: &SceneSphere,
+        time: f32,
+    ) -> Option<LightSample> {
         match &self.shape {
             LightShapeKind::Point { position } => {
                 let d = *position - p;
@@ -284,14 +325,14 @@ impl Light {
                     normal: Vec3::ZERO,
                 })
             }
-            LightShapeKind::Distant { toward, cos_max } => {
-                let (wi, pdf, delta) = if *cos_max >= 1.0 {
+            LightShapeKind::Distant { toward, versine } => {
+                let (wi, pdf, delta) = if *versine <= 0.0 {
                     (*toward, 1.0, true)
                 } else {
                     let f = Frame::from_normal(*toward);
                     (
-                        f.to_world(warp::uniform_cone(u, *cos_max)),
-                        warp::uniform_cone_pdf(*cos_max),
+                        f.to_world(warp::uniform_cone(u, *versine)),
+                        warp::uniform_cone_pdf(*versine),
                         false,
                     )
                 };
@@ -318,40 +359,56 @@ impl Light {
                 })
             }
             LightShapeKind::Sphere { center, radius } => {
-                let dc2 = (*center - p).length_squared();
+                let to_center = *center - p;
+                let dc2 = to_center.length_squared();
                 let r2 = radius * radius;
                 if dc2 <= r2 * 1.0001 {
-                    return self.sample_li_area(p, u);
+                    return self.sample_li_area(p, u, time);
                 }
-                // Sample the cone the sphere subtends (pbrt-v3 Sphere::Sample).
-                let dc = dc2.sqrt();
-                let sin2 = r2 / dc2;
-                let cos_max = (1.0 - sin2).max(0.0).sqrt();
-                let f = Frame::from_normal((*center - p) / dc);
-                let wi = f.to_world(warp::uniform_cone(u, cos_max));
-                let ray = Ray::new(p, wi, f32::INFINITY, 0.0);
-                let (dist, point, normal) = self.intersect(&ray).unwrap_or_else(|| {
-                    // Grazing: the tangent point.
-                    let t = dc * cos_max;
-                    let q = p + wi * t;
-                    (t, q, (q - *center).normalize_or_zero())
-                });
+                // Uniform in the cone the sphere subtends. The point is placed on the sphere from
+                // the angle at its centre (law of sines), so it lies on the sphere however narrow
+                // the cone; the direction is taken from that point.
+                let versine = warp::sphere_cone_versine(r2, dc2);
+                let sin2_max = (r2 / dc2).min(1.0);
+                let local = warp::uniform_cone(u, versine);
+                let sin2 = local.x * local.x + local.y * local.y;
+                let cos = local.z;
+                let cos_alpha =
+                    sin2 / sin2_max.sqrt() + cos * (1.0 - sin2 / sin2_max).max(0.0).sqrt();
+                let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
+                // The normal is α away from the axis toward `p`, at the direction's azimuth.
+                let phi = 2.0 * PI * u.y;
+                let f = Frame::from_normal(-to_center / dc2.sqrt());
+                let normal = f
+                    .to_world(Vec3::new(
+                        sin_alpha * phi.cos(),
+                        sin_alpha * phi.sin(),
+                        cos_alpha,
+                    ))
+                    .normalize();
+                let point = *center + normal * *radius;
+                let d = point - p;
+                let dist = d.length();
+                if !(dist > 0.0) {
+                    return None;
+                }
+                let wi = d / dist;
                 Some(LightSample {
                     wi,
                     dist,
                     li: self.radiance_at(normal, -wi, Vec2::ZERO),
-                    pdf: warp::uniform_cone_pdf(cos_max),
+                    pdf: warp::uniform_cone_pdf(versine),
                     delta: false,
                     point,
                     normal,
                 })
             }
-            _ => self.sample_li_area(p, u),
+            _ => self.sample_li_area(p, u, time),
         }
     }
 
-    fn sample_li_area(&self, p: Vec3, u: Vec2) -> Option<LightSample> {
-        let (q, n, st) = self.sample_area(u)?;
+    fn sample_li_area(&self, p: Vec3, u: Vec2, time: f32) -> Option<LightSample> {
+        let (q, n, st) = self.sample_area(u, time)?;
         let d = q - p;
         let dist2 = d.length_squared();
         if !(dist2 > 0.0) {
@@ -363,7 +420,7 @@ impl Light {
         if !(cos > 1e-8) {
             return None;
         }
-        let pdf = dist2 / (cos * self.area());
+        let pdf = dist2 / (cos * self.area_at(time));
         let li = self.radiance_at(n, -wi, st);
         Some(LightSample {
             wi,
@@ -376,16 +433,16 @@ impl Light {
         })
     }
 
-    /// Solid-angle density with which [`Light::sample_li`] from `p` picks direction `wi`,
-    /// reaching the light at `point` with normal `normal` (unused for lights at infinity).
-    pub fn pdf_li(&self, p: Vec3, wi: Vec3, point: Vec3, normal: Vec3) -> f32 {
+    /// Solid-angle density with which [`Light::sample_li`] from `p` at `time` picks direction
+    /// `wi`, reaching the light at `point` with normal `normal` (unused for lights at infinity).
+    pub fn pdf_li(&self, p: Vec3, wi: Vec3, point: Vec3, normal: Vec3, time: f32) -> f32 {
         match &self.shape {
             LightShapeKind::Point { .. } => 0.0,
-            LightShapeKind::Distant { toward, cos_max } => {
-                if *cos_max >= 1.0 || wi.dot(*toward) < *cos_max {
+            LightShapeKind::Distant { toward, versine } => {
+                if *versine <= 0.0 || !warp::in_cone(wi, *toward, *versine) {
                     0.0
                 } else {
-                    warp::uniform_cone_pdf(*cos_max)
+                    warp::uniform_cone_pdf(*versine)
                 }
             }
             LightShapeKind::Dome => warp::UNIFORM_SPHERE_PDF,
@@ -393,30 +450,30 @@ impl Light {
                 let dc2 = (*center - p).length_squared();
                 let r2 = radius * radius;
                 if dc2 <= r2 * 1.0001 {
-                    return self.pdf_li_area(p, wi, point, normal);
+                    return self.pdf_li_area(p, wi, point, normal, time);
                 }
-                let cos_max = (1.0 - r2 / dc2).max(0.0).sqrt();
-                warp::uniform_cone_pdf(cos_max)
+                warp::uniform_cone_pdf(warp::sphere_cone_versine(r2, dc2))
             }
-            _ => self.pdf_li_area(p, wi, point, normal),
+            _ => self.pdf_li_area(p, wi, point, normal, time),
         }
     }
 
-    fn pdf_li_area(&self, p: Vec3, wi: Vec3, point: Vec3, normal: Vec3) -> f32 {
+    fn pdf_li_area(&self, p: Vec3, wi: Vec3, point: Vec3, normal: Vec3, time: f32) -> f32 {
         let dist2 = (point - p).length_squared();
         let cos = normal.dot(wi).abs();
         if !(cos > 1e-8) {
             return 0.0;
         }
-        dist2 / (cos * self.area())
+        dist2 / (cos * self.area_at(time))
     }
 
-    /// Samples a ray leaving the light.
+    /// Samples a ray leaving the light at `time`.
     pub fn sample_emission(
         &self,
         u_pos: Vec2,
         u_dir: Vec2,
         sphere: &SceneSphere,
+        time: f32,
     ) -> Option<EmissionSample> {
         let disk_pdf = 1.0 / (PI * sphere.radius * sphere.radius);
         match &self.shape {
@@ -428,14 +485,14 @@ impl Light {
                 pdf_pos: 1.0,
                 pdf_dir: warp::UNIFORM_SPHERE_PDF,
             }),
-            LightShapeKind::Distant { toward, cos_max } => {
-                let (dir, pdf_dir) = if *cos_max >= 1.0 {
+            LightShapeKind::Distant { toward, versine } => {
+                let (dir, pdf_dir) = if *versine <= 0.0 {
                     (-*toward, 1.0)
                 } else {
                     let f = Frame::from_normal(*toward);
                     (
-                        -f.to_world(warp::uniform_cone(u_dir, *cos_max)),
-                        warp::uniform_cone_pdf(*cos_max),
+                        -f.to_world(warp::uniform_cone(u_dir, *versine)),
+                        warp::uniform_cone_pdf(*versine),
                     )
                 };
                 let origin =
@@ -463,7 +520,7 @@ impl Light {
                 })
             }
             LightShapeKind::Triangle { .. } => {
-                let (p, n, st) = self.sample_area(u_pos)?;
+                let (p, n, st) = self.sample_area(u_pos, time)?;
                 // Both faces emit: the first half of u picks the front.
                 let (side, ux) = if u_dir.x < 0.5 {
                     (n, u_dir.x * 2.0)
@@ -477,12 +534,12 @@ impl Light {
                     dir,
                     normal: side,
                     le: self.radiance_at(side, dir, st),
-                    pdf_pos: 1.0 / self.area(),
+                    pdf_pos: 1.0 / self.area_at(time),
                     pdf_dir: 0.5 * warp::cosine_hemisphere_pdf(local.z),
                 })
             }
             _ => {
-                let (p, n, st) = self.sample_area(u_pos)?;
+                let (p, n, st) = self.sample_area(u_pos, time)?;
                 let local = warp::cosine_hemisphere(u_dir);
                 let dir = Frame::from_normal(n).to_world(local);
                 Some(EmissionSample {
@@ -497,31 +554,72 @@ impl Light {
         }
     }
 
-    /// Densities `(pdf_pos, pdf_dir)` of [`Light::sample_emission`] producing a ray from
-    /// `origin` (with surface normal `normal`) in direction `dir`. Zero position density for
+    /// Densities `(pdf_pos, pdf_dir)` of [`Light::sample_emission`] at `time` producing a ray
+    /// from a point with surface normal `normal` in direction `dir`. Zero position density for
     /// point lights, which no path can reach.
-    pub fn pdf_emission(&self, dir: Vec3, normal: Vec3, sphere: &SceneSphere) -> (f32, f32) {
+    pub fn pdf_emission(
+        &self,
+        dir: Vec3,
+        normal: Vec3,
+        sphere: &SceneSphere,
+        time: f32,
+    ) -> (f32, f32) {
         let disk_pdf = 1.0 / (PI * sphere.radius * sphere.radius);
         match &self.shape {
             LightShapeKind::Point { .. } => (0.0, warp::UNIFORM_SPHERE_PDF),
-            LightShapeKind::Distant { toward, cos_max } => {
-                if *cos_max >= 1.0 {
+            LightShapeKind::Distant { toward, versine } => {
+                if *versine <= 0.0 {
                     (disk_pdf, 0.0)
-                } else if (-dir).dot(*toward) >= *cos_max {
-                    (disk_pdf, warp::uniform_cone_pdf(*cos_max))
+                } else if warp::in_cone(-dir, *toward, *versine) {
+                    (disk_pdf, warp::uniform_cone_pdf(*versine))
                 } else {
                     (disk_pdf, 0.0)
                 }
             }
             LightShapeKind::Dome => (disk_pdf, warp::UNIFORM_SPHERE_PDF),
             LightShapeKind::Triangle { .. } => (
-                1.0 / self.area(),
+                1.0 / self.area_at(time),
                 0.5 * warp::cosine_hemisphere_pdf(normal.dot(dir).abs()),
             ),
             _ => (
-                1.0 / self.area(),
+                1.0 / self.area_at(time),
                 warp::cosine_hemisphere_pdf(normal.dot(dir)),
             ),
         }
     }
+}
+
+/// The nearest hit of `ray` with a sphere beyond a small epsilon, and the point. The discriminant
+/// is formed from the ray's closest approach to the centre (Haines et al., "Precision
+/// Improvements for Ray/Sphere Intersection", Ray Tracing Gems 2019), so a small sphere far away
+/// is hit where it is, not where the cancellation of |o − c|² − r² puts it.
+fn sphere_hit(center: Vec3, radius: f32, ray: &Ray) -> Option<(f32, Vec3)> {
+    let len = ray.dir.length();
+    if !(len > 0.0) {
+        return None;
+    }
+    let d = ray.dir / len;
+    let oc = ray.origin - center;
+    let b = oc.dot(d);
+    let closest = oc - d * b;
+    let disc = radius * radius - closest.length_squared();
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    // The root of larger magnitude without cancellation; the other from the product c = t0 · t1.
+    let q = -b - sq.copysign(b);
+    let c = oc.length_squared() - radius * radius;
+    let (mut t0, mut t1) = (q, if q != 0.0 { c / q } else { 0.0 });
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    let eps = 1e-6 * radius.max(1.0);
+    let t = if t0 > eps { t0 } else { t1 };
+    // Distances along the unnormalised direction.
+    let t = t / len;
+    if !(t > 0.0 && t < ray.t_max) {
+        return None;
+    }
+    Some((t, ray.at(t)))
 }

@@ -39,16 +39,46 @@ pub fn uniform_sphere(u: Vec2) -> Vec3 {
 
 pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
 
-/// Uniform direction in the cone of directions within `acos(cos_max)` of +Z.
-pub fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
-    let z = 1.0 - u.x * (1.0 - cos_max);
-    let r = (1.0 - z * z).max(0.0).sqrt();
+/// Uniform direction in the cone of directions within θmax of +Z, given `versine` = 1 − cos θmax.
+///
+/// Cones are described by their versine rather than their cosine: for the narrow cones of small
+/// or distant lights (a 1 cm bulb at 40 m subtends θmax ≈ 1.3e-4 rad) cos θmax rounds to 1 in
+/// f32 while the versine stays exact, and so do the sampled angle and the density.
+pub fn uniform_cone(u: Vec2, versine: f32) -> Vec3 {
+    // 1 − cos θ, uniform in [0, versine]; sin²θ from it without cancellation.
+    let one_minus_z = u.x * versine;
+    let sin2 = (one_minus_z * (2.0 - one_minus_z)).max(0.0);
+    let r = sin2.sqrt();
     let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    Vec3::new(r * phi.cos(), r * phi.sin(), 1.0 - one_minus_z)
 }
 
-pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
-    1.0 / (2.0 * PI * (1.0 - cos_max))
+/// Solid-angle density of [`uniform_cone`] (zero for an empty cone).
+pub fn uniform_cone_pdf(versine: f32) -> f32 {
+    if versine > 0.0 {
+        1.0 / (2.0 * PI * versine)
+    } else {
+        0.0
+    }
+}
+
+/// Whether unit direction `w` lies in the cone around unit `axis` with versine `versine`,
+/// tested by the sine of the angle for narrow cones (where the cosine has no precision left).
+pub fn in_cone(w: Vec3, axis: Vec3, versine: f32) -> bool {
+    let cos = w.dot(axis);
+    if versine < 1.0 {
+        cos > 0.0 && w.cross(axis).length_squared() <= versine * (2.0 - versine)
+    } else {
+        cos >= 1.0 - versine
+    }
+}
+
+/// The versine 1 − cos θ of the half-angle θ of the cone a sphere of `radius` subtends from
+/// `dist2` (squared distance to its centre) away: sin²θ / (1 + cos θ), exact for small spheres.
+pub fn sphere_cone_versine(radius2: f32, dist2: f32) -> f32 {
+    let sin2 = (radius2 / dist2).min(1.0);
+    let cos = (1.0 - sin2).max(0.0).sqrt();
+    sin2 / (1.0 + cos)
 }
 
 /// Uniform barycentrics `(b1, b2)` on a triangle (the weights of its second and third corner),
@@ -78,10 +108,36 @@ mod tests {
                 let h = cosine_hemisphere(u);
                 assert!(h.z >= 0.0 && (h.length() - 1.0).abs() < 1e-4);
                 assert!((uniform_sphere(u).length() - 1.0).abs() < 1e-4);
-                assert!(uniform_cone(u, 0.9).z >= 0.9 - 1e-6);
+                assert!(uniform_cone(u, 0.1).z >= 0.9 - 1e-6);
                 let (b1, b2) = uniform_triangle(u);
                 assert!(b1 >= 0.0 && b2 >= -1e-6 && b1 + b2 <= 1.0 + 1e-6);
             }
         }
+    }
+
+    #[test]
+    fn narrow_cones_keep_their_precision() {
+        // A 1 cm sphere 40 m away: cos θmax is 1 in f32, the versine is not.
+        let r = 0.01f32;
+        let d = 40.0f32;
+        let exact = 1.0 - (1.0 - (r as f64 / d as f64).powi(2)).sqrt();
+        let v = sphere_cone_versine(r * r, d * d);
+        assert!(((v as f64 - exact) / exact).abs() < 1e-5, "{v} vs {exact}");
+        assert!(uniform_cone_pdf(v).is_finite());
+        // Samples stay inside the cone and the in-cone test agrees with them.
+        let axis = Vec3::Z;
+        for i in 0..32 {
+            let u = Vec2::new((i as f32 + 0.5) / 32.0, 0.3);
+            let w = uniform_cone(u, v);
+            assert!(in_cone(w, axis, v * 1.0001), "sample {i} outside");
+            let sin = (w.x * w.x + w.y * w.y).sqrt();
+            let expected = (u.x as f64 * exact * (2.0 - u.x as f64 * exact)).sqrt();
+            assert!((sin as f64 - expected).abs() < 1e-6 * expected.max(1e-3));
+        }
+        assert!(!in_cone(
+            Vec3::new(0.0, 3.0 * r / d, 1.0).normalize(),
+            axis,
+            v
+        ));
     }
 }

@@ -11,7 +11,7 @@ use crate::accel::{Accel, Blas, Instance, Motion};
 use crate::camera::Camera;
 use crate::geometry::{Aabb, Rgb};
 use crate::light::select::LightSelector;
-use crate::light::{Light, LightShapeKind, SceneSphere, usdlux_radiance};
+use crate::light::{Light, LightShapeKind, MovingTriangle, SceneSphere, usdlux_radiance};
 use crate::scene::{Interpolation, LightShape, MeshDesc, Primvar};
 
 /// Per-frame choices that are not part of the scene.
@@ -244,6 +244,9 @@ impl Scene {
             let m = inst
                 .motion
                 .at(desc.time.samples.get(key).copied().unwrap_or(0.0) as f32);
+            // Emitters of an instance moving inside the shutter are placed at each sample's time.
+            let motion =
+                matches!(inst.motion, Motion::Keys { .. }).then(|| Arc::new(inst.motion.clone()));
             for (t, tri) in mesh.triangles.iter().enumerate() {
                 let mat_id = mesh
                     .triangle_materials
@@ -256,7 +259,8 @@ impl Scene {
                     continue;
                 }
                 let pts = points[inst.mesh as usize];
-                let p = tri.map(|i| m.transform_point3(Vec3::from(pts[i as usize])));
+                let object = tri.map(|i| Vec3::from(pts[i as usize]));
+                let p = object.map(|c| m.transform_point3(c));
                 let cross = (p[1] - p[0]).cross(p[2] - p[0]);
                 let area = 0.5 * cross.length();
                 if !(area > 0.0) || !area.is_finite() {
@@ -276,6 +280,10 @@ impl Scene {
                         p,
                         normal: cross / (2.0 * area),
                         area,
+                        moving: motion.as_ref().map(|motion| MovingTriangle {
+                            motion: motion.clone(),
+                            object,
+                        }),
                         st,
                         display_color,
                         material: material.clone(),
@@ -445,23 +453,24 @@ fn build_light(l: &crate::scene::LightDesc, key: usize) -> Option<Light> {
             let half = (angle.max(0.0) * 0.5)
                 .to_radians()
                 .min(std::f32::consts::FRAC_PI_2);
-            if half < 1e-4 {
+            // 1 − cos θ = 2 sin²(θ/2): exact for the half-degree cones of real suns.
+            let versine = 2.0 * (0.5 * half).sin().powi(2);
+            if !(versine > 0.0) {
                 (
                     LightShapeKind::Distant {
                         toward,
-                        cos_max: 1.0,
+                        versine: 0.0,
                     },
                     base,
                 )
             } else {
-                let cos_max = half.cos();
-                let sin2 = 1.0 - cos_max * cos_max;
+                let sin2 = versine * (2.0 - versine);
                 let r = if l.normalize {
                     base / (std::f32::consts::PI * sin2)
                 } else {
                     base
                 };
-                (LightShapeKind::Distant { toward, cos_max }, r)
+                (LightShapeKind::Distant { toward, versine }, r)
             }
         }
         LightShape::Dome { .. } => (LightShapeKind::Dome, base),

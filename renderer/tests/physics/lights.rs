@@ -27,18 +27,18 @@ const SPHERE: SceneSphere = SceneSphere {
 fn check(name: &str, l: &Light, p: Vec3) {
     let pdf = |wi: Vec3| -> f32 {
         if l.is_infinite() {
-            return l.pdf_li(p, wi, Vec3::ZERO, Vec3::ZERO);
+            return l.pdf_li(p, wi, Vec3::ZERO, Vec3::ZERO, 0.0);
         }
         let ray = Ray::new(p, wi, f32::INFINITY, 0.0);
         match l.intersect(&ray) {
             // The sampler picks the nearer side of a sphere seen from outside.
-            Some((_, q, n)) => l.pdf_li(p, wi, q, n),
+            Some((_, q, n)) => l.pdf_li(p, wi, q, n, 0.0),
             None => 0.0,
         }
     };
     let pv = chi2_directions(
         100_000,
-        |rng| l.sample_li(p, rng.vec2(), &SPHERE).map(|s| s.wi),
+        |rng| l.sample_li(p, rng.vec2(), &SPHERE, 0.0).map(|s| s.wi),
         pdf,
         7,
     );
@@ -76,7 +76,7 @@ fn light_sampling_matches_its_pdf() {
         "distant cone",
         &light(LightShapeKind::Distant {
             toward: Vec3::new(0.3, 0.9, 0.1).normalize(),
-            cos_max: 0.9,
+            versine: 0.1,
         }),
         Vec3::ZERO,
     );
@@ -89,7 +89,7 @@ fn irradiance(l: &Light, p: Vec3, n: Vec3) -> f32 {
     let count = 200_000;
     let mut e = 0.0;
     for _ in 0..count {
-        if let Some(s) = l.sample_li(p, rng.vec2(), &SPHERE) {
+        if let Some(s) = l.sample_li(p, rng.vec2(), &SPHERE, 0.0) {
             e += s.li.x * s.wi.dot(n).max(0.0) / s.pdf;
         }
     }

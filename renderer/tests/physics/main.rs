@@ -12,4 +12,5 @@ mod lights;
 mod record;
 mod robustness;
 mod textures;
+mod transport;
 mod util;

@@ -66,7 +66,9 @@ impl Bdpt<'_> {
                 l *= c.wi.dot(qs.ns).abs();
             }
             if l != Rgb::ZERO {
-                let ray = frame.segment(qs.p, qs.ng, c.lens_point, Vec3::ZERO, time);
+                // Up to the near plane, where camera rays start: what clipping removes from
+                // the camera's view does not block light tracing either.
+                let ray = frame.segment(qs.p, qs.ng, c.near_point, Vec3::ZERO, time);
                 if !frame.unoccluded(&ray) {
                     l = Rgb::ZERO;
                 }
@@ -87,7 +89,7 @@ impl Bdpt<'_> {
                 return none;
             };
             let light = &frame.lights[li];
-            let Some(ls) = light.sample_li(pt.p, u, &frame.sphere) else {
+            let Some(ls) = light.sample_li(pt.p, u, &frame.sphere, time) else {
                 return none;
             };
             if !(ls.pdf > 0.0) || ls.li == Rgb::ZERO {

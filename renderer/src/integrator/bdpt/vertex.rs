@@ -177,7 +177,8 @@ impl Vertex {
             let Some(light) = self.light_index() else {
                 return 0.0;
             };
-            let (_, pdf_dir) = frame.lights[light as usize].pdf_emission(w, self.ng, &frame.sphere);
+            let (_, pdf_dir) =
+                frame.lights[light as usize].pdf_emission(w, self.ng, &frame.sphere, self.time);
             pdf_dir / d2
         };
         if next.on_surface() {
@@ -198,7 +199,8 @@ impl Vertex {
         let Some(light) = self.light_index() else {
             return 0.0;
         };
-        let (pdf_pos, _) = frame.lights[light as usize].pdf_emission(w, self.ng, &frame.sphere);
+        let (pdf_pos, _) =
+            frame.lights[light as usize].pdf_emission(w, self.ng, &frame.sphere, self.time);
         pdf_pos * frame.selector.pmf(light as usize)
     }
 
@@ -233,14 +235,31 @@ pub fn infinite_light_density(frame: &FrameScene, dir: Vec3) -> f32 {
         .iter()
         .map(|&i| {
             frame.selector.pmf(i as usize)
-                * frame.lights[i as usize].pdf_li(Vec3::ZERO, dir, Vec3::ZERO, Vec3::ZERO)
+                * frame.lights[i as usize].pdf_li(Vec3::ZERO, dir, Vec3::ZERO, Vec3::ZERO, 0.0)
         })
         .sum()
 }
 
-/// Veach's correction for shading normals under importance transport (1997, eq. 5.17).
+/// Largest value [`shading_correction`] may take.
+pub const MAX_SHADING_CORRECTION: f32 = 10.0;
+
+/// Veach's correction for shading normals under importance transport (1997, eq. 5.17): with
+/// `wo` toward the light (the previous vertex of a light subpath) and `wi` the direction the
+/// importance-carrying path continues in, |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|), so that with the
+/// |wi·ns| of the scattering integral the light side's throughput carries |wo·ns| |wi·ng| / |wo·ng|
+/// (the adjoint BSDF).
+///
+/// The factor grows without bound as `wo` grazes the geometric surface while the shading normal
+/// still faces it (the silhouettes of coarse smooth-shaded meshes), where it makes fireflies
+/// that the camera-side strategies never have. It is clamped at [`MAX_SHADING_CORRECTION`]:
+/// the energy lost lies only where |wo·ns| > 10 |wo·ng| (wo within a few degrees of the
+/// geometric tangent plane), and the MIS weights there favour the camera-side strategies anyway.
 pub fn shading_correction(bsdf: &Bsdf, wo: Vec3, wi: Vec3) -> f32 {
-    let num = wo.dot(bsdf.ng).abs() * wi.dot(bsdf.frame.n).abs();
-    let den = wo.dot(bsdf.frame.n).abs() * wi.dot(bsdf.ng).abs();
-    if den == 0.0 { 0.0 } else { num / den }
+    let num = wo.dot(bsdf.frame.n).abs() * wi.dot(bsdf.ng).abs();
+    let den = wo.dot(bsdf.ng).abs() * wi.dot(bsdf.frame.n).abs();
+    if den == 0.0 {
+        0.0
+    } else {
+        (num / den).min(MAX_SHADING_CORRECTION)
+    }
 }

@@ -30,6 +30,9 @@ impl Bdpt<'_> {
         let time = cam.ray.time;
         let mut v0 = Vertex::camera(cam.lens, Rgb::ONE);
         v0.time = time;
+        // A camera light tracing cannot connect to (orthographic) is a delta endpoint: the
+        // MIS weights leave out the strategy that would end at it.
+        v0.delta = !frame.camera.connectible();
         self.camera.clear();
         self.camera.push(v0);
         let (_, _, pdf_dir) = frame.camera.importance(cam.lens, cam.ray.dir, time);
@@ -59,7 +62,7 @@ impl Bdpt<'_> {
             return;
         };
         let light = &frame.lights[li];
-        let Some(e) = light.sample_emission(u_pos, u_dir, &frame.sphere) else {
+        let Some(e) = light.sample_emission(u_pos, u_dir, &frame.sphere, time) else {
             return;
         };
         if !(e.pdf_pos > 0.0 && e.pdf_dir > 0.0) || e.le == Rgb::ZERO {

@@ -1,5 +1,8 @@
 //! Small built-in scenes with known answers, for tests and benchmarks: a Cornell box, a furnace,
 //! a Lambertian plane under a distant light, and a room lit through a small opening.
+//! [`transport`] holds variants that each stress one part of light transport.
+
+pub mod transport;
 
 use glam::{DAffine3, DVec3};
 
@@ -146,7 +149,7 @@ pub fn camera(eye: DVec3, target: DVec3, focal_mm: f32) -> CameraDesc {
     }
 }
 
-fn add(scene: &mut SceneDesc, m: MeshDesc, material: Option<u32>) {
+pub(crate) fn add(scene: &mut SceneDesc, m: MeshDesc, material: Option<u32>) {
     let id = scene.meshes.len() as u32;
     let path = m.path.clone();
     scene.meshes.push(m);
