@@ -1,12 +1,23 @@
-//! Directional albedo of the GGX lobe, tabulated once, for energy-conserving layering.
+//! Directional albedo of the GGX lobe, tabulated once, for energy-conserving layering and the
+//! multiple-scattering compensation.
 //!
 //! With Schlick's Fresnel, the albedo of a GGX lobe with reflectance `f0` (to `f90` at grazing)
-//! is linear in both: `E(μ) = f0 · (E₁(μ) − E₅(μ)) + f90 · E₅(μ)`, where `E₁` is the albedo with F = 1 and `E₅` weights
-//! it by `(1 − cos θ_h)^5`. Both are integrated numerically over (μ = cos θ_o, roughness) the
-//! first time a BSDF needs them, together with their cosine-weighted hemispherical averages.
-//! The diffuse and base layers are then scaled by `(1 − E(μ_o))(1 − E(μ_i)) / (1 − E_avg)`
-//! (Kelemen and Szirmay-Kalos, "A Microfacet Based Coupled Specular-Matte BRDF Model", 2001),
-//! which keeps the BSDF reciprocal and its total albedo at most 1.
+//! is linear in both: `E(μ) = f0 · (E₁(μ) − E₅(μ)) + f90 · E₅(μ)`, where `E₁` is the albedo
+//! with F = 1 and `E₅` weights it by `(1 − cos θ_h)^5`. Both are integrated numerically over
+//! (μ = cos θ_o, roughness) the first time a BSDF needs them, together with their
+//! cosine-weighted hemispherical averages `E_avg = 2 ∫ E(μ) μ dμ`.
+//!
+//! Lookups interpolate bilinearly (μ at cell centres, held constant beyond the first and last
+//! centre; roughness at the nodes `i / (N − 1)`), and the averages are the exact averages of
+//! that interpolant, not a quadrature of the samples. The layers built on the table depend on
+//! this: a term shaped `(1 − E(μo))(1 − E(μi)) / (1 − E_avg)` then has albedo exactly
+//! `1 − E(μo)`, so the energy it adds matches what the lobe misses up to the table's accuracy.
+//! The diffuse and base layers are scaled that way (Kelemen and Szirmay-Kalos, "A Microfacet
+//! Based Coupled Specular-Matte BRDF Model", 2001), and so is the multiple-scattering lobe (see
+//! [`super::multiscatter`]); both stay reciprocal and never raise the total albedo above 1.
+//!
+//! The generator is checked against an independent Monte Carlo estimate (uniform hemisphere
+//! sampling) in the physics tests; see [`TABLE_SIZE`] and [`node`] for the grid.
 
 use std::sync::OnceLock;
 
@@ -14,8 +25,12 @@ use glam::{Vec2, Vec3};
 
 use super::microfacet::Ggx;
 
-const N: usize = 32;
-const SAMPLES: usize = 24;
+/// Entries per axis of the table (μ and roughness).
+pub const TABLE_SIZE: usize = 32;
+const N: usize = TABLE_SIZE;
+/// Stratified visible-normal samples per axis per entry. `G2/G1`, the estimator's weight,
+/// varies little, so 32² samples bring each entry well within 0.1 % of its value.
+const SAMPLES: usize = 32;
 
 struct Tables {
     /// [roughness][μ] → (E₁, E₅)
@@ -24,45 +39,65 @@ struct Tables {
     avg: Vec<(f32, f32)>,
 }
 
+/// The `(μ, roughness)` at which entry `(roughness index, μ index)` of the table is computed:
+/// `μ = (mi + ½) / N` (cell centres), `roughness = ri / (N − 1)`.
+pub fn node(ri: usize, mi: usize) -> (f32, f32) {
+    ((mi as f32 + 0.5) / N as f32, ri as f32 / (N - 1) as f32)
+}
+
+/// `(E₁, E₅)` at `mu` for a GGX lobe, by stratified visible-normal sampling.
+fn integrate(ggx: Ggx, mu: f32) -> (f32, f32) {
+    let mu = mu.max(1e-3);
+    let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+    let (mut e1, mut e5) = (0.0f64, 0.0f64);
+    for a in 0..SAMPLES {
+        for b in 0..SAMPLES {
+            let u = Vec2::new(
+                (a as f32 + 0.5) / SAMPLES as f32,
+                (b as f32 + 0.5) / SAMPLES as f32,
+            );
+            let h = ggx.sample_visible_normal(wo, u);
+            let wi = 2.0 * wo.dot(h) * h - wo;
+            if wi.z <= 0.0 {
+                continue;
+            }
+            // f·cos/pdf for visible-normal sampling is G2/G1.
+            let w = (ggx.g2(wo, wi) / ggx.g1(wo)) as f64;
+            e1 += w;
+            e5 += w * ((1.0 - wo.dot(h).clamp(0.0, 1.0)) as f64).powi(5);
+        }
+    }
+    let n = (SAMPLES * SAMPLES) as f64;
+    ((e1 / n) as f32, (e5 / n) as f32)
+}
+
+/// `2 ∫₀¹ e(μ) μ dμ` for the interpolant of the samples `e` at the cell centres `c_i`: constant
+/// below `c_0` and above `c_{N−1}`, linear between centres. On a segment `[a, b]` of length
+/// `h`, `∫ e μ dμ = h (e_a (2a + b) + e_b (a + 2b)) / 6`.
+fn interpolant_average(e: impl Fn(usize) -> f64) -> f64 {
+    let c = |i: usize| (i as f64 + 0.5) / N as f64;
+    let mut sum = e(0) * c(0) * c(0) / 2.0 + e(N - 1) * (1.0 - c(N - 1) * c(N - 1)) / 2.0;
+    for i in 0..N - 1 {
+        let (a, b) = (c(i), c(i + 1));
+        sum += (b - a) * (e(i) * (2.0 * a + b) + e(i + 1) * (a + 2.0 * b)) / 6.0;
+    }
+    2.0 * sum
+}
+
 fn tables() -> &'static Tables {
     static T: OnceLock<Tables> = OnceLock::new();
     T.get_or_init(|| {
         let mut e = vec![[(0.0, 0.0); N]; N];
         let mut avg = vec![(0.0, 0.0); N];
         for (ri, row) in e.iter_mut().enumerate() {
-            let ggx = Ggx::from_roughness(ri as f32 / (N - 1) as f32);
+            let ggx = Ggx::from_roughness(node(ri, 0).1);
             for (mi, cell) in row.iter_mut().enumerate() {
-                let mu = ((mi as f32 + 0.5) / N as f32).max(1e-3);
-                let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-                let (mut e1, mut e5) = (0.0f64, 0.0f64);
-                for a in 0..SAMPLES {
-                    for b in 0..SAMPLES {
-                        let u = Vec2::new(
-                            (a as f32 + 0.5) / SAMPLES as f32,
-                            (b as f32 + 0.5) / SAMPLES as f32,
-                        );
-                        let h = ggx.sample_visible_normal(wo, u);
-                        let wi = 2.0 * wo.dot(h) * h - wo;
-                        if wi.z <= 0.0 {
-                            continue;
-                        }
-                        // f·cos/pdf for visible-normal sampling is G2/G1.
-                        let w = (ggx.g2(wo, wi) / ggx.g1(wo)) as f64;
-                        e1 += w;
-                        e5 += w * ((1.0 - wo.dot(h).clamp(0.0, 1.0)) as f64).powi(5);
-                    }
-                }
-                let n = (SAMPLES * SAMPLES) as f64;
-                *cell = ((e1 / n) as f32, (e5 / n) as f32);
+                *cell = integrate(ggx, node(ri, mi).0);
             }
-            // E_avg = 2 ∫ E(μ) μ dμ, midpoint rule.
-            let (mut a1, mut a5) = (0.0, 0.0);
-            for (mi, &(e1, e5)) in row.iter().enumerate() {
-                let mu = (mi as f32 + 0.5) / N as f32;
-                a1 += 2.0 * e1 * mu / N as f32;
-                a5 += 2.0 * e5 * mu / N as f32;
-            }
-            avg[ri] = (a1, a5);
+            avg[ri] = (
+                interpolant_average(|i| row[i].0 as f64) as f32,
+                interpolant_average(|i| row[i].1 as f64) as f32,
+            );
         }
         Tables { e, avg }
     })
@@ -93,7 +128,7 @@ pub fn directional(mu: f32, roughness: f32) -> (f32, f32) {
     )
 }
 
-/// `(E₁avg, E₅avg)` for `roughness`.
+/// `(E₁avg, E₅avg)` for `roughness`: the cosine-weighted averages over μ of [`directional`].
 pub fn average(roughness: f32) -> (f32, f32) {
     let t = tables();
     let (r0, r1, f) = lerp_index(roughness.clamp(0.0, 1.0), N, false);
@@ -101,14 +136,17 @@ pub fn average(roughness: f32) -> (f32, f32) {
     (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f)
 }
 
+/// Schlick-weighted albedo `f0 · (E₁ − E₅) + f90 · E₅` from a table lookup, at most 1.
+pub fn schlick_albedo(f0: Vec3, f90: f32, (e1, e5): (f32, f32)) -> Vec3 {
+    (f0 * (e1 - e5) + Vec3::splat(f90 * e5)).min(Vec3::ONE)
+}
+
 /// Albedo of a GGX lobe with Schlick reflectance `f0` (normal) to `f90` (grazing).
 pub fn lobe_albedo(f0: Vec3, f90: f32, mu: f32, roughness: f32) -> Vec3 {
-    let (e1, e5) = directional(mu, roughness);
-    (f0 * (e1 - e5) + Vec3::splat(f90 * e5)).min(Vec3::ONE)
+    schlick_albedo(f0, f90, directional(mu, roughness))
 }
 
 /// Cosine-weighted average albedo of a GGX lobe with Schlick reflectance `f0` to `f90`.
 pub fn lobe_average(f0: Vec3, f90: f32, roughness: f32) -> Vec3 {
-    let (a1, a5) = average(roughness);
-    (f0 * (a1 - a5) + Vec3::splat(f90 * a5)).min(Vec3::ONE)
+    schlick_albedo(f0, f90, average(roughness))
 }

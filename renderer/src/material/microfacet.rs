@@ -58,6 +58,17 @@ impl Ggx {
         1.0 / (1.0 + self.lambda(wo) + self.lambda(wi))
     }
 
+    /// Single-scattering reflection `F(wo·h) D(h) G2(wo, wi) / (4 μo μi)` with Schlick's Fresnel
+    /// from `f0` to `f90`; 0 unless both directions are above the surface. It misses the light
+    /// that scatters more than once between microfacets (see [`super::multiscatter`]).
+    pub fn reflect(&self, f0: Vec3, f90: f32, wo: Vec3, wi: Vec3) -> Vec3 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let h = (wo + wi).normalize();
+        schlick(f0, f90, wo.dot(h)) * (self.d(h) * self.g2(wo, wi) / (4.0 * wo.z * wi.z))
+    }
+
     /// A visible normal seen from `wo` (wo.z > 0).
     pub fn sample_visible_normal(&self, wo: Vec3, u: Vec2) -> Vec3 {
         let a = self.alpha;

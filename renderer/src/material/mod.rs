@@ -2,9 +2,11 @@
 //!
 //! - [`Material`]: a [`MaterialDesc`] with its textures loaded, evaluated at a shading point into
 //!   [`bsdf::Lobes`] and an emitted radiance.
-//! - [`bsdf`]: Lambert + GGX specular + clearcoat, energy-coupled and reciprocal.
+//! - [`bsdf`]: Lambert + GGX specular (single and multiple scattering) + clearcoat,
+//!   energy-coupled and reciprocal.
 //! - [`microfacet`]: GGX with Smith height-correlated masking, visible-normal sampling, Fresnel.
-//! - [`albedo`]: tabulated GGX albedo for the coupling.
+//! - [`albedo`]: tabulated GGX albedo for the coupling and the compensation.
+//! - [`multiscatter`]: Kulla–Conty multiple-scattering lobe, so rough specular keeps its energy.
 //! - [`texture`]: image loading and filtering.
 //!
 //! UsdPreviewSurface mapping: `roughness` is perceptual (α = roughness²). In the metallic
@@ -16,6 +18,7 @@
 pub mod albedo;
 pub mod bsdf;
 pub mod microfacet;
+pub mod multiscatter;
 pub mod texture;
 
 use std::collections::HashMap;

@@ -224,3 +224,17 @@ pub fn clipped_front_wall_box() -> SceneDesc {
     }
     s
 }
+
+/// A camera at the centre of a closed sphere whose inside is Lambertian of albedo `rho` and
+/// emits radiance `emission` everywhere: the radiance reaching the camera after at most `d`
+/// bounces is `emission · Σ_{k=0..d} ρ^k`, tending to `emission / (1 − ρ)`.
+pub fn closed_furnace(rho: f32, emission: f32) -> SceneDesc {
+    let mut s = empty("<closed furnace>");
+    let mut m = lambert("/Looks/Glow", [rho; 3]);
+    m.emissive_color = Input::Constant([emission; 3]);
+    s.materials = vec![m];
+    add(&mut s, sphere("/Shell", 1.0, 12, 24), Some(0));
+    s.camera = Some(super::camera(DVec3::ZERO, DVec3::new(0.0, 0.0, -1.0), 20.0));
+    s.render.resolution = [16, 16];
+    s
+}

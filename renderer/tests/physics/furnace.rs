@@ -55,3 +55,42 @@ fn lambert_plane_under_a_distant_light_is_e_rho_over_pi() {
         }
     }
 }
+
+/// Mean radiance of a closed-furnace render.
+fn closed_furnace_mean(rho: f32, emission: f32, k: IntegratorKind, max_depth: u32) -> f64 {
+    let d = renderer::scenes::transport::closed_furnace(rho, emission);
+    let s = renderer::integrator::RenderSettings {
+        max_depth,
+        ..settings(k, 64, 3)
+    };
+    let px = render(&d, &s);
+    px.iter().map(|p| p.x as f64).sum::<f64>() / px.len() as f64
+}
+
+#[test]
+fn closed_furnace_matches_the_truncated_neumann_series() {
+    // Inside an emitting sphere of albedo ρ, the radiance after at most D bounces is
+    // E · Σ_{k=0..D} ρ^k: Russian roulette and the depth cap checked against a number.
+    for (rho, depth) in [(0.5f32, 8u32), (0.8, 8), (0.8, 3), (0.95, 8)] {
+        let expected: f64 = (0..=depth).map(|k| (rho as f64).powi(k as i32)).sum();
+        for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+            let m = closed_furnace_mean(rho, 1.0, k, depth);
+            let err = (m - expected).abs() / expected;
+            eprintln!("closed furnace ρ {rho} depth {depth} {k:?}: {m:.5} vs {expected:.5}");
+            assert!(
+                err < 0.005,
+                "{k:?} ρ {rho} depth {depth}: {m} vs {expected}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_closed_furnace_check_catches_a_two_percent_error() {
+    // Negative control: 2 % more emission must fail the same tolerance.
+    let expected: f64 = (0..=8).map(|k| 0.8f64.powi(k)).sum();
+    for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        let m = closed_furnace_mean(0.8, 1.02, k, 8);
+        assert!((m - expected).abs() / expected > 0.005, "{k:?}: {m}");
+    }
+}

@@ -14,6 +14,8 @@
 
 mod connect;
 mod mis;
+#[cfg(test)]
+mod mis_sum;
 mod vertex;
 mod walk;
 

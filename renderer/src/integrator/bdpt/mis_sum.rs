@@ -1,0 +1,346 @@
+//! The strongest check a BDPT has: for every path it produces, the MIS weights of all the
+//! strategies that could have produced the same path add up to one (Veach 1997, eq. 9.3).
+//!
+//! Real paths are sampled with the integrator's own walks; each contributing strategy's path is
+//! then split at every other (s, t), its subpaths rebuilt with the densities each side would have
+//! stored, and the integrator's own `mis_weight` evaluated for each split. A weight given to an
+//! impossible strategy (light tracing into an orthographic camera, hitting a point light), or one
+//! missing from a denominator, makes the sum differ from one.
+
+use glam::{UVec2, Vec3};
+
+use super::Bdpt;
+use super::vertex::{Vertex, VertexKind, infinite_light_density};
+use crate::geometry::Rgb;
+use crate::integrator::RenderSettings;
+use crate::sampling::Sampler;
+use crate::scene::SceneDesc;
+use crate::world::{FrameOptions, FrameScene, Scene};
+
+impl Bdpt<'_> {
+    /// The full paths (camera end first) of every strategy with a non-zero contribution in one
+    /// sample, with the strategy's (s, t) and the integrator's weight for it.
+    fn contributing_paths(
+        &mut self,
+        pixel: UVec2,
+        sampler: &mut Sampler,
+    ) -> Vec<(usize, usize, Vec<Vertex>, f32)> {
+        let time = self.camera_subpath(pixel, sampler);
+        self.light_subpath(time, sampler);
+        let max = self.settings.max_depth as usize;
+        let mut out = Vec::new();
+        for t in 1..=self.camera.len() {
+            for s in 0..=self.light.len() {
+                if (s == 1 && t == 1) || s + t < 2 || s + t - 2 > max {
+                    continue;
+                }
+                let c = self.connect(s, t, time, sampler);
+                if c.value == Rgb::ZERO {
+                    continue;
+                }
+                let mut full: Vec<Vertex> = self.camera[..t].to_vec();
+                if t == 1 {
+                    full[0] = c.sampled.clone().expect("t = 1 samples a lens point");
+                }
+                let mut light: Vec<Vertex> = self.light[..s].to_vec();
+                if s == 1 {
+                    light[0] = c.sampled.clone().expect("s = 1 samples a light point");
+                }
+                full.extend(light.into_iter().rev());
+                let w = self.mis_weight(s, t, c.sampled.as_ref());
+                out.push((s, t, full, w));
+            }
+        }
+        out
+    }
+}
+
+/// The path's vertices as the integrator would hold them with the camera subpath ending at
+/// `t` vertices, and its density in both directions at each vertex.
+struct Rebuilt {
+    camera: Vec<Vertex>,
+    light: Vec<Vertex>,
+    sampled: Option<Vertex>,
+}
+
+/// Endpoint forms: the last vertex as a light subpath's origin, and as the vertex a camera
+/// subpath reaches.
+fn as_light_origin(frame: &FrameScene, v: &Vertex) -> Vertex {
+    let mut v = v.clone();
+    if let VertexKind::Light { light: None } = v.kind {
+        // An escaped camera path ends on a light at infinity that rays can reach.
+        let l = *frame
+            .infinite_lights
+            .iter()
+            .find(|&&l| !frame.lights[l as usize].is_delta())
+            .expect("an escaped path implies a reachable light at infinity");
+        v.kind = VertexKind::Light { light: Some(l) };
+    } else if v.kind == VertexKind::Surface {
+        v.kind = VertexKind::Light { light: v.light };
+        v.bsdf = None;
+    }
+    v
+}
+
+fn as_reached(frame: &FrameScene, v: &Vertex) -> Vertex {
+    let mut v = v.clone();
+    if let VertexKind::Light { light: Some(l) } = v.kind {
+        if frame.lights[l as usize].is_infinite() {
+            v.kind = VertexKind::Light { light: None };
+        } else {
+            v.kind = VertexKind::Surface;
+            v.light = Some(l);
+        }
+    }
+    v
+}
+
+/// Forward densities (area measure) of each vertex as the camera side and as the light side
+/// would sample it.
+fn densities(frame: &FrameScene, full: &[Vertex]) -> (Vec<f32>, Vec<f32>) {
+    let n = full.len();
+    let reached = as_reached(frame, &full[n - 1]);
+    let origin = as_light_origin(frame, &full[n - 1]);
+    let cam_v = |i: usize| -> &Vertex { if i == n - 1 { &reached } else { &full[i] } };
+    let light_v = |i: usize| -> &Vertex { if i == n - 1 { &origin } else { &full[i] } };
+    let mut from_camera = vec![0.0; n];
+    let mut from_light = vec![0.0; n];
+    for i in 1..n {
+        let prev = (i >= 2).then(|| cam_v(i - 2));
+        from_camera[i] = cam_v(i - 1).pdf(frame, prev, cam_v(i));
+    }
+    for i in (0..n - 1).rev() {
+        from_light[i] = if i == n - 2 {
+            origin.pdf_light(frame, light_v(i))
+        } else {
+            light_v(i + 1).pdf(frame, Some(light_v(i + 2)), light_v(i))
+        };
+    }
+    from_light[n - 1] = if origin.is_infinite_light(frame) {
+        let w = (full[n - 2].p - origin.p).normalize_or_zero();
+        infinite_light_density(frame, -w)
+    } else {
+        origin.pdf_light_origin(frame, &full[n - 2])
+    };
+    (from_camera, from_light)
+}
+
+fn rebuild(frame: &FrameScene, full: &[Vertex], t: usize) -> Rebuilt {
+    let n = full.len();
+    let s = n - t;
+    let (from_camera, from_light) = densities(frame, full);
+    let forward = frame
+        .camera
+        .world_from_camera(full[0].time)
+        .transform_vector3(-Vec3::Z)
+        .normalize();
+    let mut camera = Vec::with_capacity(t);
+    for (i, v) in full[..t].iter().enumerate() {
+        let mut v = if i == n - 1 {
+            as_reached(frame, v)
+        } else {
+            v.clone()
+        };
+        if i == 0 {
+            v.kind = VertexKind::Camera;
+            v.ng = Vec3::ZERO;
+            v.ns = Vec3::ZERO;
+            v.delta = !frame.camera.connectible();
+        }
+        v.pdf_fwd = from_camera[i];
+        v.pdf_rev = from_light[i];
+        camera.push(v);
+    }
+    let mut light = Vec::with_capacity(s);
+    for i in (t..n).rev() {
+        let mut v = if i == n - 1 {
+            as_light_origin(frame, &full[i])
+        } else {
+            full[i].clone()
+        };
+        v.pdf_fwd = from_light[i];
+        v.pdf_rev = from_camera[i];
+        light.push(v);
+    }
+    let sampled = if t == 1 {
+        let mut c = camera[0].clone();
+        c.ng = forward;
+        c.ns = forward;
+        Some(c)
+    } else if s == 1 {
+        Some(light[0].clone())
+    } else {
+        None
+    };
+    Rebuilt {
+        camera,
+        light,
+        sampled,
+    }
+}
+
+/// Whether strategy (s, t) can produce `full` at all.
+fn possible(frame: &FrameScene, full: &[Vertex], t: usize) -> bool {
+    let n = full.len();
+    let s = n - t;
+    if t == 0 || (s == 1 && t == 1) {
+        return false;
+    }
+    let end = &full[n - 1];
+    let end_light = match end.kind {
+        VertexKind::Light { light: Some(l) } => Some(&frame.lights[l as usize]),
+        _ => end.light.map(|l| &frame.lights[l as usize]),
+    };
+    let surface = |v: &Vertex| v.bsdf.is_some() && !v.delta;
+    match (s, t) {
+        // The camera path must hit the light: not a point or a delta direction.
+        (0, _) => end_light.is_none_or(|l| !l.is_delta()) && end.is_light(),
+        // Light tracing: a lens the path can reach, a surface next to it.
+        (_, 1) => frame.camera.connectible() && surface(&full[1]),
+        // Next-event estimation from a surface.
+        (1, _) => surface(&full[t - 1]),
+        _ => surface(&full[t - 1]) && surface(&full[t]),
+    }
+}
+
+/// Σ of the integrator's weights over every strategy that could have produced `full`.
+fn weight_sum(
+    frame: &FrameScene,
+    settings: &RenderSettings,
+    full: &[Vertex],
+    tamper: &dyn Fn(&mut Rebuilt),
+) -> f32 {
+    (1..=full.len())
+        .filter(|&t| possible(frame, full, t))
+        .map(|t| {
+            let mut r = rebuild(frame, full, t);
+            tamper(&mut r);
+            let b = Bdpt {
+                frame,
+                settings,
+                camera: r.camera,
+                light: r.light,
+            };
+            b.mis_weight(full.len() - t, t, r.sampled.as_ref())
+        })
+        .sum()
+}
+
+struct Report {
+    paths: usize,
+    worst: f32,
+    /// How many sampled strategies got a weight more than 0.01 away from the weight of the same
+    /// split of the rebuilt path: the walks' stored densities checked. They differ by a little
+    /// where vertices are millimetres apart (near corners, the offset ray origin changes the
+    /// direction a density is taken along), by a lot when the bookkeeping is wrong.
+    stored_off: usize,
+}
+
+/// Samples `samples` camera samples of `desc` and checks every contributing path; `tamper`
+/// changes the rebuilt subpaths before they are weighed (for the negative control).
+fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) -> Report {
+    let scene = Scene::new(desc.clone());
+    let frame = scene.frame(
+        0,
+        &FrameOptions {
+            resolution: desc.render.resolution,
+        },
+    );
+    let settings = RenderSettings::default();
+    let [w, h] = frame.camera.resolution();
+    let mut bdpt = Bdpt::new(&frame, &settings);
+    let mut report = Report {
+        paths: 0,
+        worst: 0.0,
+        stored_off: 0,
+    };
+    for i in 0..samples {
+        let pixel = UVec2::new(i % w, (i / w) % h);
+        let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
+        for (s, t, full, w_sampled) in bdpt.contributing_paths(pixel, &mut sampler) {
+            let sum = weight_sum(&frame, &settings, &full, tamper);
+            report.paths += 1;
+            report.worst = report.worst.max((sum - 1.0).abs());
+            let r = rebuild(&frame, &full, t);
+            let b = Bdpt {
+                frame: &frame,
+                settings: &settings,
+                camera: r.camera,
+                light: r.light,
+            };
+            let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());
+            if (w_rebuilt - w_sampled).abs() > 1e-2 {
+                report.stored_off += 1;
+            }
+        }
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenes::{self, transport};
+
+    fn assert_sums_to_one(name: &str, desc: &SceneDesc) {
+        let r = check_scene(desc, 3000, &|_| {});
+        eprintln!(
+            "{name}: {} paths, worst |Σw − 1| = {:e}, {} stored weights off",
+            r.paths, r.worst, r.stored_off
+        );
+        assert!(r.paths > 500, "{name}: only {} paths", r.paths);
+        assert!(r.worst < 1e-4, "{name}: Σw − 1 up to {}", r.worst);
+        assert!(
+            r.stored_off * 200 < r.paths,
+            "{name}: {} of {} weights differ from the rebuilt path's",
+            r.stored_off,
+            r.paths
+        );
+    }
+
+    #[test]
+    fn mis_weights_sum_to_one_on_every_path() {
+        for (name, d) in [
+            ("cornell rect", scenes::cornell_box(true)),
+            ("cornell emissive", scenes::cornell_box(false)),
+            ("glossy 0.1", transport::glossy_box(0.1)),
+            ("smooth sphere", transport::smooth_sphere_box()),
+            ("mixed lights", transport::mixed_lights()),
+            ("thin lens", transport::thin_lens_box()),
+            ("orthographic", transport::orthographic_box()),
+            ("moving emitter", transport::moving_emitter_box()),
+            (
+                "distant cone",
+                scenes::lambert_plane(0.5, 0.3, 4.0, 3.0, true),
+            ),
+            ("furnace", scenes::furnace(0.8)),
+            ("closed furnace", transport::closed_furnace(0.8, 1.0)),
+            (
+                "tiny sphere light",
+                transport::tiny_sphere_light(0.5, 0.01, 40.0, 4.0e7),
+            ),
+            (
+                "near sphere light",
+                transport::tiny_sphere_light(0.5, 0.3, 1.5, 10.0),
+            ),
+        ] {
+            assert_sums_to_one(name, &d);
+        }
+    }
+
+    #[test]
+    fn the_sum_check_catches_light_tracing_into_an_orthographic_camera() {
+        // Negative control: an orthographic lens that is not marked as a delta endpoint (the
+        // bug this check was written for) leaves the t = 1 strategy in every denominator.
+        let r = check_scene(&transport::orthographic_box(), 1000, &|r| {
+            if let Some(c) = r.camera.first_mut() {
+                c.delta = false;
+            }
+        });
+        assert!(
+            r.worst > 0.05,
+            "the missing weight went unseen: {}",
+            r.worst
+        );
+    }
+}
