@@ -186,3 +186,55 @@ fn sphere_and_point_lights_have_the_same_power() {
         "{e_sphere} vs {e_point}"
     );
 }
+
+#[test]
+fn disk_and_sphere_irradiance_match_their_closed_forms() {
+    // On the axis of a disk of radius a at height h, facing it: E = π L a² / (h² + a²).
+    for (a, h) in [(0.5f32, 1.0f32), (0.1, 3.0), (2.0, 0.5)] {
+        let disk = light(LightShapeKind::Disk {
+            center: Vec3::new(0.0, h, 0.0),
+            ex: Vec3::X * a,
+            ey: Vec3::Z * a,
+            normal: -Vec3::Y,
+            area: std::f32::consts::PI * a * a,
+        });
+        let e = irradiance(&disk, Vec3::ZERO, Vec3::Y);
+        let expected = std::f32::consts::PI * a * a / (h * h + a * a);
+        assert!(
+            (e - expected).abs() < 0.01 * expected,
+            "disk a {a} h {h}: {e} vs {expected}"
+        );
+    }
+    // Facing a sphere of radius r at distance d: E = π L r² / d², down to a 1 cm bulb at 40 m
+    // (where cos θmax is 1 in f32), and every sampled point lies on the sphere.
+    for (r, d) in [
+        (0.5f32, 1.0f32),
+        (0.1, 3.0),
+        (0.01, 10.0),
+        (0.01, 40.0),
+        (1e-3, 100.0),
+    ] {
+        let center = Vec3::new(0.3, d, -0.2);
+        let sphere = light(LightShapeKind::Sphere { center, radius: r });
+        let p = Vec3::new(0.3, 0.0, -0.2);
+        let e = irradiance(&sphere, p, Vec3::Y);
+        let expected = std::f32::consts::PI * r * r / (d * d);
+        assert!(
+            (e - expected).abs() < 0.01 * expected,
+            "sphere r {r} d {d}: {e} vs {expected}"
+        );
+        let mut rng = Pcg::new(11);
+        for _ in 0..1000 {
+            let s = sphere
+                .sample_li(p, rng.vec2(), &SPHERE, 0.0)
+                .expect("a sample");
+            let off = ((s.point - center).length() - r).abs();
+            assert!(
+                off < 1e-3 * r + 4e-7 * d,
+                "r {r} d {d}: point {off} off the sphere"
+            );
+            assert!((s.point - p).normalize().dot(s.wi) > 1.0 - 1e-6);
+            assert!(s.pdf.is_finite() && s.pdf > 0.0);
+        }
+    }
+}

@@ -7,6 +7,7 @@ mod bsdf;
 mod camera;
 mod convergence;
 mod determinism;
+mod emission;
 mod furnace;
 mod lights;
 mod record;

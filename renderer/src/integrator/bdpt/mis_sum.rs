@@ -105,9 +105,9 @@ fn densities(frame: &FrameScene, full: &[Vertex]) -> (Vec<f32>, Vec<f32>) {
     let light_v = |i: usize| -> &Vertex { if i == n - 1 { &origin } else { &full[i] } };
     let mut from_camera = vec![0.0; n];
     let mut from_light = vec![0.0; n];
-    for i in 1..n {
+    for (i, density) in from_camera.iter_mut().enumerate().skip(1) {
         let prev = (i >= 2).then(|| cam_v(i - 2));
-        from_camera[i] = cam_v(i - 1).pdf(frame, prev, cam_v(i));
+        *density = cam_v(i - 1).pdf(frame, prev, cam_v(i));
     }
     for i in (0..n - 1).rev() {
         from_light[i] = if i == n - 2 {

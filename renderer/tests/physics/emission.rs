@@ -1,0 +1,298 @@
+//! What light subpaths start from: the choice of light by power, and every light's emitted-ray
+//! sampling against its densities.
+
+use glam::{DAffine3, DVec3, Vec3};
+use renderer::geometry::{Frame, Rgb};
+use renderer::light::select::LightSelector;
+use renderer::light::{Light, LightShapeKind, SceneSphere};
+use renderer::scene::{Input, LightShape};
+use renderer::scenes;
+use renderer::world::{FrameOptions, Scene};
+
+use crate::util::*;
+
+const SPHERE: SceneSphere = SceneSphere {
+    center: Vec3::ZERO,
+    radius: 10.0,
+};
+
+fn light(shape: LightShapeKind) -> Light {
+    Light {
+        shape,
+        radiance: Rgb::ONE,
+        path: "/L".into(),
+    }
+}
+
+#[test]
+fn lights_are_chosen_in_proportion_to_their_power() {
+    use std::f64::consts::PI;
+    // One of each light, powers by their closed forms (radiance L, intensity I, irradiance E):
+    // rect π A L, disk π A L, sphere π (4π r²) L, point 4π I, emissive triangle (two faces)
+    // 2π A L, sharp distant light π R² E, dome π R² · π L.
+    let mut d = scenes::empty("lights");
+    let up = DAffine3::from_translation(DVec3::new(0.0, 2.0, 0.0))
+        * DAffine3::from_rotation_x(-std::f64::consts::FRAC_PI_2);
+    let rect = LightShape::Rect {
+        width: 0.5,
+        height: 0.2,
+        texture: None,
+    };
+    d.lights.push(scenes::light("/Rect", rect, up, 3.0, false));
+    d.lights.push(scenes::light(
+        "/Disk",
+        LightShape::Disk { radius: 0.3 },
+        up,
+        2.0,
+        false,
+    ));
+    let sphere = LightShape::Sphere {
+        radius: 0.1,
+        treat_as_point: false,
+    };
+    d.lights
+        .push(scenes::light("/Sphere", sphere, up, 5.0, false));
+    let point = LightShape::Sphere {
+        radius: 0.0,
+        treat_as_point: true,
+    };
+    d.lights
+        .push(scenes::light("/Point", point, up, 0.7, false));
+    d.lights.push(scenes::light(
+        "/Sun",
+        LightShape::Distant { angle: 0.0 },
+        up,
+        0.01,
+        false,
+    ));
+    d.lights.push(scenes::light(
+        "/Sky",
+        LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.002,
+        false,
+    ));
+    let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
+    glow.emissive_color = Input::Constant([4.0; 3]);
+    d.materials.push(glow);
+    d.meshes.push(scenes::mesh(
+        "/Tri",
+        vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
+        vec![[0, 1, 2]],
+    ));
+    d.objects.push(scenes::object("/Tri", 0, Some(0)));
+    let scene = Scene::new(d);
+    let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
+    let r2 = (frame.sphere.radius as f64).powi(2);
+    let expected_power = |l: &Light| -> f64 {
+        match l.path.as_str() {
+            "/Rect" => PI * 0.1 * 3.0,
+            "/Disk" => PI * (PI * 0.09) * 2.0,
+            "/Sphere" => PI * (4.0 * PI * 0.01) * 5.0,
+            "/Point" => 4.0 * PI * 0.7,
+            "/Sun" => PI * r2 * 0.01,
+            "/Sky" => PI * r2 * PI * 0.002,
+            "/Tri" => 2.0 * PI * 0.25 * 4.0,
+            other => panic!("unexpected light {other}"),
+        }
+    };
+    let powers: Vec<f64> = frame.lights.iter().map(expected_power).collect();
+    let total: f64 = powers.iter().sum();
+    assert_eq!(frame.lights.len(), 7);
+    for (i, l) in frame.lights.iter().enumerate() {
+        let pmf = frame.selector.pmf(i) as f64;
+        let expected = powers[i] / total;
+        assert!(
+            (pmf - expected).abs() < 1e-4 * expected.max(1e-3) + 1e-6,
+            "{}: pmf {pmf}, power share {expected}",
+            l.path
+        );
+    }
+    // Sampling the selector lands on each light as often as its pmf says (χ²).
+    let n = 200_000;
+    let mut counts = vec![0f64; frame.lights.len()];
+    let mut rng = Pcg::new(3);
+    for _ in 0..n {
+        let (i, pmf) = frame.selector.sample(rng.f32()).expect("a light");
+        assert_eq!(pmf, frame.selector.pmf(i));
+        counts[i] += 1.0;
+    }
+    let chi2: f64 = counts
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| {
+            let e = frame.selector.pmf(i) as f64 * n as f64;
+            (c - e).powi(2) / e
+        })
+        .sum();
+    let pv = chi2_p_value(chi2, (counts.len() - 1) as f64);
+    assert!(pv > CHI2_ALPHA, "selector χ² p-value {pv}");
+    // A black light is never chosen; all-black lights are chosen uniformly.
+    let black = LightSelector::new(&[light(LightShapeKind::Dome)], &SPHERE);
+    assert_eq!(black.pmf(0), 1.0);
+    let mut dark = light(LightShapeKind::Dome);
+    dark.radiance = Rgb::ZERO;
+    let two = LightSelector::new(&[dark, light(LightShapeKind::Dome)], &SPHERE);
+    assert_eq!((two.pmf(0), two.pmf(1)), (0.0, 1.0));
+}
+
+/// χ² of the directions `sample_emission` draws, in the frame of each sample's own normal (or
+/// the world for lights without one), against `pdf_emission`.
+fn check_directions(name: &str, l: &Light) {
+    let pdf = |w_local: Vec3| -> f32 {
+        // Densities depend on the direction relative to the normal only: evaluate at a fixed
+        // normal (up) for lights that have one.
+        let (dir, n) = match l.shape {
+            LightShapeKind::Point { .. }
+            | LightShapeKind::Dome
+            | LightShapeKind::Distant { .. } => (w_local, Vec3::ZERO),
+            _ => (w_local, Vec3::Z),
+        };
+        l.pdf_emission(dir, n, &SPHERE, 0.0).1
+    };
+    let pv = chi2_directions(
+        100_000,
+        |rng| {
+            let e = l.sample_emission(rng.vec2(), rng.vec2(), &SPHERE, 0.0)?;
+            Some(if e.normal == Vec3::ZERO {
+                e.dir
+            } else {
+                // Two-sided emitters sample either face: express the direction in the frame of
+                // the face it leaves, flipped to the triangle's own normal.
+                let f = Frame::from_normal(e.normal);
+                let local = f.to_local(e.dir);
+                let flip = match &l.shape {
+                    LightShapeKind::Triangle { normal, .. } if e.normal.dot(*normal) < 0.0 => -1.0,
+                    _ => 1.0,
+                };
+                Vec3::new(local.x, local.y, local.z * flip)
+            })
+        },
+        pdf,
+        13,
+    );
+    assert!(pv > CHI2_ALPHA, "{name}: χ² p-value {pv}");
+}
+
+/// Positions `sample_emission` draws on a parallelogram light, χ² against uniform by area (the
+/// `1 / area` its `pdf_pos` claims).
+fn check_positions_uniform(name: &str, l: &Light, corner: Vec3, ex: Vec3, ey: Vec3) {
+    const N: usize = 10;
+    let n = 100_000;
+    let mut counts = [0f64; N * N];
+    let mut rng = Pcg::new(17);
+    for _ in 0..n {
+        let e = l
+            .sample_emission(rng.vec2(), rng.vec2(), &SPHERE, 0.0)
+            .expect("a sample");
+        assert!((e.pdf_pos * l.area() - 1.0).abs() < 1e-5, "{name}: pdf_pos");
+        let d = e.origin - corner;
+        let (u, v) = (
+            d.dot(ex) / ex.length_squared(),
+            d.dot(ey) / ey.length_squared(),
+        );
+        let (i, j) = ((u * N as f32) as usize, (v * N as f32) as usize);
+        counts[i.min(N - 1) * N + j.min(N - 1)] += 1.0;
+    }
+    let e = n as f64 / (N * N) as f64;
+    let chi2: f64 = counts.iter().map(|c| (c - e).powi(2) / e).sum();
+    let pv = chi2_p_value(chi2, (N * N - 1) as f64);
+    assert!(pv > CHI2_ALPHA, "{name}: positions χ² p-value {pv}");
+}
+
+#[test]
+fn emitted_rays_follow_their_densities() {
+    let (corner, ex, ey) = (
+        Vec3::new(-0.5, 1.0, -0.3),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.2, 0.8),
+    );
+    let quad = light(LightShapeKind::Quad {
+        corner,
+        ex,
+        ey,
+        normal: ex.cross(ey).normalize(),
+        area: ex.cross(ey).length(),
+    });
+    check_directions("quad", &quad);
+    check_positions_uniform("quad", &quad, corner, ex, ey);
+    let disk = light(LightShapeKind::Disk {
+        center: Vec3::Y,
+        ex: Vec3::X * 0.6,
+        ey: Vec3::Z * 0.3,
+        normal: -Vec3::Y,
+        area: std::f32::consts::PI * 0.18,
+    });
+    check_directions("disk", &disk);
+    let sphere = light(LightShapeKind::Sphere {
+        center: Vec3::new(0.0, 0.0, 2.0),
+        radius: 0.7,
+    });
+    check_directions("sphere", &sphere);
+    check_directions("point", &light(LightShapeKind::Point { position: Vec3::Y }));
+    check_directions("dome", &light(LightShapeKind::Dome));
+    check_directions(
+        "distant cone",
+        &light(LightShapeKind::Distant {
+            toward: Vec3::new(0.3, 0.9, 0.1).normalize(),
+            versine: 0.1,
+        }),
+    );
+    // An emissive triangle (both faces) through the scene builder.
+    let mut d = scenes::empty("tri");
+    let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
+    glow.emissive_color = Input::Constant([4.0; 3]);
+    d.materials.push(glow);
+    d.meshes.push(scenes::mesh(
+        "/Tri",
+        vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
+        vec![[0, 1, 2]],
+    ));
+    d.objects.push(scenes::object("/Tri", 0, Some(0)));
+    let scene = Scene::new(d);
+    let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
+    let tri = &frame.lights[0];
+    check_directions("triangle", tri);
+    let mut rng = Pcg::new(5);
+    let (mut front, n) = (0, 20_000);
+    for _ in 0..n {
+        let e = tri
+            .sample_emission(rng.vec2(), rng.vec2(), &SPHERE, 0.0)
+            .expect("a sample");
+        if e.dir.y > 0.0 {
+            front += 1;
+        }
+        assert!(e.origin.y.abs() < 1e-6 && e.origin.x + 2.0 * e.origin.z <= 1.0 + 1e-5);
+    }
+    // Half the rays leave each face.
+    assert!(
+        (front as f32 / n as f32 - 0.5).abs() < 0.02,
+        "{front} of {n} up"
+    );
+}
+
+#[test]
+fn the_emission_check_catches_a_wrong_density() {
+    // Negative control: a quad light whose stated direction density is 5 % off its samples.
+    let quad = light(LightShapeKind::Quad {
+        corner: Vec3::ZERO,
+        ex: Vec3::X,
+        ey: Vec3::Z,
+        normal: Vec3::Y,
+        area: 1.0,
+    });
+    let pv = chi2_directions(
+        100_000,
+        |rng| {
+            let e = quad.sample_emission(rng.vec2(), rng.vec2(), &SPHERE, 0.0)?;
+            Some(Frame::from_normal(e.normal).to_local(e.dir))
+        },
+        |w| {
+            // A density that leans 5 % toward the normal (still integrates to about one).
+            let p = quad.pdf_emission(w, Vec3::Z, &SPHERE, 0.0).1;
+            p * (0.95 + 0.1 * w.z.max(0.0).powi(2) * 1.5)
+        },
+        13,
+    );
+    assert!(pv < CHI2_ALPHA, "a wrong density went unseen: p = {pv}");
+}
