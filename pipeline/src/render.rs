@@ -245,7 +245,7 @@ pub fn render(scene: SceneDesc, pattern: &str, job: &RenderJob) -> Result<Vec<Pa
                 &job.aovs,
                 &|done, total| bar.set_message(format!("{done}/{total}")),
             );
-            let (w2c, w2ndc) = frame.camera.header_matrices(frame.time as f32);
+            let (w2c, w2ndc) = frame.camera.header_matrices(0.0);
             upcoming = next;
             (image, w2c, w2ndc)
         });

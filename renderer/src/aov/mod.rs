@@ -241,7 +241,7 @@ pub fn first_hit(
                 .and_then(|next| {
                     // Where the same point of the same instance is one frame later.
                     let inst = &frame.instances[s.instance as usize];
-                    let here = inst.motion.at(frame.time as f32);
+                    let here = inst.motion.at(0.0);
                     // Same index when visibility did not change; else look it up by path.
                     let same = |i: &&crate::world::InstanceData| {
                         i.path == inst.path && i.mesh == inst.mesh
@@ -252,9 +252,9 @@ pub fn first_hit(
                         .filter(same)
                         .or_else(|| next.instances.iter().find(same))?
                         .motion
-                        .at(next.time as f32);
+                        .at(0.0);
                     let p_next = there.transform_point3(here.inverse().transform_point3(s.p));
-                    let r = next.camera.raster(p_next, next.time as f32)?;
+                    let r = next.camera.raster(p_next, 0.0)?;
                     Some(r - raster)
                 })
                 .unwrap_or(Vec2::ZERO);

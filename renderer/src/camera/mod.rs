@@ -39,7 +39,8 @@ pub struct Camera {
     near: f32,
     far: f32,
     resolution: [u32; 2],
-    /// Shutter interval in time codes (absolute).
+    /// Shutter interval in time codes relative to the frame (times inside a frame are offsets
+    /// from its time code, so f32 keeps sub-frame precision at any frame number).
     shutter: [f32; 2],
 }
 
@@ -87,19 +88,13 @@ impl Camera {
                 &default_cam
             }
         };
-        let shutter = [
-            (frame + cam.shutter[0].min(cam.shutter[1])) as f32,
-            (frame + cam.shutter[0].max(cam.shutter[1])) as f32,
-        ];
+        let (open, close) = (
+            cam.shutter[0].min(cam.shutter[1]),
+            cam.shutter[0].max(cam.shutter[1]),
+        );
+        let shutter = [open as f32, close as f32];
         // Keys: every sample time inside the shutter, else the frame's own sample.
-        let mut keys: Vec<usize> = desc
-            .time
-            .samples
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| **t as f32 >= shutter[0] && **t as f32 <= shutter[1])
-            .map(|(i, _)| i)
-            .collect();
+        let mut keys = desc.time.samples_in(frame + open, frame + close);
         let frame_key = desc
             .time
             .frame_sample_index(frame_index)
@@ -114,7 +109,7 @@ impl Camera {
                 let m = cam.transform.at(i);
                 let (_, r, t) = m.to_scale_rotation_translation();
                 Pose {
-                    time: desc.time.samples.get(i).copied().unwrap_or(frame) as f32,
+                    time: (desc.time.samples.get(i).copied().unwrap_or(frame) - frame) as f32,
                     rotation: r.as_quat().normalize(),
                     translation: t.as_vec3(),
                 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use glam::{Vec2, Vec3};
 
 use super::{EmissionSample, LightSample, SceneSphere, disk_around};
-use crate::geometry::{Frame, Motion, Ray, Rgb};
+use crate::geometry::{Aabb, Frame, Motion, Ray, Rgb};
 use crate::material::{Material, ShadingContext};
 use crate::sampling::warp;
 
@@ -116,6 +116,27 @@ impl Light {
             | LightShapeKind::Triangle { area, .. } => *area,
             LightShapeKind::Sphere { radius, .. } => 4.0 * PI * radius * radius,
             _ => 0.0,
+        }
+    }
+
+    /// World-space bounds of the light's shape (empty for points' and infinite lights').
+    pub fn bounds(&self) -> Aabb {
+        match &self.shape {
+            LightShapeKind::Quad { corner, ex, ey, .. } => {
+                Aabb::from_points([*corner, *corner + *ex, *corner + *ey, *corner + *ex + *ey])
+            }
+            LightShapeKind::Disk { center, ex, ey, .. } => {
+                // The ellipse lies in the box of its conjugate semi-axes' extents.
+                let r = Vec3::new(ex.x.hypot(ey.x), ex.y.hypot(ey.y), ex.z.hypot(ey.z));
+                Aabb::from_points([*center - r, *center + r])
+            }
+            LightShapeKind::Sphere { center, radius } => Aabb::from_points([
+                *center - Vec3::splat(*radius),
+                *center + Vec3::splat(*radius),
+            ]),
+            LightShapeKind::Point { position } => Aabb::from_points([*position]),
+            LightShapeKind::Triangle { p, .. } => Aabb::from_points(*p),
+            LightShapeKind::Distant { .. } | LightShapeKind::Dome => Aabb::EMPTY,
         }
     }
 

@@ -1,19 +1,28 @@
-//! The UsdPreviewSurface BSDF at one shading point: a Lambertian base under a GGX specular lobe,
-//! optionally under a clearcoat GGX lobe, energy-coupled (see [`super::albedo`]). Reflection only.
+//! The UsdPreviewSurface BSDF at one shading point: a Lambertian base under a GGX specular lobe
+//! with its multiple scattering, optionally under a clearcoat GGX lobe, energy-coupled (see
+//! [`super::albedo`]). Reflection only.
 //!
-//! `f(wo, wi) = c·f_cc + (1 − c·E_cc(μo))(1 − c·E_cc(μi)) · [f_spec + f_diff]`, with
-//! `f_diff = ρ/π · (1 − E_s(μo))(1 − E_s(μi)) / (1 − E_s,avg)` per channel. With `f0 = 0` the
-//! specular lobe vanishes (see [`super::microfacet::grazing`]) and the base is exactly Lambertian.
-//! Every term is symmetric in `wo` and `wi`, so the BSDF is reciprocal; its albedo never
-//! exceeds 1. Sampling picks one lobe in proportion to its albedo seen from `wo` and returns the
-//! density of the whole mixture, so MIS sees one consistent pdf.
+//! `f(wo, wi) = c·f_cc + (1 − c·E_cc(μo))(1 − c·E_cc(μi)) · [f_ss + f_ms + f_diff]`:
+//!
+//! - `f_ss` is single-scattering GGX ([`super::microfacet::Ggx::reflect`]) and `f_ms` the
+//!   Kulla–Conty lobe of the light it misses ([`super::multiscatter`]); their albedo is
+//!   `E_s(μ) = E_ss(μ) + F_ms (1 − E₁(μ))`, exactly 1 for a white metal.
+//! - `f_diff = ρ/π · (1 − E_s(μo))(1 − E_s(μi)) / (1 − E_s,avg)` per channel: the base sees the
+//!   energy both specular lobes leave, so a white base under any specular reflects all of it.
+//!
+//! With `f0 = 0` the specular lobes vanish (see [`super::microfacet::grazing`]) and the base is
+//! exactly Lambertian. Every term is symmetric in `wo` and `wi`, so the BSDF is reciprocal; its
+//! albedo never exceeds 1. Sampling picks a lobe in proportion to its albedo seen from `wo`
+//! (`f_ms` and `f_diff` share the cosine-weighted sampler) and returns the density of the whole
+//! mixture, so MIS sees one consistent pdf.
 
 use std::f32::consts::FRAC_1_PI;
 
 use glam::{Vec2, Vec3};
 
-use super::albedo::{lobe_albedo, lobe_average};
-use super::microfacet::{Ggx, grazing, schlick};
+use super::albedo::{average, directional, lobe_albedo, schlick_albedo};
+use super::microfacet::{Ggx, grazing};
+use super::multiscatter::MultipleScattering;
 use crate::geometry::{Frame, Rgb, luminance};
 use crate::sampling::warp::{cosine_hemisphere, cosine_hemisphere_pdf};
 
@@ -72,49 +81,67 @@ impl Lobes {
         d + s
     }
 
-    /// The BSDF value split into its diffuse part and its specular part (specular and
-    /// clearcoat lobes), for the light-component AOVs. They add up to [`Lobes::eval_local`].
+    /// True when there is no specular lobe at all (black `f0`, no clearcoat): plain Lambert.
+    fn lambert_only(&self) -> bool {
+        self.f0 == Rgb::ZERO && self.clearcoat <= 0.0
+    }
+
+    /// The specular lobe's grazing reflectance and its multiple-scattering lobe.
+    fn specular(&self) -> (f32, MultipleScattering) {
+        let f90 = grazing(self.f0);
+        (f90, MultipleScattering::new(self.f0, f90, self.roughness))
+    }
+
+    /// Albedo of both specular lobes, `E_ss + F_ms (1 − E₁)`, from a table lookup `(E₁, E₅)`
+    /// (directional or average): what the base below does not see.
+    fn specular_albedo(&self, f90: f32, ms: &MultipleScattering, e: (f32, f32)) -> Rgb {
+        (schlick_albedo(self.f0, f90, e) + ms.colour() * (1.0 - e.0).max(0.0)).min(Rgb::ONE)
+    }
+
+    /// The BSDF value split into its diffuse part and its specular part (single- and
+    /// multiple-scattering specular and clearcoat lobes), for the light-component AOVs. They add
+    /// up to [`Lobes::eval_local`].
     pub fn eval_split_local(&self, wo: Vec3, wi: Vec3) -> (Rgb, Rgb) {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return (Rgb::ZERO, Rgb::ZERO);
         }
-        let h = (wo + wi).normalize();
-        let cos_h = wo.dot(h);
-        let denom = 4.0 * wo.z * wi.z;
-        if self.f0 == Rgb::ZERO && self.clearcoat <= 0.0 {
-            // No specular lobe at all (see `grazing`): plain Lambert.
+        if self.lambert_only() {
             return (self.diffuse * FRAC_1_PI, Rgb::ZERO);
         }
-        // Specular
-        let ggx = self.spec();
-        let f90 = grazing(self.f0);
-        let f_spec = schlick(self.f0, f90, cos_h) * (ggx.d(h) * ggx.g2(wo, wi) / denom);
-        // Diffuse, coupled to the specular lobe's albedo
+        // Specular: single and multiple scattering
+        let (f90, ms) = self.specular();
+        let (eo, ei) = (
+            directional(wo.z, self.roughness),
+            directional(wi.z, self.roughness),
+        );
+        let f_spec = self.spec().reflect(self.f0, f90, wo, wi) + ms.eval(eo.0, ei.0);
+        // Diffuse, coupled to what the specular lobes reflect
         let f_diff = if self.diffuse.max_element() > 0.0 {
-            let eo = lobe_albedo(self.f0, f90, wo.z, self.roughness);
-            let ei = lobe_albedo(self.f0, f90, wi.z, self.roughness);
-            let ea = lobe_average(self.f0, f90, self.roughness);
-            self.diffuse * FRAC_1_PI * (Rgb::ONE - eo) * (Rgb::ONE - ei)
-                / (Rgb::ONE - ea).max(Vec3::splat(1e-4))
+            let so = self.specular_albedo(f90, &ms, eo);
+            let si = self.specular_albedo(f90, &ms, ei);
+            let sa = self.specular_albedo(f90, &ms, average(self.roughness));
+            self.diffuse * FRAC_1_PI * (Rgb::ONE - so) * (Rgb::ONE - si)
+                / (Rgb::ONE - sa).max(Vec3::splat(1e-4))
         } else {
             Rgb::ZERO
         };
         if self.clearcoat <= 0.0 {
             return (f_diff, f_spec);
         }
-        let coat = self.coat();
         let f_coat = self.clearcoat
-            * schlick(Vec3::splat(CLEARCOAT_F0), 1.0, cos_h).x
-            * coat.d(h)
-            * coat.g2(wo, wi)
-            / denom;
+            * self
+                .coat()
+                .reflect(Vec3::splat(CLEARCOAT_F0), 1.0, wo, wi)
+                .x;
         let under = (1.0 - self.coat_albedo(wo.z)) * (1.0 - self.coat_albedo(wi.z));
         (f_diff * under, Rgb::splat(f_coat) + f_spec * under)
     }
 
-    /// Probabilities of choosing (clearcoat, specular, diffuse) seen from `wo`.
+    /// Probabilities of choosing (clearcoat, single-scattering specular, cosine-weighted) seen
+    /// from `wo`. The cosine-weighted sampler serves both the multiple-scattering lobe and the
+    /// diffuse base, so its weight is their albedos together.
     fn lobe_weights(&self, wo: Vec3) -> [f32; 3] {
-        if self.f0 == Rgb::ZERO && self.clearcoat <= 0.0 {
+        if self.lambert_only() {
             return [
                 0.0,
                 0.0,
@@ -126,14 +153,18 @@ impl Lobes {
             ];
         }
         let coat = self.coat_albedo(wo.z);
-        let e_s = lobe_albedo(self.f0, grazing(self.f0), wo.z, self.roughness);
-        let spec = luminance(e_s) * (1.0 - coat);
-        let diff = luminance(self.diffuse * (Rgb::ONE - e_s)) * (1.0 - coat);
-        let sum = coat + spec + diff;
+        let (f90, ms) = self.specular();
+        let e = directional(wo.z, self.roughness);
+        let single = luminance(schlick_albedo(self.f0, f90, e));
+        let multiple = luminance(ms.albedo(e.0));
+        let base = luminance(self.diffuse * (Rgb::ONE - self.specular_albedo(f90, &ms, e)));
+        let spec = single * (1.0 - coat);
+        let cosine = (multiple + base) * (1.0 - coat);
+        let sum = coat + spec + cosine;
         if !(sum > 0.0) {
             return [0.0; 3];
         }
-        [coat / sum, spec / sum, diff / sum]
+        [coat / sum, spec / sum, cosine / sum]
     }
 
     /// Local-frame mixture density of `wi`.
@@ -141,8 +172,8 @@ impl Lobes {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
-        let [pc, ps, pd] = self.lobe_weights(wo);
-        let mut pdf = pd * cosine_hemisphere_pdf(wi.z);
+        let [pc, ps, pcos] = self.lobe_weights(wo);
+        let mut pdf = pcos * cosine_hemisphere_pdf(wi.z);
         if ps > 0.0 {
             pdf += ps * self.spec().pdf_reflect(wo, wi);
         }
@@ -157,8 +188,8 @@ impl Lobes {
         if wo.z <= 0.0 {
             return None;
         }
-        let [pc, ps, pd] = self.lobe_weights(wo);
-        if pc + ps + pd <= 0.0 {
+        let [pc, ps, pcos] = self.lobe_weights(wo);
+        if pc + ps + pcos <= 0.0 {
             return None;
         }
         let wi = if u_lobe < pc {

@@ -39,6 +39,18 @@ impl TimeDesc {
         self.samples.binary_search_by(|s| s.total_cmp(&t)).ok()
     }
 
+    /// Indices into `samples` of the sample times in the shutter interval `[open, close]`
+    /// (absolute time codes). Both the geometry's and the camera's motion keys come from here.
+    pub fn samples_in(&self, open: f64, close: f64) -> Vec<usize> {
+        const EPS: f64 = 1e-9;
+        self.samples
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s >= open - EPS && **s <= close + EPS)
+            .map(|(i, _)| i)
+            .collect()
+    }
+
     /// The index in `samples` of frame `frame_index` (an index into `frames`).
     pub fn frame_sample_index(&self, frame_index: usize) -> Option<usize> {
         self.frames

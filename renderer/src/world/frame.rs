@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::Scene;
 use crate::accel::{Accel, Blas, Instance, Motion};
 use crate::camera::Camera;
-use crate::geometry::{Aabb, Rgb};
+use crate::geometry::Rgb;
 use crate::light::select::LightSelector;
 use crate::light::{Light, LightShapeKind, MovingTriangle, SceneSphere, usdlux_radiance};
 use crate::scene::{Interpolation, LightShape, MeshDesc, Primvar};
@@ -33,6 +33,10 @@ pub struct InstanceData {
 }
 
 /// Everything traced in one frame.
+///
+/// Times inside a frame (ray times, motion keys, camera poses, the shutter) are time codes
+/// relative to the frame's own time code [`FrameScene::time`]: an f32 offset keeps sub-frame
+/// precision at frame 86400 as at frame 1.
 pub struct FrameScene<'a> {
     pub scene: &'a Scene,
     /// Index into the scene's frames.
@@ -70,13 +74,7 @@ fn motion_keys(scene: &Scene, frame_index: usize) -> (usize, Vec<usize>) {
         frame + shutter[0].min(shutter[1]),
         frame + shutter[0].max(shutter[1]),
     );
-    let keys: Vec<usize> = t
-        .samples
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| **s >= open - 1e-9 && **s <= close + 1e-9)
-        .map(|(i, _)| i)
-        .collect();
+    let keys = t.samples_in(open, close);
     if keys.len() < 2 {
         (frame_key, vec![frame_key])
     } else {
@@ -84,8 +82,11 @@ fn motion_keys(scene: &Scene, frame_index: usize) -> (usize, Vec<usize>) {
     }
 }
 
+/// The motion of something placed by `at` over `keys`, with key times relative to the frame's
+/// time code `frame` (see [`FrameScene`]).
 fn motion(
     scene: &Scene,
+    frame: f64,
     keys: &[usize],
     at: impl Fn(usize) -> DAffine3,
     is_static: bool,
@@ -93,7 +94,7 @@ fn motion(
     let keys = if is_static { &keys[..1] } else { keys };
     let times = keys
         .iter()
-        .map(|&k| scene.desc.time.samples.get(k).copied().unwrap_or(0.0) as f32)
+        .map(|&k| (scene.desc.time.samples.get(k).copied().unwrap_or(frame) - frame) as f32)
         .collect();
     Motion::new(times, keys.iter().map(|&k| at(k).as_affine3a()).collect())
 }
@@ -103,6 +104,7 @@ impl Scene {
     pub fn frame(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {
         let desc = &self.desc;
         let (key, keys) = motion_keys(self, frame_index);
+        let frame_time = desc.time.frames.get(frame_index).copied().unwrap_or(0.0);
 
         // Instances: objects, then every visible part of every visible instancer instance.
         let mut instances = Vec::new();
@@ -116,7 +118,13 @@ impl Scene {
                 mesh: o.mesh,
                 material: o.material,
                 path: o.path.clone(),
-                motion: motion(self, &keys, |k| *o.transform.at(k), o.transform.is_static()),
+                motion: motion(
+                    self,
+                    frame_time,
+                    &keys,
+                    |k| *o.transform.at(k),
+                    o.transform.is_static(),
+                ),
             });
         }
         for ins in &desc.instancers {
@@ -145,6 +153,7 @@ impl Scene {
                         path: path.clone(),
                         motion: motion(
                             self,
+                            frame_time,
                             &keys,
                             |k| ins.transforms.at(k)[i] * *part.transform.at(k),
                             is_static,
@@ -221,29 +230,18 @@ impl Scene {
                 lights.push(light);
             }
         }
+        // The sphere lights at infinity start their rays from: the geometry and every light
+        // with a shape, not the camera (infinite lights' power grows with its area, and a far
+        // camera would starve the local lights of samples).
         for l in &lights {
-            if let LightShapeKind::Quad { corner, ex, ey, .. } = &l.shape {
-                bounds = bounds.union(Aabb::from_points([*corner, *corner + *ex + *ey]));
-            }
+            bounds = bounds.union(l.bounds());
         }
-        bounds = bounds.grow(
-            camera
-                .world_from_camera(
-                    self.desc
-                        .time
-                        .frames
-                        .get(frame_index)
-                        .copied()
-                        .unwrap_or(0.0) as f32,
-                )
-                .translation,
-        );
         let mut emissive = HashMap::new();
         for (ii, inst) in instances.iter().enumerate() {
             let mesh = &desc.meshes[inst.mesh as usize];
-            let m = inst
-                .motion
-                .at(desc.time.samples.get(key).copied().unwrap_or(0.0) as f32);
+            let m = inst.motion.at(
+                (desc.time.samples.get(key).copied().unwrap_or(frame_time) - frame_time) as f32
+            );
             // Emitters of an instance moving inside the shutter are placed at each sample's time.
             let motion =
                 matches!(inst.motion, Motion::Keys { .. }).then(|| Arc::new(inst.motion.clone()));
@@ -327,7 +325,7 @@ impl Scene {
         FrameScene {
             scene: self,
             frame_index,
-            time: desc.time.frames.get(frame_index).copied().unwrap_or(0.0),
+            time: frame_time,
             accel,
             instances,
             lights,

@@ -392,6 +392,7 @@ fn rough_white_metal_sphere_vanishes_in_a_furnace() {
         .collect();
     let count = on_sphere.iter().filter(|&&s| s).count();
     assert!(count > 100, "{count} pixels on the sphere");
+    let mut means = Vec::new();
     for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
         let started = Instant::now();
         let px = render(&desc, &settings(k, 64, 1));
@@ -408,6 +409,9 @@ fn rough_white_metal_sphere_vanishes_in_a_furnace() {
              image mean {image:.4}, {:.2?}",
             started.elapsed()
         );
+        means.push((k, sphere));
+    }
+    for (k, sphere) in means {
         assert!((sphere - 1.0).abs() < 0.01, "{k:?}: sphere mean {sphere}");
     }
 }

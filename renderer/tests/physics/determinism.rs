@@ -61,3 +61,49 @@ fn seed_per_frame_decides_whether_noise_moves() {
         "noise changes per frame"
     );
 }
+
+#[test]
+fn late_frames_keep_sub_frame_precision() {
+    // Ray times are offsets from the frame: the same motion inside the shutter renders the
+    // same at frame 86401 (an hour at 24 fps) as at frame 1, where an absolute f32 time code
+    // would quantise the shutter to 1/128 of a frame.
+    let early = renderer::scenes::transport::moving_emitter_box();
+    let mut late = early.clone();
+    late.time.frames = vec![86401.0];
+    late.time.samples = vec![86400.5, 86401.0, 86401.5];
+    let settings = RenderSettings {
+        spp: 8,
+        seed_per_frame: false,
+        ..RenderSettings::default()
+    };
+    for integrator in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        let s = RenderSettings {
+            integrator,
+            ..settings.clone()
+        };
+        let (a, b) = (render(&early, &s), render(&late, &s));
+        assert!(
+            a == b,
+            "{integrator:?}: frame 86401 renders differently from frame 1"
+        );
+    }
+}
+
+#[test]
+fn light_units_do_not_change_the_noise() {
+    // Russian roulette on light subpaths looks at throughput relative to the light's emission:
+    // a light 10⁴ times dimmer gives the same image 10⁴ times darker, sample for sample.
+    let d = scenes::cornell_box(true);
+    let mut dim = d.clone();
+    if let renderer::scene::Animated::Static(e) = &mut dim.lights[0].emission {
+        e.intensity *= 1e-4;
+    }
+    let s = settings(IntegratorKind::Bdpt, 4, 3);
+    let (a, b) = (render(&d, &s), render(&dim, &s));
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| ((*x * 1e-4 - *y).abs() / (x.max_element() * 1e-4).max(1e-9)).max_element())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-3, "pixels differ by up to {worst} (relative)");
+}

@@ -296,3 +296,47 @@ fn the_emission_check_catches_a_wrong_density() {
     );
     assert!(pv < CHI2_ALPHA, "a wrong density went unseen: p = {pv}");
 }
+
+#[test]
+fn the_camera_does_not_change_which_light_is_chosen() {
+    // The sphere lights at infinity start from bounds the geometry and the lights, not the
+    // camera: moving the camera a kilometre away must not hand the dome the local lights'
+    // samples (its power grows with the sphere's area).
+    let mut d = scenes::cornell_box(true);
+    d.lights.push(scenes::light(
+        "/Sky",
+        LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.05,
+        false,
+    ));
+    // A sphere light outside the box is inside the sphere.
+    d.lights.push(scenes::light(
+        "/Bulb",
+        LightShape::Sphere {
+            radius: 0.1,
+            treat_as_point: false,
+        },
+        DAffine3::from_translation(DVec3::new(3.0, 0.5, 0.5)),
+        1.0,
+        false,
+    ));
+    let pmfs = |d: &renderer::SceneDesc| {
+        let scene = Scene::new(d.clone());
+        let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
+        let c = frame.sphere.center;
+        assert!((Vec3::new(3.1, 0.5, 0.5) - c).length() <= frame.sphere.radius * 1.0001);
+        (0..frame.lights.len())
+            .map(|i| frame.selector.pmf(i))
+            .collect::<Vec<_>>()
+    };
+    let near = pmfs(&d);
+    let mut far = d.clone();
+    far.camera = Some(scenes::camera(
+        DVec3::new(0.5, 0.5, 1000.0),
+        DVec3::new(0.5, 0.5, 0.0),
+        40.0,
+    ));
+    assert_eq!(near, pmfs(&far));
+    assert!(near[0] > 0.5, "the key light's share {}", near[0]);
+}

@@ -11,10 +11,12 @@ fn white_sphere_in_a_uniform_dome_is_invisible() {
     // every direction: the image is uniformly 1.
     let d = scenes::furnace(1.0);
     for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
-        let px = render(&d, &settings(k, 32, 1));
+        let px = render(&d, &settings(k, 64, 1));
         let m = mean(&px);
         assert!((m.x - 1.0).abs() < 0.005, "{k:?}: mean {m}");
         let worst = px.iter().map(|p| (p.x - 1.0).abs()).fold(0.0, f32::max);
+        let rms = (px.iter().map(|p| (p.x - 1.0).powi(2)).sum::<f32>() / px.len() as f32).sqrt();
+        eprintln!("{k:?}: mean {m} worst {worst} rms {rms}");
         assert!(worst < 0.15, "{k:?}: a pixel is off by {worst}");
     }
     // Albedo 0.5: the sphere shows 0.5, the background 1.

@@ -125,6 +125,14 @@ impl Bdpt<'_> {
         let frame = self.frame;
         let max_vertices = self.settings.max_depth as usize + 1;
         let mut pdf_fwd = pdf;
+        // Russian roulette looks at the throughput relative to the start's: a light path's
+        // throughput is in the light's units, and whether it goes on must not depend on them.
+        let reference = beta.max_element();
+        let reference = if reference > 0.0 && reference.is_finite() {
+            reference
+        } else {
+            1.0
+        };
         let time = ray.time;
         let mut bounce = 0u32;
         while path.len() < max_vertices + usize::from(!importance) {
@@ -201,7 +209,7 @@ impl Bdpt<'_> {
             path[last - 1].pdf_rev = rev;
             bounce += 1;
             if bounce >= self.settings.rr_depth {
-                let q = (1.0 - beta.max_element()).max(0.05);
+                let q = (1.0 - beta.max_element() / reference).max(0.05);
                 if sampler.next_1d() < q {
                     break;
                 }
