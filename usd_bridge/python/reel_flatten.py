@@ -278,6 +278,11 @@ class _Flattener:
                            gc.horizontalApertureOffset, gc.verticalApertureOffset,
                            clip.min, clip.max, gc.fStop, gc.focusDistance))
         proj = cam.GetProjectionAttr().Get()
+        scales = {round(cam.ComputeLinearExposureScale(Usd.TimeCode(t)), 6) for t in self.samples}
+        if scales != {1.0}:
+            shown = ", ".join(f"{s:g}" for s in sorted(scales))
+            self.warnings.append(f"{prim.GetPath()}: camera exposure (linear scale {shown}) is not "
+                                 "applied yet; the image is rendered as if it were 1")
         return {"path": str(prim.GetPath()), "transform": _anim(xforms), "lens": _anim(lenses),
                 "projection": str(proj or "perspective"), "shutter": list(self.shutter)}
 
@@ -867,6 +872,7 @@ class _Flattener:
         elif type_name == "CylinderLight":
             shape.update(length=float(get("length", 1.0)), radius=float(get("radius", 0.5)),
                          treat_as_line=bool(get("treatAsLine", False)))
+        self.warn_shaping(prim, path, get)
         shape_attrs = [a for a in prim.GetAttributes()
                        if a.GetName().split(":")[-1] in ("width", "height", "radius", "length", "angle")]
         if any(a.ValueMightBeTimeVarying() for a in shape_attrs):
@@ -877,6 +883,23 @@ class _Flattener:
             "emission": _anim(emissions), "normalize": bool(get("normalize", False)),
             "visible": self.visibility(prim, vis_varying),
         })
+
+    def warn_shaping(self, prim, path, get):
+        """UsdLux ShapingAPI (spot cones, focus, IES profiles) is not rendered: say which parts a
+        light authors, since it then lights far more than the artist aimed it at."""
+        shaped = []
+        cone = get("shaping:cone:angle", 90.0)
+        if cone is not None and float(cone) < 90.0:
+            shaped.append(f"shaping:cone:angle = {float(cone):g}")
+        focus = get("shaping:focus", 0.0)
+        if focus is not None and float(focus) != 0.0:
+            shaped.append(f"shaping:focus = {float(focus):g}")
+        ies = get("shaping:ies:file", None)
+        if ies is not None and ies.path:
+            shaped.append(f"shaping:ies:file = {ies.path}")
+        if shaped:
+            self.warnings.append(f"{path}: UsdLux shaping is not rendered yet ({', '.join(shaped)}); "
+                                 "the light emits unshaped")
 
     # -----------------------------------------------------------------------------------------
 

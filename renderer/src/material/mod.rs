@@ -266,18 +266,28 @@ impl Material {
         }
     }
 
-    /// Mean emitted radiance (for light selection by power).
-    pub fn mean_emission(&self) -> Rgb {
-        match &self.emissive {
-            Param::Constant(c) => c.max(Rgb::ZERO),
-            Param::Texture(t) => t.mean_rgb().max(Rgb::ZERO),
-            Param::DisplayColor(f) => f.max(Rgb::ZERO),
+    /// Mean emitted radiance over a surface whose `displayColor` is `display_color` (for light
+    /// selection by power, and to tell which triangles emit).
+    pub fn mean_emission(&self, display_color: Option<Rgb>) -> Rgb {
+        let e = match &self.emissive {
+            Param::Constant(c) => *c,
+            Param::Texture(t) => t.mean_rgb(),
+            Param::DisplayColor(f) => display_color.unwrap_or(*f),
+        };
+        if e.is_finite() {
+            e.max(Rgb::ZERO)
+        } else {
+            Rgb::ZERO
         }
     }
 
-    /// True when the material can emit.
+    /// True when some surface with this material can emit: a non-black constant or texture,
+    /// or an emission read from a primvar (whose value only the surface knows).
     pub fn is_emissive(&self) -> bool {
-        self.mean_emission().max_element() > 0.0
+        match &self.emissive {
+            Param::DisplayColor(_) => true,
+            _ => self.mean_emission(None).max_element() > 0.0,
+        }
     }
 
     /// The tangent-space normal from the normal map, if any (`+Z` is the unperturbed normal).

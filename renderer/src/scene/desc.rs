@@ -359,12 +359,12 @@ impl MaterialDesc {
         }
     }
 
-    /// True when the material emits light (a constant non-black or a textured emissive colour).
+    /// True when the material may emit light: a non-black constant, or an emissive colour read
+    /// from a texture or a primvar (whose values decide per surface).
     pub fn is_emissive(&self) -> bool {
         match &self.emissive_color {
             Input::Constant(c) => c.iter().any(|&v| v > 0.0),
-            Input::Texture(_) => true,
-            Input::Primvar { fallback, .. } => fallback.iter().any(|&v| v > 0.0),
+            Input::Texture(_) | Input::Primvar { .. } => true,
         }
     }
 }

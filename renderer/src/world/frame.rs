@@ -272,6 +272,10 @@ impl Scene {
                     .display_color
                     .as_ref()
                     .and_then(|d| primvar_corner(d, mesh, t, 0, key).map(Rgb::from));
+                let radiance = material.mean_emission(display_color);
+                if radiance.max_element() <= 0.0 {
+                    continue;
+                }
                 emissive.insert((ii as u32, t as u32), lights.len() as u32);
                 lights.push(Light {
                     shape: LightShapeKind::Triangle {
@@ -286,7 +290,7 @@ impl Scene {
                         display_color,
                         material: material.clone(),
                     },
-                    radiance: material.mean_emission(),
+                    radiance,
                     path: inst.path.clone(),
                 });
             }

@@ -340,3 +340,34 @@ fn the_camera_does_not_change_which_light_is_chosen() {
     assert_eq!(near, pmfs(&far));
     assert!(near[0] > 0.5, "the key light's share {}", near[0]);
 }
+
+#[test]
+fn primvar_driven_emission_lights_the_scene() {
+    // An emissive colour read from displayColor (fallback black) emits the primvar's value:
+    // the box renders exactly as with the same constant emission.
+    let constant = scenes::cornell_box(false);
+    let mut from_primvar = constant.clone();
+    let emitter = from_primvar.materials.len() - 1;
+    from_primvar.materials[emitter].emissive_color = Input::Primvar {
+        name: "displayColor".into(),
+        fallback: [0.0; 3],
+    };
+    let panel = from_primvar
+        .meshes
+        .iter_mut()
+        .find(|m| m.path == "/Lights/Panel")
+        .expect("the panel");
+    panel.display_color = Some(renderer::scene::Primvar {
+        interpolation: renderer::scene::Interpolation::Constant,
+        values: renderer::scene::Animated::Static(vec![[15.0; 3]]),
+    });
+    for k in [
+        renderer::integrator::IntegratorKind::Pt,
+        renderer::integrator::IntegratorKind::Bdpt,
+    ] {
+        let s = settings(k, 4, 1);
+        let (a, b) = (render(&constant, &s), render(&from_primvar, &s));
+        assert!(mean(&a).x > 0.05);
+        assert!(a == b, "{k:?}: primvar-driven emission renders differently");
+    }
+}

@@ -1,0 +1,67 @@
+//! What Reel cannot render yet is said, naming the prim: UsdLux shaping and camera exposure.
+
+use crate::util::reel;
+
+fn shot(camera: &str, light: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("shot.usda");
+    let text = format!(
+        "#usda 1.0\n(\n    upAxis = \"Y\"\n    startTimeCode = 1\n    endTimeCode = 2\n)\n\
+         def Camera \"Cam\"\n{{\n{camera}\n}}\n\
+         def SphereLight \"Spot\" (\n    prepend apiSchemas = [\"ShapingAPI\"]\n)\n{{\n{light}\n}}\n\
+         def Sphere \"Ball\"\n{{\n}}\n"
+    );
+    std::fs::write(&path, text).expect("writing the shot");
+    (dir, path)
+}
+
+fn warnings(path: &std::path::Path) -> Vec<String> {
+    let json = reel(&["inspect".as_ref(), path.as_os_str(), "--json".as_ref()]).json();
+    json["warnings"]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .map(|w| w.as_str().expect("a string").to_string())
+        .collect()
+}
+
+#[test]
+fn light_shaping_and_camera_exposure_are_warned_about() {
+    let (_dir, path) = shot(
+        "    float exposure.timeSamples = { 1: 0, 2: 1 }",
+        "    float inputs:shaping:cone:angle = 30\n    float inputs:shaping:focus = 2\n    \
+         asset inputs:shaping:ies:file = @profile.ies@",
+    );
+    let w = warnings(&path);
+    let shaping = w
+        .iter()
+        .find(|w| w.starts_with("/Spot: UsdLux shaping"))
+        .unwrap_or_else(|| panic!("no shaping warning in {w:?}"));
+    for part in [
+        "shaping:cone:angle = 30",
+        "shaping:focus = 2",
+        "profile.ies",
+    ] {
+        assert!(shaping.contains(part), "{shaping} lacks {part}");
+    }
+    let exposure = w
+        .iter()
+        .find(|w| w.starts_with("/Cam: camera exposure"))
+        .unwrap_or_else(|| panic!("no exposure warning in {w:?}"));
+    assert!(exposure.contains("1, 2"), "{exposure}");
+}
+
+#[test]
+fn unshaped_lights_and_unexposed_cameras_are_not_warned_about() {
+    // The schema's defaults (cone 90°, no focus, no profile, exposure 0) change nothing.
+    let (_dir, path) = shot(
+        "    float exposure = 0",
+        "    float inputs:shaping:cone:angle = 90",
+    );
+    let w = warnings(&path);
+    assert!(
+        !w.iter()
+            .any(|w| w.contains("shaping") || w.contains("exposure")),
+        "{w:?}"
+    );
+}
