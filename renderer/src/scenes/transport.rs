@@ -238,3 +238,39 @@ pub fn closed_furnace(rho: f32, emission: f32) -> SceneDesc {
     s.render.resolution = [16, 16];
     s
 }
+
+/// The Cornell box whose floor is bumped by the normal map at `normal_map` (an 8-bit RGB PNG,
+/// raw, read as `2 · texel − 1`), repeated 4 × 4 times across it.
+pub fn normal_mapped_box(normal_map: &str) -> SceneDesc {
+    use crate::scene::{TextureDesc, Wrap};
+    let mut s = cornell_box(true);
+    let mut m = lambert("/Looks/Bumped", [0.73; 3]);
+    m.normal = Some(TextureDesc {
+        file: normal_map.into(),
+        channel: "rgb".into(),
+        wrap_s: Wrap::Repeat,
+        wrap_t: Wrap::Repeat,
+        scale: [2.0, 2.0, 2.0, 1.0],
+        bias: [-1.0, -1.0, -1.0, 0.0],
+        fallback: [0.0, 0.0, 1.0, 1.0],
+        source_color_space: "raw".into(),
+        st_primvar: "st".into(),
+    });
+    s.materials.push(m);
+    let id = s.materials.len() as u32 - 1;
+    let floor = s
+        .meshes
+        .iter_mut()
+        .find(|m| m.path == "/Box/Floor")
+        .expect("the floor");
+    floor.st = Some(Primvar {
+        interpolation: Interpolation::Vertex,
+        values: Animated::Static(vec![[0.0, 4.0], [4.0, 4.0], [4.0, 0.0], [0.0, 0.0]]),
+    });
+    for o in &mut s.objects {
+        if o.path == "/Box/Floor" {
+            o.material = Some(id);
+        }
+    }
+    s
+}

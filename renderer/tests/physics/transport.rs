@@ -169,6 +169,30 @@ fn smooth_shading_normals() {
 }
 
 #[test]
+fn normal_mapped_floor() {
+    // Bumps tilting the shading normal by up to ~40°: 32 × 32 texels of a bump field.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bumps.png");
+    let n = 32;
+    let mut texels = Vec::with_capacity(n * n * 4);
+    for y in 0..n {
+        for x in 0..n {
+            let (u, v) = (x as f32 / n as f32, y as f32 / n as f32);
+            let tau = std::f32::consts::TAU;
+            let (dx, dy) = (0.8 * (tau * u).cos(), 0.8 * (tau * 2.0 * v).sin());
+            let nrm = glam::Vec3::new(-dx, -dy, 1.0).normalize();
+            for c in [nrm.x, nrm.y, nrm.z] {
+                texels.push(((c * 0.5 + 0.5) * 255.0).round() as u8);
+            }
+            texels.push(255);
+        }
+    }
+    renderer::material::texture::write_png_rgba8(&file, n as u32, n as u32, &texels).unwrap();
+    let d = transport::normal_mapped_box(&file.to_string_lossy());
+    check("normal-mapped floor", &d, 32, 2, 0.005);
+}
+
+#[test]
 fn glossy_and_metallic_lobes() {
     for r in [0.1, 0.5] {
         check(
