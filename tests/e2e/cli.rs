@@ -102,12 +102,25 @@ fn runs_outside_the_venv_shell() {
 
 #[test]
 fn missing_usd_core_says_how_to_install_it() {
+    // Build the condition instead of assuming it: an empty venv, and a `pxr` package first on
+    // the path that fails to import the way a missing one does. A base Python with usd-core
+    // installed (a common studio setup) then cannot hide the message.
     let dir = tempfile::tempdir().unwrap();
+    let shadow = dir.path().join("shadow");
+    std::fs::create_dir_all(shadow.join("pxr")).unwrap();
+    std::fs::write(
+        shadow.join("pxr/__init__.py"),
+        "raise ModuleNotFoundError(\"No module named 'pxr'\", name='pxr')\n",
+    )
+    .unwrap();
+    let venv = dir.path().join("venv");
+    std::fs::create_dir_all(&venv).unwrap();
     let f = fixtures().join("nested_yup.usda");
     let out = reel_cmd()
         .env_clear()
         .env("PATH", "/usr/bin:/bin")
-        .env("REEL_VENV", dir.path())
+        .env("REEL_VENV", &venv)
+        .env("PYTHONPATH", &shadow)
         .args(["inspect".as_ref(), f.as_os_str()])
         .output()
         .unwrap();
