@@ -2,6 +2,7 @@
 //! bidirectional and the reference path tracer. They run in plain `cargo test`, no Python.
 
 mod accel;
+mod aov_values;
 mod aovs;
 mod bsdf;
 mod camera;
