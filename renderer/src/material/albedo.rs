@@ -7,14 +7,16 @@
 //! (μ = cos θ_o, roughness) the first time a BSDF needs them, together with their
 //! cosine-weighted hemispherical averages `E_avg = 2 ∫ E(μ) μ dμ`.
 //!
-//! Lookups interpolate bilinearly (μ at cell centres, held constant beyond the first and last
-//! centre; roughness at the nodes `i / (N − 1)`), and the averages are the exact averages of
-//! that interpolant, not a quadrature of the samples. The layers built on the table depend on
-//! this: a term shaped `(1 − E(μo))(1 − E(μi)) / (1 − E_avg)` then has albedo exactly
-//! `1 − E(μo)`, so the energy it adds matches what the lobe misses up to the table's accuracy.
-//! The diffuse and base layers are scaled that way (Kelemen and Szirmay-Kalos, "A Microfacet
-//! Based Coupled Specular-Matte BRDF Model", 2001), and so is the multiple-scattering lobe (see
-//! [`super::multiscatter`]); both stay reciprocal and never raise the total albedo above 1.
+//! Lookups interpolate bilinearly in `(√μ, roughness)` between the nodes `i / (N − 1)` of both
+//! axes. Near grazing `E` changes on a scale of μ ~ α, which nodes uniform in μ miss (off by
+//! 5 % at 89° for glossy lobes); nodes uniform in √μ, from 0 to 1 inclusive, keep every lookup
+//! within about 0.3 % of the integral. The averages are the exact averages of that interpolant,
+//! not a quadrature of the samples, because the layers built on the table rely on it: a term
+//! shaped `(1 − E(μo))(1 − E(μi)) / (1 − E_avg)` then has albedo exactly `1 − E(μo)`, so the
+//! energy it adds matches what the lobe misses up to the table's accuracy. The diffuse base is
+//! scaled that way (Kelemen and Szirmay-Kalos, "A Microfacet Based Coupled Specular-Matte BRDF
+//! Model", 2001), and so is the multiple-scattering lobe ([`super::multiscatter`]); both stay
+//! reciprocal and never raise the total albedo above 1.
 //!
 //! The generator is checked against an independent Monte Carlo estimate (uniform hemisphere
 //! sampling) in the physics tests; see [`TABLE_SIZE`] and [`node`] for the grid.
@@ -22,6 +24,7 @@
 use std::sync::OnceLock;
 
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 
 use super::microfacet::Ggx;
 
@@ -41,9 +44,10 @@ struct Tables {
 }
 
 /// The `(μ, roughness)` at which entry `(roughness index, μ index)` of the table is computed:
-/// `μ = (mi + ½) / N` (cell centres), `roughness = ri / (N − 1)`.
+/// `μ = (mi / (N − 1))²`, `roughness = ri / (N − 1)`.
 pub fn node(ri: usize, mi: usize) -> (f32, f32) {
-    ((mi as f32 + 0.5) / N as f32, ri as f32 / (N - 1) as f32)
+    let x = mi as f32 / (N - 1) as f32;
+    (x * x, ri as f32 / (N - 1) as f32)
 }
 
 /// `(E₁, E₅)` at `mu` for a GGX lobe, by a midpoint rule over visible-normal samples.
@@ -78,15 +82,17 @@ fn integrate(ggx: Ggx, mu: f32) -> (f32, f32) {
     ((e1 / n) as f32, (e5 / n) as f32)
 }
 
-/// `2 ∫₀¹ e(μ) μ dμ` for the interpolant of the samples `e` at the cell centres `c_i`: constant
-/// below `c_0` and above `c_{N−1}`, linear between centres. On a segment `[a, b]` of length
-/// `h`, `∫ e μ dμ = h (e_a (2a + b) + e_b (a + 2b)) / 6`.
+/// `2 ∫₀¹ e(μ) μ dμ` for the interpolant of the samples `e` at the nodes, linear in `x = √μ`:
+/// with `μ = x²`, `∫ e μ dμ = 2 ∫ e(x) x³ dx`, and on a segment `[a, b]` where
+/// `e = e_a + s (x − a)`, `∫ e x³ dx = e_a (b⁴ − a⁴)/4 + s ((b⁵ − a⁵)/5 − a (b⁴ − a⁴)/4)`.
 fn interpolant_average(e: impl Fn(usize) -> f64) -> f64 {
-    let c = |i: usize| (i as f64 + 0.5) / N as f64;
-    let mut sum = e(0) * c(0) * c(0) / 2.0 + e(N - 1) * (1.0 - c(N - 1) * c(N - 1)) / 2.0;
+    let x = |i: usize| i as f64 / (N - 1) as f64;
+    let mut sum = 0.0;
     for i in 0..N - 1 {
-        let (a, b) = (c(i), c(i + 1));
-        sum += (b - a) * (e(i) * (2.0 * a + b) + e(i + 1) * (a + 2.0 * b)) / 6.0;
+        let (a, b) = (x(i), x(i + 1));
+        let slope = (e(i + 1) - e(i)) / (b - a);
+        let (p4, p5) = (b.powi(4) - a.powi(4), b.powi(5) - a.powi(5));
+        sum += 2.0 * (e(i) * p4 / 4.0 + slope * (p5 / 5.0 - a * p4 / 4.0));
     }
     2.0 * sum
 }
@@ -94,38 +100,39 @@ fn interpolant_average(e: impl Fn(usize) -> f64) -> f64 {
 fn tables() -> &'static Tables {
     static T: OnceLock<Tables> = OnceLock::new();
     T.get_or_init(|| {
-        let mut e = vec![[(0.0, 0.0); N]; N];
-        let mut avg = vec![(0.0, 0.0); N];
-        for (ri, row) in e.iter_mut().enumerate() {
-            let ggx = Ggx::from_roughness(node(ri, 0).1);
-            for (mi, cell) in row.iter_mut().enumerate() {
-                *cell = integrate(ggx, node(ri, mi).0);
-            }
-            avg[ri] = (
-                interpolant_average(|i| row[i].0 as f64) as f32,
-                interpolant_average(|i| row[i].1 as f64) as f32,
-            );
-        }
+        // Rows are independent: build them in parallel (2M samples in all, once per process).
+        let e: Vec<[(f32, f32); N]> = (0..N)
+            .into_par_iter()
+            .map(|ri| {
+                let ggx = Ggx::from_roughness(node(ri, 0).1);
+                std::array::from_fn(|mi| integrate(ggx, node(ri, mi).0))
+            })
+            .collect();
+        let avg = e
+            .iter()
+            .map(|row| {
+                (
+                    interpolant_average(|i| row[i].0 as f64) as f32,
+                    interpolant_average(|i| row[i].1 as f64) as f32,
+                )
+            })
+            .collect();
         Tables { e, avg }
     })
 }
 
-fn lerp_index(x: f32, n: usize, centered: bool) -> (usize, usize, f32) {
-    let f = if centered {
-        x * n as f32 - 0.5
-    } else {
-        x * (n - 1) as f32
-    };
-    let f = f.clamp(0.0, (n - 1) as f32);
+/// The two nodes around `x ∈ [0, 1]` and the weight of the second.
+fn lerp_index(x: f32, n: usize) -> (usize, usize, f32) {
+    let f = (x * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
     let i = (f as usize).min(n - 2);
     (i, i + 1, f - i as f32)
 }
 
-/// `(E₁, E₅)` at `mu = cos θ_o` for `roughness`.
+/// `(E₁, E₅)` at `mu = cos θ_o` for `roughness`, interpolated.
 pub fn directional(mu: f32, roughness: f32) -> (f32, f32) {
     let t = tables();
-    let (r0, r1, fr) = lerp_index(roughness.clamp(0.0, 1.0), N, false);
-    let (m0, m1, fm) = lerp_index(mu.clamp(0.0, 1.0), N, true);
+    let (r0, r1, fr) = lerp_index(roughness.clamp(0.0, 1.0), N);
+    let (m0, m1, fm) = lerp_index(mu.clamp(0.0, 1.0).sqrt(), N);
     let get = |r: usize, m: usize| t.e[r][m];
     let mix = |a: (f32, f32), b: (f32, f32), f: f32| (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f);
     mix(
@@ -138,7 +145,7 @@ pub fn directional(mu: f32, roughness: f32) -> (f32, f32) {
 /// `(E₁avg, E₅avg)` for `roughness`: the cosine-weighted averages over μ of [`directional`].
 pub fn average(roughness: f32) -> (f32, f32) {
     let t = tables();
-    let (r0, r1, f) = lerp_index(roughness.clamp(0.0, 1.0), N, false);
+    let (r0, r1, f) = lerp_index(roughness.clamp(0.0, 1.0), N);
     let (a, b) = (t.avg[r0], t.avg[r1]);
     (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f)
 }

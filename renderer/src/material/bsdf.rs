@@ -6,7 +6,7 @@
 //!
 //! - `f_ss` is single-scattering GGX ([`super::microfacet::Ggx::reflect`]) and `f_ms` the
 //!   Kulla–Conty lobe of the light it misses ([`super::multiscatter`]); their albedo is
-//!   `E_s(μ) = E_ss(μ) + F_ms (1 − E₁(μ))`, exactly 1 for a white metal.
+//!   `E_s(μ) = E_ss(μ) + F_ms (1 − E₁(μ))`, 1 for a white metal (to the table's accuracy).
 //! - `f_diff = ρ/π · (1 − E_s(μo))(1 − E_s(μi)) / (1 − E_s,avg)` per channel: the base sees the
 //!   energy both specular lobes leave, so a white base under any specular reflects all of it.
 //!
@@ -95,7 +95,7 @@ impl Lobes {
     /// Albedo of both specular lobes, `E_ss + F_ms (1 − E₁)`, from a table lookup `(E₁, E₅)`
     /// (directional or average): what the base below does not see.
     fn specular_albedo(&self, f90: f32, ms: &MultipleScattering, e: (f32, f32)) -> Rgb {
-        (schlick_albedo(self.f0, f90, e) + ms.colour() * (1.0 - e.0).max(0.0)).min(Rgb::ONE)
+        (schlick_albedo(self.f0, f90, e) + ms.albedo(e.0)).min(Rgb::ONE)
     }
 
     /// The BSDF value split into its diffuse part and its specular part (single- and

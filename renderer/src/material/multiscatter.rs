@@ -2,7 +2,7 @@
 //! Based Shading at Imageworks", SIGGRAPH 2017 course, section 2.2).
 //!
 //! A single-scattering microfacet lobe drops the light that bounces between microfacets more
-//! than once: with F = 1, GGX at α = 1 keeps under half of it at normal incidence, so a rough
+//! than once: with F = 1, GGX at α = 1 keeps about 30 % of it at normal incidence, so a rough
 //! white metal in a furnace comes out dark. [`MultipleScattering`] is the lobe that gives it
 //! back,
 //!
@@ -63,11 +63,6 @@ impl MultipleScattering {
         }
     }
 
-    /// `F_ms`.
-    pub fn colour(&self) -> Rgb {
-        self.colour
-    }
-
     /// `f_ms(wo, wi)` from the F = 1 albedos `e_o = E(μo)` and `e_i = E(μi)`
     /// ([`albedo::directional`]'s first value).
     pub fn eval(&self, e_o: f32, e_i: f32) -> Rgb {
@@ -76,13 +71,9 @@ impl MultipleScattering {
     }
 
     /// Directional albedo `∫ f_ms cos θi dωi = F_ms (1 − E(μo))` for `e_o = E(μo)` (an upper
-    /// bound where `1 − E_avg` is below [`MIN_MISSING`]).
+    /// bound where `1 − E_avg` is below [`MIN_MISSING`]); with `e_o = E_avg`, the lobe's
+    /// cosine-weighted average albedo.
     pub fn albedo(&self, e_o: f32) -> Rgb {
         self.colour * (1.0 - e_o).max(0.0)
-    }
-
-    /// Cosine-weighted average albedo `F_ms (1 − E_avg)`.
-    pub fn average(&self) -> Rgb {
-        self.colour * self.missing_avg.max(0.0)
     }
 }

@@ -55,10 +55,9 @@ fn albedo_uniform(lobes: &Lobes, wo: Vec3, n: usize, seed: u64) -> Rgb {
 
 #[test]
 fn ggx_white_furnace_never_gains_energy() {
-    // F = 1 everywhere: what is left is masking-shadowing, which may lose energy but never add.
-    // Single-scattering GGX loses a lot at high roughness (about 70 % at α = 1, normal
-    // incidence), a known property of the model (Kulla and Conty 2017), not a bug.
-    let mut prev = f32::INFINITY;
+    // F = 1 everywhere: single scattering loses energy to masking-shadowing (about 70 % at
+    // α = 1, normal incidence: see `single_scattering_white_metal_fails_the_furnace`) and the
+    // multiple-scattering lobe gives it back, never more, at every roughness and angle.
     for r in 0..=10 {
         let roughness = r as f32 / 10.0;
         for theta in [0.0, 30.0, 60.0, 80.0, 89.0] {
@@ -74,9 +73,6 @@ fn ggx_white_furnace_never_gains_energy() {
                     let b = albedo_uniform(&lobes, dir(theta), 400_000, 8).x;
                     assert!((a - b).abs() < 0.02, "roughness {roughness}: {a} vs {b}");
                 }
-                // Energy falls as roughness grows, from all of it for a mirror.
-                assert!(a <= prev + 0.005, "roughness {roughness}: {a} after {prev}");
-                prev = a;
                 if roughness == 0.0 {
                     assert!(a > 0.995, "a smooth lobe keeps its energy: {a}");
                 }
@@ -147,6 +143,8 @@ fn bsdf_sampling_matches_its_pdf() {
             },
         ),
         ("ggx rough", specular_only(0.5, 0.8)),
+        // Mostly the multiple-scattering lobe: over half the energy at normal incidence.
+        ("white metal", specular_only(1.0, 1.0)),
         ("ggx medium", specular_only(0.9, 0.45)),
         (
             "plastic",
@@ -221,29 +219,51 @@ fn chi2_rejects_a_wrong_pdf() {
         42,
     );
     assert!(p < CHI2_ALPHA, "a wrong pdf passed: p = {p}");
+    // And a rough white metal's sampler against the density of its single-scattering lobe
+    // alone: the multiple-scattering lobe's share of the samples must show.
+    let metal = specular_only(1.0, 1.0);
+    let ggx = Ggx::from_roughness(1.0);
+    let p = chi2_directions(
+        200_000,
+        |rng| metal.sample_local(wo, rng.f32(), rng.vec2()).map(|s| s.0),
+        |wi| ggx.pdf_reflect(wo, wi),
+        42,
+    );
+    assert!(
+        p < CHI2_ALPHA,
+        "a pdf without multiple scattering passed: p = {p}"
+    );
 }
 
-/// `∫ g(wi) dωi` over the upper hemisphere by stratified uniform sampling: `n × n` cells of
-/// equal solid angle (uniform in cos θ and φ), one point drawn in each from the test's Pcg.
-/// Independent of every sampler in the renderer (no visible normals, no cosine warp).
-fn hemisphere_integral(n: usize, seed: u64, mut g: impl FnMut(Vec3) -> f64) -> f64 {
+/// `∫ g(wi) dωi` over the upper hemisphere by stratified uniform sampling, for `K` integrands at
+/// once: `n × n` cells of equal solid angle (uniform in cos θ and φ), one point drawn in each
+/// from the test's Pcg. Independent of every sampler in the renderer (no visible normals, no
+/// cosine warp).
+fn hemisphere_integral<const K: usize>(
+    n: usize,
+    seed: u64,
+    mut g: impl FnMut(Vec3) -> [f64; K],
+) -> [f64; K] {
     let mut rng = Pcg::new(seed);
-    let mut sum = 0.0;
+    let mut sum = [0.0; K];
     for a in 0..n {
         for b in 0..n {
             let cos = (a as f32 + rng.f32()) / n as f32;
             let phi = 2.0 * std::f32::consts::PI * (b as f32 + rng.f32()) / n as f32;
             let sin = (1.0 - cos * cos).max(0.0).sqrt();
-            sum += g(Vec3::new(sin * phi.cos(), sin * phi.sin(), cos));
+            let v = g(Vec3::new(sin * phi.cos(), sin * phi.sin(), cos));
+            for (s, v) in sum.iter_mut().zip(v) {
+                *s += v;
+            }
         }
     }
-    sum * 2.0 * PI / (n * n) as f64
+    sum.map(|s| s * 2.0 * PI / (n * n) as f64)
 }
 
 /// Directional albedo `∫ f(wo, wi) cos θi dωi` of the red channel of `f` by
 /// [`hemisphere_integral`].
 fn stratified_albedo(wo: Vec3, n: usize, seed: u64, f: impl Fn(Vec3, Vec3) -> Rgb) -> f64 {
-    hemisphere_integral(n, seed, |wi| (f(wo, wi).x * wi.z) as f64)
+    hemisphere_integral(n, seed, |wi| [(f(wo, wi).x * wi.z) as f64])[0]
 }
 
 #[test]
@@ -253,35 +273,33 @@ fn ggx_albedo_table_matches_monte_carlo() {
     // to normal incidence and from glossy to fully rough.
     let started = Instant::now();
     for (ri, mi) in [
-        (10, 3),
+        (10, 6),
         (10, 28),
-        (16, 0),
-        (16, 16),
-        (24, 8),
+        (16, 2),
+        (16, 20),
+        (24, 12),
         (24, 31),
-        (31, 1),
-        (31, 20),
+        (31, 6),
+        (31, 24),
     ] {
         let (mu, roughness) = albedo::node(ri, mi);
         let (e1, e5) = albedo::directional(mu, roughness);
         let ggx = Ggx::from_roughness(roughness);
         let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
         // F = 1, and F = (1 − cos θ_h)^5.
-        let mc = |power: i32, seed: u64| {
-            hemisphere_integral(1024, seed, |wi| {
-                let h = (wo + wi).normalize();
-                let w5 = (1.0 - wo.dot(h).clamp(0.0, 1.0)).powi(power);
-                ggx.reflect(Vec3::ONE, 1.0, wo, wi).x as f64 * wi.z as f64 * w5 as f64
-            })
-        };
-        let (m1, m5) = (mc(0, 100 + ri as u64), mc(5, 200 + mi as u64));
+        let [m1, m5] = hemisphere_integral(2048, 100 + ri as u64, |wi| {
+            let h = (wo + wi).normalize();
+            let f = ggx.reflect(Vec3::ONE, 1.0, wo, wi).x as f64 * wi.z as f64;
+            [f, f * ((1.0 - wo.dot(h).clamp(0.0, 1.0)) as f64).powi(5)]
+        });
         println!("table E1/E5 r {roughness:.3} μ {mu:.4}: {e1:.5}/{e5:.5} vs MC {m1:.5}/{m5:.5}");
         assert!(
             (e1 as f64 - m1).abs() <= 0.005 * m1,
             "E1 at roughness {roughness} μ {mu}: table {e1}, Monte Carlo {m1}"
         );
+        // E5 ~ (1 − μ)^5 vanishes at normal incidence: there, 1e-5 of it is f32 rounding.
         assert!(
-            (e5 as f64 - m5).abs() <= 0.005 * m5,
+            (e5 as f64 - m5).abs() <= 0.005 * m5 + 1e-5,
             "E5 at roughness {roughness} μ {mu}: table {e5}, Monte Carlo {m5}"
         );
     }
@@ -289,10 +307,10 @@ fn ggx_albedo_table_matches_monte_carlo() {
     for roughness in [0.5, 1.0] {
         let ggx = Ggx::from_roughness(roughness);
         let mut rng = Pcg::new(300);
-        let m = hemisphere_integral(2048, 301, |wi| {
+        let [m] = hemisphere_integral(2048, 301, |wi| {
             let mu = rng.f32().max(1e-4);
             let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-            2.0 * mu as f64 * ggx.reflect(Vec3::ONE, 1.0, wo, wi).x as f64 * wi.z as f64
+            [2.0 * mu as f64 * ggx.reflect(Vec3::ONE, 1.0, wo, wi).x as f64 * wi.z as f64]
         });
         let a = albedo::average(roughness).0;
         println!("table E1avg r {roughness}: {a:.5} vs MC {m:.5}");
