@@ -444,10 +444,15 @@ class _Flattener:
         if n and (proto_idx.min() < 0 or proto_idx.max() >= len(targets)):
             raise FlattenError(f"{path}: protoIndices refer to prototype {int(proto_idx.max())}, "
                                f"but only {len(targets)} prototypes are targeted")
+        # Each instance transform includes its prototype root's own transform
+        # (IncludeProtoXform), so an animated root animates the instances.
+        roots = [self.stage.GetPrimAtPath(t) for t in targets]
         varying = xform_varying or any(
             a.ValueMightBeTimeVarying() for a in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(),
                                                   pi.GetOrientationsfAttr(), pi.GetScalesAttr(),
-                                                  pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr()))
+                                                  pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr())
+        ) or any(UsdGeom.Xformable(r).TransformMightBeTimeVarying()
+                 for r in roots if r and r.IsA(UsdGeom.Xformable))
         if indices.ValueMightBeTimeVarying():
             self.warnings.append(f"{path}: time-varying protoIndices: the first sample is used")
         times = self.samples if varying else self.samples[:1]
@@ -731,7 +736,7 @@ class _Flattener:
     def read_material(self, mat):
         path = str(mat.GetPath())
         out = {"path": path, "inputs": {}, "use_specular_workflow": False, "ior": 1.5,
-               "normal": None}
+               "opacity_threshold": 0.0, "normal": None}
         shader = mat.ComputeSurfaceSource()[0]
         if not shader:
             shader = mat.ComputeSurfaceSource(["reel", "glslfx"])[0]
@@ -749,7 +754,8 @@ class _Flattener:
                 if v is not None:
                     out["inputs"][name] = v
         for name, key, kind in (("useSpecularWorkflow", "use_specular_workflow", bool),
-                                ("ior", "ior", float)):
+                                ("ior", "ior", float),
+                                ("opacityThreshold", "opacity_threshold", float)):
             inp = shader.GetInput(name)
             v = self.read_input(inp, 1, path) if inp else None
             if v is not None and v[0] == "const":
@@ -760,6 +766,16 @@ class _Flattener:
             if v is not None and v[0] == "tex":
                 out["normal"] = v[1]
         return out
+
+    def material_value(self, attr, mat_path):
+        """A shading attribute's value. Materials are not animated in Reel: the value at the first
+        sample time (not USD's default time, which ignores values authored only as time
+        samples), with a warning when the attribute is animated."""
+        t = self.samples[0]
+        if attr.ValueMightBeTimeVarying():
+            self.warnings.append(f"{mat_path}: {attr.GetPath()} is animated; materials are not "
+                                 f"animated in Reel, so its value at time {t:g} is used")
+        return attr.Get(Usd.TimeCode(t))
 
     def read_input(self, inp, width, mat_path):
         attrs = UsdShade.Utils.GetValueProducingAttributes(inp)
@@ -773,14 +789,15 @@ class _Flattener:
                 return ("tex", self.read_texture(src, attr.GetBaseName(), mat_path))
             if src_id and str(src_id).startswith("UsdPrimvarReader"):
                 var = src.GetInput("varname")
-                varname = str(var.Get()) if var and var.Get() is not None else ""
+                var = self.material_value(var.GetAttr(), mat_path) if var else None
+                varname = str(var) if var is not None else ""
                 fb = src.GetInput("fallback")
-                fallback = _vec(fb.Get() if fb else None, width)
+                fallback = _vec(self.material_value(fb.GetAttr(), mat_path) if fb else None, width)
                 return ("primvar", varname, fallback)
             self.warnings.append(f"{mat_path}.{inp.GetBaseName()}: connected to {src_id}, which "
                                  "Reel does not evaluate; its value is ignored")
             return None
-        value = attr.Get()
+        value = self.material_value(attr, mat_path)
         if value is None:
             return None
         return ("const", _vec(value, width))
@@ -791,7 +808,7 @@ class _Flattener:
             if not i:
                 return default
             vals = UsdShade.Utils.GetValueProducingAttributes(i)
-            v = vals[0].Get() if vals else None
+            v = self.material_value(vals[0], mat_path) if vals else None
             return default if v is None else v
         asset = get("file", None)
         resolved = ""
@@ -809,8 +826,9 @@ class _Flattener:
                 var = reader.GetInput("varname")
                 if var:
                     vv = UsdShade.Utils.GetValueProducingAttributes(var)
-                    if vv and vv[0].Get():
-                        st_name = str(vv[0].Get())
+                    name = self.material_value(vv[0], mat_path) if vv else None
+                    if name:
+                        st_name = str(name)
         return {
             "file": resolved, "channel": output,
             "wrap_s": str(get("wrapS", "useMetadata")), "wrap_t": str(get("wrapT", "useMetadata")),
@@ -834,10 +852,13 @@ class _Flattener:
             return prim.GetAttribute("inputs:" + name)
 
         def get(name, default, t=None):
+            # Unsampled values are read at the first sample time, not at USD's default time:
+            # a value authored only as time samples has no default, and reading one would give
+            # the schema fallback instead of the authored value.
             a = attr(name)
             if not a:
                 return default
-            v = a.Get(Usd.TimeCode(t)) if t is not None else a.Get()
+            v = a.Get(Usd.TimeCode(self.samples[0] if t is None else t))
             return default if v is None else v
 
         emission_attrs = [attr(n) for n in ("intensity", "exposure", "color", "colorTemperature",

@@ -376,6 +376,7 @@ fn material(m: &Py<'_>) -> PyResult<MaterialDesc> {
         clearcoat: input(&inputs, "clearcoat", d.clearcoat, scalar)?,
         clearcoat_roughness: input(&inputs, "clearcoatRoughness", d.clearcoat_roughness, scalar)?,
         opacity: input(&inputs, "opacity", d.opacity, scalar)?,
+        opacity_threshold: get(m, "opacity_threshold")?.extract()?,
         normal: opt(m, "normal")?.map(|t| texture(&t)).transpose()?,
         path: d.path,
     })

@@ -177,6 +177,9 @@ pub struct Material {
     ior: f32,
     clearcoat: Param<f32>,
     clearcoat_roughness: Param<f32>,
+    opacity: Param<f32>,
+    /// `opacityThreshold`; above zero the surface is a cut-out.
+    opacity_threshold: f32,
     normal: Option<TextureRead>,
 }
 
@@ -208,6 +211,12 @@ impl Material {
             ior: desc.ior,
             clearcoat: scalar(&desc.clearcoat),
             clearcoat_roughness: scalar(&desc.clearcoat_roughness),
+            opacity: scalar(&desc.opacity),
+            opacity_threshold: if desc.opacity_threshold.is_finite() {
+                desc.opacity_threshold.max(0.0)
+            } else {
+                0.0
+            },
             normal: desc.normal.as_ref().map(|t| cache.read(t, path)),
         }
     }
@@ -288,6 +297,23 @@ impl Material {
             Param::DisplayColor(_) => true,
             _ => self.mean_emission(None).max_element() > 0.0,
         }
+    }
+
+    /// True when the surface is a cut-out: `opacityThreshold` above zero with an opacity that
+    /// can fall below it somewhere.
+    pub fn is_cutout(&self) -> bool {
+        self.opacity_threshold > 0.0
+            && !matches!(self.opacity, Param::Constant(o) if o >= self.opacity_threshold)
+    }
+
+    /// Whether a cut-out surface is there at a point: opacity at or above the threshold
+    /// (UsdPreviewSurface's `opacityThreshold` semantics; always true for other materials).
+    pub fn present(&self, ctx: &ShadingContext) -> bool {
+        if !self.is_cutout() {
+            return true;
+        }
+        let o = self.opacity.at(ctx);
+        o.is_finite() && o >= self.opacity_threshold
     }
 
     /// The tangent-space normal from the normal map, if any (`+Z` is the unperturbed normal).

@@ -13,7 +13,7 @@ use super::animated::{Animated, TimeDesc};
 
 /// Version of the scene format. Bumped on any change to these types; `.reel` files of another
 /// version are refused with an error that says so.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Index into [`SceneDesc::meshes`].
 pub type MeshId = u32;
@@ -336,6 +336,9 @@ pub struct MaterialDesc {
     pub clearcoat: Input<f32>,
     pub clearcoat_roughness: Input<f32>,
     pub opacity: Input<f32>,
+    /// UsdPreviewSurface `opacityThreshold`: above zero, `opacity` is a cut-out mask (the
+    /// surface is absent where opacity is below the threshold, fully opaque elsewhere).
+    pub opacity_threshold: f32,
     /// Tangent-space normal map, if connected.
     pub normal: Option<TextureDesc>,
 }
@@ -355,6 +358,7 @@ impl MaterialDesc {
             clearcoat: Input::Constant(0.0),
             clearcoat_roughness: Input::Constant(0.01),
             opacity: Input::Constant(1.0),
+            opacity_threshold: 0.0,
             normal: None,
         }
     }

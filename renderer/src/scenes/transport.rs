@@ -274,3 +274,64 @@ pub fn normal_mapped_box(normal_map: &str) -> SceneDesc {
     }
     s
 }
+
+/// A card of `size` × `size` metres at height `height`, facing up, whose opacity is the 2 × 2
+/// checker texture at `checker` (opacity 0 and 1, read raw) repeated `repeats` times across
+/// each side, cut out at `threshold`: a 50 % sieve of `2 · repeats` squares a side.
+pub fn cutout_card(
+    checker: &str,
+    size: f32,
+    height: f32,
+    repeats: f32,
+    threshold: f32,
+) -> (crate::scene::MeshDesc, MaterialDesc) {
+    use crate::scene::{TextureDesc, Wrap};
+    let h = size / 2.0;
+    let mut card = quad(
+        "/Card",
+        [
+            [-h, height, h],
+            [h, height, h],
+            [h, height, -h],
+            [-h, height, -h],
+        ],
+    );
+    card.st = Some(Primvar {
+        interpolation: Interpolation::Vertex,
+        values: Animated::Static(vec![
+            [0.0, 0.0],
+            [repeats, 0.0],
+            [repeats, repeats],
+            [0.0, repeats],
+        ]),
+    });
+    let mut m = lambert("/Looks/Sieve", [0.6; 3]);
+    m.opacity = Input::Texture(TextureDesc {
+        file: checker.into(),
+        channel: "r".into(),
+        wrap_s: Wrap::Repeat,
+        wrap_t: Wrap::Repeat,
+        scale: [1.0; 4],
+        bias: [0.0; 4],
+        fallback: [1.0; 4],
+        source_color_space: "raw".into(),
+        st_primvar: "st".into(),
+    });
+    m.opacity_threshold = threshold;
+    (card, m)
+}
+
+/// The Cornell box with a cut-out sieve hanging under its light (see [`cutout_card`]).
+pub fn cutout_box(checker: &str) -> SceneDesc {
+    let mut s = cornell_box(true);
+    let (mut card, m) = cutout_card(checker, 0.6, 0.0, 3.0, 0.5);
+    if let Animated::Static(p) = &mut card.points {
+        for q in p.iter_mut() {
+            *q = [q[0] + 0.5, 0.7, q[2] + 0.5];
+        }
+    }
+    s.materials.push(m);
+    let id = s.materials.len() as u32 - 1;
+    add(&mut s, card, Some(id));
+    s
+}

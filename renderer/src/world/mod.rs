@@ -40,6 +40,8 @@ pub struct Scene {
     pub(crate) static_world: Option<StaticWorld>,
     /// Per object: whether it is part of the static world.
     pub(crate) in_static_world: Vec<bool>,
+    /// True when some material is a cut-out: rays then look past the holes they hit.
+    pub(crate) has_cutouts: bool,
     /// What the renderer ignores or approximates in this scene, one line each.
     pub warnings: Vec<String>,
 }
@@ -48,7 +50,7 @@ impl Scene {
     /// Builds materials, textures and the static meshes' BVHs (in parallel).
     pub fn new(desc: SceneDesc) -> Self {
         let mut cache = TextureCache::default();
-        let materials = desc
+        let materials: Vec<Arc<Material>> = desc
             .materials
             .iter()
             .map(|m| Arc::new(Material::new(m, &mut cache)))
@@ -62,6 +64,7 @@ impl Scene {
             })
             .collect();
         let (static_world, in_static_world) = static_world(&desc);
+        let has_cutouts = materials.iter().any(|m| m.is_cutout());
         let mut warnings = cache.warnings;
         warnings.extend(unsupported(&desc));
         Self {
@@ -71,6 +74,7 @@ impl Scene {
             static_blas,
             static_world,
             in_static_world,
+            has_cutouts,
             warnings,
         }
     }
@@ -129,10 +133,12 @@ fn static_world(desc: &SceneDesc) -> (Option<StaticWorld>, Vec<bool>) {
 fn unsupported(desc: &SceneDesc) -> Vec<String> {
     let mut w = Vec::new();
     for m in &desc.materials {
-        let translucent = match &m.opacity {
-            Input::Constant(o) => *o < 1.0,
-            _ => true,
-        };
+        // With a threshold, opacity is a cut-out mask (rendered).
+        let translucent = m.opacity_threshold <= 0.0
+            && match &m.opacity {
+                Input::Constant(o) => *o < 1.0,
+                _ => true,
+            };
         if translucent {
             w.push(format!(
                 "{}: opacity below 1 is not rendered yet; the surface is opaque",

@@ -43,7 +43,19 @@ pub enum Intersection {
     },
 }
 
+/// At most this many cut-out holes along one ray (foliage cards stacked deeper than this
+/// count as opaque).
+const MAX_CUTOUT_LAYERS: usize = 64;
+
 impl SurfaceHit {
+    /// What the material's inputs may depend on at this point.
+    pub fn shading_context(&self) -> ShadingContext {
+        ShadingContext {
+            st: self.st,
+            display_color: self.display_color,
+        }
+    }
+
     /// The BSDF for light leaving toward `wo`: both normals flipped to `wo`'s side, the normal
     /// map applied.
     pub fn bsdf(&self, wo: Vec3) -> Bsdf {
@@ -81,24 +93,43 @@ impl SurfaceHit {
 }
 
 impl FrameScene<'_> {
-    /// The first thing along `ray`: a mesh surface or a light's shape.
+    /// The first thing along `ray`: a mesh surface or a light's shape. Cut-out surfaces are
+    /// absent where their opacity is below the threshold: the ray goes on through the hole.
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
-        let hit = self.accel.intersect(ray);
         let mut r = *ray;
-        if let Some(h) = &hit {
-            r.t_max = h.t;
-        }
-        let mut light_hit = None;
-        for &li in &self.shape_lights {
-            if let Some((t, p, n)) = self.lights[li as usize].intersect(&r) {
-                r.t_max = t;
-                light_hit = Some(Intersection::Light { light: li, t, p, n });
+        // Distance (in `ray.dir` units) from `ray.origin` to `r.origin`.
+        let mut travelled = 0.0;
+        for _ in 0..MAX_CUTOUT_LAYERS {
+            let hit = self.accel.intersect(&r);
+            let mut seg = r;
+            if let Some(h) = &hit {
+                seg.t_max = h.t;
             }
+            let mut light_hit = None;
+            for &li in &self.shape_lights {
+                if let Some((t, p, n)) = self.lights[li as usize].intersect(&seg) {
+                    seg.t_max = t;
+                    light_hit = Some(Intersection::Light {
+                        light: li,
+                        t: t + travelled,
+                        p,
+                        n,
+                    });
+                }
+            }
+            if light_hit.is_some() {
+                return light_hit;
+            }
+            let h = hit?;
+            let mut s = self.surface(&r, &h);
+            if s.material.present(&s.shading_context()) {
+                s.t += travelled;
+                return Some(Intersection::Surface(s));
+            }
+            travelled += h.t;
+            r = self.through(&r, &s);
         }
-        if light_hit.is_some() {
-            return light_hit;
-        }
-        hit.map(|h| Intersection::Surface(self.surface(ray, &h)))
+        None
     }
 
     /// True when nothing blocks the segment between `ray.origin` and `ray.at(ray.t_max)`.
@@ -110,7 +141,31 @@ impl FrameScene<'_> {
         {
             return false;
         }
-        !self.accel.occluded(ray)
+        if !self.scene.has_cutouts {
+            return !self.accel.occluded(ray);
+        }
+        let mut r = *ray;
+        for _ in 0..MAX_CUTOUT_LAYERS {
+            let Some(h) = self.accel.intersect(&r) else {
+                return true;
+            };
+            let s = self.surface(&r, &h);
+            if s.material.present(&s.shading_context()) {
+                return false;
+            }
+            r = self.through(&r, &s);
+            if !(r.t_max > 0.0) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The rest of `ray` beyond the cut-out hole it hit at `s`: from just behind the surface,
+    /// with what is left of its length.
+    fn through(&self, ray: &Ray, s: &SurfaceHit) -> Ray {
+        let n = if s.ng.dot(ray.dir) > 0.0 { s.ng } else { -s.ng };
+        Ray::new(offset_origin(s.p, n), ray.dir, ray.t_max - s.t, ray.time)
     }
 
     /// A shadow ray from surface point `p` (geometric normal `n`, any orientation) to `q`, with

@@ -145,7 +145,7 @@ fn compare(
     (agreement(&bdpt, &pt), bdpt, pt)
 }
 
-fn check(name: &str, desc: &SceneDesc, spp: u32, pt_factor: u32, tolerance: f64) {
+pub fn check(name: &str, desc: &SceneDesc, spp: u32, pt_factor: u32, tolerance: f64) {
     let (a, bdpt, pt) = compare(desc, spp, pt_factor, 16);
     eprintln!(
         "{name}: BDPT {:.5} ± {:.5}, PT {:.5} ± {:.5}: {a:?}",

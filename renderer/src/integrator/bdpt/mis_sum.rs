@@ -300,7 +300,16 @@ mod tests {
 
     #[test]
     fn mis_weights_sum_to_one_on_every_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let checker = dir.path().join("checker.png");
+        #[rustfmt::skip]
+        let texels = [255, 255, 255, 255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255, 255];
+        crate::material::texture::write_png_rgba8(&checker, 2, 2, &texels).unwrap();
         for (name, d) in [
+            (
+                "cut-out sieve",
+                transport::cutout_box(&checker.to_string_lossy()),
+            ),
             ("cornell rect", scenes::cornell_box(true)),
             ("cornell emissive", scenes::cornell_box(false)),
             ("glossy 0.1", transport::glossy_box(0.1)),
