@@ -3,7 +3,7 @@
 
 use serde_json::Value;
 
-use crate::util::{fixtures, reel};
+use crate::util::{expected, fixtures, reel};
 
 fn inspect(name: &str, frames: &str) -> Value {
     let shot = fixtures().join(format!("{name}.usda"));
@@ -15,11 +15,6 @@ fn inspect(name: &str, frames: &str) -> Value {
         frames.as_ref(),
     ])
     .json()
-}
-
-fn expected(name: &str) -> Value {
-    let text = std::fs::read_to_string(fixtures().join(format!("{name}.expected.json"))).unwrap();
-    serde_json::from_str(&text).unwrap()
 }
 
 fn close(a: f64, b: f64, scale: f64) -> bool {

@@ -5,7 +5,11 @@
 mod util;
 
 mod bridge;
+mod bridge_content;
+mod bridge_materials;
+mod bridge_ngons;
 mod cli;
 mod real;
 mod render;
 mod skel;
+mod warnings;

@@ -106,3 +106,61 @@ pub fn reel<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
         output: reel_cmd().args(args).output().expect("running reel"),
     }
 }
+
+/// pxr's answers for fixture `name` (`<name>.expected.json`, written beside the shot).
+pub fn expected(name: &str) -> serde_json::Value {
+    let path = fixtures().join(format!("{name}.expected.json"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("expected JSON")
+}
+
+/// Fixture `name` flattened by `reel flatten --frames FRAMES` and loaded back from its `.reel`
+/// file: the scene exactly as the renderer receives it.
+pub fn flatten_fixture(name: &str, frames: &str) -> renderer::SceneDesc {
+    let shot = fixtures().join(format!("{name}.usda"));
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join(format!("{name}.reel"));
+    reel(&[
+        "flatten".as_ref(),
+        shot.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--frames".as_ref(),
+        frames.as_ref(),
+    ])
+    .success();
+    renderer::SceneDesc::load(&out).unwrap_or_else(|e| panic!("loading {}: {e}", out.display()))
+}
+
+/// The sample index of time `t` in `desc` (a frame or shutter sample the bridge must have
+/// sampled).
+pub fn sample_of(desc: &renderer::SceneDesc, t: f64) -> usize {
+    desc.time
+        .sample_index(t)
+        .unwrap_or_else(|| panic!("time {t} is not sampled: {:?}", desc.time.samples))
+}
+
+/// Asserts that a Reel transform equals a 4×4 of the expected JSON (USD's row-major,
+/// row-vector layout, already in Reel's world).
+pub fn assert_matrix(ours: &glam::DAffine3, theirs: &serde_json::Value, what: &str) {
+    let theirs: [[f64; 4]; 4] = serde_json::from_value(theirs.clone()).expect("a 4x4 matrix");
+    let ours = renderer::scene::usd_matrix(ours);
+    let scale = theirs.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
+    for r in 0..4 {
+        for c in 0..4 {
+            assert!(
+                (ours[r][c] - theirs[r][c]).abs() <= 1e-9 * scale,
+                "{what}: Reel {ours:?}\n  vs pxr {theirs:?}"
+            );
+        }
+    }
+}
+
+/// Asserts `a ≈ b` to a relative `tol` (absolute near zero).
+pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= tol * b.abs().max(1e-3),
+        "{what}: Reel {a} vs pxr {b}"
+    );
+}
