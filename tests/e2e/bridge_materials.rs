@@ -194,18 +194,17 @@ fn preview_surface_inputs_and_uv_textures_match_usdshade() {
         .find(|m| m.path.ends_with("Textured"))
         .unwrap();
     assert!(textured.normal.is_some(), "the normal map is carried");
-    // Opacity is carried as authored. Without a threshold the renderer warns that it renders
-    // it opaque; with one (the textured material) it is a cut-out mask, rendered.
+    // Opacity is carried as authored and rendered (a dielectric blend without a threshold, a
+    // cut-out mask with one, as the textured material has): no warning about either.
     let warnings = renderer::world::Scene::new(desc.clone())
         .warnings
         .join("\n");
-    assert!(
-        warnings.contains("/World/Looks/Constants: opacity below 1"),
-        "{warnings}"
-    );
-    assert!(
-        !warnings.contains("/World/Looks/Textured: opacity"),
-        "{warnings}"
-    );
+    assert!(!warnings.contains("opacity"), "{warnings}");
+    let constants = desc
+        .materials
+        .iter()
+        .find(|m| m.path.ends_with("Constants"))
+        .unwrap();
+    assert_eq!(constants.opacity_threshold, 0.0);
     assert!((textured.opacity_threshold - 0.3).abs() < 1e-6);
 }

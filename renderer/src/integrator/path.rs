@@ -26,6 +26,20 @@ pub(crate) fn camera_ray(
     (frame.camera.generate_ray(raster, lens, time), raster)
 }
 
+/// Russian roulette on a path whose throughput (relative to where it started, without glass's
+/// radiance compression) is `throughput`: `None` ends the path, else the probability it
+/// survived, to divide by. Paths that still carry all their energy always go on (pbrt-v4's
+/// rule): a fixed minimum end probability would make light trapped by total internal
+/// reflection, which loses nothing per bounce, survive many bounces only with weights growing
+/// like 1/0.95^k — unbiased, but so heavy-tailed that renders come out visibly dark.
+pub(crate) fn roulette(throughput: f32, u: f32) -> Option<f32> {
+    if !(throughput < 1.0) {
+        return Some(1.0);
+    }
+    let survival = throughput.max(0.0);
+    (u < survival).then_some(survival)
+}
+
 /// MIS weight of a strategy with density `a` against one with density `b`.
 fn weight(settings: &RenderSettings, a: f32, b: f32) -> f32 {
     if !(a > 0.0) {
@@ -63,6 +77,9 @@ fn trace(
     let mut share = Rgb::ZERO;
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
+    // Product of η² over the refractions so far: Russian roulette looks at `beta · eta_scale`,
+    // the throughput without radiance's compression inside glass (which light leaving it undoes).
+    let mut eta_scale = 1.0f32;
     // Density of the BSDF sample that produced `ray` (0 for camera rays: count emission fully).
     let mut prev_pdf = 0.0f32;
     let mut prev_p = ray.origin;
@@ -171,14 +188,16 @@ fn trace(
         if !beta.is_finite() || beta == Rgb::ZERO {
             break;
         }
+        eta_scale *= bs.eta * bs.eta;
         if depth + 1 >= settings.rr_depth {
-            let q = (1.0 - beta.max_element()).max(0.05);
-            if sampler.next_1d() < q {
+            if let Some(survival) = roulette(beta.max_element() * eta_scale, sampler.next_1d()) {
+                beta /= survival;
+            } else {
                 break;
             }
-            beta /= 1.0 - q;
         }
-        prev_pdf = bs.pdf;
+        // After a delta event, a light the path reaches counts fully (NEE cannot sample it).
+        prev_pdf = if bs.delta { 0.0 } else { bs.pdf };
         prev_p = s.p;
         ray = frame.spawn(s.p, s.ng, bs.wi, ray.time);
     }

@@ -42,13 +42,24 @@ pub struct Lobes {
     pub clearcoat_roughness: f32,
 }
 
+/// The smooth dielectric blended over the lobes ([`super::dielectric`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Transmission {
+    /// Its weight, `1 − opacity`; the lobes get the rest.
+    pub weight: f32,
+    /// Relative index of refraction seen from the outgoing side.
+    pub eta: f32,
+}
+
 /// A BSDF placed in a shading frame.
 #[derive(Clone, Copy, Debug)]
 pub struct Bsdf {
     pub frame: Frame,
-    /// The geometric normal on the side of the outgoing direction: no light passes below it.
+    /// The geometric normal on the side of the outgoing direction: only the dielectric's
+    /// refraction passes below it.
     pub ng: Vec3,
     pub lobes: Lobes,
+    pub transmission: Transmission,
 }
 
 /// A sampled direction with the BSDF value and the mixture density.
@@ -56,7 +67,13 @@ pub struct Bsdf {
 pub struct BsdfSample {
     pub wi: Vec3,
     pub f: Rgb,
+    /// Density of `wi` for the lobes; for a delta event (`delta`), its discrete probability.
     pub pdf: f32,
+    /// True when the dielectric reflected or refracted (a direction no other strategy finds).
+    pub delta: bool,
+    /// The relative index of refraction crossed (1 unless the path refracted): `f` carries the
+    /// `1 / eta²` of radiance transport, which importance transport divides out.
+    pub eta: f32,
 }
 
 impl Lobes {
@@ -223,13 +240,24 @@ impl Bsdf {
         wo.dot(self.ng) > 0.0 && wi.dot(self.ng) > 0.0
     }
 
-    /// BSDF value for world directions.
+    /// Weight of the lobes (the non-delta part).
+    fn lobes_weight(&self) -> f32 {
+        1.0 - self.transmission.weight
+    }
+
+    /// True when some of the BSDF is not a delta (another vertex can connect to it).
+    pub fn has_non_delta(&self) -> bool {
+        self.lobes_weight() > 0.0
+    }
+
+    /// BSDF value for world directions (the lobes; the dielectric's delta events have none).
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if !self.same_side(wo, wi) {
             return Rgb::ZERO;
         }
         self.lobes
             .eval_local(self.frame.to_local(wo), self.frame.to_local(wi))
+            * self.lobes_weight()
     }
 
     /// The diffuse share of the BSDF value for world directions, per channel (0 where the
@@ -252,17 +280,45 @@ impl Bsdf {
         Rgb::new(share(d.x, t.x), share(d.y, t.y), share(d.z, t.z))
     }
 
-    /// Density of sampling world direction `wi` from `wo`.
+    /// Density of sampling world direction `wi` from `wo` (by the lobes).
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if !self.same_side(wo, wi) {
             return 0.0;
         }
         self.lobes
             .pdf_local(self.frame.to_local(wo), self.frame.to_local(wi))
+            * self.lobes_weight()
     }
 
-    /// Samples a world direction.
+    /// Samples a world direction: the dielectric with its weight, else the lobes.
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+        let t = self.transmission;
+        if t.weight > 0.0 && u_lobe < t.weight {
+            let e = super::dielectric::sample(self.frame.to_local(wo), t.eta, u_lobe / t.weight)?;
+            let wi = self.frame.to_world(e.wi);
+            // Reflection stays on wo's side of the geometry, refraction crosses it.
+            let side = wi.dot(self.ng);
+            if (e.refracted && side >= 0.0) || (!e.refracted && side <= 0.0) {
+                return None;
+            }
+            let pdf = t.weight * e.probability;
+            let cos = self.cos(wi);
+            if !(cos > 0.0 && pdf > 0.0) {
+                return None;
+            }
+            return Some(BsdfSample {
+                wi,
+                f: Rgb::splat(e.weight * pdf / cos),
+                pdf,
+                delta: true,
+                eta: e.eta,
+            });
+        }
+        let u_lobe = if t.weight > 0.0 {
+            ((u_lobe - t.weight) / (1.0 - t.weight)).clamp(0.0, 0.999_999)
+        } else {
+            u_lobe
+        };
         let (wi_l, f, pdf) = self
             .lobes
             .sample_local(self.frame.to_local(wo), u_lobe, u)?;
@@ -270,7 +326,14 @@ impl Bsdf {
         if !self.same_side(wo, wi) {
             return None;
         }
-        Some(BsdfSample { wi, f, pdf })
+        let w = self.lobes_weight();
+        Some(BsdfSample {
+            wi,
+            f: f * w,
+            pdf: pdf * w,
+            delta: false,
+            eta: 1.0,
+        })
     }
 
     /// |cos| of `w` with the shading normal.

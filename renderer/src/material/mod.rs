@@ -17,6 +17,7 @@
 
 pub mod albedo;
 pub mod bsdf;
+pub mod dielectric;
 pub mod microfacet;
 pub mod multiscatter;
 pub mod texture;
@@ -296,6 +297,29 @@ impl Material {
         match &self.emissive {
             Param::DisplayColor(_) => true,
             _ => self.mean_emission(None).max_element() > 0.0,
+        }
+    }
+
+    /// Weight of the smooth dielectric (transmission) at a point: `1 − opacity` when opacity is
+    /// not a cut-out mask (see [`super::material::dielectric`]), else 0.
+    pub fn transmission(&self, ctx: &ShadingContext) -> f32 {
+        if self.opacity_threshold > 0.0 {
+            return 0.0;
+        }
+        let o = self.opacity.at(ctx);
+        if o.is_finite() {
+            (1.0 - o).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// Index of refraction of the dielectric (UsdPreviewSurface `ior`), at least 1.
+    pub fn ior(&self) -> f32 {
+        if self.ior.is_finite() {
+            self.ior.max(1.0)
+        } else {
+            1.5
         }
     }
 

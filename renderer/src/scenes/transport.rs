@@ -335,3 +335,44 @@ pub fn cutout_box(checker: &str) -> SceneDesc {
     add(&mut s, card, Some(id));
     s
 }
+
+/// Clear glass: UsdPreviewSurface with `opacity` 0 and `ior`.
+pub fn glass(path: &str, ior: f32) -> MaterialDesc {
+    let mut m = MaterialDesc::preview_surface_default(path);
+    m.opacity = Input::Constant(0.0);
+    m.ior = ior;
+    m
+}
+
+/// The Cornell box with a smooth glass ball (IOR 1.5, radius 0.2) on the floor, casting a
+/// caustic, and a half-transparent (opacity 0.5) glossy block.
+pub fn glass_box() -> SceneDesc {
+    let mut s = cornell_box(true);
+    s.materials.push(glass("/Looks/Glass", 1.5));
+    let id = s.materials.len() as u32 - 1;
+    let mut ball = sphere("/Box/Ball", 0.2, 24, 48);
+    if let Animated::Static(p) = &mut ball.points {
+        for q in p.iter_mut() {
+            *q = [q[0] + 0.3, q[1] + 0.2, q[2] + 0.6];
+        }
+    }
+    add(&mut s, ball, Some(id));
+    let mut half = ggx("/Looks/HalfGlass", [0.8, 0.8, 0.9], 0.3, 0.0);
+    half.opacity = Input::Constant(0.5);
+    s.materials.push(half);
+    let half = s.materials.len() as u32 - 1;
+    for o in &mut s.objects {
+        if o.path == "/Box/Block" {
+            o.material = Some(half);
+        }
+    }
+    s
+}
+
+/// [`super::furnace`] with a clear glass sphere of `ior`: invisible in the uniform dome (every
+/// path through it comes out to the same radiance).
+pub fn glass_furnace(ior: f32) -> SceneDesc {
+    let mut s = super::furnace(1.0);
+    s.materials = vec![glass("/Looks/Glass", ior)];
+    s
+}

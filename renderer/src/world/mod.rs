@@ -23,7 +23,7 @@ pub use surface::{Intersection, SurfaceHit};
 
 use crate::accel::Blas;
 use crate::material::{Material, TextureCache};
-use crate::scene::{Animated, Input, LightShape, SceneDesc};
+use crate::scene::{Animated, LightShape, SceneDesc};
 
 /// The static world's BVH, and per triangle (object index, the mesh's triangle).
 pub(crate) type StaticWorld = (Arc<Blas>, Vec<(u32, u32)>);
@@ -132,20 +132,6 @@ fn static_world(desc: &SceneDesc) -> (Option<StaticWorld>, Vec<bool>) {
 /// One warning per feature of the scene the renderer does not render as authored.
 fn unsupported(desc: &SceneDesc) -> Vec<String> {
     let mut w = Vec::new();
-    for m in &desc.materials {
-        // With a threshold, opacity is a cut-out mask (rendered).
-        let translucent = m.opacity_threshold <= 0.0
-            && match &m.opacity {
-                Input::Constant(o) => *o < 1.0,
-                _ => true,
-            };
-        if translucent {
-            w.push(format!(
-                "{}: opacity below 1 is not rendered yet; the surface is opaque",
-                m.path
-            ));
-        }
-    }
     for l in &desc.lights {
         match &l.shape {
             LightShape::Dome { texture: Some(t) } => w.push(format!(

@@ -7,6 +7,7 @@ use glam::{Vec2, Vec3};
 use super::frame::{FrameScene, primvar_corner};
 use crate::accel::Hit;
 use crate::geometry::{Frame, Ray, Rgb, offset_origin};
+use crate::material::bsdf::Transmission;
 use crate::material::{Bsdf, Material, ShadingContext};
 
 /// Shading data at a point on a mesh.
@@ -73,10 +74,16 @@ impl SurfaceHit {
             st: self.st,
             display_color: self.display_color,
         };
+        // Entering the object when wo is on the side its wound normal points to.
+        let ior = self.material.ior();
         Bsdf {
             frame: Frame::from_normal_tangent(ns, self.dpds),
             ng,
             lobes: self.material.lobes(&ctx),
+            transmission: Transmission {
+                weight: self.material.transmission(&ctx),
+                eta: if flip > 0.0 { ior } else { 1.0 / ior },
+            },
         }
     }
 

@@ -25,11 +25,21 @@ fn shot() -> SceneDesc {
     ];
     s.meshes.push(scenes::quad(
         "/Card",
-        [[-0.5, -0.4, -3.], [0.5, -0.4, -3.], [0.5, 0.4, -3.], [-0.5, 0.4, -3.]],
+        [
+            [-0.5, -0.4, -3.],
+            [0.5, -0.4, -3.],
+            [0.5, 0.4, -3.],
+            [-0.5, 0.4, -3.],
+        ],
     ));
     s.meshes.push(scenes::quad(
         "/Floor",
-        [[-20., -1., 5.], [20., -1., 5.], [20., -1., -40.], [-20., -1., -40.]],
+        [
+            [-20., -1., 5.],
+            [20., -1., 5.],
+            [20., -1., -40.],
+            [-20., -1., -40.],
+        ],
     ));
     let mut card = scenes::object("/Card", 0, Some(0));
     card.transform = Animated::Sampled(
@@ -75,7 +85,14 @@ fn frames(scene: &Scene) -> (FrameScene<'_>, FrameScene<'_>) {
     (scene.frame(0, &o), scene.frame(1, &o))
 }
 
-const AOVS: [Aov; 6] = [Aov::P, Aov::Z, Aov::N, Aov::Motion, Aov::PrimId, Aov::MaterialId];
+const AOVS: [Aov; 6] = [
+    Aov::P,
+    Aov::Z,
+    Aov::N,
+    Aov::Motion,
+    Aov::PrimId,
+    Aov::MaterialId,
+];
 
 #[test]
 fn motion_vectors_follow_the_next_frames_projection() {
@@ -100,7 +117,11 @@ fn motion_vectors_follow_the_next_frames_projection() {
         }
         // The card moves with its object; the floor stays.
         let card = f0.instances[id as usize].path == "/Card";
-        let p_next = if card { p + Vec3::new(0.2, 0.0, 0.0) } else { p };
+        let p_next = if card {
+            p + Vec3::new(0.2, 0.0, 0.0)
+        } else {
+            p
+        };
         if card {
             card_pixels += 1;
         } else {
@@ -110,7 +131,10 @@ fn motion_vectors_follow_the_next_frames_projection() {
         let got = Vec2::from_slice(&img.aovs.pixel(3, i)[..2]);
         worst = worst.max((got - expected).length());
     }
-    assert!(card_pixels > 50 && floor_pixels > 50, "{card_pixels} {floor_pixels}");
+    assert!(
+        card_pixels > 50 && floor_pixels > 50,
+        "{card_pixels} {floor_pixels}"
+    );
     assert!(worst < 2e-3, "motion is off by up to {worst} px");
 }
 
@@ -151,7 +175,10 @@ fn normals_positions_and_depths_agree_with_the_geometry() {
         worst_z = worst_z.max((depth - z).abs() / depth);
     }
     assert!(worst_n < 1e-5, "normals off by {worst_n}");
-    assert!(worst_plane < 1e-4, "positions off their planes by {worst_plane} m");
+    assert!(
+        worst_plane < 1e-4,
+        "positions off their planes by {worst_plane} m"
+    );
     assert!(worst_z < 1e-5, "Z and P disagree by {worst_z} (relative)");
 }
 
@@ -168,11 +195,7 @@ fn ids_are_never_blended() {
         &AOVS,
         &|_, _| {},
     );
-    let card = f0
-        .instances
-        .iter()
-        .position(|i| i.path == "/Card")
-        .unwrap() as f32;
+    let card = f0.instances.iter().position(|i| i.path == "/Card").unwrap() as f32;
     let (mut card_px, mut mixed) = (0, 0);
     for i in 0..(RES[0] * RES[1]) as usize {
         let id = img.aovs.pixel(4, i)[0];
@@ -181,7 +204,10 @@ fn ids_are_never_blended() {
             id == -1.0 || (id >= 0.0 && id.fract() == 0.0 && (id as usize) < f0.instances.len()),
             "pixel {i}: primId {id}"
         );
-        assert!([-1.0, 0.0, 1.0].contains(&mat), "pixel {i}: materialId {mat}");
+        assert!(
+            [-1.0, 0.0, 1.0].contains(&mat),
+            "pixel {i}: materialId {mat}"
+        );
         // Card ↔ material 0, floor ↔ material 1.
         if id >= 0.0 {
             assert_eq!(mat, if id == card { 0.0 } else { 1.0 }, "pixel {i}");

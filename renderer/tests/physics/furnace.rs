@@ -96,3 +96,24 @@ fn the_closed_furnace_check_catches_a_two_percent_error() {
         assert!((m - expected).abs() / expected > 0.005, "{k:?}: {m}");
     }
 }
+
+#[test]
+fn glass_sphere_in_a_uniform_dome_is_invisible() {
+    // Reflection and transmission of a smooth dielectric add up to one: a clear glass ball in a
+    // dome of radiance 1 shows radiance 1 through it and in it (entering compresses radiance by
+    // η², leaving restores it), whatever its IOR. Total internal reflection traps some paths
+    // between the facets for many bounces: the depth cap is raised so that they get out.
+    for ior in [1.0f32, 1.33, 1.5, 2.4] {
+        let d = renderer::scenes::transport::glass_furnace(ior);
+        for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+            let s = renderer::integrator::RenderSettings {
+                max_depth: 64,
+                ..settings(k, 64, 4)
+            };
+            let px = render(&d, &s);
+            let m = mean(&px).x;
+            eprintln!("glass furnace ior {ior} {k:?}: {m}");
+            assert!((m - 1.0).abs() < 0.005, "{k:?} ior {ior}: mean {m}");
+        }
+    }
+}

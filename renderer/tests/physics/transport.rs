@@ -193,6 +193,13 @@ fn normal_mapped_floor() {
 }
 
 #[test]
+fn glass_ball_and_a_half_transparent_block() {
+    // Delta vertices: the ball's caustic reaches the floor by light tracing in BDPT and only by
+    // BSDF sampling of the rect light in PT (which needs more samples to show it).
+    check("glass", &transport::glass_box(), 32, 8, 0.005);
+}
+
+#[test]
 fn glossy_and_metallic_lobes() {
     for r in [0.1, 0.5] {
         check(

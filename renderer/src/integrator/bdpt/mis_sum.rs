@@ -105,12 +105,19 @@ fn densities(frame: &FrameScene, full: &[Vertex]) -> (Vec<f32>, Vec<f32>) {
     let light_v = |i: usize| -> &Vertex { if i == n - 1 { &origin } else { &full[i] } };
     let mut from_camera = vec![0.0; n];
     let mut from_light = vec![0.0; n];
+    // A delta event at a vertex leaves densities of 0 on both sides (what the walks store).
     for (i, density) in from_camera.iter_mut().enumerate().skip(1) {
         let prev = (i >= 2).then(|| cam_v(i - 2));
-        *density = cam_v(i - 1).pdf(frame, prev, cam_v(i));
+        *density = if cam_v(i - 1).delta {
+            0.0
+        } else {
+            cam_v(i - 1).pdf(frame, prev, cam_v(i))
+        };
     }
     for i in (0..n - 1).rev() {
-        from_light[i] = if i == n - 2 {
+        from_light[i] = if i + 1 < n - 1 && light_v(i + 1).delta {
+            0.0
+        } else if i == n - 2 {
             origin.pdf_light(frame, light_v(i))
         } else {
             light_v(i + 1).pdf(frame, Some(light_v(i + 2)), light_v(i))
@@ -191,7 +198,7 @@ fn possible(frame: &FrameScene, full: &[Vertex], t: usize) -> bool {
         VertexKind::Light { light: Some(l) } => Some(&frame.lights[l as usize]),
         _ => end.light.map(|l| &frame.lights[l as usize]),
     };
-    let surface = |v: &Vertex| v.bsdf.is_some() && !v.delta;
+    let surface = |v: &Vertex| v.bsdf.is_some_and(|b| b.has_non_delta()) && !v.delta;
     match (s, t) {
         // The camera path must hit the light: not a point or a delta direction.
         (0, _) => end_light.is_none_or(|l| !l.is_delta()) && end.is_light(),
@@ -310,6 +317,8 @@ mod tests {
                 "cut-out sieve",
                 transport::cutout_box(&checker.to_string_lossy()),
             ),
+            ("glass", transport::glass_box()),
+            ("glass furnace", transport::glass_furnace(1.5)),
             ("cornell rect", scenes::cornell_box(true)),
             ("cornell emissive", scenes::cornell_box(false)),
             ("glossy 0.1", transport::glossy_box(0.1)),
@@ -338,7 +347,7 @@ mod tests {
     }
 
     #[test]
-    fn the_sum_check_catches_light_tracing_into_an_orthographic_camera() {
+    fn the_sum_check_catches_missing_delta_flags() {
         // Negative control: an orthographic lens that is not marked as a delta endpoint (the
         // bug this check was written for) leaves the t = 1 strategy in every denominator.
         let r = check_scene(&transport::orthographic_box(), 1000, &|r| {

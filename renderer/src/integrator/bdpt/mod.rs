@@ -46,7 +46,8 @@ pub struct FirstVertexRecord {
     /// weighted contribution divided by the first vertex's BSDF for (wo, wi). The sample's
     /// camera-pixel estimate is `emitted + Σ f(wo, wi) · rest`.
     pub connections: Vec<(Vec3, Rgb)>,
-    /// False when the camera ray hit nothing (or only a light's shape).
+    /// False when the camera ray hit nothing (or only a light's shape), or when the first
+    /// vertex scattered by a delta event (glass), which no other camera can re-evaluate.
     pub valid: bool,
 }
 
@@ -82,8 +83,10 @@ impl<'a> Bdpt<'a> {
         self.light_subpath(time, sampler);
         if let Some(r) = record.as_deref_mut() {
             *r = FirstVertexRecord::default();
+            // A first vertex that scattered by a delta event (glass) has no BSDF value another
+            // camera could re-evaluate: its record is not valid.
             if let Some(v) = self.camera.get(1) {
-                if v.bsdf.is_some() {
+                if v.bsdf.is_some() && !v.delta {
                     r.p = v.p;
                     r.ng = v.ng;
                     r.ns = v.ns;

@@ -86,7 +86,7 @@ impl Vertex {
             VertexKind::Camera => true,
             VertexKind::Light { light: Some(l) } => !frame.lights[l as usize].is_delta_direction(),
             VertexKind::Light { light: None } => false,
-            VertexKind::Surface => self.bsdf.is_some(),
+            VertexKind::Surface => self.bsdf.is_some_and(|b| b.has_non_delta()),
         }
     }
 

@@ -128,7 +128,7 @@ impl Bdpt<'_> {
         // Russian roulette looks at the throughput relative to the start's: a light path's
         // throughput is in the light's units, and whether it goes on must not depend on them.
         let reference = beta.max_element();
-        let reference = if reference > 0.0 && reference.is_finite() {
+        let mut reference = if reference > 0.0 && reference.is_finite() {
             reference
         } else {
             1.0
@@ -196,24 +196,32 @@ impl Bdpt<'_> {
             let Some(bs) = bsdf.sample(wo, u_lobe, u_dir) else {
                 break;
             };
-            pdf_fwd = bs.pdf;
+            // A delta event has no density another strategy could match (Veach §10.3.5).
+            pdf_fwd = if bs.delta { 0.0 } else { bs.pdf };
+            path[last].delta = bs.delta;
             beta *= bs.f * (bsdf.cos(bs.wi) / bs.pdf);
             if importance {
-                beta *= shading_correction(&bsdf, wo, bs.wi);
+                // The adjoint BSDF: shading normals, and no radiance compression on refraction.
+                beta *= shading_correction(&bsdf, wo, bs.wi) * bs.eta * bs.eta;
             }
             if !beta.is_finite() || beta == Rgb::ZERO {
                 break;
             }
-            let pdf_rev = bsdf.pdf(bs.wi, wo);
+            if !importance {
+                // Radiance is compressed by 1/η² inside glass and restored leaving it: the
+                // roulette compares against a reference scaled alike (see `path`).
+                reference /= bs.eta * bs.eta;
+            }
+            let pdf_rev = if bs.delta { 0.0 } else { bsdf.pdf(bs.wi, wo) };
             let rev = path[last].convert_density(pdf_rev, &path[last - 1], frame);
             path[last - 1].pdf_rev = rev;
             bounce += 1;
             if bounce >= self.settings.rr_depth {
-                let q = (1.0 - beta.max_element() / reference).max(0.05);
-                if sampler.next_1d() < q {
-                    break;
+                let u = sampler.next_1d();
+                match crate::integrator::path::roulette(beta.max_element() / reference, u) {
+                    Some(survival) => beta /= survival,
+                    None => break,
                 }
-                beta /= 1.0 - q;
             }
             let p = path[last].p;
             ray = frame.spawn(p, bsdf.ng, bs.wi, time);
