@@ -46,14 +46,16 @@ pub enum LightShapeKind {
     },
     /// Constant radiance from every direction.
     Dome,
-    /// One triangle of an emissive mesh, emitting from both faces. `p`, `normal` and `area` are
-    /// its placement at the frame's time; a triangle of an instance that moves inside the shutter
-    /// also carries that motion, and is sampled where it is at each sample's time (where rays
-    /// find it).
+    /// One triangle of an emissive mesh. It emits from its front (the side its wound normal
+    /// points to), and from both faces when the mesh is `doubleSided` (`two_sided`). `p`,
+    /// `normal` and `area` are its placement at the frame's time; a triangle of an instance that
+    /// moves inside the shutter also carries that motion, and is sampled where it is at each
+    /// sample's time (where rays find it).
     Triangle {
         p: [Vec3; 3],
         normal: Vec3,
         area: f32,
+        two_sided: bool,
         moving: Option<MovingTriangle>,
         st: [Vec2; 3],
         display_color: Option<Rgb>,
@@ -144,7 +146,10 @@ impl Light {
     pub fn power(&self, sphere: &SceneSphere) -> Rgb {
         let disk = PI * sphere.radius * sphere.radius;
         match &self.shape {
-            LightShapeKind::Triangle { .. } => 2.0 * PI * self.area() * self.radiance,
+            LightShapeKind::Triangle { two_sided, .. } => {
+                let faces = if *two_sided { 2.0 } else { 1.0 };
+                faces * PI * self.area() * self.radiance
+            }
             LightShapeKind::Quad { .. }
             | LightShapeKind::Disk { .. }
             | LightShapeKind::Sphere { .. } => PI * self.area() * self.radiance,
@@ -160,7 +165,8 @@ impl Light {
         }
     }
 
-    /// Radiance leaving a point of this light's surface toward `w` (unit, away from the light).
+    /// Radiance leaving a point of this light's surface toward `w` (unit, away from the light);
+    /// `normal` is the surface's outward (for triangles: wound) normal there.
     pub fn radiance_at(&self, normal: Vec3, w: Vec3, st: Vec2) -> Rgb {
         match &self.shape {
             LightShapeKind::Quad { normal: n, .. } | LightShapeKind::Disk { normal: n, .. } => {
@@ -180,11 +186,17 @@ impl Light {
             LightShapeKind::Triangle {
                 material,
                 display_color,
+                two_sided,
                 ..
-            } => material.emission(&ShadingContext {
-                st,
-                display_color: *display_color,
-            }),
+            } => {
+                if !*two_sided && normal.dot(w) <= 0.0 {
+                    return Rgb::ZERO;
+                }
+                material.emission(&ShadingContext {
+                    st,
+                    display_color: *display_color,
+                })
+            }
             _ => Rgb::ZERO,
         }
     }
@@ -540,13 +552,15 @@ impl Light {
                     pdf_dir: warp::UNIFORM_SPHERE_PDF,
                 })
             }
-            LightShapeKind::Triangle { .. } => {
+            LightShapeKind::Triangle { two_sided, .. } => {
                 let (p, n, st) = self.sample_area(u_pos, time)?;
-                // Both faces emit: the first half of u picks the front.
-                let (side, ux) = if u_dir.x < 0.5 {
-                    (n, u_dir.x * 2.0)
+                // Both faces emit when two-sided: the first half of u picks the front.
+                let (side, ux, faces) = if !*two_sided {
+                    (n, u_dir.x, 1.0)
+                } else if u_dir.x < 0.5 {
+                    (n, u_dir.x * 2.0, 2.0)
                 } else {
-                    (-n, (u_dir.x - 0.5) * 2.0)
+                    (-n, (u_dir.x - 0.5) * 2.0, 2.0)
                 };
                 let local = warp::cosine_hemisphere(Vec2::new(ux.min(0.999_999), u_dir.y));
                 let dir = Frame::from_normal(side).to_world(local);
@@ -556,7 +570,7 @@ impl Light {
                     normal: side,
                     le: self.radiance_at(side, dir, st),
                     pdf_pos: 1.0 / self.area_at(time),
-                    pdf_dir: 0.5 * warp::cosine_hemisphere_pdf(local.z),
+                    pdf_dir: warp::cosine_hemisphere_pdf(local.z) / faces,
                 })
             }
             _ => {
@@ -598,7 +612,9 @@ impl Light {
                 }
             }
             LightShapeKind::Dome => (disk_pdf, warp::UNIFORM_SPHERE_PDF),
-            LightShapeKind::Triangle { .. } => (
+            LightShapeKind::Triangle {
+                two_sided: true, ..
+            } => (
                 1.0 / self.area_at(time),
                 0.5 * warp::cosine_hemisphere_pdf(normal.dot(dir).abs()),
             ),

@@ -233,7 +233,10 @@ pub fn closed_furnace(rho: f32, emission: f32) -> SceneDesc {
     let mut m = lambert("/Looks/Glow", [rho; 3]);
     m.emissive_color = Input::Constant([emission; 3]);
     s.materials = vec![m];
-    add(&mut s, sphere("/Shell", 1.0, 12, 24), Some(0));
+    // The shell's normals point out; it emits inward, so both faces emit.
+    let mut shell = sphere("/Shell", 1.0, 12, 24);
+    shell.double_sided = true;
+    add(&mut s, shell, Some(0));
     s.camera = Some(super::camera(DVec3::ZERO, DVec3::new(0.0, 0.0, -1.0), 20.0));
     s.render.resolution = [16, 16];
     s

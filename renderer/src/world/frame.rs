@@ -282,6 +282,7 @@ impl Scene {
                         p,
                         normal: cross / (2.0 * area),
                         area,
+                        two_sided: mesh.double_sided,
                         moving: motion.as_ref().map(|motion| MovingTriangle {
                             motion: motion.clone(),
                             object,

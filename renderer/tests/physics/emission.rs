@@ -75,11 +75,13 @@ fn lights_are_chosen_in_proportion_to_their_power() {
     let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
     glow.emissive_color = Input::Constant([4.0; 3]);
     d.materials.push(glow);
-    d.meshes.push(scenes::mesh(
+    let mut tri = scenes::mesh(
         "/Tri",
         vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
         vec![[0, 1, 2]],
-    ));
+    );
+    tri.double_sided = true;
+    d.meshes.push(tri);
     d.objects.push(scenes::object("/Tri", 0, Some(0)));
     let scene = Scene::new(d);
     let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
@@ -243,16 +245,32 @@ fn emitted_rays_follow_their_densities() {
     let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
     glow.emissive_color = Input::Constant([4.0; 3]);
     d.materials.push(glow);
-    d.meshes.push(scenes::mesh(
+    let mut tri = scenes::mesh(
         "/Tri",
         vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
         vec![[0, 1, 2]],
-    ));
+    );
+    tri.double_sided = true;
+    d.meshes.push(tri);
     d.objects.push(scenes::object("/Tri", 0, Some(0)));
     let scene = Scene::new(d);
     let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
     let tri = &frame.lights[0];
     check_directions("triangle", tri);
+    // One-sided (USD's default, doubleSided = false): the front hemisphere only.
+    let mut one = tri.clone();
+    if let LightShapeKind::Triangle { two_sided, .. } = &mut one.shape {
+        *two_sided = false;
+    }
+    check_directions("one-sided triangle", &one);
+    let mut rng = Pcg::new(9);
+    for _ in 0..1000 {
+        let e = one
+            .sample_emission(rng.vec2(), rng.vec2(), &SPHERE, 0.0)
+            .expect("a sample");
+        // The triangle is wound with its normal along −y.
+        assert!(e.dir.y < 0.0, "a one-sided triangle emitted from its back");
+    }
     let mut rng = Pcg::new(5);
     let (mut front, n) = (0, 20_000);
     for _ in 0..n {
@@ -370,4 +388,80 @@ fn primvar_driven_emission_lights_the_scene() {
         assert!(mean(&a).x > 0.05);
         assert!(a == b, "{k:?}: primvar-driven emission renders differently");
     }
+}
+
+/// A Lambertian floor at y = 0 under an emissive square 1 m up whose wound normal points up
+/// (away from the floor) or down, `doubleSided` or not: direct light only.
+fn floor_under_panel(facing_down: bool, double_sided: bool) -> f32 {
+    use renderer::integrator::{IntegratorKind, RenderSettings};
+    let mut d = scenes::empty("panel");
+    d.materials = vec![scenes::lambert("/Looks/Floor", [0.5; 3])];
+    let mut glow = scenes::lambert("/Looks/Glow", [0.0; 3]);
+    glow.emissive_color = Input::Constant([1.0; 3]);
+    d.materials.push(glow);
+    d.meshes.push(scenes::quad(
+        "/Floor",
+        [[-5., 0., 5.], [5., 0., 5.], [5., 0., -5.], [-5., 0., -5.]],
+    ));
+    let (a, b) = ([-0.5, 1.0, -0.5], [0.5, 1.0, 0.5]);
+    // Counter-clockwise seen from above: the wound normal points up.
+    let mut corners = [
+        [a[0], 1., b[2]],
+        [b[0], 1., b[2]],
+        [b[0], 1., a[2]],
+        [a[0], 1., a[2]],
+    ];
+    if facing_down {
+        corners.reverse();
+    }
+    let mut panel = scenes::quad("/Panel", corners);
+    panel.double_sided = double_sided;
+    d.meshes.push(panel);
+    d.objects = vec![
+        scenes::object("/Floor", 0, Some(0)),
+        scenes::object("/Panel", 1, Some(1)),
+    ];
+    let mut cam = scenes::camera(DVec3::new(0.0, 0.5, 0.001), DVec3::ZERO, 200.0);
+    if let renderer::scene::Animated::Static(l) = &mut cam.lens {
+        l.clipping_range_m = [0.01, 100.0];
+    }
+    d.camera = Some(cam);
+    d.render.resolution = [8, 8];
+    let mut total = 0.0;
+    for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        let s = RenderSettings {
+            max_depth: 1,
+            ..settings(k, 64, 2)
+        };
+        total += mean(&render(&d, &s)).x;
+    }
+    total / 2.0
+}
+
+#[test]
+fn single_sided_emitters_light_only_their_front() {
+    // Under a unit square of radiance 1 at height 1 facing it, the irradiance on its axis is
+    // E = π L F with F the view factor to a parallel rectangle, summed over its four corner
+    // quadrants (a × b at distance 1: F = [A/√(1+A²) atan(B/√(1+A²)) + B/√(1+B²) atan(A/√(1+B²))]
+    // / 2π); the floor shows E·ρ/π. Facing away, and not doubleSided, the floor gets nothing.
+    let (x, y) = (0.5f64, 0.5f64);
+    // View factor from a point to a coaxial x × y rectangle at distance 1 (per quadrant).
+    let (a, b) = (x, y);
+    let quadrant = (a / (1.0 + a * a).sqrt() * (b / (1.0 + a * a).sqrt()).atan()
+        + b / (1.0 + b * b).sqrt() * (a / (1.0 + b * b).sqrt()).atan())
+        / (2.0 * std::f64::consts::PI);
+    let e = 4.0 * quadrant * std::f64::consts::PI;
+    let expected = (e * 0.5 / std::f64::consts::PI) as f32;
+    let down = floor_under_panel(true, false);
+    assert!(
+        (down - expected).abs() < 0.01 * expected,
+        "{down} vs {expected}"
+    );
+    let away = floor_under_panel(false, false);
+    assert!(away == 0.0, "a one-sided emitter lit its back: {away}");
+    let both = floor_under_panel(false, true);
+    assert!(
+        (both - expected).abs() < 0.01 * expected,
+        "doubleSided: {both} vs {expected}"
+    );
 }

@@ -169,7 +169,9 @@ impl Bdpt<'_> {
                 Intersection::Surface(s) => {
                     let mut v = Vertex::endpoint(VertexKind::Surface, s.p, s.ng, beta, 0.0);
                     let bsdf = s.bsdf(-dir);
-                    v.ng = bsdf.ng;
+                    // The wound geometric normal: one-sided emitters emit on its side, and
+                    // every other use of `ng` ignores its sign.
+                    v.ng = s.ng;
                     v.ns = bsdf.frame.n;
                     v.bsdf = Some(bsdf);
                     v.light = s.light;
