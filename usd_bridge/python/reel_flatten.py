@@ -696,13 +696,18 @@ class _Flattener:
                                     "radiusTop", "radiusBottom")]
         varying = any(a.ValueMightBeTimeVarying() for a in attrs)
         times = self.samples if varying else self.samples[:1]
-        pts_list, tris = [], None
+        pts_list, normals_list, tris = [], [], None
         for t in times:
             params = {a.GetName(): a.Get(Usd.TimeCode(t)) for a in attrs}
-            pts, tris = tessellate(prim.GetTypeName(), params)
+            pts, tris, normals = tessellate(prim.GetTypeName(), params)
             if not np.isfinite(pts).all():
                 raise FlattenError(f"{path}: its size parameters are not finite at time {t}")
             pts_list.append(_f32(pts))
+            if normals is not None:
+                normals_list.append(_f32(normals))
+        # The true surface's normals, per point: curved implicit surfaces shade smooth.
+        normals = ({"interpolation": "vertex", "values": _anim(normals_list)}
+                   if normals_list else None)
         gprim = UsdGeom.Gprim(prim)
         dc = UsdGeom.PrimvarsAPI(prim).GetPrimvar("displayColor")
         display_color = None
@@ -712,7 +717,7 @@ class _Flattener:
                 display_color = {"interpolation": "constant", "values": {"static": _f32(vals[:1])}}
         return {
             "path": path, "triangles": _u32(tris), "triangle_faces": b"",
-            "points": _anim(pts_list), "normals": None, "st": None,
+            "points": _anim(pts_list), "normals": normals, "st": None,
             "display_color": display_color, "triangle_materials": b"",
             "double_sided": bool(gprim.GetDoubleSidedAttr().Get()), "subdivided": False,
         }
