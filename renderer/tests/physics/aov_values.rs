@@ -185,7 +185,7 @@ fn normals_positions_and_depths_agree_with_the_geometry() {
 #[test]
 fn ids_are_never_blended() {
     // At 16 samples per pixel, edge pixels see both the card and the floor: their ids are
-    // still one object's, and interior pixels are the card's.
+    // still one object's (the one covering most samples), and interior pixels are the card's.
     let scene = Scene::new(shot());
     let (f0, _) = frames(&scene);
     let img = render_frame_with_aovs(
@@ -196,7 +196,12 @@ fn ids_are_never_blended() {
         &|_, _| {},
     );
     let card = f0.instances.iter().position(|i| i.path == "/Card").unwrap() as f32;
-    let (mut card_px, mut mixed) = (0, 0);
+    // The card covers 1 m × 0.8 m at 3 m through a 35 mm lens; the 36 × 36 mm back is
+    // expanded to the image's 3:2 (54 mm wide). Its film rectangle, in pixels:
+    let f = 35.0 / 54.0 * RES[0] as f32;
+    let (cx, cy) = (RES[0] as f32 / 2.0, RES[1] as f32 / 2.0);
+    let (hx, hy) = (0.5 * f / 3.0, 0.4 * f / 3.0);
+    let mut mixed = 0;
     for i in 0..(RES[0] * RES[1]) as usize {
         let id = img.aovs.pixel(4, i)[0];
         let mat = img.aovs.pixel(5, i)[0];
@@ -208,26 +213,26 @@ fn ids_are_never_blended() {
             [-1.0, 0.0, 1.0].contains(&mat),
             "pixel {i}: materialId {mat}"
         );
-        // Card ↔ material 0, floor ↔ material 1.
-        if id >= 0.0 {
-            assert_eq!(mat, if id == card { 0.0 } else { 1.0 }, "pixel {i}");
+        // A pixel wholly inside the card's rectangle is the card's; one wholly outside is not.
+        let (x, y) = ((i as u32 % RES[0]) as f32, (i as u32 / RES[0]) as f32);
+        let inside = x >= cx - hx && x + 1.0 <= cx + hx && y >= cy - hy && y + 1.0 <= cy + hy;
+        let outside = x + 1.0 <= cx - hx || x >= cx + hx || y + 1.0 <= cy - hy || y >= cy + hy;
+        if inside {
+            assert_eq!(id, card, "pixel {i} ({x}, {y}) is inside the card");
         }
-        if id == card {
-            card_px += 1;
+        if outside {
+            assert_ne!(id, card, "pixel {i} ({x}, {y}) is outside the card");
         }
         let n = Vec3::from(img.aovs.pixel(2, i));
         if id >= 0.0 && n.y.abs() > 1e-3 && n.z.abs() > 1e-3 {
+            // An edge pixel: each id is the one covering most of it, chosen per AOV (an even
+            // split may fall to the card for one and the floor for the other).
             mixed += 1;
+        } else if id >= 0.0 {
+            // One surface: card ↔ material 0, floor ↔ material 1.
+            assert_eq!(mat, if id == card { 0.0 } else { 1.0 }, "pixel {i}");
         }
     }
-    // The card covers 1 m × 0.8 m at 3 m through a 35 mm lens; the 36 × 36 mm back is
-    // expanded to the image's 3:2 (54 mm wide).
-    let f = 35.0 / 54.0 * RES[0] as f32;
-    let expected = (1.0 * f / 3.0) * (0.8 * f / 3.0);
-    assert!(
-        (card_px as f32 - expected).abs() < 0.1 * expected,
-        "{card_px} card pixels, expected about {expected}"
-    );
     // Averaged normals of edge pixels do blend (they are averages); ids never do.
     assert!(mixed > 0, "no edge pixel mixes the card and the floor");
 }
