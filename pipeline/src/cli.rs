@@ -90,8 +90,8 @@ pub struct RenderArgs {
     /// next to each frame as `NAME.s<S>t<T>.exr`: they add up to the frame.
     #[arg(long)]
     pub strategy_images: bool,
-    /// An AOV to write besides the beauty (repeatable): albedo, N, P, Z, motion, primId,
-    /// materialId, emission, diffuse_direct, diffuse_indirect, specular_direct,
+    /// An AOV to write besides the beauty (repeatable): albedo, N, Neye, P, Z, motion, primId,
+    /// materialId, elementId, emission, diffuse_direct, diffuse_indirect, specular_direct,
     /// specular_indirect, CryptoObject, CryptoMaterial. Default: the shot's RenderVars.
     #[arg(long = "aov", value_name = "NAME",
           value_parser = clap::builder::PossibleValuesParser::new(renderer::aov::Aov::ALL.map(renderer::aov::Aov::name)))]
@@ -131,7 +131,8 @@ pub struct JobArgs {
     /// Default: the stage's start to end time code.
     #[arg(long, value_name = "SPEC")]
     pub frames: Option<String>,
-    /// The render camera's prim path. Default: the render settings' camera, else the stage's camera.
+    /// The render camera's prim path. Default: the render settings' camera, else the stage's
+    /// camera (a render refuses a shot without one).
     #[arg(long, value_name = "PATH")]
     pub camera: Option<String>,
     /// Purposes to render besides `default` (repeatable). Default: the settings' includedPurposes.

@@ -4,6 +4,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
+use renderer::aov::Aov;
+
 use crate::cli::{Command, JobArgs, RenderArgs};
 use crate::{inspect, render, shot};
 
@@ -38,19 +40,15 @@ pub fn run(command: Command) -> Result<()> {
 }
 
 fn render_shot(shot_path: &Path, pattern: &str, job: &JobArgs, args: &RenderArgs) -> Result<()> {
-    let scene = shot::load(shot_path, job, false)?;
-    for w in &scene.warnings {
+    // Without --aov the shot's RenderVars, known once it is loaded, may ask for motion.
+    let motion = args.aovs.is_empty() || args.aovs.iter().any(|a| a == Aov::Motion.name());
+    let shot = shot::load_for_render(shot_path, job, motion)?;
+    for w in &shot.scene.warnings {
         tracing::warn!("{}: {w}", shot_path.display());
     }
-    if scene.camera.is_none() {
-        tracing::warn!(
-            "{}: no camera in the shot; rendering from a default camera at the origin",
-            shot_path.display()
-        );
-    }
-    let render_job = render::RenderJob::new(&scene, args)?;
+    let render_job = render::RenderJob::new(&shot.scene, args)?;
     let started = std::time::Instant::now();
-    let files = render::render(scene, pattern, &render_job)?;
+    let files = render::render(shot, pattern, &render_job)?;
     eprintln!(
         "reel: rendered {} frame(s) at {}x{}, {} spp ({:?}) into {} in {:.1} s",
         files.len(),

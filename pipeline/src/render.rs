@@ -1,16 +1,18 @@
 //! Rendering a shot frame by frame to OpenEXR files (the multi-frame pass replaces the loop
 //! when it lands).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use renderer::SceneDesc;
-use renderer::aov::Aov;
+use renderer::aov::{Aov, MotionVectors, RenderVarSource};
 use renderer::integrator::{IntegratorKind, RenderSettings, render_frame_with_aovs};
 use renderer::output::{ExrCompression, FrameMeta};
 use renderer::world::{FrameOptions, Scene};
 
 use crate::cli::{ColorFormatArg, CompressionArg, IntegratorArg, RenderArgs};
+use crate::shot::RenderShot;
 
 /// A render job's validated settings: flags over the shot's `reel:*` settings over defaults.
 #[derive(Clone, Debug)]
@@ -48,17 +50,15 @@ fn choose_aovs(scene: &SceneDesc, names: &[String]) -> Result<(Vec<Aov>, Vec<Str
     }
     for product in &scene.render.products {
         for var in &product.vars {
-            let beauty = matches!(
-                var.source_name.as_str(),
-                "Ci" | "C" | "color" | "beauty" | "a"
-            ) || var.name == "color";
-            if beauty {
-                continue;
-            }
-            match Aov::from_name(&var.source_name).or_else(|| Aov::from_name(&var.name)) {
-                Some(a) => push(a),
+            // By sourceName (Reel's names and Hydra's tokens), else by the RenderVar's name.
+            let source = RenderVarSource::parse(&var.source_name)
+                .or_else(|| RenderVarSource::parse(&var.name));
+            match source {
+                Some(RenderVarSource::Beauty) => {}
+                Some(RenderVarSource::Aov(a)) => push(a),
                 None => warnings.push(format!(
-                    "{}: RenderVar sourceName `{}` ({}) is not an AOV Reel renders (valid: {}); skipped",
+                    "{}: RenderVar sourceName `{}` ({}) is not an AOV Reel renders (valid: {}, \
+                     and Hydra's color, depth, cameraDepth, normal, instanceId); skipped",
                     var.path,
                     var.source_name,
                     var.source_type,
@@ -188,19 +188,72 @@ fn has_frame_token(pattern: &str) -> bool {
     pattern.contains("$F") || pattern.contains('#')
 }
 
-/// Renders every frame of `scene` to `pattern`. Returns the files written.
-pub fn render(scene: SceneDesc, pattern: &str, job: &RenderJob) -> Result<Vec<PathBuf>> {
-    let frames = scene.time.frames.clone();
+/// For each of the first `rendered` frames of `scene` whose motion vectors need it (a closed
+/// shutter), the index of the frame at its next time code: a frame of the scene, or a sample
+/// time made a frame (built, never rendered). `None` where the shot has no sample there.
+fn next_time_codes(scene: &mut SceneDesc, rendered: usize) -> Vec<Option<usize>> {
+    let mut index: HashMap<u64, usize> = HashMap::new();
+    for (j, f) in scene.time.frames.iter().enumerate() {
+        index.entry(f.to_bits()).or_insert(j);
+    }
+    (0..rendered)
+        .map(|i| {
+            let t = scene.time.frames[i];
+            if MotionVectors::from_shutter(scene, t) {
+                return None;
+            }
+            let next = t + 1.0;
+            if let Some(&j) = index.get(&next.to_bits()) {
+                return Some(j);
+            }
+            let time = &mut scene.time;
+            time.sample_index(next)?;
+            time.frames.push(next);
+            index.insert(next.to_bits(), time.frames.len() - 1);
+            Some(time.frames.len() - 1)
+        })
+        .collect()
+}
+
+/// Renders the frames of `shot` to `pattern`. Returns the files written.
+pub fn render(shot: RenderShot, pattern: &str, job: &RenderJob) -> Result<Vec<PathBuf>> {
+    let RenderShot {
+        mut scene,
+        rendered,
+    } = shot;
+    let frames = scene.time.frames[..rendered].to_vec();
     if frames.len() > 1 && !has_frame_token(pattern) {
         bail!(
             "-o {pattern}: {} frames would all go to one file; put $F4 or #### in the pattern",
             frames.len()
         );
     }
+    // Motion vectors of a closed shutter need the scene at each frame's next time code.
+    let (next, unmoved) = if job.aovs.contains(&Aov::Motion) {
+        let next = next_time_codes(&mut scene, rendered);
+        let unmoved: Vec<String> = frames
+            .iter()
+            .zip(&next)
+            .filter(|(t, n)| n.is_none() && !MotionVectors::from_shutter(&scene, **t))
+            .map(|(t, _)| format!("{t} (time code {})", t + 1.0))
+            .collect();
+        (next, unmoved)
+    } else {
+        (vec![None; rendered], Vec::new())
+    };
     let fps = scene.time.frames_per_second;
     let built = Scene::new(scene);
     for w in built.warnings.iter().chain(&job.warnings) {
         tracing::warn!("{}: {w}", built.desc.source);
+    }
+    if !unmoved.is_empty() {
+        tracing::warn!(
+            "{}: motion vectors are zero at frame {}: the shutter is closed and the shot has no \
+             sample at the next time code (a USD shot rendered with --frames samples it; a .reel \
+             file holds the frames it was flattened with)",
+            built.desc.source,
+            unmoved.join(", ")
+        );
     }
     let settings_text = vec![
         ("samples".to_string(), job.settings.spp.to_string()),
@@ -212,7 +265,6 @@ pub fn render(scene: SceneDesc, pattern: &str, job: &RenderJob) -> Result<Vec<Pa
         ("maxDepth".to_string(), job.settings.max_depth.to_string()),
         ("source".to_string(), built.desc.source.clone()),
     ];
-    let wants_motion = job.aovs.contains(&Aov::Motion);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(job.threads.unwrap_or(0))
         .build()
@@ -226,27 +278,30 @@ pub fn render(scene: SceneDesc, pattern: &str, job: &RenderJob) -> Result<Vec<Pa
         .progress_chars("=> "),
     );
     bar.set_prefix("reel");
+    let options = FrameOptions {
+        resolution: job.resolution,
+    };
     let mut written = Vec::new();
-    let mut upcoming = None;
+    // The scene at the last frame's next time code, kept when it is the next frame rendered.
+    let mut kept = None;
     for (i, &t) in frames.iter().enumerate() {
         let path = PathBuf::from(frame_path(pattern, t));
         let started = std::time::Instant::now();
-        let options = FrameOptions {
-            resolution: job.resolution,
-        };
         let (image, world_to_camera, world_to_ndc) = pool.install(|| {
-            // Motion vectors need the next frame; it is kept for the next iteration.
-            let frame = upcoming.take().unwrap_or_else(|| built.frame(i, &options));
-            let next = (wants_motion && i + 1 < frames.len()).then(|| built.frame(i + 1, &options));
+            let frame = match kept.take() {
+                Some((j, frame)) if j == i => frame,
+                _ => built.frame(i, &options),
+            };
+            let later = next[i].map(|j| (j, built.frame(j, &options)));
             let image = render_frame_with_aovs(
                 &frame,
-                next.as_ref(),
+                later.as_ref().map(|(_, f)| f),
                 &job.settings,
                 &job.aovs,
                 &|done, total| bar.set_message(format!("{done}/{total}")),
             );
             let (w2c, w2ndc) = frame.camera.header_matrices(0.0);
-            upcoming = next;
+            kept = later;
             (image, w2c, w2ndc)
         });
         let meta = FrameMeta {
@@ -278,7 +333,10 @@ pub fn render(scene: SceneDesc, pattern: &str, job: &RenderJob) -> Result<Vec<Pa
 
 /// The folder a pattern writes into, for messages.
 pub fn pattern_dir(pattern: &str) -> &Path {
-    Path::new(pattern).parent().unwrap_or(Path::new("."))
+    match Path::new(pattern).parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    }
 }
 
 #[cfg(test)]

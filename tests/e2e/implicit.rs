@@ -77,7 +77,10 @@ print(json.dumps({{"worst": float(np.abs(N - T).max()), "area": float(hit.sum())
 fn implicit_spheres_and_capsules_shade_smooth() {
     let dir = tempfile::tempdir().unwrap();
     // A sphere of radius 1: the normal at P is P itself; it covers π m² of the film.
-    let s = shot(dir.path(), "def Sphere \"Ball\"\n{\n    double radius = 1\n}");
+    let s = shot(
+        dir.path(),
+        "def Sphere \"Ball\"\n{\n    double radius = 1\n}",
+    );
     let r = measure(&s, "    return P.copy()");
     let worst = r["worst"].as_f64().unwrap();
     // Facets of the old 32 × 16 tessellation were up to 0.1 off; flat facets of this one would

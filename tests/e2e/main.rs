@@ -12,6 +12,8 @@ mod cli;
 mod implicit;
 mod real;
 mod real_render;
+mod real_shots;
 mod render;
+mod shots;
 mod skel;
 mod warnings;

@@ -87,6 +87,9 @@ fn every_real_asset_renders_through_an_override_layer() {
             (0.01..0.98).contains(&coverage),
             "{asset}: the subject covers {coverage} of the frame"
         );
-        assert!(v["mean"].as_f64().unwrap() > 1e-3, "{asset}: a black frame: {v}");
+        assert!(
+            v["mean"].as_f64().unwrap() > 1e-3,
+            "{asset}: a black frame: {v}"
+        );
     }
 }

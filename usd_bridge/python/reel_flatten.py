@@ -11,16 +11,35 @@ matrices. The Rust side (`usd_bridge::convert`) applies Reel's Y-up and metre co
 Animated values are `{"static": v}` or `{"sampled": [v0, v1, ...]}`, one entry per sample time.
 """
 
+import contextlib
 import math
 import os
 
 import numpy as np
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdRender, UsdShade, UsdSkel
+from pxr import Ar, Gf, Sdf, Tf, Usd, UsdGeom, UsdRender, UsdShade, UsdSkel
+from reel_skel import bake_skinning  # registered in sys.modules by the bridge
 from reel_tessellate import tessellate  # registered in sys.modules by the bridge
 
 
 class FlattenError(Exception):
     """An error the user must fix; its message names the file, prim or option."""
+
+
+@contextlib.contextmanager
+def _reading(what, innermost=True):
+    """Names `what` (a prim, an instance) in any unexpected failure inside the block, as a note
+    on the exception (`__notes__`, which the bridge prints after the message). `innermost`
+    notes are added once, by the deepest prim; the others (instances around a prototype) are
+    added at every level, so the note chain reads from the prim out to the shot."""
+    try:
+        yield
+    except FlattenError:
+        raise
+    except Exception as e:
+        notes = getattr(e, "__notes__", [])
+        if not innermost or not any(n.startswith("while reading prim") for n in notes):
+            e.add_note(what)
+        raise
 
 
 # Prim types that carry no renderable geometry of their own and need no warning.
@@ -46,6 +65,32 @@ def _anim(values, equal=None):
     if all(equal(first, v) for v in values[1:]):
         return {"static": first}
     return {"sampled": list(values)}
+
+
+def _is_gprim(prim):
+    """A Mesh or an implicit surface: what Reel renders as triangles."""
+    return prim.IsA(UsdGeom.Mesh) or prim.GetTypeName() in _IMPLICIT
+
+
+def _ever(anim):
+    """True when an animated bool is true at some sample."""
+    return any(anim["sampled"]) if "sampled" in anim else bool(anim["static"])
+
+
+def _zip_anim(f, *anims):
+    """`f` applied sample by sample to animated values (static ones repeat)."""
+    if all("static" in a for a in anims):
+        return {"static": f(*(a["static"] for a in anims))}
+    n = max(len(a["sampled"]) for a in anims if "sampled" in a)
+    return _anim([f(*(a["static"] if "static" in a else a["sampled"][i] for a in anims))
+                  for i in range(n)])
+
+
+def _compose(inner, outer):
+    """Two row-major matrices (bytes): `inner` then `outer` (USD's row vectors: p · inner · outer)."""
+    a = np.frombuffer(inner, dtype="<f8").reshape(4, 4)
+    b = np.frombuffer(outer, dtype="<f8").reshape(4, 4)
+    return np.ascontiguousarray(a @ b).astype("<f8").tobytes()
 
 
 def _f32(a):
@@ -86,6 +131,13 @@ class _Flattener:
         self.mesh_ids = {}
         self.native_groups = {}
         self.native_order = []
+        # Prototype parts by (prototype root, frame) path: nested prototypes are read once.
+        self.proto_parts = {}
+        # Gprims pruned per purpose, and gprims or instances invisible at every sample.
+        self.pruned_by_purpose = {}
+        self.invisible = 0
+        # Bytes of assets only the resolver can read (inside packages), by resolved path.
+        self.asset_bytes = {}
 
     def survey(self):
         """One pass over the stage for what must be known before the walk: cameras, render
@@ -98,6 +150,9 @@ class _Flattener:
                 self.settings_prims.append(prim)
             elif prim.IsA(UsdSkel.Root):
                 self.has_skel = True
+        # Crowds keep their agents' SkelRoots inside instance prototypes.
+        self.has_skel = self.has_skel or any(
+            p.IsA(UsdSkel.Root) for proto in self.stage.GetPrototypes() for p in Usd.PrimRange(proto))
 
     # -----------------------------------------------------------------------------------------
     # Stage and time
@@ -134,10 +189,24 @@ class _Flattener:
             n = int(math.floor(end - start + 1e-9)) + 1
             frames = [start + i for i in range(n)]
         self.frames = [float(f) for f in frames]
+        if self.options.get("frames") is not None and stage.HasAuthoredTimeCodeRange():
+            lo, hi = stage.GetStartTimeCode(), stage.GetEndTimeCode()
+            outside = [f for f in self.frames if f < lo - 1e-9 or f > hi + 1e-9]
+            if outside:
+                shown = ", ".join(f"{f:g}" for f in outside[:8]) + (", ..." if len(outside) > 8 else "")
+                self.warnings.append(
+                    f"frame(s) {shown} lie outside the stage's time range {lo:g}..{hi:g} "
+                    "(startTimeCode/endTimeCode); animated values hold their nearest samples there")
         # Shutter sub-samples: only when the render camera's shutter is open.
         samples = set(self.frames)
+        # Each frame's next time code, for motion vectors (samples only, never rendered).
+        if self.options.get("next_time_codes"):
+            samples.update(f + 1.0 for f in self.frames)
         self.shutter = (0.0, 0.0)
         cam = self.camera_prim
+        # RenderSettings disableMotionBlur (formerly instantaneousShutter) closes the shutter.
+        if cam is not None and not settings.get("motion_blur", True):
+            cam = None
         if cam is not None:
             c = UsdGeom.Camera(cam)
             open_, close = c.GetShutterOpenAttr().Get(), c.GetShutterCloseAttr().Get()
@@ -167,6 +236,10 @@ class _Flattener:
             return out
         prim = rs.GetPrim()
         out["path"] = str(prim.GetPath())
+        for getter in ("GetDisableMotionBlurAttr", "GetInstantaneousShutterAttr"):
+            attr = getattr(rs, getter, lambda: None)()
+            if attr and attr.Get():
+                out["motion_blur"] = False
         res = rs.GetResolutionAttr().Get()
         if res is not None:
             out["resolution"] = [int(res[0]), int(res[1])]
@@ -307,46 +380,85 @@ class _Flattener:
                                  + "; ".join(self.dropped_primvars[:10]))
 
     def _purpose_ok(self, prim):
+        """False for a prim whose authored purpose is not rendered (its subtree is pruned); the
+        gprims pruned are counted per purpose, for the warning when nothing is left."""
         if not prim.IsA(UsdGeom.Imageable):
             return True
         attr = UsdGeom.Imageable(prim).GetPurposeAttr()
         if not attr.HasAuthoredValue():
             return True
-        return str(attr.Get()) in self.purposes
+        purpose = str(attr.Get())
+        if purpose in self.purposes:
+            return True
+        pred = Usd.TraverseInstanceProxies(Usd.PrimIsActive & Usd.PrimIsLoaded)
+        gprims = sum(1 for p in Usd.PrimRange(prim, pred) if _is_gprim(p))
+        self.pruned_by_purpose[purpose] = self.pruned_by_purpose.get(purpose, 0) + gprims
+        return False
 
     def visit(self, prim, xform_varying, vis_varying):
-        # Purpose is inherited: a pruned subtree stays pruned.
-        if not self._purpose_ok(prim):
+        with _reading(f"while reading prim {prim.GetPath()}"):
+            # Purpose is inherited: a pruned subtree stays pruned.
+            if not self._purpose_ok(prim):
+                return
+            if prim.IsA(UsdGeom.Xformable):
+                xf = UsdGeom.Xformable(prim)
+                if xf.GetResetXformStack():
+                    xform_varying = False
+                xform_varying = xform_varying or xf.TransformMightBeTimeVarying()
+            if prim.IsA(UsdGeom.Imageable):
+                vis_varying = vis_varying or UsdGeom.Imageable(prim).GetVisibilityAttr().ValueMightBeTimeVarying()
+            type_name = prim.GetTypeName()
+            if prim.IsInstance():
+                with _reading(f"in instance {prim.GetPath()}", innermost=False):
+                    self.add_native_instance(prim, xform_varying, vis_varying)
+                return
+            if prim.IsA(UsdGeom.PointInstancer):
+                self.add_point_instancer(prim, xform_varying, vis_varying)
+                return
+            if _is_gprim(prim):
+                visible = self.visibility(prim, vis_varying)
+                if not _ever(visible):
+                    # Invisible at every sample time: it never renders, so it is not stored.
+                    self.invisible += 1
+                else:
+                    mesh_id = self.add_mesh(prim)
+                    if mesh_id is not None:
+                        self.objects.append({
+                            "path": str(prim.GetPath()), "mesh": mesh_id,
+                            "transform": self.world_xform(prim, xform_varying),
+                            "visible": visible,
+                            "material": self.bound_material(prim),
+                        })
+            elif type_name in _LIGHT_TYPES:
+                self.add_light(prim, xform_varying, vis_varying)
+            elif type_name not in _QUIET_TYPES:
+                self.unsupported[type_name] = self.unsupported.get(type_name, 0) + 1
+            for child in prim.GetFilteredChildren(Usd.PrimDefaultPredicate):
+                self.visit(child, xform_varying, vis_varying)
+
+    def warn_if_nothing_renders(self):
+        """A shot whose purposes or visibility leave no geometry renders an empty frame: say so,
+        and which purposes would show geometry."""
+        if self.objects:
             return
-        if prim.IsA(UsdGeom.Xformable):
-            xf = UsdGeom.Xformable(prim)
-            if xf.GetResetXformStack():
-                xform_varying = False
-            xform_varying = xform_varying or xf.TransformMightBeTimeVarying()
-        if prim.IsA(UsdGeom.Imageable):
-            vis_varying = vis_varying or UsdGeom.Imageable(prim).GetVisibilityAttr().ValueMightBeTimeVarying()
-        type_name = prim.GetTypeName()
-        if prim.IsInstance():
-            self.add_native_instance(prim, xform_varying, vis_varying)
-            return
-        if prim.IsA(UsdGeom.PointInstancer):
-            self.add_point_instancer(prim, xform_varying, vis_varying)
-            return
-        if prim.IsA(UsdGeom.Mesh) or type_name in _IMPLICIT:
-            mesh_id = self.add_mesh(prim)
-            if mesh_id is not None:
-                self.objects.append({
-                    "path": str(prim.GetPath()), "mesh": mesh_id,
-                    "transform": self.world_xform(prim, xform_varying),
-                    "visible": self.visibility(prim, vis_varying),
-                    "material": self.bound_material(prim),
-                })
-        elif type_name in _LIGHT_TYPES:
-            self.add_light(prim, xform_varying, vis_varying)
-        elif type_name not in _QUIET_TYPES:
-            self.unsupported[type_name] = self.unsupported.get(type_name, 0) + 1
-        for child in prim.GetFilteredChildren(Usd.PrimDefaultPredicate):
-            self.visit(child, xform_varying, vis_varying)
+        for inst in self.instancers:
+            masks = inst["visible"].get("sampled") or [inst["visible"]["static"]]
+            if any(any(m) for m in masks) and any(p["parts"] for p in inst["prototypes"]):
+                return
+        included = ", ".join(sorted(self.purposes))
+        why = []
+        order = {"render": 0, "proxy": 1, "guide": 2}
+        for purpose, n in sorted(self.pruned_by_purpose.items(), key=lambda kv: (order.get(kv[0], 3), kv[0])):
+            if n:
+                why.append(f"{n} gprim(s) of purpose {purpose} would show with --purpose {purpose}")
+        if why:
+            why[-1] += " (or add the purposes to the render settings' includedPurposes)"
+        if self.invisible:
+            why.append(f"{self.invisible} gprim(s) or instance(s) are invisible")
+        if not why:
+            why.append("the stage has no gprims")
+        self.warnings.append(f"no visible geometry: nothing in the shot renders with purposes "
+                             f"{included}; " + "; ".join(why))
 
     def world_xform(self, prim, varying):
         if not varying:
@@ -395,49 +507,114 @@ class _Flattener:
     def prototype_parts(self, root, under, display_root=None):
         """Meshes under `root` (inclusive), placed relative to `under` (root's frame).
 
+        Prims of an excluded purpose are pruned with their subtree. Instancing nested inside a
+        prototype (a scene-graph instance, a PointInstancer) is expanded into parts of this
+        prototype: the nested prototype's meshes are still stored once, and the instancing of
+        the outer prototype is kept.
+
         `display_root` renames the meshes for reports: scene-graph prototypes (`/__Prototype_1`)
         have unstable names, so their meshes are named under their first instance instead.
         """
+        key = (str(root.GetPath()), str(under.GetPath()))
+        cached = self.proto_parts.get(key)
+        if cached is not None:
+            # Another instance of it: its pruned and invisible gprims count again.
+            parts, pruned, invisible = cached
+            for purpose, n in pruned.items():
+                self.pruned_by_purpose[purpose] = self.pruned_by_purpose.get(purpose, 0) + n
+            self.invisible += invisible
+            return parts
+        pruned_before, invisible_before = dict(self.pruned_by_purpose), self.invisible
         parts = []
-        # Prototypes are often kept under an `over` or a class so they do not render on their
-        # own; only activity and loading matter inside one.
-        rng = Usd.PrimRange(root, Usd.PrimIsActive & Usd.PrimIsLoaded)
-        for p in rng:
-            if not self._purpose_ok(p):
-                rng.PruneChildren()
-                continue
-            if p.IsInstance() or p.IsA(UsdGeom.PointInstancer):
-                self.warnings.append(f"{p.GetPath()}: nested instancing inside a prototype is not "
-                                     "supported yet; skipped")
-                rng.PruneChildren()
-                continue
-            if p.IsA(UsdGeom.Mesh) or p.GetTypeName() in _IMPLICIT:
-                name = None
-                if display_root is not None:
-                    name = str(p.GetPath().ReplacePrefix(root.GetPath(), display_root))
-                mesh_id = self.add_mesh(p, name)
-                if mesh_id is None:
-                    continue
-                parts.append({"mesh": mesh_id,
-                              "transform": self.relative_xform(p, under),
-                              "material": self.bound_material(p),
-                              "visible": self.chain_visibility(p, under)})
+        self._walk_prototype(root, root, under, display_root, parts)
+        pruned = {k: v - pruned_before.get(k, 0) for k, v in self.pruned_by_purpose.items()}
+        self.proto_parts[key] = (parts, pruned, self.invisible - invisible_before)
         return parts
 
-    def add_point_instancer(self, prim, xform_varying, vis_varying):
+    def _walk_prototype(self, p, root, under, display_root, parts):
+        shown = p.GetPath()
+        if display_root is not None:
+            shown = shown.ReplacePrefix(root.GetPath(), display_root)
+        where = f" (prototype prim {p.GetPath()})" if shown != p.GetPath() else ""
+        with _reading(f"while reading prim {shown}{where}"):
+            if not self._purpose_ok(p):
+                return
+            if p.IsInstance():
+                with _reading(f"in nested instance {shown}", innermost=False):
+                    parts.extend(self._nested_instance_parts(p, under, shown))
+                return
+            if p.IsA(UsdGeom.PointInstancer):
+                parts.extend(self._nested_point_instancer_parts(p, under, shown))
+                return
+            if _is_gprim(p):
+                visible = self.chain_visibility(p, under)
+                if not _ever(visible):
+                    self.invisible += 1
+                    return
+                mesh_id = self.add_mesh(p, str(shown) if display_root is not None else None)
+                if mesh_id is not None:
+                    parts.append({"mesh": mesh_id,
+                                  "transform": self.relative_xform(p, under),
+                                  "material": self.bound_material(p),
+                                  "visible": visible})
+            # Prototypes are often kept under an `over` or a class so they do not render on
+            # their own; only activity and loading matter inside one.
+            for child in p.GetFilteredChildren(Usd.PrimIsActive & Usd.PrimIsLoaded):
+                self._walk_prototype(child, root, under, display_root, parts)
+
+    def _nested_instance_parts(self, inst, under, shown):
+        """The parts of instance `inst`'s prototype, placed in `under`'s frame: its transform
+        and visibility relative to `under` applied, its bound material for parts binding none."""
+        proto = inst.GetPrototype()
+        inner = self.prototype_parts(proto, proto, shown)
+        place = self.relative_xform(inst, under)
+        visible = self.chain_visibility(inst, under)
+        material = self.bound_material(inst)
+        return [{"mesh": part["mesh"],
+                 "transform": _zip_anim(_compose, part["transform"], place),
+                 "material": part["material"] if part["material"] is not None else material,
+                 "visible": _zip_anim(lambda a, b: a and b, part["visible"], visible)}
+                for part in inner]
+
+    def _nested_point_instancer_parts(self, prim, under, shown):
+        """A PointInstancer inside a prototype: one part per instance and prototype mesh, placed
+        in `under`'s frame (its instances are copies inside every instance of the outer one)."""
+        protos, proto_idx, _times, xforms, masks = self.point_instances(prim, False, False)
+        if not len(proto_idx):
+            return []
+        place = self.relative_xform(prim, under)
+        chain = self.chain_visibility(prim, under)
+        proto_parts = [self.prototype_parts(p, p, p.GetPath().ReplacePrefix(prim.GetPath(), shown))
+                       if p else [] for p in protos]
+        parts = []
+        for i, k in enumerate(proto_idx):
+            inst_xf = _anim([np.ascontiguousarray(x[i]).astype("<f8").tobytes() for x in xforms])
+            inst_vis = _anim([bool(m[i]) for m in masks])
+            visible = _zip_anim(lambda a, b: a and b, inst_vis, chain)
+            if not _ever(visible):
+                continue
+            placed = _zip_anim(_compose, inst_xf, place)
+            for part in proto_parts[k]:
+                parts.append({"mesh": part["mesh"],
+                              "transform": _zip_anim(_compose, part["transform"], placed),
+                              "material": part["material"],
+                              "visible": _zip_anim(lambda a, b: a and b, part["visible"], visible)})
+        return parts
+
+    def point_instances(self, prim, xform_varying, vis_varying):
+        """A PointInstancer's instances, relative to the instancer prim: (prototype prims,
+        protoIndices, sample times, per time an n × 4 × 4 array of instance transforms, per time
+        a mask of the instances shown). Times are all samples where anything varies, else the
+        first sample only."""
         pi = UsdGeom.PointInstancer(prim)
         path = str(prim.GetPath())
         targets = pi.GetPrototypesRel().GetForwardedTargets()
-        prototypes = []
+        protos = []
         for t in targets:
             proto = self.stage.GetPrimAtPath(t)
             if not proto:
                 self.warnings.append(f"{path}: prototype {t} does not exist; its instances are skipped")
-                prototypes.append({"path": str(t), "parts": []})
-                continue
-            # The prototype root's own transform is part of each instance transform
-            # (IncludeProtoXform), so parts are placed relative to the root itself.
-            prototypes.append({"path": str(t), "parts": self.prototype_parts(proto, proto)})
+            protos.append(proto or None)
         indices = pi.GetProtoIndicesAttr()
         proto_idx = np.asarray(indices.Get(Usd.TimeCode(self.samples[0])) or [], dtype=np.int64)
         n = len(proto_idx)
@@ -446,18 +623,17 @@ class _Flattener:
                                f"but only {len(targets)} prototypes are targeted")
         # Each instance transform includes its prototype root's own transform
         # (IncludeProtoXform), so an animated root animates the instances.
-        roots = [self.stage.GetPrimAtPath(t) for t in targets]
         varying = xform_varying or any(
             a.ValueMightBeTimeVarying() for a in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(),
                                                   pi.GetOrientationsfAttr(), pi.GetScalesAttr(),
                                                   pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr())
         ) or any(UsdGeom.Xformable(r).TransformMightBeTimeVarying()
-                 for r in roots if r and r.IsA(UsdGeom.Xformable))
+                 for r in protos if r and r.IsA(UsdGeom.Xformable))
         if indices.ValueMightBeTimeVarying():
             self.warnings.append(f"{path}: time-varying protoIndices: the first sample is used")
         times = self.samples if varying else self.samples[:1]
         xforms = []
-        for k, t in enumerate(times):
+        for t in times:
             tc = Usd.TimeCode(t)
             inst = pi.ComputeInstanceTransformsAtTime(
                 tc, tc, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask)
@@ -466,30 +642,49 @@ class _Flattener:
                 raise FlattenError(
                     f"{path}: at time {t}, {arr.shape[0]} instance transforms for {n} protoIndices "
                     "(positions/orientations/scales disagree in length)")
-            world = np.asarray(self.xform_caches[k].GetLocalToWorldTransform(prim))
-            xforms.append(np.ascontiguousarray(arr @ world).astype("<f8").tobytes())
-        transforms = _anim(xforms)
+            xforms.append(arr)
         mask_varying = vis_varying or pi.GetInvisibleIdsAttr().ValueMightBeTimeVarying()
         masks = []
         for t in (self.samples if mask_varying else self.samples[:1]):
-            tc = Usd.TimeCode(t)
-            vis = UsdGeom.Imageable(prim).ComputeVisibility(tc) != UsdGeom.Tokens.invisible
-            mask = np.asarray(pi.ComputeMaskAtTime(tc), dtype=bool) if n else np.zeros(0, bool)
-            if mask.size == 0:
-                mask = np.ones(n, dtype=bool)
-            masks.append((mask & vis).astype(np.uint8).tobytes())
+            mask = np.asarray(pi.ComputeMaskAtTime(Usd.TimeCode(t)), dtype=bool) if n else np.zeros(0, bool)
+            masks.append(mask if mask.size else np.ones(n, dtype=bool))
+        return protos, proto_idx, times, xforms, masks
+
+    def add_point_instancer(self, prim, xform_varying, vis_varying):
+        path = str(prim.GetPath())
+        protos, proto_idx, times, xforms, masks = self.point_instances(prim, xform_varying, vis_varying)
+        # The prototype root's own transform is part of each instance transform
+        # (IncludeProtoXform), so parts are placed relative to the root itself.
+        targets = UsdGeom.PointInstancer(prim).GetPrototypesRel().GetForwardedTargets()
+        prototypes = [{"path": str(t), "parts": self.prototype_parts(p, p) if p else []}
+                      for t, p in zip(targets, protos)]
+        if not any(p["parts"] for p in prototypes):
+            return  # nothing of it renders
+        world = [np.asarray(self.xform_caches[k].GetLocalToWorldTransform(prim))
+                 for k in range(len(times))]
+        transforms = _anim([np.ascontiguousarray(x @ w).astype("<f8").tobytes()
+                            for x, w in zip(xforms, world)])
+        mask_times = self.samples if len(masks) > 1 else self.samples[:1]
+        shown = []
+        for t, mask in zip(mask_times, masks):
+            vis = UsdGeom.Imageable(prim).ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible
+            shown.append((mask & vis).astype(np.uint8).tobytes())
         self.instancers.append({
             "path": path, "prototypes": prototypes, "proto_indices": _u32(proto_idx),
-            "transforms": transforms, "visible": _anim(masks), "instance_paths": [],
+            "transforms": transforms, "visible": _anim(shown), "instance_paths": [],
             "instance_materials": b"",
         })
 
     def add_native_instance(self, prim, xform_varying, vis_varying):
+        visible = self.visible_at(prim, vis_varying)
+        if not any(visible):
+            self.invisible += 1  # never renders: not stored
+            return
         proto = prim.GetPrototype()
         key = str(proto.GetPath())
+        parts = self.prototype_parts(proto, proto, prim.GetPath())
         group = self.native_groups.get(key)
         if group is None:
-            parts = self.prototype_parts(proto, proto, prim.GetPath())
             group = {"path": key, "prototypes": [{"path": key, "parts": parts}],
                      "xforms": [], "visible": [], "paths": [], "materials": []}
             self.native_groups[key] = group
@@ -497,7 +692,7 @@ class _Flattener:
         group["paths"].append(str(prim.GetPath()))
         caches = self.xform_caches if xform_varying else self.xform_caches[:1]
         group["xforms"].append([np.asarray(c.GetLocalToWorldTransform(prim)) for c in caches])
-        group["visible"].append(self.visible_at(prim, vis_varying))
+        group["visible"].append(visible)
         group["materials"].append(self.bound_material(prim))
 
     def finish_native_groups(self):
@@ -509,6 +704,8 @@ class _Flattener:
 
         for key in self.native_order:
             g = self.native_groups[key]
+            if not g["prototypes"][0]["parts"]:
+                continue  # every prim of the prototype pruned or invisible: nothing renders
             n = len(g["paths"])
             mats = g["materials"]
             self.instancers.append({
@@ -741,7 +938,7 @@ class _Flattener:
     def read_material(self, mat):
         path = str(mat.GetPath())
         out = {"path": path, "inputs": {}, "use_specular_workflow": False, "ior": 1.5,
-               "opacity_threshold": 0.0, "normal": None}
+               "opacity_threshold": 0.0, "normal": None, "embedded_textures": {}}
         shader = mat.ComputeSurfaceSource()[0]
         if not shader:
             shader = mat.ComputeSurfaceSource(["reel", "glslfx"])[0]
@@ -770,6 +967,13 @@ class _Flattener:
             v = self.read_input(inp, 3, path)
             if v is not None and v[0] == "tex":
                 out["normal"] = v[1]
+        # Bytes of the textures only the resolver can read travel with the material, by path.
+        textures = [v[1] for v in out["inputs"].values() if v[0] == "tex"] + (
+            [out["normal"]] if out["normal"] else [])
+        for t in textures:
+            data = t.pop("data", None)
+            if data is not None:
+                out["embedded_textures"][t["file"]] = data
         return out
 
     def material_value(self, attr, mat_path):
@@ -817,11 +1021,14 @@ class _Flattener:
             return default if v is None else v
         asset = get("file", None)
         resolved = ""
+        data = None
         if asset is not None:
             resolved = asset.resolvedPath or ""
             if not resolved:
                 self.warnings.append(f"{mat_path}: texture {asset.path} not found; its fallback "
                                      "value is used")
+            elif not os.path.isfile(resolved):
+                data = self.read_asset(resolved, mat_path)
         st_name = "st"
         st_in = tex.GetInput("st")
         if st_in:
@@ -840,7 +1047,25 @@ class _Flattener:
             "scale": _vec(get("scale", (1, 1, 1, 1)), 4), "bias": _vec(get("bias", (0, 0, 0, 0)), 4),
             "fallback": _vec(get("fallback", (0, 0, 0, 1)), 4),
             "source_color_space": str(get("sourceColorSpace", "auto")), "st_primvar": st_name,
+            "data": data,
         }
+
+    def read_asset(self, resolved, mat_path):
+        """The bytes of an asset that is not a plain file (inside a `.usdz` package such as
+        `char.usdz[0/albedo.jpg]`, or behind a custom resolver), read through usd-core's Ar
+        resolver; None, with a warning, when it cannot be read."""
+        if resolved not in self.asset_bytes:
+            data = None
+            try:
+                handle = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(resolved))
+                data = handle.GetBuffer() if handle else None
+            except Tf.ErrorException:
+                data = None
+            if data is None:
+                self.warnings.append(f"{mat_path}: texture {resolved} could not be read through "
+                                     "USD's asset resolver; its fallback value is used")
+            self.asset_bytes[resolved] = bytes(data) if data is not None else None
+        return self.asset_bytes[resolved]
 
     # -----------------------------------------------------------------------------------------
     # Lights
@@ -941,6 +1166,7 @@ class _Flattener:
         self.xform_caches = [UsdGeom.XformCache(t) for t in self.samples]
         self.traverse()
         self.finish_native_groups()
+        self.warn_if_nothing_renders()
         camera = self.read_camera()
         return {
             "source": self.path, "up_axis": self.up_axis, "meters_per_unit": self.mpu,
@@ -950,18 +1176,9 @@ class _Flattener:
         }
 
     def bake_skinning(self):
-        """Skinned meshes become deforming meshes, posed by pxr's own UsdSkelBakeSkinning.
-
-        The bake writes into the stage's session layer, which lives and dies with this stage:
-        the user's files are never touched.
-        """
-        stage = self.stage
-        stage.SetEditTarget(stage.GetSessionLayer())
-        # Every sample time, shutter sub-samples included.
-        interval = Gf.Interval(self.samples[0], self.samples[-1])
-        if not UsdSkel.BakeSkinning(stage.Traverse(), interval):
-            self.warnings.append("UsdSkel skinning could not be baked; skinned meshes are shown "
-                                 "in their rest pose")
+        """Skinned meshes become deforming meshes, posed by pxr's own UsdSkelBakeSkinning at
+        every sample time (see `reel_skel`), in the stage's session layer."""
+        self.warnings.extend(bake_skinning(self.stage, self.samples))
 
 
 def _vec(value, width):

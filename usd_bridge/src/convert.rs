@@ -378,6 +378,11 @@ fn material(m: &Py<'_>) -> PyResult<MaterialDesc> {
         opacity: input(&inputs, "opacity", d.opacity, scalar)?,
         opacity_threshold: get(m, "opacity_threshold")?.extract()?,
         normal: opt(m, "normal")?.map(|t| texture(&t)).transpose()?,
+        embedded_textures: get(m, "embedded_textures")?
+            .cast::<PyDict>()?
+            .iter()
+            .map(|(k, v)| Ok((k.extract()?, bytes(&v)?.to_vec())))
+            .collect::<PyResult<_>>()?,
         path: d.path,
     })
 }

@@ -9,7 +9,9 @@
 //! Flow: [`python`] finds usd-core and loads `python/reel_flatten.py`, which walks the stage and
 //! returns plain data with every large array as little-endian bytes (bulk copies out of `Vt`, no
 //! per-element Python loops); [`convert`] turns that into a `SceneDesc`, applying Reel's Y-up,
-//! metre world once, and the scene is validated before it is returned.
+//! metre world once, and the scene is validated before it is returned. Beside it,
+//! `python/reel_skel.py` poses skinned meshes with pxr's UsdSkelBakeSkinning at every sample
+//! time, and `python/reel_tessellate.py` tessellates implicit gprims.
 
 mod convert;
 mod error;
@@ -35,6 +37,9 @@ pub struct FlattenOptions {
     /// Purposes to render besides `default`; `None`: the render settings' `includedPurposes`,
     /// else `render`.
     pub purposes: Option<Vec<String>>,
+    /// Also sample each frame's next time code (not as a frame): what motion vectors of a
+    /// closed shutter are taken from.
+    pub next_time_codes: bool,
 }
 
 /// Opens `path` with usd-core and flattens it.
@@ -51,6 +56,8 @@ pub fn flatten(path: &std::path::Path, options: &FlattenOptions) -> Result<Scene
         opts.set_item("camera", options.camera.as_deref())
             .map_err(internal)?;
         opts.set_item("require_camera", options.require_camera)
+            .map_err(internal)?;
+        opts.set_item("next_time_codes", options.next_time_codes)
             .map_err(internal)?;
         opts.set_item("purposes", options.purposes.clone())
             .map_err(internal)?;

@@ -15,6 +15,7 @@ use pyo3::types::PyModule;
 use crate::error::BridgeError;
 
 const TESSELLATE_PY: &str = include_str!("../python/reel_tessellate.py");
+const SKEL_PY: &str = include_str!("../python/reel_skel.py");
 const FLATTEN_PY: &str = include_str!("../python/reel_flatten.py");
 
 const SETUP_PY: &str = r#"
@@ -121,6 +122,9 @@ fn load_modules(py: Python<'_>) -> Result<(), BridgeError> {
     sys_modules
         .set_item("reel_tessellate", tess)
         .map_err(internal)?;
+    let skel = PyModule::from_code(py, &code(SKEL_PY)?, c"reel_skel.py", c"reel_skel")
+        .map_err(internal)?;
+    sys_modules.set_item("reel_skel", skel).map_err(internal)?;
     let flatten = PyModule::from_code(py, &code(FLATTEN_PY)?, c"reel_flatten.py", c"reel_flatten")
         .map_err(internal)?;
     sys_modules
@@ -153,11 +157,47 @@ pub fn with_flatten_module<R>(
     })
 }
 
-/// A Python exception with its traceback, as text.
+/// A Python exception with its traceback, as text, followed by its notes (`__notes__`): the
+/// flattener notes there which prim, and which instances around it, it was reading.
 pub fn format_err(py: Python<'_>, err: &PyErr) -> String {
     let tb = err
         .traceback(py)
         .and_then(|tb| tb.format().ok())
         .unwrap_or_default();
-    format!("{tb}{}", err.value(py))
+    let notes: Vec<String> = err
+        .value(py)
+        .getattr("__notes__")
+        .and_then(|n| n.extract())
+        .unwrap_or_default();
+    let mut text = format!("{tb}{}", err.value(py));
+    for note in notes {
+        text.push_str("\n  ");
+        text.push_str(&note);
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formatted_errors_end_with_their_notes() {
+        // The flattener notes the prim (and the instances around it) on an unexpected failure.
+        initialize().unwrap();
+        let text = Python::attach(|py| {
+            let err = py
+                .run(
+                    c"e = RuntimeError('boom')\ne.add_note('while reading prim /World/A/Ball')\nraise e",
+                    None,
+                    None,
+                )
+                .unwrap_err();
+            format_err(py, &err)
+        });
+        assert!(
+            text.ends_with("boom\n  while reading prim /World/A/Ball"),
+            "{text}"
+        );
+    }
 }

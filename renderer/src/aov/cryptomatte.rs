@@ -104,6 +104,21 @@ impl Coverage {
             })
             .collect()
     }
+
+    /// The id seen by most samples of pixel `i`, ties going to the lower `tie_keys[id]` (the
+    /// Cryptomatte hash of an index, so ties fall as [`Coverage::ranked`] orders them; the id
+    /// itself where `tie_keys` has no entry), then to the lower id. `None` where none was seen.
+    pub fn dominant(&self, i: usize, tie_keys: &[u32]) -> Option<u32> {
+        let key = |id: u32| tie_keys.get(id as usize).copied().unwrap_or(id);
+        self.pixels[i]
+            .iter()
+            .min_by(|a, b| {
+                b.1.cmp(&a.1)
+                    .then(key(a.0).cmp(&key(b.0)))
+                    .then(a.0.cmp(&b.0))
+            })
+            .map(|&(id, _)| id)
+    }
 }
 
 #[cfg(test)]
@@ -139,5 +154,19 @@ mod tests {
         assert_eq!(r[1], (f32::from_bits(5), 2.0 / 8.0));
         assert_eq!(r[2], (f32::from_bits(9), 1.0 / 8.0));
         assert_eq!(r[3], (0.0, 0.0));
+        assert_eq!(c.dominant(0, &[]), Some(7));
+    }
+
+    #[test]
+    fn dominant_breaks_ties_as_the_ranks_do() {
+        let mut c = Coverage::new(2);
+        for id in [2, 1, 1, 2] {
+            c.add(0, id);
+        }
+        // Index 2's Cryptomatte id is the lower: it ranks first, and it is the pixel's id.
+        let keys = [0, 90, 40];
+        assert_eq!(c.dominant(0, &keys), Some(2));
+        assert_eq!(c.dominant(0, &[]), Some(1));
+        assert_eq!(c.dominant(1, &keys), None);
     }
 }

@@ -13,7 +13,7 @@ pub mod path;
 use glam::{UVec2, Vec2};
 use rayon::prelude::*;
 
-use crate::aov::{Aov, AovFilm, CryptoIds, first_hit};
+use crate::aov::{Aov, AovFilm, CryptoIds, MotionVectors, first_hit};
 use crate::film::{Film, TileFilm};
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
@@ -190,7 +190,8 @@ pub fn render_frame(
     render_frame_with_aovs(frame, None, settings, &[], progress)
 }
 
-/// Renders one frame's beauty and `aovs`; `next` (the following frame) gives motion vectors.
+/// Renders one frame's beauty and `aovs`. `next` is the scene at the frame's next time code, for
+/// the motion vectors of a closed shutter (see [`MotionVectors`]; an open one needs none).
 pub fn render_frame_with_aovs(
     frame: &FrameScene,
     next: Option<&FrameScene>,
@@ -231,6 +232,11 @@ pub fn render_frame_with_aovs(
     );
     let wants_parts = aovs.iter().any(|a| a.light_part().is_some());
     let crypto_ids = CryptoIds::new(frame, aovs);
+    let motion = if aovs.contains(&Aov::Motion) {
+        MotionVectors::new(frame, next)
+    } else {
+        MotionVectors::zero()
+    };
     let results: Vec<TileResult> = tiles
         .par_iter()
         .map(|&(origin, size)| {
@@ -261,10 +267,9 @@ pub fn render_frame_with_aovs(
                             let pixel = UVec2::new(x, y);
                             if !aovs.is_empty() {
                                 // The integrators draw this same camera ray from the sampler.
-                                let (cam, raster) =
-                                    path::camera_ray(frame, pixel, &mut sampler.clone());
+                                let (cam, _) = path::camera_ray(frame, pixel, &mut sampler.clone());
                                 let local = (y - origin.y) * size.x + (x - origin.x);
-                                let hit = first_hit(frame, next, &cam, raster);
+                                let hit = first_hit(frame, &motion, &cam);
                                 aov_tile.add(local as usize, &hit, &crypto_ids);
                             }
                             let out = match settings.integrator {
@@ -297,47 +302,15 @@ pub fn render_frame_with_aovs(
         .map(|&k| (k, Film::new(w, h, settings.spp)))
         .collect();
     let mut aov_film = AovFilm::new(aovs, (w * h) as usize);
-    if wants_parts {
-        aov_film.splats = vec![crate::aov::LightParts::default(); (w * h) as usize];
-    }
     for (tile, strategies, aov_tile, part_splats) in &results {
-        for (i, p) in part_splats {
-            let s = &mut aov_film.splats[*i as usize];
-            for c in 0..4 {
-                s.0[c] += p.0[c];
-            }
-        }
+        aov_film.add_splats(part_splats);
         film.merge(tile);
-        for ty in 0..tile.size.y {
-            for tx in 0..tile.size.x {
-                let src = (ty * tile.size.x + tx) as usize;
-                let dst = ((tile.origin.y + ty) * w + tile.origin.x + tx) as usize;
-                aov_film.copy_pixel(dst, aov_tile, src);
-            }
-        }
+        aov_film.paste(aov_tile, tile.origin, tile.size, w);
         for ((_, sf), (_, st)) in strategy_films.iter_mut().zip(strategies) {
             sf.merge(st);
         }
     }
-    // Cryptomatte manifests: every prim and material this frame can show.
-    for (k, aov) in aovs.iter().enumerate() {
-        aov_film.names[k] = match aov {
-            Aov::CryptoObject => {
-                let mut n: Vec<String> = frame.instances.iter().map(|i| i.path.clone()).collect();
-                n.sort();
-                n.dedup();
-                n
-            }
-            Aov::CryptoMaterial => frame
-                .scene
-                .desc
-                .materials
-                .iter()
-                .map(|m| m.path.clone())
-                .collect(),
-            _ => Vec::new(),
-        };
-    }
+    aov_film.finish(frame, &crypto_ids);
     for (_, sf) in &mut strategy_films {
         sf.counts.clone_from(&film.counts);
     }

@@ -24,7 +24,6 @@
 use std::sync::OnceLock;
 
 use glam::{Vec2, Vec3};
-use rayon::prelude::*;
 
 use super::microfacet::Ggx;
 
@@ -100,9 +99,10 @@ fn interpolant_average(e: impl Fn(usize) -> f64) -> f64 {
 fn tables() -> &'static Tables {
     static T: OnceLock<Tables> = OnceLock::new();
     T.get_or_init(|| {
-        // Rows are independent: build them in parallel (2M samples in all, once per process).
+        // Built on the calling thread (about 0.15 s, once per process). Not with rayon: a
+        // caller outside the pool would wait on the pool while every pool thread that wants a
+        // BSDF waits on this lock — a deadlock.
         let e: Vec<[(f32, f32); N]> = (0..N)
-            .into_par_iter()
             .map(|ri| {
                 let ggx = Ggx::from_roughness(node(ri, 0).1);
                 std::array::from_fn(|mi| integrate(ggx, node(ri, mi).0))

@@ -119,7 +119,8 @@ impl Param<f32> {
     }
 }
 
-/// Loads each texture file once.
+/// Loads each texture once: decoded from the bytes the scene carries for it (a packaged image,
+/// see [`MaterialDesc::embedded_textures`]), else read from its file.
 #[derive(Default)]
 pub struct TextureCache {
     loaded: HashMap<(String, String), Option<Arc<Texture>>>,
@@ -128,12 +129,22 @@ pub struct TextureCache {
 }
 
 impl TextureCache {
-    fn get(&mut self, file: &str, color_space: &str, material: &str) -> Option<Arc<Texture>> {
+    fn get(
+        &mut self,
+        file: &str,
+        color_space: &str,
+        material: &str,
+        embedded: Option<&[u8]>,
+    ) -> Option<Arc<Texture>> {
         let key = (file.to_string(), color_space.to_string());
         if let Some(t) = self.loaded.get(&key) {
             return t.clone();
         }
-        let t = match Texture::load(file, color_space) {
+        let loaded = match embedded {
+            Some(bytes) => Texture::decode(bytes, file, color_space),
+            None => Texture::load(file, color_space),
+        };
+        let t = match loaded {
             Ok(t) => Some(Arc::new(t)),
             Err(e) => {
                 self.warnings.push(format!(
@@ -146,7 +157,9 @@ impl TextureCache {
         t
     }
 
-    fn read(&mut self, d: &TextureDesc, material: &str) -> TextureRead {
+    /// The texture read `d` of material `m`.
+    fn read(&mut self, d: &TextureDesc, m: &MaterialDesc) -> TextureRead {
+        let embedded = m.embedded_textures.get(&d.file).map(Vec::as_slice);
         let channel = match d.channel.as_str() {
             "g" => 1,
             "b" => 2,
@@ -154,7 +167,7 @@ impl TextureCache {
             _ => 0,
         };
         TextureRead {
-            texture: self.get(&d.file, &d.source_color_space, material),
+            texture: self.get(&d.file, &d.source_color_space, &m.path, embedded),
             channel,
             rgb: d.channel == "rgb",
             wrap: (d.wrap_s, d.wrap_t),
@@ -187,10 +200,9 @@ pub struct Material {
 impl Material {
     /// Builds `desc`, loading its textures through `cache`.
     pub fn new(desc: &MaterialDesc, cache: &mut TextureCache) -> Self {
-        let path = desc.path.as_str();
         let mut rgb = |i: &Input<[f32; 3]>| match i {
             Input::Constant(c) => Param::Constant(Vec3::from(*c)),
-            Input::Texture(t) => Param::Texture(cache.read(t, path)),
+            Input::Texture(t) => Param::Texture(cache.read(t, desc)),
             Input::Primvar { fallback, .. } => Param::DisplayColor(Vec3::from(*fallback)),
         };
         let diffuse = rgb(&desc.diffuse_color);
@@ -198,7 +210,7 @@ impl Material {
         let specular = rgb(&desc.specular_color);
         let mut scalar = |i: &Input<f32>| match i {
             Input::Constant(c) => Param::Constant(*c),
-            Input::Texture(t) => Param::Texture(cache.read(t, path)),
+            Input::Texture(t) => Param::Texture(cache.read(t, desc)),
             Input::Primvar { fallback, .. } => Param::DisplayColor(*fallback),
         };
         Self {
@@ -218,7 +230,7 @@ impl Material {
             } else {
                 0.0
             },
-            normal: desc.normal.as_ref().map(|t| cache.read(t, path)),
+            normal: desc.normal.as_ref().map(|t| cache.read(t, desc)),
         }
     }
 

@@ -1,8 +1,12 @@
 //! Image textures: 8- and 16-bit PNG through `png`, JPEG through `jpeg-decoder`, OpenEXR through
-//! `exr`, sampled
-//! bilinearly with UsdUVTexture's wrap modes.
+//! `exr`, sampled bilinearly with UsdUVTexture's wrap modes.
+//!
+//! [`Texture::load`] reads a file; [`Texture::decode`] takes the image's bytes, for images that
+//! are not files of their own (a texture inside a `.usdz` package, read by the bridge through
+//! USD's asset resolver). Both go through the same decoder, which tells the format by the
+//! file's signature (by the name's extension when the signature is unknown).
 
-use std::path::Path;
+use std::io::Cursor;
 
 use glam::{Vec2, Vec4};
 
@@ -24,13 +28,45 @@ pub struct TextureError {
     pub reason: String,
 }
 
+/// The image formats Reel decodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Png,
+    Jpeg,
+    Exr,
+}
+
+impl Format {
+    /// The format of `bytes` by its signature, else by the extension of `name` (for a packaged
+    /// image, `char.usdz[0/albedo.jpg]`, the packaged file's extension).
+    fn of(bytes: &[u8], name: &str) -> Option<Self> {
+        if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+            return Some(Format::Png);
+        }
+        if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+            return Some(Format::Jpeg);
+        }
+        if bytes.starts_with(&[0x76, 0x2F, 0x31, 0x01]) {
+            return Some(Format::Exr);
+        }
+        let name = name.trim_end_matches(']').to_ascii_lowercase();
+        let ext = name.rsplit('.').next().unwrap_or("");
+        match ext {
+            "png" => Some(Format::Png),
+            "jpg" | "jpeg" => Some(Format::Jpeg),
+            "exr" => Some(Format::Exr),
+            _ => None,
+        }
+    }
+}
+
 /// Decodes a PNG or JPEG into values in [0, 1]: (width, height, channels, 8-bit?, values).
-fn decode_8_or_16(path: &str) -> Result<(usize, usize, usize, bool, Vec<f32>), String> {
-    use std::io::BufReader;
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let lower = path.to_ascii_lowercase();
-    if lower.ends_with(".jpg") || lower.ends_with(".jpeg") {
-        let mut d = jpeg_decoder::Decoder::new(BufReader::new(file));
+fn decode_8_or_16(
+    bytes: &[u8],
+    format: Format,
+) -> Result<(usize, usize, usize, bool, Vec<f32>), String> {
+    if format == Format::Jpeg {
+        let mut d = jpeg_decoder::Decoder::new(Cursor::new(bytes));
         let bytes = d.decode().map_err(|e| e.to_string())?;
         let info = d.info().ok_or("no image in the JPEG")?;
         let (w, h) = (info.width as usize, info.height as usize);
@@ -62,7 +98,7 @@ fn decode_8_or_16(path: &str) -> Result<(usize, usize, usize, bool, Vec<f32>), S
             jpeg_decoder::PixelFormat::CMYK32 => Err("CMYK JPEGs are not supported".into()),
         };
     }
-    let mut decoder = png::Decoder::new(BufReader::new(file));
+    let mut decoder = png::Decoder::new(Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
     let mut buf = vec![0; reader.output_buffer_size().ok_or("PNG too large")?];
@@ -111,20 +147,31 @@ fn srgb_to_linear(c: f32) -> f32 {
 }
 
 impl Texture {
-    /// Loads `path`. `color_space` is UsdUVTexture's `sourceColorSpace`: `sRGB` decodes the colour
-    /// channels, `raw` keeps the values, `auto` decodes 8-bit images only.
+    /// Loads the image file `path`. `color_space` is UsdUVTexture's `sourceColorSpace`: `sRGB`
+    /// decodes the colour channels, `raw` keeps the values, `auto` decodes 8-bit images only.
     pub fn load(path: &str, color_space: &str) -> Result<Self, TextureError> {
-        let err = |reason: String| TextureError {
+        let bytes = std::fs::read(path).map_err(|e| TextureError {
             path: path.to_string(),
+            reason: e.to_string(),
+        })?;
+        Self::decode(&bytes, path, color_space)
+    }
+
+    /// Decodes an image from its bytes (PNG, JPEG or OpenEXR, told by its signature); `name`
+    /// (its resolved path) names it in errors and gives the format when the signature does not.
+    /// `color_space` as for [`Texture::load`].
+    pub fn decode(bytes: &[u8], name: &str, color_space: &str) -> Result<Self, TextureError> {
+        let err = |reason: String| TextureError {
+            path: name.to_string(),
             reason,
         };
-        let is_exr = Path::new(path)
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        if is_exr {
-            return Self::load_exr(path).map_err(|e| err(e.to_string()));
+        let format = Format::of(bytes, name)
+            .ok_or_else(|| err("not a PNG, JPEG or OpenEXR image".into()))?;
+        if format == Format::Exr {
+            return Self::decode_exr(bytes).map_err(|e| err(e.to_string()));
         }
-        let (width, height, channels, eight_bit, values) = decode_8_or_16(path).map_err(err)?;
+        let (width, height, channels, eight_bit, values) =
+            decode_8_or_16(bytes, format).map_err(err)?;
         let decode = match color_space {
             "sRGB" => true,
             "raw" => false,
@@ -151,21 +198,26 @@ impl Texture {
         })
     }
 
-    fn load_exr(path: &str) -> Result<Self, exr::error::Error> {
+    fn decode_exr(bytes: &[u8]) -> Result<Self, exr::error::Error> {
         use exr::prelude::*;
-        let image = read_first_rgba_layer_from_file(
-            path,
-            |res, _| {
-                (
-                    res.width(),
-                    res.height(),
-                    vec![Vec4::ZERO; res.width() * res.height()],
-                )
-            },
-            |(w, _, px), pos, (r, g, b, a): (f32, f32, f32, f32)| {
-                px[pos.y() * *w + pos.x()] = Vec4::new(r, g, b, a);
-            },
-        )?;
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |res, _| {
+                    (
+                        res.width(),
+                        res.height(),
+                        vec![Vec4::ZERO; res.width() * res.height()],
+                    )
+                },
+                |(w, _, px), pos, (r, g, b, a): (f32, f32, f32, f32)| {
+                    px[pos.y() * *w + pos.x()] = Vec4::new(r, g, b, a);
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(Cursor::new(bytes))?;
         let (width, height, texels) = image.layer_data.channel_data.pixels;
         Ok(Self {
             width,
@@ -271,5 +323,51 @@ mod tests {
         assert!((srgb.mean().x - 0.5).abs() < 0.01, "{}", srgb.mean().x);
         assert!((raw.mean().x - 188.0 / 255.0).abs() < 1e-6);
         assert!(Texture::load("/nonexistent.png", "auto").is_err());
+    }
+
+    #[test]
+    fn decodes_from_bytes_as_from_files() {
+        // A PNG named as a packaged image: the bytes decode like the file does.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.png");
+        write_png_rgba8(&p, 2, 1, &[200, 80, 30, 255, 10, 20, 30, 128]).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        let from_file = Texture::load(p.to_str().unwrap(), "auto").unwrap();
+        let from_bytes = Texture::decode(&bytes, "/shots/char.usdz[0/albedo.png]", "auto").unwrap();
+        assert_eq!(from_file.texels, from_bytes.texels);
+        assert_eq!((from_bytes.width, from_bytes.height), (2, 1));
+
+        // A JPEG whose name says nothing: told by its signature.
+        let mut jpeg = Vec::new();
+        let mut enc = jpeg_encoder::Encoder::new(&mut jpeg, 100);
+        enc.set_sampling_factor(jpeg_encoder::SamplingFactor::R_4_4_4);
+        enc.encode(
+            &[200, 80, 30].repeat(64),
+            8,
+            8,
+            jpeg_encoder::ColorType::Rgb,
+        )
+        .unwrap();
+        let t = Texture::decode(&jpeg, "asset://char/albedo", "raw").unwrap();
+        let m = t.mean();
+        for (got, want) in [m.x, m.y, m.z].into_iter().zip([200.0, 80.0, 30.0]) {
+            assert!((got * 255.0 - want).abs() <= 2.0, "{m}");
+        }
+
+        // An OpenEXR from bytes.
+        let exr_path = dir.path().join("t.exr");
+        exr::prelude::write_rgba_file(&exr_path, 2, 2, |x, y| (x as f32, y as f32, 0.5f32, 1.0f32))
+            .unwrap();
+        let t = Texture::decode(
+            &std::fs::read(&exr_path).unwrap(),
+            "pkg.usdz[t.exr]",
+            "auto",
+        )
+        .unwrap();
+        assert_eq!(t.mean(), Vec4::new(0.5, 0.5, 0.5, 1.0));
+
+        // Neither a known signature nor a known extension: an error naming the image.
+        let e = Texture::decode(b"GIF89a", "pkg.usdz[t.gif]", "auto").unwrap_err();
+        assert!(e.to_string().contains("pkg.usdz[t.gif]"), "{e}");
     }
 }

@@ -6,6 +6,8 @@
 //! `PointInstancer` both land here), so a prototype's triangles exist once however many copies
 //! the shot shows.
 
+use std::collections::BTreeMap;
+
 use glam::DAffine3;
 use serde::{Deserialize, Serialize};
 
@@ -13,7 +15,7 @@ use super::animated::{Animated, TimeDesc};
 
 /// Version of the scene format. Bumped on any change to these types; `.reel` files of another
 /// version are refused with an error that says so.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Index into [`SceneDesc::meshes`].
 pub type MeshId = u32;
@@ -341,6 +343,12 @@ pub struct MaterialDesc {
     pub opacity_threshold: f32,
     /// Tangent-space normal map, if connected.
     pub normal: Option<TextureDesc>,
+    /// The image bytes of this material's textures that only USD's asset resolver can read
+    /// (inside a `.usdz` package, `char.usdz[0/albedo.jpg]`, or behind a custom resolver), keyed
+    /// by the texture's [`TextureDesc::file`]. The bytes travel with the scene, so a flattened
+    /// `.reel` renders where neither the package nor the resolver is; textures that are plain
+    /// files are read from disk by path and have no entry.
+    pub embedded_textures: BTreeMap<String, Vec<u8>>,
 }
 
 impl MaterialDesc {
@@ -360,6 +368,7 @@ impl MaterialDesc {
             opacity: Input::Constant(1.0),
             opacity_threshold: 0.0,
             normal: None,
+            embedded_textures: BTreeMap::new(),
         }
     }
 
@@ -388,7 +397,8 @@ pub enum Input<T> {
 /// A UsdUVTexture as read by one input.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TextureDesc {
-    /// Resolved path of the image.
+    /// Resolved path of the image (for a packaged image, Ar's package-relative path, whose
+    /// bytes are in [`MaterialDesc::embedded_textures`]).
     pub file: String,
     /// Which output of the texture the input reads: `rgb`, `r`, `g`, `b` or `a`.
     pub channel: String,
