@@ -65,3 +65,38 @@ fn unshaped_lights_and_unexposed_cameras_are_not_warned_about() {
         "{w:?}"
     );
 }
+
+#[test]
+fn usd_core_diagnostics_become_grouped_warnings() {
+    // A missing sublayer and one missing asset referenced from 40 prims: usd-core would print a
+    // multi-line diagnostic for each; Reel says each problem once, naming the layer, with a
+    // count, and nothing raw reaches stderr.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("shot.usda");
+    let mut text = String::from(
+        "#usda 1.0\n(\n    subLayers = [@./missing_layer.usda@]\n)\ndef Camera \"Cam\"\n{\n}\n",
+    );
+    for i in 0..40 {
+        text.push_str(&format!(
+            "def Xform \"Rock{i}\" (\n    references = @./rocks.usda@</Rock>\n)\n{{\n}}\n"
+        ));
+    }
+    std::fs::write(&path, text).unwrap();
+    let run = reel(&["inspect".as_ref(), path.as_os_str(), "--json".as_ref()]);
+    let err = run.stderr();
+    assert!(!err.contains("Warning: in"), "raw usd-core output: {err}");
+    let w = warnings(&path);
+    let sublayer: Vec<&String> = w
+        .iter()
+        .filter(|w| w.contains("missing_layer.usda"))
+        .collect();
+    assert_eq!(sublayer.len(), 1, "{w:?}");
+    let rocks: Vec<&String> = w.iter().filter(|w| w.contains("rocks.usda")).collect();
+    assert_eq!(rocks.len(), 1, "{w:?}");
+    assert!(rocks[0].contains("39 more"), "{}", rocks[0]);
+    assert!(
+        rocks[0].contains("shot.usda"),
+        "names the layer: {}",
+        rocks[0]
+    );
+}

@@ -14,6 +14,7 @@ Animated values are `{"static": v}` or `{"sampled": [v0, v1, ...]}`, one entry p
 import contextlib
 import math
 import os
+import re
 
 import numpy as np
 from pxr import Ar, Gf, Sdf, Tf, Usd, UsdGeom, UsdRender, UsdShade, UsdSkel
@@ -169,8 +170,17 @@ class _Flattener:
             raise FlattenError(f"{path}: USD could not open it: {str(e).strip()}") from None
         if stage is None:
             raise FlattenError(f"{path}: USD could not open it")
+        # One line per problem: errors that differ only in the prim they name (a missing asset
+        # referenced from hundreds of prims) are said once, with a count.
+        groups = {}
         for err in stage.GetCompositionErrors():
-            self.warnings.append(f"composition error: {str(err).strip()}")
+            text = " ".join(str(err).split())
+            key = re.sub(r"</[^>]*>", "</…>", text)
+            first, n = groups.get(key, (text, 0))
+            groups[key] = (first, n + 1)
+        for first, n in groups.values():
+            more = f" (and {n - 1} more like it)" if n > 1 else ""
+            self.warnings.append(f"composition error: {first}{more}")
         self.stage = stage
         self.up_axis = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
         self.mpu = UsdGeom.GetStageMetersPerUnit(stage)
@@ -1193,5 +1203,37 @@ def _vec(value, width):
 
 
 def flatten(path, options):
-    """Flattens the stage at `path`. Raises FlattenError with a user-facing message."""
-    return _Flattener(path, options).run()
+    """Flattens the stage at `path`. Raises FlattenError with a user-facing message.
+
+    usd-core's own diagnostics (a missing sublayer prints a line per layer that names it, with
+    source file and line numbers) are caught here instead of reaching stderr, and become Reel
+    warnings: one line per distinct message, with how often it was said, leaving out what the
+    stage's composition errors already say."""
+    from pxr import UsdUtils
+
+    delegate = UsdUtils.CoalescingDiagnosticDelegate()
+    try:
+        result = _Flattener(path, options).run()
+    finally:
+        diagnostics = delegate.TakeUncoalescedDiagnostics()
+        del delegate
+    said = result["warnings"]
+
+    def key(text):
+        # What a message says without the prim it says it of.
+        return re.sub(r"</[^>]*>", "</…>", re.sub(r"^In <[^>]*>: ", "", text))
+
+    known = [key(w) for w in said]
+    groups = {}
+    for d in diagnostics:
+        text = " ".join(str(d.commentary).split())
+        # usd-core appends which stage it was building, with a pointer: not for a reader.
+        text = re.sub(r"\s*\(instantiating stage on stage @[^@]*@ <0x[0-9a-fA-F]+>\)$", "", text)
+        if text:
+            first, n = groups.get(key(text), (text, 0))
+            groups[key(text)] = (first, n + 1)
+    for k, (first, n) in groups.items():
+        if any(k in w for w in known):
+            continue
+        said.append(f"usd-core: {first}" + (f" (and {n - 1} more like it)" if n > 1 else ""))
+    return result
