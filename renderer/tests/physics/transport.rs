@@ -5,7 +5,7 @@
 use renderer::geometry::luminance;
 use renderer::integrator::{IntegratorKind, RenderSettings, render_frame};
 use renderer::scene::SceneDesc;
-use renderer::scenes::{self, transport};
+use renderer::scenes::transport;
 use renderer::world::{FrameOptions, Scene};
 
 /// Independent renders of one scene: the luminance of every pixel of every render.
@@ -297,5 +297,4 @@ fn the_comparison_catches_a_wrong_variant() {
         !agrees(&a, 0.005),
         "a 5 % brighter red wall went unseen: {a:?}"
     );
-    let _ = scenes::cornell_box(true);
 }
