@@ -109,7 +109,7 @@ pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) ->
                 p: s.p,
                 z: depth(s.p),
                 motion: motion.at(s.instance, s.p, cam.ray.time),
-                emission: s.emission(),
+                emission: s.emission(frame, -dir),
             }
         }
     }

@@ -70,9 +70,10 @@ pub struct MovingTriangle {
     pub object: [Vec3; 3],
 }
 
-/// A triangle's corners, unit normal and area at one time.
-fn placed_triangle(p: [Vec3; 3]) -> ([Vec3; 3], Vec3, f32) {
-    let cross = (p[1] - p[0]).cross(p[2] - p[0]);
+/// A triangle's corners, unit normal and area at one time; `mirrored` when the transform that
+/// placed it mirrors (the authored front is kept).
+fn placed_triangle(p: [Vec3; 3], mirrored: bool) -> ([Vec3; 3], Vec3, f32) {
+    let cross = (p[1] - p[0]).cross(p[2] - p[0]) * if mirrored { -1.0 } else { 1.0 };
     let len = cross.length();
     let n = if len > 0.0 { cross / len } else { Vec3::ZERO };
     (p, n, 0.5 * len)
@@ -192,10 +193,15 @@ impl Light {
                 if !*two_sided && normal.dot(w) <= 0.0 {
                     return Rgb::ZERO;
                 }
-                material.emission(&ShadingContext {
+                let ctx = ShadingContext {
                     st,
                     display_color: *display_color,
-                })
+                };
+                // A cut-out emitter emits only where it is there (rays pass its holes).
+                if !material.present(&ctx) {
+                    return Rgb::ZERO;
+                }
+                material.emission(&ctx)
             }
             _ => Rgb::ZERO,
         }
@@ -280,7 +286,10 @@ impl Light {
             None => (*p, *normal, *area),
             Some(m) => {
                 let x = m.motion.at(time);
-                placed_triangle(m.object.map(|c| x.transform_point3(c)))
+                placed_triangle(
+                    m.object.map(|c| x.transform_point3(c)),
+                    x.matrix3.determinant() < 0.0,
+                )
             }
         })
     }

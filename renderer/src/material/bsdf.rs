@@ -294,8 +294,15 @@ impl Bsdf {
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         let t = self.transmission;
         if t.weight > 0.0 && u_lobe < t.weight {
-            let e = super::dielectric::sample(self.frame.to_local(wo), t.eta, u_lobe / t.weight)?;
-            let wi = self.frame.to_world(e.wi);
+            // Where wo is above the geometry but below the shading normal (silhouettes of
+            // smooth-shaded meshes), the interface is the geometric one.
+            let frame = if wo.dot(self.frame.n) > 0.0 {
+                self.frame
+            } else {
+                Frame::from_normal(self.ng)
+            };
+            let e = super::dielectric::sample(frame.to_local(wo), t.eta, u_lobe / t.weight)?;
+            let wi = frame.to_world(e.wi);
             // Reflection stays on wo's side of the geometry, refraction crosses it.
             let side = wi.dot(self.ng);
             if (e.refracted && side >= 0.0) || (!e.refracted && side <= 0.0) {

@@ -259,7 +259,8 @@ impl Scene {
                 let pts = points[inst.mesh as usize];
                 let object = tri.map(|i| Vec3::from(pts[i as usize]));
                 let p = object.map(|c| m.transform_point3(c));
-                let cross = (p[1] - p[0]).cross(p[2] - p[0]);
+                // A mirroring transform keeps the authored front (see `surface`).
+                let cross = (p[1] - p[0]).cross(p[2] - p[0]) * m.matrix3.determinant().signum();
                 let area = 0.5 * cross.length();
                 if !(area > 0.0) || !area.is_finite() {
                     continue;

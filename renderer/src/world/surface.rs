@@ -87,15 +87,13 @@ impl SurfaceHit {
         }
     }
 
-    /// Radiance the surface emits toward `w` (both faces emit).
-    pub fn emission(&self) -> Rgb {
-        if self.light.is_none() {
-            return Rgb::ZERO;
+    /// Radiance the surface emits toward `w`: from its front (the side of `ng`), or from both
+    /// faces when its mesh is `doubleSided` (the light knows which).
+    pub fn emission(&self, frame: &FrameScene, w: Vec3) -> Rgb {
+        match self.light {
+            Some(l) => frame.lights[l as usize].radiance_at(self.ng, w, self.st),
+            None => Rgb::ZERO,
         }
-        self.material.emission(&ShadingContext {
-            st: self.st,
-            display_color: self.display_color,
-        })
     }
 }
 
@@ -106,7 +104,7 @@ impl FrameScene<'_> {
         let mut r = *ray;
         // Distance (in `ray.dir` units) from `ray.origin` to `r.origin`.
         let mut travelled = 0.0;
-        for _ in 0..MAX_CUTOUT_LAYERS {
+        for layer in 0..MAX_CUTOUT_LAYERS {
             let hit = self.accel.intersect(&r);
             let mut seg = r;
             if let Some(h) = &hit {
@@ -129,7 +127,8 @@ impl FrameScene<'_> {
             }
             let h = hit?;
             let mut s = self.surface(&r, &h);
-            if s.material.present(&s.shading_context()) {
+            // Past the last hole counted, a cut-out is opaque (as for shadow rays).
+            if layer + 1 == MAX_CUTOUT_LAYERS || s.material.present(&s.shading_context()) {
                 s.t += travelled;
                 return Some(Intersection::Surface(s));
             }
@@ -156,6 +155,10 @@ impl FrameScene<'_> {
             let Some(h) = self.accel.intersect(&r) else {
                 return true;
             };
+            // Only a cut-out material needs the shading data (its texture coordinates).
+            if !self.hit_material(&h).is_cutout() {
+                return false;
+            }
             let s = self.surface(&r, &h);
             if s.material.present(&s.shading_context()) {
                 return false;
@@ -219,6 +222,20 @@ impl FrameScene<'_> {
         }
     }
 
+    /// The material of the triangle an accel hit is on.
+    fn hit_material(&self, h: &Hit) -> &Arc<Material> {
+        let (instance, prim) = self.resolve(h);
+        let inst = &self.instances[instance as usize];
+        let mesh = &self.scene.desc.meshes[inst.mesh as usize];
+        let id = mesh
+            .triangle_materials
+            .get(prim as usize)
+            .copied()
+            .flatten()
+            .or(inst.material);
+        self.scene.material(id)
+    }
+
     /// Shading data for a mesh hit.
     pub fn surface(&self, ray: &Ray, h: &Hit) -> SurfaceHit {
         let (instance, prim) = self.resolve(h);
@@ -234,7 +251,9 @@ impl FrameScene<'_> {
         let (b1, b2) = (h.b1, h.b2);
         let b0 = 1.0 - b1 - b2;
         let pos = p[0] * b0 + p[1] * b1 + p[2] * b2;
-        let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        // The wound normal; a mirroring transform keeps the authored front (as Hydra does).
+        let ng =
+            (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero() * m.matrix3.determinant().signum();
         let ng = if ng == Vec3::ZERO {
             -ray.dir.normalize()
         } else {

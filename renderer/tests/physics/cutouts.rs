@@ -127,3 +127,31 @@ fn bdpt_and_pt_agree_through_a_sieve() {
     let c = checker(dir.path());
     crate::transport::check("sieve", &transport::cutout_box(&c), 32, 2, 0.005);
 }
+
+#[test]
+fn emissive_sieves_emit_only_where_they_are() {
+    // An emitting card above the ground, cut out to a 50 % sieve of squares a tenth of its
+    // height across: every strategy must see half its light (next-event estimation and light
+    // paths sample points on it, and must not count the holes). Direct light only.
+    let dir = tempfile::tempdir().unwrap();
+    let c = checker(dir.path());
+    let ground = |sieve: bool, k: IntegratorKind| {
+        let mut d = sieve_over_ground(&c, 0.5, 0.0);
+        d.lights.clear();
+        let glow = d.materials.len() - 1;
+        d.materials[glow].emissive_color = renderer::scene::Input::Constant([1.0; 3]);
+        d.materials[glow].diffuse_color = renderer::scene::Input::Constant([0.0; 3]);
+        if !sieve {
+            d.materials[glow].opacity = renderer::scene::Input::Constant(1.0);
+        }
+        d.meshes[1].double_sided = true;
+        mean(&render(&d, &direct(k, 64, 3))).x
+    };
+    for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        let (full, half) = (ground(false, k), ground(true, k));
+        assert!(
+            (half / full - 0.5).abs() < 0.01,
+            "{k:?}: the sieve gives {half}, the full card {full}"
+        );
+    }
+}

@@ -117,3 +117,22 @@ fn glass_sphere_in_a_uniform_dome_is_invisible() {
         }
     }
 }
+
+#[test]
+fn mirrored_glass_still_refracts_the_right_way() {
+    // A glass ball placed by a mirroring transform (x ↦ −x) keeps its authored outside: in the
+    // uniform dome it is as invisible as the unmirrored one. With the inside and outside
+    // swapped, rays would enter with 1/η and the ball would show.
+    let mut d = renderer::scenes::transport::glass_furnace(1.5);
+    d.objects[0].transform = renderer::scene::Animated::Static(glam::DAffine3::from_scale(
+        glam::DVec3::new(-1.0, 1.0, 1.0),
+    ));
+    for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        let s = renderer::integrator::RenderSettings {
+            max_depth: 64,
+            ..settings(k, 64, 4)
+        };
+        let m = mean(&render(&d, &s)).x;
+        assert!((m - 1.0).abs() < 0.005, "{k:?}: mean {m}");
+    }
+}

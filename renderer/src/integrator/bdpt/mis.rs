@@ -76,10 +76,9 @@ impl Bdpt<'_> {
         // Light side: the strategies that sample more of the path from the camera.
         let mut ri = 1.0f32;
         for i in (0..s).rev() {
-            let v = if i == s - 1 {
-                qs.unwrap_or(&light[i])
-            } else {
-                &light[i]
+            let v = match qs {
+                Some(q) if i == s - 1 => q,
+                _ => &light[i],
             };
             let rev = if i == s - 1 {
                 qs_rev.unwrap_or(0.0)

@@ -30,7 +30,7 @@ impl Bdpt<'_> {
         let max = self.settings.max_depth as usize;
         let mut out = Vec::new();
         for t in 1..=self.camera.len() {
-            for s in 0..=self.light.len() {
+            for s in 0..=self.light.len().max(1) {
                 if (s == 1 && t == 1) || s + t < 2 || s + t - 2 > max {
                     continue;
                 }
@@ -45,6 +45,12 @@ impl Bdpt<'_> {
                 let mut light: Vec<Vertex> = self.light[..s].to_vec();
                 if s == 1 {
                     light[0] = c.sampled.clone().expect("s = 1 samples a light point");
+                }
+                // The connected vertices' own delta flags describe the scatter each subpath went
+                // on with, which is not part of this path.
+                if s >= 1 && t >= 1 {
+                    full[t - 1].delta = false;
+                    light[s - 1].delta = false;
                 }
                 full.extend(light.into_iter().rev());
                 let w = self.mis_weight(s, t, c.sampled.as_ref());

@@ -103,7 +103,10 @@ impl<'a> Bdpt<'a> {
         let wants_parts = ctx.part_splats.is_some();
         let max = self.settings.max_depth as usize;
         for t in 1..=self.camera.len() {
-            for s in 0..=self.light.len() {
+            // Next-event estimation (s = 1) samples its own light point: it runs even when the
+            // light subpath found nothing to start from (an emitter's black texel or cut-out
+            // hole), or the MIS weights of the other strategies would miss it.
+            for s in 0..=self.light.len().max(1) {
                 if (s == 1 && t == 1) || s + t < 2 || s + t - 2 > max {
                     continue;
                 }
