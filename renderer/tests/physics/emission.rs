@@ -24,6 +24,22 @@ fn light(shape: LightShapeKind) -> Light {
     }
 }
 
+/// Adds a two-sided emissive triangle `/Tri` (radiance 4, area 0.25, normal −y) to `d`, with the
+/// scene's first material and mesh.
+fn add_glowing_triangle(d: &mut renderer::SceneDesc) {
+    let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
+    glow.emissive_color = Input::Constant([4.0; 3]);
+    d.materials.push(glow);
+    let mut tri = scenes::mesh(
+        "/Tri",
+        vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
+        vec![[0, 1, 2]],
+    );
+    tri.double_sided = true;
+    d.meshes.push(tri);
+    d.objects.push(scenes::object("/Tri", 0, Some(0)));
+}
+
 #[test]
 fn lights_are_chosen_in_proportion_to_their_power() {
     use std::f64::consts::PI;
@@ -72,17 +88,7 @@ fn lights_are_chosen_in_proportion_to_their_power() {
         0.002,
         false,
     ));
-    let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
-    glow.emissive_color = Input::Constant([4.0; 3]);
-    d.materials.push(glow);
-    let mut tri = scenes::mesh(
-        "/Tri",
-        vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
-        vec![[0, 1, 2]],
-    );
-    tri.double_sided = true;
-    d.meshes.push(tri);
-    d.objects.push(scenes::object("/Tri", 0, Some(0)));
+    add_glowing_triangle(&mut d);
     let scene = Scene::new(d);
     let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
     let r2 = (frame.sphere.radius as f64).powi(2);
@@ -242,17 +248,7 @@ fn emitted_rays_follow_their_densities() {
     );
     // An emissive triangle (both faces) through the scene builder.
     let mut d = scenes::empty("tri");
-    let mut glow = scenes::lambert("/Looks/Glow", [0.5; 3]);
-    glow.emissive_color = Input::Constant([4.0; 3]);
-    d.materials.push(glow);
-    let mut tri = scenes::mesh(
-        "/Tri",
-        vec![[0., 0., 0.], [1., 0., 0.], [0., 0., 0.5]],
-        vec![[0, 1, 2]],
-    );
-    tri.double_sided = true;
-    d.meshes.push(tri);
-    d.objects.push(scenes::object("/Tri", 0, Some(0)));
+    add_glowing_triangle(&mut d);
     let scene = Scene::new(d);
     let frame = scene.frame(0, &FrameOptions { resolution: [4, 4] });
     let tri = &frame.lights[0];
