@@ -125,6 +125,7 @@ fn sample_scene() -> SceneDesc {
                 focus_distance_m: 5.0,
             }),
             shutter: [-0.25, 0.25],
+            exposure: Animated::Static(1.0),
         }),
         render: RenderSettingsDesc {
             reel: ReelSettings {

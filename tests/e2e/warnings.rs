@@ -1,4 +1,5 @@
-//! What Reel cannot render yet is said, naming the prim: UsdLux shaping and camera exposure.
+//! What Reel cannot render yet is said, naming the prim (UsdLux shaping), and what it renders
+//! is not warned about (camera exposure, which scales the image).
 
 use crate::util::reel;
 
@@ -26,7 +27,7 @@ fn warnings(path: &std::path::Path) -> Vec<String> {
 }
 
 #[test]
-fn light_shaping_and_camera_exposure_are_warned_about() {
+fn light_shaping_is_warned_about() {
     let (_dir, path) = shot(
         "    float exposure.timeSamples = { 1: 0, 2: 1 }",
         "    float inputs:shaping:cone:angle = 30\n    float inputs:shaping:focus = 2\n    \
@@ -44,11 +45,8 @@ fn light_shaping_and_camera_exposure_are_warned_about() {
     ] {
         assert!(shaping.contains(part), "{shaping} lacks {part}");
     }
-    let exposure = w
-        .iter()
-        .find(|w| w.starts_with("/Cam: camera exposure"))
-        .unwrap_or_else(|| panic!("no exposure warning in {w:?}"));
-    assert!(exposure.contains("1, 2"), "{exposure}");
+    // Camera exposure is rendered (not warned about).
+    assert!(!w.iter().any(|w| w.contains("exposure")), "{w:?}");
 }
 
 #[test]
@@ -98,5 +96,66 @@ fn usd_core_diagnostics_become_grouped_warnings() {
         rocks[0].contains("shot.usda"),
         "names the layer: {}",
         rocks[0]
+    );
+}
+
+#[test]
+fn camera_exposure_scales_the_image() {
+    // pxr's linear exposure scale: 2^exposure · (ISO/100 · time / f-stop² · responsivity). One
+    // stop and a half-second exposure time: twice, then half, the unexposed image.
+    let render = |camera: &str| -> f64 {
+        let (dir, path) = shot(
+            &format!(
+                "    double3 xformOp:translate = (0, 0, 4)\n    \
+                 uniform token[] xformOpOrder = [\"xformOp:translate\"]\n{camera}"
+            ),
+            "    float inputs:intensity = 20\n    double3 xformOp:translate = (0, 3, 3)\n    \
+             uniform token[] xformOpOrder = [\"xformOp:translate\"]",
+        );
+        let out = dir.path().join("e.exr");
+        reel(&[
+            "render".as_ref(),
+            path.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            "--frames".as_ref(),
+            "1".as_ref(),
+            "--res".as_ref(),
+            "32".as_ref(),
+            "24".as_ref(),
+            "--samples".as_ref(),
+            "4".as_ref(),
+            "--seed".as_ref(),
+            "3".as_ref(),
+            "--integrator".as_ref(),
+            "pt".as_ref(),
+        ])
+        .success();
+        let script = "import sys, numpy as np, OpenEXR\n\
+             p = OpenEXR.File(sys.argv[1], separate_channels=True).parts[0]\n\
+             print(float(np.mean(p.channels['R'].pixels.astype(np.float64))))";
+        let res = std::process::Command::new(crate::util::python())
+            .args(["-c", script])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            res.status.success(),
+            "{}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        String::from_utf8_lossy(&res.stdout).trim().parse().unwrap()
+    };
+    let plain = render("");
+    let stop = render("    float exposure = 1");
+    let half = render("    float exposure:time = 0.5");
+    assert!(plain > 1e-3, "a dark frame: {plain}");
+    assert!(
+        (stop / plain - 2.0).abs() < 2e-3,
+        "one stop: {stop} vs {plain}"
+    );
+    assert!(
+        (half / plain - 0.5).abs() < 2e-3,
+        "half the time: {half} vs {plain}"
     );
 }

@@ -361,13 +361,10 @@ class _Flattener:
                            gc.horizontalApertureOffset, gc.verticalApertureOffset,
                            clip.min, clip.max, gc.fStop, gc.focusDistance))
         proj = cam.GetProjectionAttr().Get()
-        scales = {round(cam.ComputeLinearExposureScale(Usd.TimeCode(t)), 6) for t in self.samples}
-        if scales != {1.0}:
-            shown = ", ".join(f"{s:g}" for s in sorted(scales))
-            self.warnings.append(f"{prim.GetPath()}: camera exposure (linear scale {shown}) is not "
-                                 "applied yet; the image is rendered as if it were 1")
+        exposure = [float(cam.ComputeLinearExposureScale(Usd.TimeCode(t))) for t in self.samples]
         return {"path": str(prim.GetPath()), "transform": _anim(xforms), "lens": _anim(lenses),
-                "projection": str(proj or "perspective"), "shutter": list(self.shutter)}
+                "projection": str(proj or "perspective"), "shutter": list(self.shutter),
+                "exposure": _anim(exposure)}
 
     # -----------------------------------------------------------------------------------------
     # Traversal

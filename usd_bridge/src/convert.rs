@@ -256,6 +256,7 @@ fn camera(c: &Py<'_>, units: &Units) -> PyResult<CameraDesc> {
         },
         lens,
         shutter: get(c, "shutter")?.extract()?,
+        exposure: animated(&get(c, "exposure")?, |e| e.extract())?,
     })
 }
 

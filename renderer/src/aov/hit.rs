@@ -74,7 +74,7 @@ pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) ->
     let dir = cam.ray.dir.normalize();
     let Some(isect) = frame.intersect(&cam.ray) else {
         return FirstHit {
-            emission: frame.escaped(dir),
+            emission: frame.escaped(dir) * frame.camera.exposure(),
             ..FirstHit::MISS
         };
     };
@@ -92,7 +92,8 @@ pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) ->
             n,
             n_eye: eye(n),
             z: depth(p),
-            emission: frame.lights[light as usize].radiance_at(n, -dir, Vec2::ZERO),
+            emission: frame.lights[light as usize].radiance_at(n, -dir, Vec2::ZERO)
+                * frame.camera.exposure(),
             ..FirstHit::MISS
         },
         Intersection::Surface(s) => {
@@ -109,7 +110,7 @@ pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) ->
                 p: s.p,
                 z: depth(s.p),
                 motion: motion.at(s.instance, s.p, cam.ray.time),
-                emission: s.emission(frame, -dir),
+                emission: s.emission(frame, -dir) * frame.camera.exposure(),
             }
         }
     }

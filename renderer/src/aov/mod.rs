@@ -223,6 +223,11 @@ impl RenderVarSource {
 pub struct LightParts(pub [Rgb; 4]);
 
 impl LightParts {
+    /// Every part times `k` (the camera's exposure).
+    pub fn scaled(&self, k: f32) -> Self {
+        Self(self.0.map(|p| p * k))
+    }
+
     /// Adds `v`, which scattered `bounces` times, `share` of it (per channel) through the first
     /// surface's diffuse lobe.
     pub fn add(&mut self, bounces: u32, share: Rgb, v: Rgb) {

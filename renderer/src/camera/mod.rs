@@ -42,6 +42,8 @@ pub struct Camera {
     /// Shutter interval in time codes relative to the frame (times inside a frame are offsets
     /// from its time code, so f32 keeps sub-frame precision at any frame number).
     shutter: [f32; 2],
+    /// Linear exposure scale of everything the camera sees (USD camera `exposure`).
+    exposure: f32,
 }
 
 /// A camera ray and the point on the lens it leaves from.
@@ -116,7 +118,14 @@ impl Camera {
             })
             .collect();
         let lens = *cam.lens.at(frame_key);
-        Self::from_lens(poses, cam.projection, &lens, resolution, shutter)
+        let mut camera = Self::from_lens(poses, cam.projection, &lens, resolution, shutter);
+        let exposure = *cam.exposure.at(frame_key);
+        camera.exposure = if exposure.is_finite() && exposure >= 0.0 {
+            exposure
+        } else {
+            1.0
+        };
+        camera
     }
 
     fn from_lens(
@@ -167,11 +176,17 @@ impl Camera {
             },
             resolution,
             shutter,
+            exposure: 1.0,
         }
     }
 
     pub fn resolution(&self) -> [u32; 2] {
         self.resolution
+    }
+
+    /// The linear exposure scale every radiance reaching the film is multiplied by.
+    pub fn exposure(&self) -> f32 {
+        self.exposure
     }
 
     /// False when no light path can reach the film by connecting to the lens: an orthographic
@@ -417,5 +432,6 @@ fn default_camera() -> CameraDesc {
             focus_distance_m: 1.0,
         }),
         shutter: [0.0, 0.0],
+        exposure: Animated::Static(1.0),
     }
 }

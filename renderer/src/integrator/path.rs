@@ -57,10 +57,11 @@ pub(crate) fn sample(
 ) -> SampleOutput {
     let (cam, _) = camera_ray(frame, pixel, sampler);
     let (radiance, hit, parts) = trace(frame, settings, cam.ray, sampler);
+    let exposure = frame.camera.exposure();
     SampleOutput {
-        radiance,
+        radiance: radiance * exposure,
         alpha: if hit { 1.0 } else { 0.0 },
-        parts,
+        parts: parts.scaled(exposure),
     }
 }
 

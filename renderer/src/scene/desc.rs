@@ -15,7 +15,7 @@ use super::animated::{Animated, TimeDesc};
 
 /// Version of the scene format. Bumped on any change to these types; `.reel` files of another
 /// version are refused with an error that says so.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 /// Index into [`SceneDesc::meshes`].
 pub type MeshId = u32;
@@ -217,6 +217,9 @@ pub struct CameraDesc {
     pub lens: Animated<LensDesc>,
     /// Shutter interval relative to the frame, in frames (`shutter:open`, `shutter:close`).
     pub shutter: [f64; 2],
+    /// The linear exposure scale of the image (pxr's `UsdGeomCamera::ComputeLinearExposureScale`:
+    /// `2^exposure` times the `exposure:*` attributes' ISO · time / f-stop² · responsivity).
+    pub exposure: Animated<f32>,
 }
 
 /// Perspective or orthographic projection.

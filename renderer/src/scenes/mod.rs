@@ -146,6 +146,7 @@ pub fn camera(eye: DVec3, target: DVec3, focal_mm: f32) -> CameraDesc {
             focus_distance_m: 1.0,
         }),
         shutter: [0.0, 0.0],
+        exposure: Animated::Static(1.0),
     }
 }
 

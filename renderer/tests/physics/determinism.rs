@@ -107,3 +107,27 @@ fn light_units_do_not_change_the_noise() {
         .fold(0.0f32, f32::max);
     assert!(worst < 1e-3, "pixels differ by up to {worst} (relative)");
 }
+
+#[test]
+fn camera_exposure_scales_every_strategy_alike() {
+    // The exposure scales what the camera sees, splats of light tracing included, and changes
+    // no random decision: the image is exactly scaled.
+    let d = scenes::cornell_box(true);
+    let mut bright = d.clone();
+    if let Some(c) = bright.camera.as_mut() {
+        c.exposure = renderer::scene::Animated::Static(2.0);
+    }
+    for k in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        let s = settings(k, 4, 5);
+        let (a, b) = (render(&d, &s), render(&bright, &s));
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (*x * 2.0 - *y).abs().max_element() / x.max_element().max(1e-6))
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < 1e-4,
+            "{k:?}: pixels off by up to {worst} (relative)"
+        );
+    }
+}

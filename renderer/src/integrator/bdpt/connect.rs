@@ -57,7 +57,10 @@ impl Bdpt<'_> {
             let Some(c) = frame.camera.connect(qs.p, u, time) else {
                 return none;
             };
-            let mut v = Vertex::camera(c.lens_point, Rgb::splat(c.importance / c.pdf));
+            let mut v = Vertex::camera(
+                c.lens_point,
+                Rgb::splat(c.importance / c.pdf * frame.camera.exposure()),
+            );
             v.ng = c.forward;
             v.ns = c.forward;
             v.time = time;

@@ -28,7 +28,9 @@ impl Bdpt<'_> {
         let frame = self.frame;
         let (cam, _) = crate::integrator::path::camera_ray(frame, pixel, sampler);
         let time = cam.ray.time;
-        let mut v0 = Vertex::camera(cam.lens, Rgb::ONE);
+        // The camera's exposure scales everything it sees: its importance, in effect.
+        let exposure = Rgb::splat(frame.camera.exposure());
+        let mut v0 = Vertex::camera(cam.lens, exposure);
         v0.time = time;
         // A camera light tracing cannot connect to (orthographic) is a delta endpoint: the
         // MIS weights leave out the strategy that would end at it.
@@ -40,7 +42,7 @@ impl Bdpt<'_> {
         self.random_walk(
             &mut walk,
             cam.ray,
-            Rgb::ONE,
+            exposure,
             pdf_dir,
             false,
             sampler,

@@ -77,6 +77,7 @@ fn camera(
             focus_distance_m: 1.0,
         }),
         shutter: [0.0, 0.0],
+        exposure: Animated::Static(1.0),
     }
 }
 
