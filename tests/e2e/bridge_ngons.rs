@@ -7,12 +7,10 @@
 //! shows the facing normal whichever way a face is wound: the winding itself is checked on the
 //! flattened triangles, the render checks triangulation (normal and coverage per mesh).
 
-use std::process::Command;
-
 use glam::DVec3;
 use serde_json::{Value, json};
 
-use crate::util::{expected, fixtures, flatten_fixture, python, reel};
+use crate::util::{expected, fixtures, flatten_fixture, python_json, reel};
 
 fn vec3(v: &Value) -> DVec3 {
     let a: [f64; 3] = serde_json::from_value(v.clone()).unwrap();
@@ -106,18 +104,12 @@ for name, r in spec["meshes"].items():
 out["stray_alpha"] = float(a[:, elsewhere].sum())
 print(json.dumps(out))
 "#;
-    let res = Command::new(python())
-        .args(["-c", script])
-        .arg(&out)
-        .arg(spec.to_string())
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
-    let got: Value = serde_json::from_slice(&res.stdout).unwrap();
+    let got: Value = python_json(&[
+        "-c".as_ref(),
+        script.as_ref(),
+        out.as_ref(),
+        spec.to_string().as_ref(),
+    ]);
     assert_eq!(got["size"], exp["resolution"], "{got}");
     // Nothing outside the meshes' columns (a wrong fan would spill triangles elsewhere).
     assert!(got["stray_alpha"].as_f64().unwrap() < 1e-6, "{got}");

@@ -2,9 +2,7 @@
 //! normals are the true surface's, and their tessellation is fine enough that the silhouette is
 //! the true one to a fraction of a pixel.
 
-use std::process::Command;
-
-use crate::util::{python, reel};
+use crate::util::{python_json, reel};
 
 /// A shot with one implicit gprim `decl` at the origin, seen by an orthographic camera 2.4 m
 /// wide looking down −Z from z = 5.
@@ -60,17 +58,7 @@ print(json.dumps({{"worst": float(np.abs(N - T).max()), "area": float(hit.sum())
                    "pixels": int(hit.sum())}}))
 "#
     );
-    let res = Command::new(python())
-        .args(["-c", &script])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
-    serde_json::from_slice(&res.stdout).unwrap()
+    python_json(&["-c".as_ref(), script.as_ref(), out.as_ref()])
 }
 
 #[test]

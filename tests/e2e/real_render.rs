@@ -4,9 +4,7 @@
 //! frame covered — at least 1 %: the focus chart of `abc-subdiv-camera` is a sparse set of
 //! marks, 2 % of its frame — and some light) and no NaN or infinity in any channel.
 
-use std::process::Command;
-
-use crate::util::{python, real, reel, root};
+use crate::util::{python_json, real, reel, root};
 
 /// The top-level shots of `../shared/testdata/real` (layers and baselines they use are left
 /// out; the flatten test covers every file).
@@ -37,18 +35,11 @@ print(json.dumps({
 fn every_real_asset_renders_through_an_override_layer() {
     for asset in ASSETS {
         let dir = tempfile::tempdir().unwrap();
-        let made = Command::new(python())
-            .arg(root().join("tests/fixtures/real_overrides.py"))
-            .arg(real(asset))
-            .arg(dir.path())
-            .output()
-            .unwrap();
-        assert!(
-            made.status.success(),
-            "{asset}: {}",
-            String::from_utf8_lossy(&made.stderr)
-        );
-        let info: serde_json::Value = serde_json::from_slice(&made.stdout).unwrap();
+        let info = python_json(&[
+            root().join("tests/fixtures/real_overrides.py").as_os_str(),
+            real(asset).as_os_str(),
+            dir.path().as_os_str(),
+        ]);
         let out = dir.path().join("frame.exr");
         let frame = info["frame"].as_f64().unwrap().to_string();
         let run = reel(&[
@@ -69,17 +60,7 @@ fn every_real_asset_renders_through_an_override_layer() {
             "Z",
         ]);
         assert!(run.ok(), "{asset}: reel render failed:\n{}", run.stderr());
-        let res = Command::new(python())
-            .args(["-c", CHECK])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            res.status.success(),
-            "{asset}: {}",
-            String::from_utf8_lossy(&res.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
+        let v = python_json(&["-c".as_ref(), CHECK.as_ref(), out.as_os_str()]);
         eprintln!("{asset}: {v}");
         assert!(v["finite"].as_bool().unwrap(), "{asset}: NaN or ∞ in {v}");
         let coverage = v["coverage"].as_f64().unwrap();

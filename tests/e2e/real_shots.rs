@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 use glam::{DAffine3, DVec3};
 use renderer::SceneDesc;
 
-use crate::util::{python, reel, root, run_python};
+use crate::util::{python, python_json, reel, root, run_python};
 
 /// The shots, written once per test process.
 fn shots() -> &'static Path {
@@ -366,17 +366,7 @@ import json, sys, numpy as np, OpenEXR
 ch = OpenEXR.File(sys.argv[1], separate_channels=True).parts[0].channels
 print(json.dumps([float(np.asarray(ch[c].pixels, np.float64).mean()) for c in "RGB"]))
 "#;
-    let out = Command::new(python())
-        .args(["-c", script])
-        .arg(exr)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    serde_json::from_value(python_json(&["-c".as_ref(), script.as_ref(), exr.as_ref()])).unwrap()
 }
 
 #[test]

@@ -1,7 +1,6 @@
 //! `reel render` and `reel demo`: frames on disk, read back by the reference OpenEXR library.
 
 use std::path::Path;
-use std::process::Command;
 
 use crate::util::*;
 
@@ -28,17 +27,7 @@ print(json.dumps({
     "finite": bool(np.isfinite(px).all()),
 }))
 "#;
-    let out = Command::new(python())
-        .args(["-c", script])
-        .arg(path)
-        .output()
-        .expect("running python");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("json")
+    python_json(&["-c".as_ref(), script.as_ref(), path.as_ref()])
 }
 
 #[test]
@@ -235,17 +224,11 @@ print(json.dumps({
     "motion": float(np.abs(ch["motion.X"]).max()),
 }))
 "#;
-    let res = Command::new(python())
-        .args(["-c", script])
-        .arg(dir.path().join("a.0006.exr"))
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
-    let info: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
+    let info: serde_json::Value = python_json(&[
+        "-c".as_ref(),
+        script.as_ref(),
+        dir.path().join("a.0006.exr").as_ref(),
+    ]);
     let expected = [
         "A",
         "B",
@@ -311,17 +294,11 @@ print(json.dumps({
     "finite_rgb": bool(np.isfinite(px[..., :4]).all()),
 }))
 "#;
-    let res = Command::new(python())
-        .args(["-c", oiio])
-        .arg(dir.path().join("a.0006.exr"))
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
-    let o: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
+    let o: serde_json::Value = python_json(&[
+        "-c".as_ref(),
+        oiio.as_ref(),
+        dir.path().join("a.0006.exr").as_ref(),
+    ]);
     assert_eq!(o["size"], serde_json::json!([40, 24]));
     assert_eq!(o["channels"], serde_json::json!(expected));
     assert_eq!(o["formats"]["R"], "half");
@@ -446,17 +423,8 @@ for spp in ("1", "4"):
     out[spp] = res
 print(json.dumps(out))
 "#;
-    let res = Command::new(python())
-        .args(["-c", script])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
-    let info: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
+    let info: serde_json::Value =
+        python_json(&["-c".as_ref(), script.as_ref(), dir.path().as_ref()]);
     for spp in ["1", "4"] {
         let r = &info[spp];
         assert_eq!(
@@ -562,18 +530,8 @@ print(json.dumps({
     "crypto_layers": sorted(k for k in ch if k.startswith("CryptoObject")),
 }))
 "#;
-    let res = Command::new(python())
-        .args(["-c", script])
-        .arg(&path)
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
-    let r: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
+    let r: serde_json::Value =
+        python_json(&["-c".as_ref(), script.as_ref(), path.as_ref(), json.as_ref()]);
     assert_eq!(
         r["windows"],
         serde_json::json!([[0, 0], [11, 7], [11, 7]]),

@@ -45,6 +45,27 @@ pub fn run_python(script: &str, args: &[&Path]) {
     );
 }
 
+/// Runs the project's Python with `args` (`-c SCRIPT …`, or a script file and its arguments) and
+/// parses what it prints as JSON, panicking with its stderr when it fails.
+pub fn python_json(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let out = Command::new(python())
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("running {}: {e}", python().display()));
+    assert!(
+        out.status.success(),
+        "python {:?} failed:\n{}",
+        args.first(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "python printed no JSON ({e}):\n{}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
 /// The generated fixture shots (written once per test process).
 pub fn fixtures() -> &'static Path {
     static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();

@@ -134,17 +134,9 @@ fn camera_exposure_scales_the_image() {
         let script = "import sys, numpy as np, OpenEXR\n\
              p = OpenEXR.File(sys.argv[1], separate_channels=True).parts[0]\n\
              print(float(np.mean(p.channels['R'].pixels.astype(np.float64))))";
-        let res = std::process::Command::new(crate::util::python())
-            .args(["-c", script])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            res.status.success(),
-            "{}",
-            String::from_utf8_lossy(&res.stderr)
-        );
-        String::from_utf8_lossy(&res.stdout).trim().parse().unwrap()
+        crate::util::python_json(&["-c".as_ref(), script.as_ref(), out.as_os_str()])
+            .as_f64()
+            .unwrap()
     };
     let plain = render("");
     let stop = render("    float exposure = 1");

@@ -50,6 +50,12 @@ pub fn quad(path: &str, corners: [[f32; 3]; 4]) -> MeshDesc {
     mesh(path, corners.to_vec(), vec![[0, 1, 2], [0, 2, 3]])
 }
 
+/// A square of half-width `half` in the plane y = 0, facing up (+Y).
+pub fn ground(path: &str, half: f32) -> MeshDesc {
+    let h = half;
+    quad(path, [[-h, 0., h], [h, 0., h], [h, 0., -h], [-h, 0., -h]])
+}
+
 /// A UV sphere of `radius` at the origin, outward-facing.
 pub fn sphere(path: &str, radius: f32, rings: u32, segments: u32) -> MeshDesc {
     let mut points = Vec::new();
@@ -303,15 +309,7 @@ pub fn lambert_plane(
 ) -> SceneDesc {
     let mut s = empty("<lambert plane>");
     s.materials = vec![lambert("/Looks/Grey", [rho; 3])];
-    let r = 100.0;
-    add(
-        &mut s,
-        quad(
-            "/Plane",
-            [[-r, 0., r], [r, 0., r], [r, 0., -r], [-r, 0., -r]],
-        ),
-        Some(0),
-    );
+    add(&mut s, ground("/Plane", 100.0), Some(0));
     // Local −Z points down, then tilts.
     let m =
         DAffine3::from_rotation_z(tilt) * DAffine3::from_rotation_x(-std::f64::consts::FRAC_PI_2);

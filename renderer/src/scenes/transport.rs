@@ -5,7 +5,7 @@
 
 use glam::{DAffine3, DVec3};
 
-use super::{add, cornell_box, empty, lambert, light, quad, sphere};
+use super::{add, cornell_box, empty, ground, lambert, light, quad, sphere};
 use crate::scene::{
     Animated, Input, Interpolation, LightShape, MaterialDesc, Primvar, Projection, SceneDesc,
     TimeDesc,
@@ -72,14 +72,7 @@ pub fn mixed_lights() -> SceneDesc {
         lambert("/Looks/Grey", [0.5; 3]),
         ggx("/Looks/Gloss", [0.8, 0.3, 0.2], 0.3, 0.0),
     ];
-    add(
-        &mut s,
-        quad(
-            "/Ground",
-            [[-2., 0., 2.], [2., 0., 2.], [2., 0., -2.], [-2., 0., -2.]],
-        ),
-        Some(0),
-    );
+    add(&mut s, ground("/Ground", 2.0), Some(0));
     let mut ball = sphere("/Ball", 0.4, 24, 48);
     if let Animated::Static(p) = &mut ball.points {
         for q in p.iter_mut() {
@@ -126,15 +119,7 @@ pub fn mixed_lights() -> SceneDesc {
 pub fn tiny_sphere_light(rho: f32, radius: f32, height: f32, intensity: f32) -> SceneDesc {
     let mut s = empty("<tiny sphere light>");
     s.materials = vec![lambert("/Looks/Grey", [rho; 3])];
-    let r = 2.0;
-    add(
-        &mut s,
-        quad(
-            "/Plane",
-            [[-r, 0., r], [r, 0., r], [r, 0., -r], [-r, 0., -r]],
-        ),
-        Some(0),
-    );
+    add(&mut s, ground("/Plane", 2.0), Some(0));
     s.lights.push(light(
         "/Bulb",
         LightShape::Sphere {

@@ -34,10 +34,7 @@ fn checker(dir: &std::path::Path) -> String {
 fn sieve_over_ground(checker: &str, threshold: f32, e: f32) -> SceneDesc {
     let mut s = scenes::empty("<sieve>");
     s.materials = vec![scenes::lambert("/Looks/Ground", [0.5; 3])];
-    s.meshes.push(scenes::quad(
-        "/Ground",
-        [[-5., 0., 5.], [5., 0., 5.], [5., 0., -5.], [-5., 0., -5.]],
-    ));
+    s.meshes.push(scenes::ground("/Ground", 5.0));
     s.objects.push(scenes::object("/Ground", 0, Some(0)));
     // 20 × 20 squares over the 2 m the camera sees.
     let (card, m) = transport::cutout_card(checker, 2.0, 1.0, 10.0, threshold);

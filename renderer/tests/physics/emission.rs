@@ -395,10 +395,7 @@ fn floor_under_panel(facing_down: bool, double_sided: bool) -> f32 {
     let mut glow = scenes::lambert("/Looks/Glow", [0.0; 3]);
     glow.emissive_color = Input::Constant([1.0; 3]);
     d.materials.push(glow);
-    d.meshes.push(scenes::quad(
-        "/Floor",
-        [[-5., 0., 5.], [5., 0., 5.], [5., 0., -5.], [-5., 0., -5.]],
-    ));
+    d.meshes.push(scenes::ground("/Floor", 5.0));
     let (a, b) = ([-0.5, 1.0, -0.5], [0.5, 1.0, 0.5]);
     // Counter-clockwise seen from above: the wound normal points up.
     let mut corners = [

@@ -27,35 +27,29 @@ impl Bdpt<'_> {
     ) -> Vec<(usize, usize, Vec<Vertex>, f32)> {
         let time = self.camera_subpath(pixel, sampler);
         self.light_subpath(time, sampler);
-        let max = self.settings.max_depth as usize;
         let mut out = Vec::new();
-        for t in 1..=self.camera.len() {
-            for s in 0..=self.light.len().max(1) {
-                if (s == 1 && t == 1) || s + t < 2 || s + t - 2 > max {
-                    continue;
-                }
-                let c = self.connect(s, t, time, sampler);
-                if c.value == Rgb::ZERO {
-                    continue;
-                }
-                let mut full: Vec<Vertex> = self.camera[..t].to_vec();
-                if t == 1 {
-                    full[0] = c.sampled.clone().expect("t = 1 samples a lens point");
-                }
-                let mut light: Vec<Vertex> = self.light[..s].to_vec();
-                if s == 1 {
-                    light[0] = c.sampled.clone().expect("s = 1 samples a light point");
-                }
-                // The connected vertices' own delta flags describe the scatter each subpath went
-                // on with, which is not part of this path.
-                if s >= 1 && t >= 1 {
-                    full[t - 1].delta = false;
-                    light[s - 1].delta = false;
-                }
-                full.extend(light.into_iter().rev());
-                let w = self.mis_weight(s, t, c.sampled.as_ref());
-                out.push((s, t, full, w));
+        for (s, t) in self.strategies() {
+            let c = self.connect(s, t, time, sampler);
+            if c.value == Rgb::ZERO {
+                continue;
             }
+            let mut full: Vec<Vertex> = self.camera[..t].to_vec();
+            if t == 1 {
+                full[0] = c.sampled.clone().expect("t = 1 samples a lens point");
+            }
+            let mut light: Vec<Vertex> = self.light[..s].to_vec();
+            if s == 1 {
+                light[0] = c.sampled.clone().expect("s = 1 samples a light point");
+            }
+            // The connected vertices' own delta flags describe the scatter each subpath went
+            // on with, which is not part of this path.
+            if s >= 1 && t >= 1 {
+                full[t - 1].delta = false;
+                light[s - 1].delta = false;
+            }
+            full.extend(light.into_iter().rev());
+            let w = self.mis_weight(s, t, c.sampled.as_ref());
+            out.push((s, t, full, w));
         }
         out
     }

@@ -101,55 +101,46 @@ impl<'a> Bdpt<'a> {
         let mut l = Rgb::ZERO;
         let mut parts = crate::aov::LightParts::default();
         let wants_parts = ctx.part_splats.is_some();
-        let max = self.settings.max_depth as usize;
-        for t in 1..=self.camera.len() {
-            // Next-event estimation (s = 1) samples its own light point: it runs even when the
-            // light subpath found nothing to start from (an emitter's black texel or cut-out
-            // hole), or the MIS weights of the other strategies would miss it.
-            for s in 0..=self.light.len().max(1) {
-                if (s == 1 && t == 1) || s + t < 2 || s + t - 2 > max {
-                    continue;
-                }
-                let c = self.connect(s, t, time, sampler);
-                if c.value == Rgb::ZERO {
-                    continue;
-                }
-                ctx.strategy(s as u32, t as u32, pixel, c.raster, c.value);
-                if t == 1 {
-                    if let Some(r) = c.raster {
-                        ctx.splat(r, c.value);
-                        if wants_parts {
-                            // The light vertex the lens sees is the first surface.
-                            let qs = &self.light[s - 1];
-                            let share = match (&qs.bsdf, &c.sampled) {
-                                (Some(b), Some(cam)) => {
-                                    b.diffuse_share(qs.wo, (cam.p - qs.p).normalize_or_zero())
-                                }
-                                _ => Rgb::ZERO,
-                            };
-                            let mut p = crate::aov::LightParts::default();
-                            p.add(s as u32 - 1, share, c.value);
-                            ctx.splat_parts(r, p);
-                        }
+        for (s, t) in self.strategies() {
+            let c = self.connect(s, t, time, sampler);
+            if c.value == Rgb::ZERO {
+                continue;
+            }
+            ctx.strategy(s as u32, t as u32, pixel, c.raster, c.value);
+            if t == 1 {
+                if let Some(r) = c.raster {
+                    ctx.splat(r, c.value);
+                    if wants_parts {
+                        // The light vertex the lens sees is the first surface.
+                        let qs = &self.light[s - 1];
+                        let share = match (&qs.bsdf, &c.sampled) {
+                            (Some(b), Some(cam)) => {
+                                b.diffuse_share(qs.wo, (cam.p - qs.p).normalize_or_zero())
+                            }
+                            _ => Rgb::ZERO,
+                        };
+                        let mut p = crate::aov::LightParts::default();
+                        p.add(s as u32 - 1, share, c.value);
+                        ctx.splat_parts(r, p);
                     }
-                    continue;
                 }
-                l += c.value;
-                if wants_parts {
-                    let share = self
-                        .next_after_first(s, t, c.sampled.as_ref())
-                        .and_then(|next| {
-                            let first = &self.camera[1];
-                            first.bsdf.map(|b| {
-                                b.diffuse_share(first.wo, (next.p - first.p).normalize_or_zero())
-                            })
+                continue;
+            }
+            l += c.value;
+            if wants_parts {
+                let share = self
+                    .next_after_first(s, t, c.sampled.as_ref())
+                    .and_then(|next| {
+                        let first = &self.camera[1];
+                        first.bsdf.map(|b| {
+                            b.diffuse_share(first.wo, (next.p - first.p).normalize_or_zero())
                         })
-                        .unwrap_or(Rgb::ZERO);
-                    parts.add((s + t - 2) as u32, share, c.value);
-                }
-                if let Some(r) = record.as_deref_mut().filter(|r| r.valid) {
-                    self.record_connection(r, s, t, c.sampled.as_ref(), c.value);
-                }
+                    })
+                    .unwrap_or(Rgb::ZERO);
+                parts.add((s + t - 2) as u32, share, c.value);
+            }
+            if let Some(r) = record.as_deref_mut().filter(|r| r.valid) {
+                self.record_connection(r, s, t, c.sampled.as_ref(), c.value);
             }
         }
         let hit = self
@@ -161,6 +152,18 @@ impl<'a> Bdpt<'a> {
             alpha: if hit { 1.0 } else { 0.0 },
             parts,
         }
+    }
+
+    /// Every strategy (s, t) the current subpaths allow, within the depth limit. Next-event
+    /// estimation (s = 1) samples its own light point: it is offered even when the light
+    /// subpath found nothing to start from (an emitter's black texel or cut-out hole), or the
+    /// MIS weights of the other strategies would miss it.
+    fn strategies(&self) -> impl Iterator<Item = (usize, usize)> + use<> {
+        let max = self.settings.max_depth as usize;
+        let (lights, cameras) = (self.light.len().max(1), self.camera.len());
+        (1..=cameras)
+            .flat_map(move |t| (0..=lights).map(move |s| (s, t)))
+            .filter(move |&(s, t)| !(s == 1 && t == 1) && s + t >= 2 && s + t - 2 <= max)
     }
 
     /// The vertex a strategy's path continues to after the first eye vertex.
