@@ -8,6 +8,7 @@
 //! - [`camera`], [`sampling`], [`material`], [`light`]: what a path is made of.
 //! - [`integrator`]: the bidirectional path tracer, the reference path tracer and the frame driver.
 //! - [`film`]: per-pixel accumulation and light-tracing splats.
+//! - [`fs`]: atomic file writes (unique temporary name, fsync, rename), used by every writer.
 //!
 //! Coordinate conventions used everywhere in this crate:
 //! - Reel's world is **Y-up, right-handed, in metres**. The bridge converts Z-up stages and applies
@@ -23,6 +24,7 @@ pub mod accel;
 pub mod aov;
 pub mod camera;
 pub mod film;
+pub mod fs;
 pub mod geometry;
 pub mod integrator;
 pub mod light;

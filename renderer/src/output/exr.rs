@@ -6,7 +6,8 @@
 //! (float), and Cryptomatte layers `CryptoObject00.R/G/B/A` … with their `cryptomatte/<key>/*`
 //! metadata. Display and data windows are the image; the header carries `worldToCamera`,
 //! `worldToNDC`, `framesPerSecond`, linear Rec.709 `chromaticities`, the frame and the render
-//! settings. Files are written to a temporary name in the same folder and renamed.
+//! settings. Files are written atomically through [`crate::fs::write_atomic`] (a unique
+//! temporary name in the same folder, synced, then renamed).
 
 use std::path::{Path, PathBuf};
 
@@ -226,36 +227,25 @@ pub fn write_frame(
         blue: Vec2(0.15, 0.06),
         white: Vec2(0.3127, 0.3290),
     });
-    let tmp = temporary_path(path);
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| ExrError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-    }
-    image.write().to_file(&tmp).map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        ExrError::Write {
-            path: path.to_path_buf(),
-            source,
-        }
-    })?;
-    std::fs::rename(&tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        ExrError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
+    // Encoding errors are told apart from I/O errors for the message.
+    let mut encode_error = None;
+    crate::fs::write_atomic(path, |w| {
+        image.write().to_buffered(w).map_err(|e| {
+            let io = std::io::Error::other(e.to_string());
+            encode_error = Some(e);
+            io
+        })
     })
-}
-
-/// A temporary name next to `path` (same folder, so the rename is atomic).
-fn temporary_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "frame.exr".into());
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+    .map_err(|source| match encode_error.take() {
+        Some(source) => ExrError::Write {
+            path: path.to_path_buf(),
+            source,
+        },
+        None => ExrError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+    })
 }
 
 #[cfg(test)]

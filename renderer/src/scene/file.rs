@@ -11,11 +11,10 @@
 //! | … | body: the [`SceneDesc`] in `postcard` encoding — arrays of `f32`/`f64`/`u32` as raw little-endian values, lengths as varints |
 //!
 //! Loading checks magic, version, length and checksum, then runs [`SceneDesc::validate`], so a
-//! truncated or stale file is refused with a message rather than rendered wrong. Saving writes to a
-//! temporary file beside the target and renames it into place.
+//! truncated or stale file is refused with a message rather than rendered wrong. Saving goes through
+//! [`crate::fs::write_atomic`] (unique temporary file beside the target, synced, renamed).
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::desc::{FORMAT_VERSION, SceneDesc};
 use super::error::SceneError;
@@ -85,17 +84,7 @@ impl SceneDesc {
             path: path.to_path_buf(),
             source,
         };
-        let tmp = temp_path(path);
-        let write = || -> std::io::Result<()> {
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(&self.to_bytes())?;
-            f.sync_all()?;
-            std::fs::rename(&tmp, path)
-        };
-        write().map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
-        })
+        crate::fs::write_bytes_atomic(path, &self.to_bytes()).map_err(io)
     }
 
     /// Reads and validates a `.reel` file.
@@ -106,13 +95,4 @@ impl SceneDesc {
         })?;
         Self::from_bytes(&bytes, path)
     }
-}
-
-/// `dir/.name.tmp<pid>`: beside the target so the rename stays on one filesystem.
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
 }
