@@ -6,9 +6,11 @@
 //!   built once per shot, deforming ones per frame.
 //! - [`tlas`]: the top level over instances with their transforms (and motion keys), and the
 //!   world-space `intersect` / `occluded` queries.
+//! - [`mfvds`]: multi-frame visibility: one query answers for every frame of a window of frames.
 
 pub mod blas;
 pub mod bvh;
+pub mod mfvds;
 pub mod tlas;
 mod traverse;
 pub mod triangle;

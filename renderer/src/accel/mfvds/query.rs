@@ -1,0 +1,268 @@
+//! The multi-frame queries: the closest hit in one frame with the frames whose closest hit
+//! differs, and segment occlusion in every frame at once.
+//!
+//! Each query first asks the static world (one query, as in a static scene), then walks the top
+//! BVH over the clusters' swept boxes; a ray that meets none of them stops at its root. Inside a
+//! cluster only placements present in the frames still undecided are tested.
+
+use glam::Affine3A;
+
+use super::{Mfvds, Placement};
+use crate::accel::traverse::traverse;
+use crate::accel::triangle::RayPrep;
+use crate::geometry::Ray;
+
+/// What a hit lies on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Surface {
+    /// Static geometry: the index of the instance in the static [`crate::accel::Accel`].
+    Static { instance: u32 },
+    /// A dynamic instance: the caller's id and the [`Placement`] (`Mfvds::placements`) it was
+    /// hit in, which names the bottom level and transform.
+    Dynamic { id: u32, placement: u32 },
+}
+
+/// A hit in one frame: distance, the barycentrics of the triangle's second and third corner,
+/// the triangle's index in its mesh, and what it lies on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MfHit {
+    pub t: f32,
+    pub b1: f32,
+    pub b2: f32,
+    pub prim: u32,
+    pub surface: Surface,
+}
+
+impl MfHit {
+    /// The same answer: the same triangle of the same static instance or of the same
+    /// [`Placement`]. The same placement is the same bottom level at the same transform, so the
+    /// same ray meets it at the same point (`t` and barycentrics bit for bit).
+    pub fn same_answer(&self, other: &MfHit) -> bool {
+        self.surface == other.surface && self.prim == other.prim
+    }
+}
+
+/// The answer of [`Mfvds::intersect`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WindowHit {
+    /// The closest hit in the query frame.
+    pub hit: Option<MfHit>,
+    /// Bit `f` is set when frame slot `f`'s closest hit differs from `hit`: see
+    /// [`Mfvds::intersect`]. The query frame's bit is never set; bits past the window never are.
+    pub changed: u64,
+}
+
+const NO_PLACEMENT: u32 = u32::MAX;
+
+impl Mfvds {
+    /// The closest hit along `ray` (before `ray.t_max`) in frame slot `frame`, and the frames
+    /// whose closest hit differs from it.
+    ///
+    /// Frame `g`'s closest hit *differs* when it is not [`MfHit::same_answer`] as the query
+    /// frame's: one frame hits and the other misses, or they hit different static triangles,
+    /// different placements or different triangles. In practice this is one of:
+    /// - a dynamic instance present in `g` lies in front of the query frame's hit (or in front
+    ///   of nothing, for a miss);
+    /// - the query frame's hit is on a dynamic instance that in `g` is absent, or placed
+    ///   differently (moved, or deformed to another bottom level): the answer in `g` is
+    ///   elsewhere, or the same object's triangle at a different point.
+    ///
+    /// A frame in which the same placement is hit again is unchanged, as is a frame whose only
+    /// differences lie behind the hit. `frame` outside the window is answered for the static
+    /// world alone.
+    pub fn intersect(&self, ray: &Ray, frame: usize) -> WindowHit {
+        let window = self.window_mask();
+        let bit = if frame < self.window {
+            1u64 << frame
+        } else {
+            0
+        };
+        let world = RayPrep::new(ray.origin, ray.dir);
+
+        // Static world, then the dynamic instances of the query frame in front of it.
+        let mut hit = self.static_world.intersect(ray).map(|h| MfHit {
+            t: h.t,
+            b1: h.b1,
+            b2: h.b2,
+            prim: h.prim,
+            surface: Surface::Static {
+                instance: h.instance,
+            },
+        });
+        let mut t = hit.map_or(ray.t_max, |h| h.t);
+        if bit != 0 {
+            if let Some(d) = self.closest_dynamic(ray, &world, bit, &mut t) {
+                hit = Some(d);
+            }
+        }
+
+        // Frames that lack the hit placement differ; the others differ where something
+        // dynamic lies in front of the hit (nothing static can: the static world is the same in
+        // every frame and the query frame's hit is its closest).
+        let (absent, skip) = match hit {
+            Some(MfHit {
+                surface: Surface::Dynamic { placement, .. },
+                ..
+            }) => (
+                window & !self.placements[placement as usize].frames,
+                placement,
+            ),
+            _ => (0, NO_PLACEMENT),
+        };
+        let todo = window & !absent & !bit;
+        WindowHit {
+            hit,
+            changed: absent | self.blocked_frames(ray, &world, t, todo, skip),
+        }
+    }
+
+    /// The frames of the window in which the segment from `ray.origin` to `ray.t_max` is
+    /// blocked, by anything.
+    pub fn occluded_mask(&self, ray: &Ray) -> u64 {
+        if self.static_world.occluded(ray) {
+            return self.window_mask();
+        }
+        self.dynamic_occluded_mask(ray)
+    }
+
+    /// The frames in which the segment is blocked by dynamic geometry alone (for a caller that
+    /// knows the static answer already).
+    pub fn dynamic_occluded_mask(&self, ray: &Ray) -> u64 {
+        self.dynamic_occluded_mask_in(ray, self.window_mask())
+    }
+
+    /// [`Mfvds::dynamic_occluded_mask`] asked only for the frames in `frames` (other bits come
+    /// back clear); fewer frames can stop the traversal sooner.
+    pub fn dynamic_occluded_mask_in(&self, ray: &Ray, frames: u64) -> u64 {
+        let world = RayPrep::new(ray.origin, ray.dir);
+        self.blocked_frames(
+            ray,
+            &world,
+            ray.t_max,
+            frames & self.window_mask(),
+            NO_PLACEMENT,
+        )
+    }
+
+    /// The closest dynamic hit before `*t_max` among the placements in frame `bit`; shrinks
+    /// `t_max` to it.
+    fn closest_dynamic(
+        &self,
+        ray: &Ray,
+        world: &RayPrep,
+        bit: u64,
+        t_max: &mut f32,
+    ) -> Option<MfHit> {
+        let mut best = None;
+        traverse(
+            &self.top,
+            world.org,
+            world.inv_dir,
+            t_max,
+            |first, count, t_max| {
+                for k in first..first + count {
+                    let c = &self.clusters[self.top.indices[k as usize] as usize];
+                    if c.frames & bit == 0 {
+                        continue;
+                    }
+                    traverse(
+                        &c.bvh,
+                        world.org,
+                        world.inv_dir,
+                        t_max,
+                        |first, count, t_max| {
+                            for j in first..first + count {
+                                let index = c.first + c.bvh.indices[j as usize];
+                                let p = &self.placements[index as usize];
+                                if p.frames & bit == 0 {
+                                    continue;
+                                }
+                                let prep = object_ray(p, ray, world);
+                                if let Some((h, prim)) = p.blas.intersect(&prep, t_max) {
+                                    best = Some(MfHit {
+                                        t: h.t,
+                                        b1: h.b1,
+                                        b2: h.b2,
+                                        prim,
+                                        surface: Surface::Dynamic {
+                                            id: p.id,
+                                            placement: index,
+                                        },
+                                    });
+                                }
+                            }
+                            false
+                        },
+                    );
+                }
+                false
+            },
+        );
+        best
+    }
+
+    /// The frames of `todo` in which a dynamic placement other than `skip` is hit before
+    /// `t_max`. A placement is tested only while one of its frames is undecided, and the walk
+    /// stops once every frame of `todo` is blocked.
+    fn blocked_frames(&self, ray: &Ray, world: &RayPrep, t_max: f32, todo: u64, skip: u32) -> u64 {
+        if todo == 0 {
+            return 0;
+        }
+        let mut blocked = 0u64;
+        let mut t = t_max;
+        traverse(
+            &self.top,
+            world.org,
+            world.inv_dir,
+            &mut t,
+            |first, count, t_max| {
+                for k in first..first + count {
+                    let c = &self.clusters[self.top.indices[k as usize] as usize];
+                    if c.frames & todo & !blocked == 0 {
+                        continue;
+                    }
+                    traverse(
+                        &c.bvh,
+                        world.org,
+                        world.inv_dir,
+                        t_max,
+                        |first, count, t_max| {
+                            for j in first..first + count {
+                                let index = c.first + c.bvh.indices[j as usize];
+                                let p = &self.placements[index as usize];
+                                let open = p.frames & todo & !blocked;
+                                if open == 0 || index == skip {
+                                    continue;
+                                }
+                                let prep = object_ray(p, ray, world);
+                                if p.blas.occluded(&prep, *t_max) {
+                                    blocked |= open;
+                                    if blocked == todo {
+                                        return true;
+                                    }
+                                }
+                            }
+                            false
+                        },
+                    );
+                    if blocked == todo {
+                        return true;
+                    }
+                }
+                false
+            },
+        );
+        blocked
+    }
+}
+
+/// The ray in `p`'s object space, computed as [`crate::accel::Accel`] computes it (an identity
+/// placement reuses the world ray), so hits agree with a per-frame `Accel` bit for bit.
+#[inline]
+fn object_ray(p: &Placement, ray: &Ray, world: &RayPrep) -> RayPrep {
+    if p.object_from_world == Affine3A::IDENTITY {
+        return *world;
+    }
+    let m = p.object_from_world;
+    RayPrep::new(m.transform_point3(ray.origin), m.transform_vector3(ray.dir))
+}
