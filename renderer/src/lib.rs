@@ -33,6 +33,7 @@ pub mod output;
 pub mod sampling;
 pub mod scene;
 pub mod scenes;
+pub mod temporal;
 pub mod world;
 
 pub use scene::{FrameSpec, SceneDesc, SceneError};

@@ -102,7 +102,7 @@ pub struct FrameImage {
 }
 
 /// What one camera sample produced.
-pub(crate) struct SampleOutput {
+pub struct SampleOutput {
     /// Estimate for the sample's own pixel.
     pub radiance: Rgb,
     /// 1 when the camera ray hit something (a surface or a light's shape), 0 when it escaped.
@@ -180,6 +180,28 @@ type StrategyTiles = Vec<((u32, u32), TileFilm)>;
 /// Dimensions 0–2 of every sample: pixel position, lens position, shutter time.
 pub(crate) const CAMERA_DIMENSIONS: u32 = 3;
 
+/// The sampler's frame key of `frame`: its time code's bits, so the noise of a frame depends on
+/// the frame only (never on the chunk, window or thread that renders it).
+pub(crate) fn frame_key(frame: &FrameScene, settings: &RenderSettings) -> u32 {
+    if settings.seed_per_frame {
+        frame.time.to_bits() as u32 ^ (frame.time.to_bits() >> 32) as u32
+    } else {
+        0
+    }
+}
+
+/// The tiles of a `w × h` image: (origin, size), row by row.
+pub(crate) fn tiles(w: u32, h: u32) -> Vec<(UVec2, UVec2)> {
+    (0..h.div_ceil(TILE))
+        .flat_map(|ty| {
+            (0..w.div_ceil(TILE)).map(move |tx| {
+                let o = UVec2::new(tx * TILE, ty * TILE);
+                (o, UVec2::new(TILE.min(w - o.x), TILE.min(h - o.y)))
+            })
+        })
+        .collect()
+}
+
 /// Renders one frame's beauty. `progress` is called with (tiles done, tiles total) as tiles
 /// finish.
 pub fn render_frame(
@@ -200,14 +222,7 @@ pub fn render_frame_with_aovs(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> FrameImage {
     let [w, h] = frame.camera.resolution();
-    let tiles: Vec<(UVec2, UVec2)> = (0..h.div_ceil(TILE))
-        .flat_map(|ty| {
-            (0..w.div_ceil(TILE)).map(move |tx| {
-                let o = UVec2::new(tx * TILE, ty * TILE);
-                (o, UVec2::new(TILE.min(w - o.x), TILE.min(h - o.y)))
-            })
-        })
-        .collect();
+    let tiles = tiles(w, h);
     let strategy_keys: Vec<(u32, u32)> =
         if settings.strategy_images && settings.integrator == IntegratorKind::Bdpt {
             let n = settings.max_depth + 1;
@@ -219,11 +234,7 @@ pub fn render_frame_with_aovs(
             Vec::new()
         };
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let frame_key = if settings.seed_per_frame {
-        frame.time.to_bits() as u32 ^ (frame.time.to_bits() >> 32) as u32
-    } else {
-        0
-    };
+    let frame_key = frame_key(frame, settings);
     type TileResult = (
         TileFilm,
         StrategyTiles,

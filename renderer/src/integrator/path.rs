@@ -12,7 +12,8 @@ use crate::world::{FrameScene, Intersection};
 /// Dimensions one bounce consumes.
 const BOUNCE_DIMENSIONS: u32 = 5;
 
-/// The camera ray of a sample: pixel jitter, lens, time (dimensions 0–2).
+/// The camera ray of a sample: pixel jitter, lens, time (dimensions 0–2); also the lens sample
+/// (another frame's camera is evaluated through the same lens position).
 pub(crate) fn camera_ray(
     frame: &FrameScene,
     pixel: UVec2,
@@ -23,7 +24,7 @@ pub(crate) fn camera_ray(
     let lens = sampler.next_2d();
     let time = frame.camera.time(sampler.next_1d());
     let raster = Vec2::new(pixel.x as f32, pixel.y as f32) + jitter;
-    (frame.camera.generate_ray(raster, lens, time), raster)
+    (frame.camera.generate_ray(raster, lens, time), lens)
 }
 
 /// Russian roulette on a path whose throughput (relative to where it started, without glass's

@@ -2,6 +2,7 @@
 //! a Lambertian plane under a distant light, and a room lit through a small opening.
 //! [`transport`] holds variants that each stress one part of light transport.
 
+pub mod temporal;
 pub mod transport;
 
 use glam::{DAffine3, DVec3};

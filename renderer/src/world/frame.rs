@@ -30,6 +30,9 @@ pub struct InstanceData {
     /// The prim this instance renders: an object's path, or an instancer's (with `[i]`).
     pub path: String,
     pub motion: Motion,
+    /// True when the instance is the same in every frame of the shot: static placement,
+    /// points and visibility. The multi-frame pass reuses paths only through such geometry.
+    pub stable: bool,
 }
 
 /// Everything traced in one frame.
@@ -49,6 +52,10 @@ pub struct FrameScene<'a> {
     pub selector: LightSelector,
     pub sphere: SceneSphere,
     pub camera: Camera,
+    /// Per light: true when it is the same in every frame of the shot (a UsdLux light with
+    /// static placement, emission and visibility, or an emissive triangle of a stable
+    /// instance).
+    pub stable_lights: Vec<bool>,
     /// Lights that rays can hit as shapes (rect, disk, sphere).
     pub(crate) shape_lights: Vec<u32>,
     /// Lights at infinity.
@@ -125,6 +132,7 @@ impl Scene {
                     |k| *o.transform.at(k),
                     o.transform.is_static(),
                 ),
+                stable: self.in_static_world[oi],
             });
         }
         for ins in &desc.instancers {
@@ -147,6 +155,13 @@ impl Scene {
                         continue;
                     }
                     let is_static = ins.transforms.is_static() && part.transform.is_static();
+                    let stable = is_static
+                        && ins.visible.is_static()
+                        && part.visible.is_static()
+                        && desc
+                            .meshes
+                            .get(part.mesh as usize)
+                            .is_some_and(|m| m.points.is_static());
                     instances.push(InstanceData {
                         mesh: part.mesh,
                         material: part.material.or(inst_material),
@@ -158,6 +173,7 @@ impl Scene {
                             |k| ins.transforms.at(k)[i] * *part.transform.at(k),
                             is_static,
                         ),
+                        stable,
                     });
                 }
             }
@@ -222,12 +238,16 @@ impl Scene {
         let mut bounds = accel.bounds();
         // Lights: UsdLux first, so their indices are stable; emissive triangles after.
         let mut lights = Vec::new();
+        let mut stable_lights = Vec::new();
         for l in &desc.lights {
             if !*l.visible.at(key) {
                 continue;
             }
             if let Some(light) = build_light(l, key) {
                 lights.push(light);
+                stable_lights.push(
+                    l.transform.is_static() && l.emission.is_static() && l.visible.is_static(),
+                );
             }
         }
         // The sphere lights at infinity start their rays from: the geometry and every light
@@ -278,6 +298,7 @@ impl Scene {
                     continue;
                 }
                 emissive.insert((ii as u32, t as u32), lights.len() as u32);
+                stable_lights.push(inst.stable);
                 lights.push(Light {
                     shape: LightShapeKind::Triangle {
                         p,
@@ -338,6 +359,7 @@ impl Scene {
             selector,
             sphere,
             camera,
+            stable_lights,
             shape_lights,
             infinite_lights,
             emissive,
@@ -488,6 +510,28 @@ fn build_light(l: &crate::scene::LightDesc, key: usize) -> Option<Light> {
 }
 
 impl FrameScene<'_> {
+    /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
+    pub fn scene_is_static(&self) -> bool {
+        self.scene.static_shot
+    }
+
+    /// True when instance `i` (an index into `instances`) is the same in every frame.
+    pub fn instance_is_stable(&self, i: u32) -> bool {
+        self.instances.get(i as usize).is_some_and(|i| i.stable)
+    }
+
+    /// True when light `l` is the same in every frame.
+    pub fn light_is_stable(&self, l: u32) -> bool {
+        self.stable_lights.get(l as usize).copied().unwrap_or(false)
+    }
+
+    /// True when every light at infinity is the same in every frame.
+    pub fn infinite_lights_stable(&self) -> bool {
+        self.infinite_lights
+            .iter()
+            .all(|&l| self.light_is_stable(l))
+    }
+
     /// Sample index (into `time.samples`) of this frame.
     pub fn sample_key(&self) -> usize {
         self.scene

@@ -42,6 +42,8 @@ pub struct Scene {
     pub(crate) in_static_world: Vec<bool>,
     /// True when some material is a cut-out: rays then look past the holes they hit.
     pub(crate) has_cutouts: bool,
+    /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
+    pub(crate) static_shot: bool,
     /// What the renderer ignores or approximates in this scene, one line each.
     pub warnings: Vec<String>,
 }
@@ -65,6 +67,7 @@ impl Scene {
             .collect();
         let (static_world, in_static_world) = static_world(&desc);
         let has_cutouts = materials.iter().any(|m| m.is_cutout());
+        let static_shot = static_shot(&desc, &in_static_world);
         let mut warnings = cache.warnings;
         warnings.extend(unsupported(&desc));
         Self {
@@ -75,8 +78,16 @@ impl Scene {
             static_world,
             in_static_world,
             has_cutouts,
+            static_shot,
             warnings,
         }
+    }
+
+    /// True when nothing but the camera changes over the shot: every object, instance and light
+    /// is placed, shaped, lit and shown the same in every frame. The multi-frame pass then needs
+    /// no per-frame visibility beyond the camera's.
+    pub fn is_static_shot(&self) -> bool {
+        self.static_shot
     }
 
     /// The material with id `id`, or the fallback for unbound surfaces.
@@ -127,6 +138,36 @@ fn static_world(desc: &SceneDesc) -> (Option<StaticWorld>, Vec<bool>) {
     }
     let blas = Arc::new(Blas::build(&points, &triangles));
     (Some((blas, map)), is_static)
+}
+
+/// See [`Scene::is_static_shot`].
+fn static_shot(desc: &SceneDesc, in_static_world: &[bool]) -> bool {
+    let points_static = |m: u32| {
+        desc.meshes
+            .get(m as usize)
+            .is_some_and(|m| m.points.is_static())
+    };
+    let objects = desc
+        .objects
+        .iter()
+        .zip(in_static_world)
+        .all(|(o, s)| *s || matches!(o.visible, Animated::Static(false)));
+    let instancers = desc.instancers.iter().all(|i| {
+        i.transforms.is_static()
+            && i.visible.is_static()
+            && i.prototypes.iter().all(|p| {
+                p.parts.iter().all(|part| {
+                    part.transform.is_static()
+                        && part.visible.is_static()
+                        && points_static(part.mesh)
+                })
+            })
+    });
+    let lights = desc
+        .lights
+        .iter()
+        .all(|l| l.transform.is_static() && l.emission.is_static() && l.visible.is_static());
+    objects && instancers && lights
 }
 
 /// One warning per feature of the scene the renderer does not render as authored.

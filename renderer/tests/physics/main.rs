@@ -15,6 +15,7 @@ mod furnace;
 mod lights;
 mod record;
 mod robustness;
+mod temporal;
 mod textures;
 mod transport;
 mod util;

@@ -2,7 +2,7 @@
 
 use glam::UVec2;
 use renderer::geometry::Rgb;
-use renderer::integrator::bdpt::{Bdpt, FirstVertexRecord};
+use renderer::integrator::bdpt::{Bdpt, Record};
 use renderer::integrator::{IntegratorKind, RenderSettings, render_frame};
 use renderer::sampling::Sampler;
 use renderer::scenes;
@@ -21,14 +21,16 @@ fn first_vertex_record_reassembles_the_sample() {
         },
     );
     let s = settings(IntegratorKind::Bdpt, 1, 5);
-    let mut bdpt = Bdpt::new(&frame, &s);
+    let mut bdpt = Bdpt::for_reuse(&frame, &s);
     let mut checked = 0;
+    let mut rec = Record::default();
     for y in 0..32 {
         for x in 0..32 {
-            let mut rec = FirstVertexRecord::default();
             let mut sampler = Sampler::new(x, y, 0, 5, 0);
-            let (l, _) = bdpt.sample_with_record(UVec2::new(x, y), &mut sampler, &mut rec);
-            if !rec.valid {
+            let l = bdpt
+                .sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut rec)
+                .radiance;
+            if !rec.reusable {
                 continue;
             }
             let bsdf = rec.bsdf.expect("a valid record has a BSDF");
@@ -36,7 +38,7 @@ fn first_vertex_record_reassembles_the_sample() {
                 + rec
                     .connections
                     .iter()
-                    .map(|(wi, rest)| bsdf.eval(rec.wo, *wi) * *rest)
+                    .map(|c| bsdf.eval(rec.wo, c.wi) * c.rest)
                     .sum::<Rgb>();
             assert!(
                 (sum - l).abs().max_element() <= 1e-4 * l.max_element().max(1e-3),

@@ -51,9 +51,12 @@ impl Bdpt<'_> {
         };
 
         let mut sum = 0.0f32;
-        // Camera side: the strategies that sample more of the path from the light.
+        // Camera side: the strategies that sample more of the path from the light. In reuse
+        // mode the lens is not part of the estimator (x1 is its start), so the light-tracing
+        // strategy t = 1 is not among them.
         let mut ri = 1.0f32;
-        for i in (1..t).rev() {
+        let first = if self.reuse { 2 } else { 1 };
+        for i in (first..t).rev() {
             let rev = if i == t - 1 {
                 pt_rev
             } else if i + 2 == t {

@@ -7,20 +7,23 @@
 //! surface vertices. Each contribution is weighted by [`mis`] (balance or power heuristic), and
 //! Russian roulette ends long subpaths.
 //!
-//! For the multi-frame pass, a sample can also report its **first eye vertex**
-//! ([`FirstVertexRecord`]): the point, the direction toward the camera, and for every strategy
-//! through it the direction it continues in and the contribution with the first BSDF factored
-//! out, so another frame's camera can re-evaluate exactly the view-dependent part.
+//! For the multi-frame pass, a tracer in reuse mode ([`Bdpt::for_reuse`]) reports each sample's
+//! **first eye vertex** ([`Record`], in [`record`]): the point, the direction toward the camera,
+//! and for every strategy through it the direction it continues in and the contribution with
+//! the first BSDF factored out, so another frame's camera can re-evaluate exactly the
+//! view-dependent part.
 
 mod connect;
 mod mis;
 #[cfg(test)]
 mod mis_sum;
+pub mod record;
 mod vertex;
 mod walk;
 
-use glam::{UVec2, Vec3};
+use glam::UVec2;
 
+pub use record::{Connection, Record};
 pub use vertex::{Vertex, VertexKind};
 
 use super::{RenderSettings, SampleOutput, TileContext};
@@ -28,35 +31,15 @@ use crate::geometry::Rgb;
 use crate::sampling::Sampler;
 use crate::world::FrameScene;
 
-/// The first surface a camera sample hit and what reached the camera through it.
-#[derive(Clone, Debug, Default)]
-pub struct FirstVertexRecord {
-    pub p: Vec3,
-    pub ng: Vec3,
-    pub ns: Vec3,
-    /// Unit direction from the point toward the camera.
-    pub wo: Vec3,
-    pub instance: u32,
-    pub prim: u32,
-    /// The first vertex's BSDF (placed for `wo`): what another camera re-evaluates.
-    pub bsdf: Option<crate::material::Bsdf>,
-    /// Emission of the first vertex itself toward the camera (strategy s = 0, t = 2), weighted.
-    pub emitted: Rgb,
-    /// For each other strategy through the vertex: the direction the path continues in, and the
-    /// weighted contribution divided by the first vertex's BSDF for (wo, wi). The sample's
-    /// camera-pixel estimate is `emitted + Σ f(wo, wi) · rest`.
-    pub connections: Vec<(Vec3, Rgb)>,
-    /// False when the camera ray hit nothing (or only a light's shape), or when the first
-    /// vertex scattered by a delta event (glass), which no other camera can re-evaluate.
-    pub valid: bool,
-}
-
 /// A per-thread BDPT tracer: the frame, the settings and reused subpath buffers.
 pub struct Bdpt<'a> {
     frame: &'a FrameScene<'a>,
     settings: &'a RenderSettings,
     camera: Vec<Vertex>,
     light: Vec<Vertex>,
+    /// Reuse mode: no light tracing onto the lens (t = 1), and weights of the estimator that
+    /// starts at the first vertex (see [`record`]).
+    reuse: bool,
 }
 
 impl<'a> Bdpt<'a> {
@@ -67,6 +50,15 @@ impl<'a> Bdpt<'a> {
             settings,
             camera: Vec::with_capacity(n),
             light: Vec::with_capacity(n),
+            reuse: false,
+        }
+    }
+
+    /// A tracer whose samples other frames can reuse ([`Bdpt::sample_for_reuse`]).
+    pub fn for_reuse(frame: &'a FrameScene<'a>, settings: &'a RenderSettings) -> Self {
+        Self {
+            reuse: true,
+            ..Self::new(frame, settings)
         }
     }
 
@@ -77,26 +69,12 @@ impl<'a> Bdpt<'a> {
         pixel: UVec2,
         sampler: &mut Sampler,
         ctx: &mut TileContext,
-        mut record: Option<&mut FirstVertexRecord>,
+        mut record: Option<&mut Record>,
     ) -> SampleOutput {
-        let time = self.camera_subpath(pixel, sampler);
+        let (time, u_lens) = self.camera_subpath(pixel, sampler);
         self.light_subpath(time, sampler);
         if let Some(r) = record.as_deref_mut() {
-            *r = FirstVertexRecord::default();
-            // A first vertex that scattered by a delta event (glass) has no BSDF value another
-            // camera could re-evaluate: its record is not valid.
-            if let Some(v) = self.camera.get(1) {
-                if v.bsdf.is_some() && !v.delta {
-                    r.p = v.p;
-                    r.ng = v.ng;
-                    r.ns = v.ns;
-                    r.wo = v.wo;
-                    r.instance = v.instance;
-                    r.prim = v.prim;
-                    r.bsdf = v.bsdf;
-                    r.valid = true;
-                }
-            }
+            self.begin_record(r, u_lens);
         }
         let mut l = Rgb::ZERO;
         let mut parts = crate::aov::LightParts::default();
@@ -139,8 +117,8 @@ impl<'a> Bdpt<'a> {
                     .unwrap_or(Rgb::ZERO);
                 parts.add((s + t - 2) as u32, share, c.value);
             }
-            if let Some(r) = record.as_deref_mut().filter(|r| r.valid) {
-                self.record_connection(r, s, t, c.sampled.as_ref(), c.value);
+            if let Some(r) = record.as_deref_mut().filter(|r| r.reusable) {
+                self.record_strategy(r, s, t, c.sampled.as_ref(), c.value);
             }
         }
         let hit = self
@@ -161,7 +139,8 @@ impl<'a> Bdpt<'a> {
     fn strategies(&self) -> impl Iterator<Item = (usize, usize)> + use<> {
         let max = self.settings.max_depth as usize;
         let (lights, cameras) = (self.light.len().max(1), self.camera.len());
-        (1..=cameras)
+        let first = if self.reuse { 2 } else { 1 };
+        (first..=cameras)
             .flat_map(move |t| (0..=lights).map(move |s| (s, t)))
             .filter(move |&(s, t)| !(s == 1 && t == 1) && s + t >= 2 && s + t - 2 <= max)
     }
@@ -184,46 +163,25 @@ impl<'a> Bdpt<'a> {
         }
     }
 
-    /// Splits a contribution through the first eye vertex into its BSDF factor and the rest.
-    fn record_connection(
-        &self,
-        r: &mut FirstVertexRecord,
-        s: usize,
-        t: usize,
-        sampled: Option<&Vertex>,
-        value: Rgb,
-    ) {
-        let first = &self.camera[1];
-        let next = self.next_after_first(s, t, sampled);
-        let Some(next) = next else {
-            r.emitted += value;
-            return;
-        };
-        let f = first.f(next, false);
-        let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
-        let rest = Rgb::new(div(value.x, f.x), div(value.y, f.y), div(value.z, f.z));
-        let wi = (next.p - first.p).normalize_or_zero();
-        r.connections.push((wi, rest));
-    }
-
-    /// [`Bdpt::sample`] for callers outside the driver (tests, the multi-frame pass): splats
-    /// are returned as (pixel index, value) pairs.
-    pub fn sample_with_record(
+    /// One camera sample in reuse mode: its estimate for its own pixel (the whole estimate, for
+    /// a frame that reuses nothing) and, in `record`, what other frames may reuse.
+    pub fn sample_for_reuse(
         &mut self,
         pixel: UVec2,
         sampler: &mut Sampler,
-        record: &mut FirstVertexRecord,
-    ) -> (Rgb, Vec<(u32, Rgb)>) {
+        record: &mut Record,
+    ) -> SampleOutput {
+        debug_assert!(self.reuse);
         let [w, h] = self.frame.camera.resolution();
-        let mut film = crate::film::TileFilm::new(UVec2::ZERO, UVec2::new(w, h));
+        let mut film = crate::film::TileFilm::new(UVec2::ZERO, UVec2::ZERO);
+        let mut parts = Vec::new();
         let mut ctx = TileContext {
             film: &mut film,
             strategies: None,
             width: w,
             height: h,
-            part_splats: None,
+            part_splats: Some(&mut parts),
         };
-        let out = self.sample(pixel, sampler, &mut ctx, Some(record));
-        (out.radiance, film.splats)
+        self.sample(pixel, sampler, &mut ctx, Some(record))
     }
 }

@@ -23,10 +23,15 @@ impl Bdpt<'_> {
         self.light_dimension_base() + 5 + BOUNCE_DIMENSIONS * (self.settings.max_depth + 1)
     }
 
-    /// Fills `self.camera` with the camera subpath of `pixel`; returns the sample's time.
-    pub(super) fn camera_subpath(&mut self, pixel: UVec2, sampler: &mut Sampler) -> f32 {
+    /// Fills `self.camera` with the camera subpath of `pixel`; returns the sample's time and
+    /// lens sample.
+    pub(super) fn camera_subpath(
+        &mut self,
+        pixel: UVec2,
+        sampler: &mut Sampler,
+    ) -> (f32, glam::Vec2) {
         let frame = self.frame;
-        let (cam, _) = crate::integrator::path::camera_ray(frame, pixel, sampler);
+        let (cam, u_lens) = crate::integrator::path::camera_ray(frame, pixel, sampler);
         let time = cam.ray.time;
         // The camera's exposure scales everything it sees: its importance, in effect.
         let exposure = Rgb::splat(frame.camera.exposure());
@@ -49,7 +54,7 @@ impl Bdpt<'_> {
             CAMERA_DIMENSIONS,
         );
         self.camera = walk;
-        time
+        (time, u_lens)
     }
 
     /// Fills `self.light` with a light subpath at `time`.

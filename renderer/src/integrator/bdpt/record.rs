@@ -1,0 +1,186 @@
+//! What a camera sample leaves for other frames to reuse: its first eye vertex and, for every
+//! strategy through it, the contribution with the first BSDF factored out.
+//!
+//! A record is made by a tracer in *reuse mode* ([`Bdpt::for_reuse`]): the light-tracing
+//! strategies (t = 1) are left out and the MIS weights of the others are those of the
+//! estimator of the radiance leaving the first vertex x1, which does not depend on the camera
+//! (see `temporal` for why that makes the reuse consistent). Another frame's camera re-evaluates
+//! only the view-dependent part: `f(wo', x1, wi) · rest` for each connection, and the emission.
+
+use glam::{Vec2, Vec3};
+
+use super::Bdpt;
+use super::vertex::{Vertex, VertexKind};
+use crate::geometry::{Ray, Rgb};
+use crate::material::Bsdf;
+
+/// Roughness below which a specular lobe at the first vertex is too narrow to reuse: the
+/// continuation was drawn from f's lobe around f's mirror direction, and another camera's
+/// highlight lies elsewhere (the classic failure under a panning camera). Such samples serve
+/// their own frame only.
+pub const MIN_REUSE_ROUGHNESS: f32 = 0.3;
+
+/// One strategy's contribution through the first vertex.
+#[derive(Clone, Copy, Debug)]
+pub struct Connection {
+    /// Unit direction from the first vertex toward the next vertex of the path.
+    pub wi: Vec3,
+    /// The weighted contribution divided by the first BSDF for (wo, wi).
+    pub rest: Rgb,
+    /// Scattering events on the path (1: direct light).
+    pub bounces: u32,
+    /// Camera-subpath segments beyond x1 the path uses (`Record::segments[..camera_segments]`
+    /// of the camera chain), light-subpath segments, and the connection's own segment.
+    pub camera_segments: u8,
+    pub light_segments: u8,
+    pub link: Option<Ray>,
+    /// True when every vertex of the path (and its light) is the same in every frame: only
+    /// then may other frames reuse it.
+    pub stable: bool,
+}
+
+/// A sample's first eye vertex and what reached the camera through it.
+#[derive(Clone, Debug, Default)]
+pub struct Record {
+    /// True when other frames may reuse the sample: the first vertex is on geometry that is the
+    /// same in every frame, with a BSDF that has no delta part and no narrow lobe.
+    pub reusable: bool,
+    pub p: Vec3,
+    pub ng: Vec3,
+    /// Unit direction from x1 toward the sample's own lens point.
+    pub wo: Vec3,
+    pub bsdf: Option<Bsdf>,
+    /// The sample's lens and time: another frame's camera is evaluated at the same ones.
+    pub u_lens: Vec2,
+    pub time: f32,
+    /// Emission of x1 toward the camera (strategy s = 0, t = 2; its weight is 1). Emitters are
+    /// Lambertian, so another camera on the same side sees the same.
+    pub emitted: Rgb,
+    pub connections: Vec<Connection>,
+    /// Segments of the camera chain x1 → x2 → …, then of the light chain y0 → y1 → …
+    pub camera_chain: Vec<Ray>,
+    pub light_chain: Vec<Ray>,
+}
+
+impl Record {
+    fn clear(&mut self) {
+        self.reusable = false;
+        self.bsdf = None;
+        self.emitted = Rgb::ZERO;
+        self.connections.clear();
+        self.camera_chain.clear();
+        self.light_chain.clear();
+    }
+}
+
+/// True when a BSDF at the first vertex can be re-evaluated for another view direction.
+fn reusable_bsdf(b: &Bsdf) -> bool {
+    let l = &b.lobes;
+    b.transmission.weight <= 0.0
+        && (l.f0.max_element() <= 0.0 || l.roughness >= MIN_REUSE_ROUGHNESS)
+        && (l.clearcoat <= 0.0 || l.clearcoat_roughness >= MIN_REUSE_ROUGHNESS)
+}
+
+impl Bdpt<'_> {
+    /// Starts the record of the current subpaths: the first vertex and the chains.
+    pub(super) fn begin_record(&self, r: &mut Record, u_lens: Vec2) {
+        r.clear();
+        let frame = self.frame;
+        let Some(v) = self.camera.get(1) else {
+            return;
+        };
+        let Some(bsdf) = v.bsdf.filter(reusable_bsdf) else {
+            return;
+        };
+        if v.kind != VertexKind::Surface || !self.stable_vertex(v) {
+            return;
+        }
+        r.reusable = true;
+        r.p = v.p;
+        r.ng = v.ng;
+        r.wo = v.wo;
+        r.bsdf = Some(bsdf);
+        r.u_lens = u_lens;
+        r.time = v.time;
+        if frame.scene_is_static() {
+            return;
+        }
+        for w in self.camera[1..].windows(2) {
+            r.camera_chain.push(self.chain_segment(&w[0], &w[1]));
+        }
+        for w in self.light.windows(2) {
+            r.light_chain.push(self.chain_segment(&w[0], &w[1]));
+        }
+    }
+
+    /// The ray along a subpath's edge from `a` to `b`.
+    fn chain_segment(&self, a: &Vertex, b: &Vertex) -> Ray {
+        let frame = self.frame;
+        if b.kind == (VertexKind::Light { light: None }) {
+            let dir = (b.p - a.p).normalize_or_zero();
+            return frame.spawn(a.p, a.ng, dir, a.time);
+        }
+        frame.segment(a.p, a.ng, b.p, b.ng, a.time)
+    }
+
+    /// True when `v` is the same in every frame of the shot: stable geometry or light.
+    fn stable_vertex(&self, v: &Vertex) -> bool {
+        let frame = self.frame;
+        match v.kind {
+            VertexKind::Camera => true,
+            VertexKind::Light { light: None } => frame.infinite_lights_stable(),
+            VertexKind::Light { light: Some(l) } => frame.light_is_stable(l),
+            VertexKind::Surface => {
+                let instance_ok = v.instance == u32::MAX || frame.instance_is_stable(v.instance);
+                instance_ok && v.light.is_none_or(|l| frame.light_is_stable(l))
+            }
+        }
+    }
+
+    /// Adds strategy (s, t)'s weighted contribution `value` to the record.
+    pub(super) fn record_strategy(
+        &self,
+        r: &mut Record,
+        s: usize,
+        t: usize,
+        sampled: Option<&Vertex>,
+        value: Rgb,
+    ) {
+        let first = &self.camera[1];
+        let next = self.next_after_first(s, t, sampled);
+        let stable = self.camera[1..t].iter().all(|v| self.stable_vertex(v))
+            && self.light[..s.min(self.light.len())]
+                .iter()
+                .all(|v| self.stable_vertex(v))
+            && sampled.is_none_or(|v| self.stable_vertex(v));
+        let Some(next) = next else {
+            // x1 itself is stable (or the record would not be reusable).
+            r.emitted += value;
+            return;
+        };
+        let f = first.f(next, false);
+        let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
+        let rest = Rgb::new(div(value.x, f.x), div(value.y, f.y), div(value.z, f.z));
+        let wi = (next.p - first.p).normalize_or_zero();
+        let link = if s == 0 || self.frame.scene_is_static() {
+            None
+        } else {
+            let pt = &self.camera[t - 1];
+            let q = if s == 1 {
+                sampled
+            } else {
+                self.light.get(s - 1)
+            };
+            q.map(|q| self.chain_segment(pt, q))
+        };
+        r.connections.push(Connection {
+            wi,
+            rest,
+            bounces: (s + t - 2) as u32,
+            camera_segments: (t - 2) as u8,
+            light_segments: s.saturating_sub(1) as u8,
+            link,
+            stable,
+        });
+    }
+}

@@ -1,0 +1,114 @@
+//! Animated shots for the multi-frame pass: each one a case the reuse must get right — a camera
+//! moving through a static box, a ball crossing it (disocclusion), a light moving (nothing it
+//! lights may be reused), a glossy floor under a panning camera.
+
+use glam::{DAffine3, DVec3};
+
+use super::{add, camera, cornell_box, sphere};
+use crate::scene::{Animated, SceneDesc, TimeDesc};
+
+/// Frames 1 ..= `frames`, one time sample per frame, closed shutter.
+fn frames_of(s: &mut SceneDesc, frames: usize) {
+    let f: Vec<f64> = (1..=frames).map(|i| i as f64).collect();
+    s.time = TimeDesc {
+        frames: f.clone(),
+        samples: f,
+        time_codes_per_second: 24.0,
+        frames_per_second: 24.0,
+    };
+}
+
+/// The camera at each frame: `at(u)` for u from 0 (first frame) to 1 (last) gives the eye and
+/// the point looked at.
+fn animate_camera(s: &mut SceneDesc, frames: usize, at: impl Fn(f64) -> (DVec3, DVec3)) {
+    let keys = (0..frames)
+        .map(|i| {
+            let u = if frames > 1 {
+                i as f64 / (frames - 1) as f64
+            } else {
+                0.0
+            };
+            let (eye, target) = at(u);
+            DAffine3::look_at_rh(eye, target, DVec3::Y).inverse()
+        })
+        .collect();
+    if let Some(c) = s.camera.as_mut() {
+        c.transform = Animated::Sampled(keys);
+    }
+}
+
+/// The Cornell box (rect light) seen by a camera dollying sideways and turning to keep the box
+/// in view: `travel` metres from left to right over the shot.
+pub fn dolly_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = cornell_box(true);
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        let x = 0.5 + travel * (u - 0.5);
+        (DVec3::new(x, 0.5, 2.2), DVec3::new(0.5, 0.5, 0.0))
+    });
+    s
+}
+
+/// [`dolly_box`] with a ball (radius 0.15) flying across the box in front of the back wall,
+/// `travel` metres over the shot: geometry that moves, shadows that move, walls it uncovers.
+pub fn ball_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = dolly_box(frames, 0.1);
+    let ball = s.meshes.len() as u32;
+    add(&mut s, sphere("/Ball", 0.15, 12, 24), Some(0));
+    let keys = (0..frames)
+        .map(|i| {
+            let u = if frames > 1 {
+                i as f64 / (frames - 1) as f64
+            } else {
+                0.0
+            };
+            DAffine3::from_translation(DVec3::new(0.5 + travel * (u - 0.5), 0.3, 0.45))
+        })
+        .collect();
+    let o = s
+        .objects
+        .iter_mut()
+        .find(|o| o.mesh == ball)
+        .expect("the ball");
+    o.transform = Animated::Sampled(keys);
+    s
+}
+
+/// [`dolly_box`] whose rect light slides `travel` metres along the ceiling over the shot.
+pub fn moving_light_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = dolly_box(frames, 0.2);
+    for l in &mut s.lights {
+        let m = *l.transform.at(0);
+        l.transform = Animated::Sampled(
+            (0..frames)
+                .map(|i| {
+                    let u = if frames > 1 {
+                        i as f64 / (frames - 1) as f64
+                    } else {
+                        0.0
+                    };
+                    DAffine3::from_translation(DVec3::new(travel * (u - 0.5), 0.0, 0.0)) * m
+                })
+                .collect(),
+        );
+    }
+    s
+}
+
+/// The glossy Cornell box (GGX floor and walls of `roughness`) under a camera panning across.
+pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
+    let mut s = super::transport::glossy_box(roughness);
+    if s.lights.is_empty() {
+        // The glossy box is lit by its emissive quad; nothing to change.
+    }
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        let x = 0.5 + 0.4 * (u - 0.5);
+        (
+            DVec3::new(x, 0.5, 2.2),
+            DVec3::new(0.5 + 0.3 * (u - 0.5), 0.5, 0.0),
+        )
+    });
+    let _ = camera;
+    s
+}

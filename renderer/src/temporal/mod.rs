@@ -1,0 +1,357 @@
+//! The multi-frame pass: a shot range rendered in one pass, each camera sample reused by the
+//! frames around it (Havran et al. 2003; Méndez-Feliu, Sbert and Szirmay-Kalos 2006).
+//!
+//! Every frame traces its own BDPT samples, in reuse mode: the estimate of the radiance leaving
+//! the first vertex x1 does not depend on the camera (no light tracing onto the lens; the MIS
+//! weights are those of the strategies that start at x1). Each sample of source frame f is then
+//! splatted into every frame g of its window f − K ..= f + K where the path exists unchanged
+//! ([`reuse`]): x1 seen from g's camera at the sample's lens position and time, the first BSDF
+//! re-evaluated for g's view direction, weighted by the balance heuristic over the source
+//! frames' densities of x1. The weights over source frames times the per-source strategy
+//! weights sum to one for every path, so each frame converges to its own frame-by-frame answer.
+//!
+//! Sources are processed in time order; target g's film receives sources g − K ..= g + K in
+//! that order, each source's tiles in tile order: a frame's pixels do not depend on the thread
+//! count, and a chunk rendered with K frames of handles each side is bit-identical to the same
+//! frames of the whole range. The films alive are the 2K + 1 targets of the current source
+//! ([`window`]).
+//!
+//! What is not reused (served by the sample's own frame only, so never stale): first hits on
+//! anything that changes over the shot, on glass or narrow specular lobes, on lights' shapes or
+//! the background; paths through moving geometry or lights, or blocked in the target frame.
+
+mod reuse;
+mod visibility;
+mod window;
+
+use std::collections::HashMap;
+
+use glam::UVec2;
+use rayon::prelude::*;
+
+pub use reuse::ReuseCounts;
+pub use window::default_window;
+
+use crate::aov::{Aov, AovFilm, CryptoIds, LightParts, MotionVectors, first_hit};
+use crate::camera::Camera;
+use crate::film::TileFilm;
+use crate::geometry::Rgb;
+use crate::integrator::bdpt::{Bdpt, Record};
+use crate::integrator::{FrameImage, IntegratorKind, RenderSettings, frame_key, tiles};
+use crate::sampling::Sampler;
+use crate::world::{FrameOptions, FrameScene, Scene};
+use reuse::{Splat, Window};
+use visibility::WindowVisibility;
+
+/// The most frames each side a sample is reused in: a window's frames, ±2K around a source,
+/// are one 64-bit mask.
+pub const MAX_WINDOW: u32 = 15;
+
+/// What the pass did for one frame, for the log and the EXR header.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameStats {
+    /// Frames each side reused (0: frame by frame).
+    pub window: u32,
+    pub counts: ReuseCounts,
+    /// Own camera samples per pixel.
+    pub spp: u32,
+}
+
+impl FrameStats {
+    /// Share of the (sample, other frame) pairs whose first vertex that frame saw.
+    pub fn survived(&self) -> f64 {
+        if self.counts.offered == 0 {
+            0.0
+        } else {
+            self.counts.survived as f64 / self.counts.offered as f64
+        }
+    }
+
+    /// Effective samples per pixel, own and reused: the frame's samples times the mean ratio of
+    /// the window's density of their first vertices to the frame's own.
+    pub fn effective_spp(&self) -> f64 {
+        if self.counts.own_samples == 0 {
+            self.spp as f64
+        } else {
+            self.spp as f64 * self.counts.effective / self.counts.own_samples as f64
+        }
+    }
+}
+
+/// The frames of a pass: slots (positions in `frames`, indices into the shot's frames in time
+/// order), of which `write` are handed back; the others are handles, rendered to feed reuse.
+pub struct Range<'f> {
+    pub frames: &'f [usize],
+    pub write: std::ops::Range<usize>,
+    /// Per slot, the shot frame at the next time code, for closed-shutter motion vectors.
+    pub next: &'f [Option<usize>],
+}
+
+/// Why reuse was turned off for a pass, if it was.
+pub fn reuse_blocker(
+    scene: &Scene,
+    settings: &RenderSettings,
+    options: &FrameOptions,
+) -> Option<String> {
+    if settings.integrator != IntegratorKind::Bdpt {
+        return Some(
+            "the path tracer renders frame by frame (reuse needs --integrator bdpt)".into(),
+        );
+    }
+    if settings.strategy_images {
+        return Some("strategy images are per frame".into());
+    }
+    let cam = Camera::new(&scene.desc, 0, options.resolution);
+    if !cam.connectible() {
+        return Some("an orthographic camera sees each point along one direction only".into());
+    }
+    None
+}
+
+/// How the pass reuses samples.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Reuse {
+    /// Frames each side a sample is reused in (0: frame by frame, the baseline).
+    pub window: u32,
+    /// A deliberately wrong variant for the tests' negative controls: every path counts as
+    /// unchanged in every frame (moving lights and blockers ignored). Never set it otherwise.
+    #[doc(hidden)]
+    pub trust_every_path: bool,
+}
+
+/// Renders `range`, reusing each sample in the frames of its window, and hands each written
+/// frame to `on_frame` in order as soon as no later source can add to it.
+#[allow(clippy::too_many_arguments)]
+pub fn render_range<E>(
+    scene: &Scene,
+    range: &Range,
+    options: &FrameOptions,
+    settings: &RenderSettings,
+    aovs: &[Aov],
+    reuse: Reuse,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    on_frame: &mut dyn FnMut(usize, FrameImage, FrameStats) -> Result<(), E>,
+) -> Result<(), E> {
+    let n = range.frames.len();
+    let k = if reuse_blocker(scene, settings, options).is_some() {
+        0
+    } else {
+        (reuse.window.min(MAX_WINDOW) as usize).min(n.saturating_sub(1))
+    };
+    if k == 0 {
+        return frame_by_frame(scene, range, options, settings, aovs, progress, on_frame);
+    }
+    let cameras: Vec<Camera> = range
+        .frames
+        .iter()
+        .map(|&i| Camera::new(&scene.desc, i, options.resolution))
+        .collect();
+    let [w, h] = options.resolution;
+    let tile_list = tiles(w, h);
+    let total = tile_list.len() * n;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(d, total);
+    };
+    // Frame scenes by slot, built once, dropped when no window needs them.
+    let per_frame = !scene.is_static_shot() && !reuse.trust_every_path;
+    let mut built: HashMap<usize, FrameScene> = HashMap::new();
+    let mut targets = window::Targets::new(aovs, w, h, settings.spp, k as u32);
+    for f in 0..n {
+        let (lo, hi) = if per_frame {
+            (f.saturating_sub(2 * k), (f + 2 * k).min(n - 1))
+        } else {
+            (f, f)
+        };
+        built.retain(|&s, _| s >= lo);
+        for s in lo..=hi {
+            built
+                .entry(s)
+                .or_insert_with(|| scene.frame(range.frames[s], options));
+        }
+        let frame = &built[&f];
+        let next_scene = range.next[f].map(|j| scene.frame(j, options));
+        let motion = if aovs.contains(&Aov::Motion) {
+            MotionVectors::new(frame, next_scene.as_ref())
+        } else {
+            MotionVectors::zero()
+        };
+        let vis = if per_frame {
+            WindowVisibility::PerFrame {
+                first: lo,
+                frames: (lo..=hi).map(|s| &built[&s]).collect(),
+            }
+        } else {
+            WindowVisibility::Static(frame)
+        };
+        let win = Window {
+            cameras: &cameras,
+            source: f,
+            k,
+            spp: settings.spp,
+            wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
+            trust_every_path: reuse.trust_every_path,
+        };
+        targets.open_until((f + k).min(n - 1));
+        let crypto = CryptoIds::new(frame, aovs);
+        // Tiles in batches: each batch in parallel, merged in tile order.
+        for batch in tile_list.chunks(64) {
+            let results: Vec<TileResult> = batch
+                .par_iter()
+                .map(|&(origin, size)| {
+                    let ctx = TileInputs {
+                        frame,
+                        win: &win,
+                        vis: &vis,
+                        motion: &motion,
+                        crypto: &crypto,
+                        settings,
+                        aovs,
+                    };
+                    let r = ctx.render(origin, size);
+                    tick();
+                    r
+                })
+                .collect();
+            for r in &results {
+                targets.merge(f, r);
+            }
+        }
+        targets.name_ids(f, frame, &crypto);
+        // Targets whose whole window is done: every source up to g + K.
+        let last = if f + 1 == n {
+            n
+        } else {
+            (f + 1).saturating_sub(k)
+        };
+        targets.emit_before(last, range, on_frame)?;
+    }
+    Ok(())
+}
+
+/// `--reuse off`: each frame on its own, by the integrator's own driver.
+fn frame_by_frame<E>(
+    scene: &Scene,
+    range: &Range,
+    options: &FrameOptions,
+    settings: &RenderSettings,
+    aovs: &[Aov],
+    progress: &(dyn Fn(usize, usize) + Sync),
+    on_frame: &mut dyn FnMut(usize, FrameImage, FrameStats) -> Result<(), E>,
+) -> Result<(), E> {
+    let n = range.write.len();
+    for (i, slot) in range.write.clone().enumerate() {
+        let frame = scene.frame(range.frames[slot], options);
+        let next = range.next[slot].map(|j| scene.frame(j, options));
+        let image = crate::integrator::render_frame_with_aovs(
+            &frame,
+            next.as_ref(),
+            settings,
+            aovs,
+            &|d, t| progress(i * t + d, n * t),
+        );
+        let stats = FrameStats {
+            spp: settings.spp,
+            ..FrameStats::default()
+        };
+        on_frame(slot, image, stats)?;
+    }
+    Ok(())
+}
+
+/// What one tile of a source frame produced.
+pub(crate) struct TileResult {
+    pub origin: UVec2,
+    pub size: UVec2,
+    /// The source frame's own samples: coverage, the estimates of samples no other frame
+    /// reuses, and the first-hit AOVs.
+    pub own: TileFilm,
+    pub aovs: AovFilm,
+    /// Reused contributions by (slot, pixel), pre-divided by their densities.
+    pub splats: HashMap<(u32, u32), (Rgb, LightParts)>,
+    pub counts: ReuseCounts,
+}
+
+/// What every tile of a source frame shares.
+struct TileInputs<'t, 'a> {
+    frame: &'t FrameScene<'a>,
+    win: &'t Window<'t>,
+    vis: &'t WindowVisibility<'t, 'a>,
+    motion: &'t MotionVectors<'t>,
+    crypto: &'t CryptoIds,
+    settings: &'t RenderSettings,
+    aovs: &'t [Aov],
+}
+
+impl TileInputs<'_, '_> {
+    fn render(&self, origin: UVec2, size: UVec2) -> TileResult {
+        let TileInputs {
+            frame,
+            win,
+            vis,
+            motion,
+            crypto,
+            settings,
+            aovs,
+        } = *self;
+        let mut own = TileFilm::new(origin, size);
+        let mut aov_tile = AovFilm::new(aovs, (size.x * size.y) as usize);
+        let mut splats: HashMap<(u32, u32), (Rgb, LightParts)> = HashMap::new();
+        let mut counts = ReuseCounts::default();
+        let mut bdpt = Bdpt::for_reuse(frame, settings);
+        let mut record = Record::default();
+        let key = frame_key(frame, settings);
+        let wants_parts = win.wants_parts;
+        for y in origin.y..origin.y + size.y {
+            for x in origin.x..origin.x + size.x {
+                let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
+                for i in 0..settings.spp {
+                    let mut sampler = Sampler::new(x, y, i, settings.seed, key);
+                    let pixel = UVec2::new(x, y);
+                    if !aovs.is_empty() {
+                        let (cam, _) =
+                            crate::integrator::path::camera_ray(frame, pixel, &mut sampler.clone());
+                        aov_tile.add(local, &first_hit(frame, motion, &cam), crypto);
+                    }
+                    let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut record);
+                    if record.reusable {
+                        own.add(x, y, Rgb::ZERO, out.alpha);
+                        win.splat(&record, vis, &mut counts, &mut |s: Splat| {
+                            let e = splats
+                                .entry((s.slot as u32, s.pixel))
+                                .or_insert((Rgb::ZERO, LightParts::default()));
+                            e.0 += s.value;
+                            if wants_parts {
+                                for c in 0..4 {
+                                    e.1.0[c] += s.parts.0[c];
+                                }
+                            }
+                        });
+                    } else {
+                        counts.own_samples += 1;
+                        counts.effective += 1.0;
+                        let finite = out.radiance.is_finite();
+                        own.add(
+                            x,
+                            y,
+                            if finite { out.radiance } else { Rgb::ZERO },
+                            out.alpha,
+                        );
+                        if wants_parts && finite {
+                            aov_tile.add_parts(local, &out.parts);
+                        }
+                    }
+                }
+            }
+        }
+        TileResult {
+            origin,
+            size,
+            own,
+            aovs: aov_tile,
+            splats,
+            counts,
+        }
+    }
+}

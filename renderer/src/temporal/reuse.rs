@@ -1,0 +1,226 @@
+//! Splatting one sample's record into every frame of its window.
+//!
+//! For target frame g, the sample's first vertex x1 is seen through g's camera at the sample's
+//! lens position and time; its estimate is re-evaluated for g's view direction
+//! (`f(wo_g, x1, wi) · rest` per connection) and weighted by the balance heuristic over the
+//! source frames h of g's window that could have produced the same path:
+//!
+//! ```text
+//! contribution to g = L̂(x1 → g) · p_g(x1) / Σ_h N · p_h(x1) · [x1 seen from h] · [path clear in h]
+//! ```
+//!
+//! where p_h(x1) is camera h's area density of x1 (direction density × cos at x1 / distance²)
+//! and N the samples each frame takes per pixel. With g alone this is the frame's own estimate
+//! L̂/N. Paths through anything that changes over the shot serve their own frame only (their
+//! denominator is g's own term), so no frame ever sees another frame's light.
+
+use super::visibility::WindowVisibility;
+use crate::aov::LightParts;
+use crate::camera::{Camera, CameraConnection};
+use crate::geometry::{Ray, Rgb, offset_origin};
+use crate::integrator::bdpt::Record;
+
+/// The window one source frame's samples are reused in.
+pub(crate) struct Window<'c> {
+    /// Cameras of every slot of the pass.
+    pub cameras: &'c [Camera],
+    /// The source frame's slot.
+    pub source: usize,
+    /// Frames each side a sample is reused in.
+    pub k: usize,
+    /// Own camera samples per pixel of every frame.
+    pub spp: u32,
+    pub wants_parts: bool,
+    /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
+    pub trust_every_path: bool,
+}
+
+/// What one record contributes to one target frame.
+pub(crate) struct Splat {
+    pub slot: usize,
+    pub pixel: u32,
+    pub value: Rgb,
+    pub parts: LightParts,
+}
+
+/// Per-source counts for the pass's statistics.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ReuseCounts {
+    /// Records offered to other frames, and how many (record, frame) pairs survived.
+    pub offered: u64,
+    pub survived: u64,
+    /// Σ over own samples of (total density of the window) / (own density): effective samples
+    /// per own sample.
+    pub effective: f64,
+    pub own_samples: u64,
+}
+
+impl ReuseCounts {
+    pub fn add(&mut self, o: &ReuseCounts) {
+        self.offered += o.offered;
+        self.survived += o.survived;
+        self.effective += o.effective;
+        self.own_samples += o.own_samples;
+    }
+}
+
+/// Camera h's view of x1: where it lands and its density; `None` where h does not see x1.
+struct View {
+    c: CameraConnection,
+    density: f32,
+}
+
+impl Window<'_> {
+    fn range(&self, g: usize, k: usize) -> (usize, usize) {
+        (g.saturating_sub(k), (g + k).min(self.cameras.len() - 1))
+    }
+
+    /// Splats `rec` (reusable) into every frame of the window through `out`.
+    pub fn splat(
+        &self,
+        rec: &Record,
+        vis: &WindowVisibility,
+        counts: &mut ReuseCounts,
+        out: &mut impl FnMut(Splat),
+    ) {
+        let Some(bsdf) = rec.bsdf else {
+            return;
+        };
+        let f = self.source;
+        // Densities over every frame any target's window can reach: f − 2K ..= f + 2K.
+        let (lo, hi) = self.range(f, 2 * self.k);
+        let views: Vec<Option<View>> = (lo..=hi)
+            .map(|h| {
+                let cam = &self.cameras[h];
+                let c = cam.connect(rec.p, rec.u_lens, rec.time)?;
+                // Seen from the same side as the sample saw it (the BSDF reflects only there).
+                if !(c.wi.dot(bsdf.ng) > 0.0) {
+                    return None;
+                }
+                let cos = rec.ng.dot(c.wi).abs();
+                let (_, _, pdf_dir) = cam.importance(c.lens_point, -c.wi, rec.time);
+                let density = pdf_dir * cos / (c.dist * c.dist);
+                if !(density > 0.0) || !density.is_finite() {
+                    return None;
+                }
+                if h != f {
+                    let ray = seg_to_lens(rec, &c);
+                    if !vis.unoccluded(h, &ray) {
+                        return None;
+                    }
+                }
+                Some(View { c, density })
+            })
+            .collect();
+        let q = |h: usize| views[h - lo].as_ref().map_or(0.0, |v| v.density);
+        // Frames (bit h − lo) in which each connection's path is blocked.
+        let blocked: Vec<u64> = if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
+            vec![0; rec.connections.len()]
+        } else {
+            let cm: Vec<u64> = rec
+                .camera_chain
+                .iter()
+                .map(|r| vis.blocked(r, lo, hi))
+                .collect();
+            let lm: Vec<u64> = rec
+                .light_chain
+                .iter()
+                .map(|r| vis.blocked(r, lo, hi))
+                .collect();
+            rec.connections
+                .iter()
+                .map(|c| {
+                    let chain = cm[..c.camera_segments as usize]
+                        .iter()
+                        .chain(&lm[..c.light_segments as usize])
+                        .fold(0, |m, b| m | b);
+                    chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
+                })
+                .collect()
+        };
+        let n = self.spp as f32;
+        let (tlo, thi) = self.range(f, self.k);
+        let own_exposure = self.cameras[f].exposure();
+        for g in tlo..=thi {
+            let Some(view) = &views[g - lo] else {
+                continue;
+            };
+            if g != f {
+                counts.offered += 1;
+            }
+            let (wlo, whi) = self.range(g, self.k);
+            // Σ over g's window of the densities of frames in which the path is clear.
+            let denominator = |mask: u64| -> f32 {
+                (wlo..=whi)
+                    .filter(|&h| mask & (1 << (h - lo)) == 0)
+                    .map(|h| n * q(h))
+                    .sum()
+            };
+            let all = denominator(0);
+            if g == f {
+                counts.effective += (all / (n * view.density)) as f64;
+                counts.own_samples += 1;
+            }
+            let wo = view.c.wi;
+            let scale = view.density * self.cameras[g].exposure() / own_exposure;
+            let mut value = rec.emitted * (scale / all);
+            let mut parts = LightParts::default();
+            let mut cached: Option<(u64, f32)> = None;
+            for (c, &mask) in rec.connections.iter().zip(&blocked) {
+                let stable = c.stable || self.trust_every_path;
+                let w = if !stable || mask != 0 {
+                    if !stable && g != f || mask & (1 << (g - lo)) != 0 {
+                        continue;
+                    }
+                    if !stable {
+                        // Only the frame itself produces this path.
+                        1.0 / (n * view.density)
+                    } else {
+                        let d = match cached {
+                            Some((m, d)) if m == mask => d,
+                            _ => {
+                                let d = denominator(mask);
+                                cached = Some((mask, d));
+                                d
+                            }
+                        };
+                        1.0 / d
+                    }
+                } else {
+                    1.0 / all
+                };
+                let v = bsdf.eval(wo, c.wi) * c.rest * (scale * w);
+                if !v.is_finite() || v == Rgb::ZERO {
+                    continue;
+                }
+                value += v;
+                if self.wants_parts {
+                    parts.add(c.bounces, bsdf.diffuse_share(wo, c.wi), v);
+                }
+            }
+            if g != f {
+                counts.survived += 1;
+            }
+            let [w, h] = self.cameras[g].resolution();
+            let (x, y) = (view.c.raster.x.floor(), view.c.raster.y.floor());
+            if !(x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32) || !value.is_finite() {
+                continue;
+            }
+            out(Splat {
+                slot: g,
+                pixel: y as u32 * w + x as u32,
+                value,
+                parts,
+            });
+        }
+    }
+}
+
+/// The segment from x1 to camera h's lens, ending at the near plane like a light-tracing
+/// connection (what clipping removes from the camera's view blocks nothing); as
+/// `FrameScene::segment` builds it.
+fn seg_to_lens(rec: &Record, c: &CameraConnection) -> Ray {
+    let d = c.near_point - rec.p;
+    let o = offset_origin(rec.p, if rec.ng.dot(d) > 0.0 { rec.ng } else { -rec.ng });
+    Ray::new(o, c.near_point - o, 1.0 - 1e-5, rec.time)
+}

@@ -1,0 +1,43 @@
+//! Visibility across the frames of a window: which frames a segment is blocked in.
+//!
+//! The reuse needs two answers per segment: whether a first vertex is seen from frame h's
+//! camera (a different segment per frame), and in which frames a path segment between stable
+//! vertices is blocked by something that moves (one segment, every frame). Frames are *slots*:
+//! positions in the pass's list of frames.
+
+use crate::geometry::Ray;
+use crate::world::FrameScene;
+
+/// Frames' visibility for the reuse of one source frame's samples.
+pub(crate) enum WindowVisibility<'s, 'a> {
+    /// Nothing but the camera moves: every frame's geometry is the source frame's.
+    Static(&'s FrameScene<'a>),
+    /// Per-frame scenes of slots `first ..= first + frames.len() - 1`, each traced on its own
+    /// (the reference the multi-frame visibility structure is tested against).
+    PerFrame {
+        first: usize,
+        frames: Vec<&'s FrameScene<'a>>,
+    },
+}
+
+impl WindowVisibility<'_, '_> {
+    /// True when `ray` is unblocked in slot `h` (a slot inside the window).
+    pub fn unoccluded(&self, h: usize, ray: &Ray) -> bool {
+        match self {
+            Self::Static(f) => f.unoccluded(ray),
+            Self::PerFrame { first, frames } => frames
+                .get(h.wrapping_sub(*first))
+                .is_some_and(|f| f.unoccluded(ray)),
+        }
+    }
+
+    /// Bit `h − lo` set for each slot `h` in `lo ..= hi` where `ray` is blocked (at most 64).
+    pub fn blocked(&self, ray: &Ray, lo: usize, hi: usize) -> u64 {
+        match self {
+            Self::Static(_) => 0,
+            Self::PerFrame { .. } => (lo..=hi)
+                .filter(|&h| !self.unoccluded(h, ray))
+                .fold(0u64, |m, h| m | (1 << (h - lo))),
+        }
+    }
+}

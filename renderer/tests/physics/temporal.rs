@@ -1,0 +1,182 @@
+//! The multi-frame pass: every frame converges to its own frame-by-frame answer.
+
+use renderer::geometry::{Rgb, luminance};
+use renderer::integrator::{IntegratorKind, RenderSettings};
+use renderer::scene::SceneDesc;
+use renderer::scenes::temporal as shots;
+use renderer::temporal::{FrameStats, Range, Reuse, render_range};
+use renderer::world::{FrameOptions, Scene};
+
+use crate::transport::{Agreement, Estimate, agreement, agrees};
+use crate::util::*;
+
+/// Every frame of `desc` through the pass with window `k`: (pixels, stats) per frame.
+pub fn render_shot(
+    desc: &SceneDesc,
+    reuse: Reuse,
+    settings: &RenderSettings,
+    write: std::ops::Range<usize>,
+    frames: &[usize],
+) -> Vec<(Vec<Rgb>, FrameStats)> {
+    let scene = Scene::new(desc.clone());
+    let options = FrameOptions {
+        resolution: desc.render.resolution,
+    };
+    let next = vec![None; frames.len()];
+    let range = Range {
+        frames,
+        write,
+        next: &next,
+    };
+    let mut out = Vec::new();
+    render_range::<()>(
+        &scene,
+        &range,
+        &options,
+        settings,
+        &[],
+        reuse,
+        &|_, _| {},
+        &mut |_, img, stats| {
+            out.push((img.film.beauty(), stats));
+            Ok(())
+        },
+    )
+    .unwrap();
+    out
+}
+
+fn all(desc: &SceneDesc) -> Vec<usize> {
+    (0..desc.time.frames.len()).collect()
+}
+
+/// RMSE over the pixels whose reference is below 1 (not the light seen directly: its edge
+/// pixels' noise is coverage, which every frame samples on its own).
+fn rmse(a: &[Rgb], b: &[Rgb]) -> f32 {
+    let (sum, n) = a
+        .iter()
+        .zip(b)
+        .filter(|(_, y)| y.max_element() < 1.0)
+        .fold((0.0, 0), |(s, n), (x, y)| {
+            (s + (*x - *y).length_squared(), n + 1)
+        });
+    (sum / n.max(1) as f32).sqrt()
+}
+
+#[test]
+#[ignore]
+fn explore() {
+    let mut d = shots::dolly_box(9, 0.6);
+    d.render.resolution = [32, 32];
+    let f = all(&d);
+    let reference = render_shot(
+        &d,
+        Reuse::default(),
+        &settings(IntegratorKind::Bdpt, 512, 7),
+        0..9,
+        &f,
+    );
+    for k in [0u32, 2, 4] {
+        let t = std::time::Instant::now();
+        let r = render_shot(
+            &d,
+            Reuse {
+                window: k,
+                ..Reuse::default()
+            },
+            &settings(IntegratorKind::Bdpt, 8, 1),
+            0..9,
+            &f,
+        );
+        let el = t.elapsed().as_secs_f64();
+        for (i, (img, st)) in r.iter().enumerate() {
+            println!(
+                "k {k} frame {i}: mean {:?} ref {:?} rmse {:.4} eff {:.1} surv {:.2}",
+                mean(img),
+                mean(&reference[i].0),
+                rmse(img, &reference[i].0),
+                st.effective_spp(),
+                st.survived()
+            );
+        }
+        println!("k {k}: {el:.2} s");
+    }
+}
+
+/// Per frame of `desc`, `runs` independent renders (luminance): through the pass with `reuse`.
+fn estimates(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32) -> Vec<Estimate> {
+    let frames = all(desc);
+    let n = frames.len();
+    let mut per_frame: Vec<Vec<Vec<f64>>> = vec![Vec::new(); n];
+    for r in 0..runs {
+        let s = settings(IntegratorKind::Bdpt, spp, 7919 * (r + 1));
+        for (i, (img, _)) in render_shot(desc, reuse, &s, 0..n, &frames)
+            .into_iter()
+            .enumerate()
+        {
+            per_frame[i].push(img.iter().map(|&p| luminance(p) as f64).collect());
+        }
+    }
+    per_frame
+        .into_iter()
+        .map(|images| Estimate {
+            width: desc.render.resolution[0] as usize,
+            images,
+        })
+        .collect()
+}
+
+fn window(k: u32) -> Reuse {
+    Reuse {
+        window: k,
+        ..Reuse::default()
+    }
+}
+
+/// The pass (window `k`, 8 samples) against frame-by-frame BDPT (32 samples) on every frame of
+/// `desc`; the worst frame's agreement.
+fn converges(desc: &SceneDesc, reuse: Reuse) -> Vec<Agreement> {
+    let fast = estimates(desc, reuse, 8, 12);
+    let reference = estimates(desc, Reuse::default(), 32, 12);
+    fast.iter()
+        .zip(&reference)
+        .map(|(a, b)| agreement(a, b))
+        .collect()
+}
+
+fn small(mut d: SceneDesc) -> SceneDesc {
+    d.render.resolution = [24, 24];
+    d
+}
+
+fn check(name: &str, results: &[Agreement]) -> bool {
+    let mut ok = true;
+    for (i, a) in results.iter().enumerate() {
+        println!("{name} frame {i}: {a:?}");
+        ok &= agrees(a, 0.01);
+    }
+    ok
+}
+
+#[test]
+fn a_camera_move_converges_to_every_frames_own_answer() {
+    let d = small(shots::dolly_box(5, 0.6));
+    assert!(check("dolly", &converges(&d, window(2))));
+}
+
+#[test]
+fn moving_geometry_and_lights_are_never_reused_stale() {
+    // A ball crossing the box (its shadow and the walls it uncovers change) and a light sliding
+    // along the ceiling: the pass must still give each frame its own answer...
+    let ball = small(shots::ball_box(5, 0.5));
+    let light = small(shots::moving_light_box(5, 0.4));
+    assert!(check("ball", &converges(&ball, window(2))));
+    assert!(check("light", &converges(&light, window(2))));
+    // ...and the same test must catch a pass that trusts every path (negative control).
+    let trusting = Reuse {
+        window: 2,
+        trust_every_path: true,
+    };
+    assert!(!check("ball, trusting", &converges(&ball, trusting)));
+    assert!(!check("light, trusting", &converges(&light, trusting)));
+}
