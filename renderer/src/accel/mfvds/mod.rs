@@ -24,7 +24,8 @@
 //!
 //! Queries (see [`query`]): [`Mfvds::intersect`] (the closest hit in one frame, plus the frames
 //! whose closest hit differs), [`Mfvds::occluded_mask`] and [`Mfvds::dynamic_occluded_mask`]
-//! (the frames in which a segment is blocked). Which instances exist in a frame:
+//! (the frames in which a segment is blocked), [`Mfvds::occluded_in`] (one frame, for segments
+//! whose ends move per frame). Which instances exist in a frame:
 //! [`Mfvds::frame_instances`], [`Mfvds::frames_of`], [`Mfvds::placement_in`].
 //!
 //! Each frame's instances are taken at the frame's time (closed shutter); motion blur is the
@@ -158,6 +159,12 @@ impl Mfvds {
     /// How many clusters the build made (for statistics and tests).
     pub fn cluster_count(&self) -> usize {
         self.clusters.len()
+    }
+
+    /// Each cluster's swept box (the union of its placements' boxes) and frames: a ray that
+    /// enters none of these boxes pays only the static query and the top BVH's root test.
+    pub fn cluster_bounds(&self) -> impl Iterator<Item = (Aabb, u64)> + '_ {
+        self.clusters.iter().map(|c| (c.bvh.bounds(), c.frames))
     }
 
     /// The ids of the dynamic instances in frame slot `frame`, ascending (empty outside the

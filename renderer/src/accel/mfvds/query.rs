@@ -7,7 +7,7 @@
 
 use glam::Affine3A;
 
-use super::{Mfvds, Placement};
+use super::{Cluster, Mfvds, Placement};
 use crate::accel::traverse::traverse;
 use crate::accel::triangle::RayPrep;
 use crate::geometry::Ray;
@@ -90,10 +90,13 @@ impl Mfvds {
             },
         });
         let mut t = hit.map_or(ray.t_max, |h| h.t);
+        let mut reached = Reached::default();
         if bit != 0 {
-            if let Some(d) = self.closest_dynamic(ray, &world, bit, &mut t) {
+            if let Some(d) = self.closest_dynamic(ray, &world, bit, &mut t, &mut reached) {
                 hit = Some(d);
             }
+        } else {
+            reached.overflow = true;
         }
 
         // Frames that lack the hit placement differ; the others differ where something
@@ -110,9 +113,22 @@ impl Mfvds {
             _ => (0, NO_PLACEMENT),
         };
         let todo = window & !absent & !bit;
+        let blocked = if reached.overflow {
+            self.blocked_frames(ray, &world, t, todo, skip)
+        } else {
+            // Only clusters the first walk reached can lie before the (shorter) final reach.
+            let mut blocked = 0;
+            for &c in &reached.clusters[..reached.len] {
+                let c = &self.clusters[c as usize];
+                if self.blocked_in_cluster(c, ray, &world, t, todo, skip, &mut blocked) {
+                    break;
+                }
+            }
+            blocked
+        };
         WindowHit {
             hit,
-            changed: absent | self.blocked_frames(ray, &world, t, todo, skip),
+            changed: absent | blocked,
         }
     }
 
@@ -123,6 +139,16 @@ impl Mfvds {
             return self.window_mask();
         }
         self.dynamic_occluded_mask(ray)
+    }
+
+    /// Whether the segment is blocked in frame slot `frame` alone (a segment whose ends differ
+    /// per frame, like one to a moving camera); clusters without the frame are skipped whole.
+    /// Outside the window only the static world is asked.
+    pub fn occluded_in(&self, ray: &Ray, frame: usize) -> bool {
+        if self.static_world.occluded(ray) {
+            return true;
+        }
+        frame < self.window && self.dynamic_occluded_mask_in(ray, 1 << frame) != 0
     }
 
     /// The frames in which the segment is blocked by dynamic geometry alone (for a caller that
@@ -145,13 +171,14 @@ impl Mfvds {
     }
 
     /// The closest dynamic hit before `*t_max` among the placements in frame `bit`; shrinks
-    /// `t_max` to it.
+    /// `t_max` to it. Records in `reached` every cluster whose top-level leaf the walk entered.
     fn closest_dynamic(
         &self,
         ray: &Ray,
         world: &RayPrep,
         bit: u64,
         t_max: &mut f32,
+        reached: &mut Reached,
     ) -> Option<MfHit> {
         let mut best = None;
         traverse(
@@ -161,7 +188,9 @@ impl Mfvds {
             t_max,
             |first, count, t_max| {
                 for k in first..first + count {
-                    let c = &self.clusters[self.top.indices[k as usize] as usize];
+                    let index = self.top.indices[k as usize];
+                    reached.push(index);
+                    let c = &self.clusters[index as usize];
                     if c.frames & bit == 0 {
                         continue;
                     }
@@ -174,7 +203,7 @@ impl Mfvds {
                             for j in first..first + count {
                                 let index = c.first + c.bvh.indices[j as usize];
                                 let p = &self.placements[index as usize];
-                                if p.frames & bit == 0 {
+                                if p.frames & bit == 0 || !enters(p, world, *t_max) {
                                     continue;
                                 }
                                 let prep = object_ray(p, ray, world);
@@ -216,44 +245,104 @@ impl Mfvds {
             world.inv_dir,
             &mut t,
             |first, count, t_max| {
-                for k in first..first + count {
+                (first..first + count).any(|k| {
                     let c = &self.clusters[self.top.indices[k as usize] as usize];
-                    if c.frames & todo & !blocked == 0 {
+                    self.blocked_in_cluster(c, ray, world, *t_max, todo, skip, &mut blocked)
+                })
+            },
+        );
+        blocked
+    }
+
+    /// Adds to `blocked` the frames of `todo` in which a placement of `c` other than `skip` is
+    /// hit before `t_max`; true once every frame of `todo` is blocked.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn blocked_in_cluster(
+        &self,
+        c: &Cluster,
+        ray: &Ray,
+        world: &RayPrep,
+        t_max: f32,
+        todo: u64,
+        skip: u32,
+        blocked: &mut u64,
+    ) -> bool {
+        if c.frames & todo & !*blocked == 0 {
+            return *blocked == todo;
+        }
+        let mut t = t_max;
+        traverse(
+            &c.bvh,
+            world.org,
+            world.inv_dir,
+            &mut t,
+            |first, count, t_max| {
+                for j in first..first + count {
+                    let index = c.first + c.bvh.indices[j as usize];
+                    let p = &self.placements[index as usize];
+                    let open = p.frames & todo & !*blocked;
+                    if open == 0 || index == skip || !enters(p, world, *t_max) {
                         continue;
                     }
-                    traverse(
-                        &c.bvh,
-                        world.org,
-                        world.inv_dir,
-                        t_max,
-                        |first, count, t_max| {
-                            for j in first..first + count {
-                                let index = c.first + c.bvh.indices[j as usize];
-                                let p = &self.placements[index as usize];
-                                let open = p.frames & todo & !blocked;
-                                if open == 0 || index == skip {
-                                    continue;
-                                }
-                                let prep = object_ray(p, ray, world);
-                                if p.blas.occluded(&prep, *t_max) {
-                                    blocked |= open;
-                                    if blocked == todo {
-                                        return true;
-                                    }
-                                }
-                            }
-                            false
-                        },
-                    );
-                    if blocked == todo {
-                        return true;
+                    let prep = object_ray(p, ray, world);
+                    if p.blas.occluded(&prep, *t_max) {
+                        *blocked |= open;
+                        if *blocked == todo {
+                            return true;
+                        }
                     }
                 }
                 false
             },
         );
-        blocked
+        *blocked == todo
     }
+}
+
+/// The clusters whose top-level leaves one walk entered, so that a second question about the
+/// same ray with a shorter reach visits them without walking the top BVH again (a ray that
+/// enters no swept box walks it once). Past `REACHED` clusters the second question walks again.
+struct Reached {
+    clusters: [u32; REACHED],
+    len: usize,
+    overflow: bool,
+}
+
+const REACHED: usize = 48;
+
+impl Default for Reached {
+    fn default() -> Self {
+        Self {
+            clusters: [0; REACHED],
+            len: 0,
+            overflow: false,
+        }
+    }
+}
+
+impl Reached {
+    #[inline]
+    fn push(&mut self, cluster: u32) {
+        if self.len < REACHED {
+            self.clusters[self.len] = cluster;
+            self.len += 1;
+        } else {
+            self.overflow = true;
+        }
+    }
+}
+
+/// Whether the ray enters `p`'s world box before `t_max`: a leaf of a cluster's BVH holds up
+/// to eight placements, and this test is cheaper than the object-space ray it spares.
+#[inline]
+fn enters(p: &Placement, world: &RayPrep, t_max: f32) -> bool {
+    let t0 = (p.bounds.min - world.org) * world.inv_dir;
+    let t1 = (p.bounds.max - world.org) * world.inv_dir;
+    let near = t0.min(t1).max_element().max(0.0);
+    // Widened as the BVH's own box test is, so it never culls what that test would keep.
+    let far = t0.max(t1).min_element() * 1.000_000_4;
+    near <= far && near < t_max
 }
 
 /// The ray in `p`'s object space, computed as [`crate::accel::Accel`] computes it (an identity

@@ -89,6 +89,8 @@ fn compare(mf: &Mfvds, scene: &Scene, rays: &[Ray], segments: &[Ray], seed: u64)
             .filter(|&f| dynamic[f].occluded(seg))
             .fold(0u64, |m, f| m | 1 << f);
         seen.mismatches += usize::from(mf.occluded_mask(seg) != occluded);
+        let f = (rng.next_u64() % w as u64) as usize;
+        seen.mismatches += usize::from(mf.occluded_in(seg, f) != (occluded >> f & 1 == 1));
         seen.mismatches += usize::from(mf.dynamic_occluded_mask(seg) != dyn_occluded);
         let some = window_mask(w) & !0xa5a5_a5a5_a5a5_a5a5;
         seen.mismatches +=
@@ -180,6 +182,14 @@ fn fast_motion_and_every_placement_alone_or_one_cluster_per_object() {
         let seen = compare(&mf, &scene, &r, &s, 3);
         assert_eq!(seen.mismatches, 0, "max_growth {max_growth}: {seen:?}");
         clusters.push(mf.cluster_count());
+        // Every placement lies in the swept box of a cluster that lists its frames.
+        for p in mf.placements() {
+            assert!(
+                mf.cluster_bounds().any(|(b, frames)| {
+                    frames & p.frames == p.frames && b.union(p.bounds()) == b
+                })
+            );
+        }
     }
     assert!(
         clusters[0] > clusters[1] && clusters[1] > clusters[2],
@@ -267,6 +277,8 @@ fn an_object_crossing_the_ray_between_frames() {
     let seg = |t_max| Ray::new(ray.origin, ray.dir, t_max, 0.0);
     assert_eq!(mf.occluded_mask(&seg(7.0)), mask(&[3, 4, 5]));
     assert_eq!(mf.occluded_mask(&seg(4.0)), 0);
+    assert!(mf.occluded_in(&seg(7.0), 4) && !mf.occluded_in(&seg(7.0), 2));
+    assert!(!mf.occluded_in(&seg(7.0), 8) && mf.occluded_in(&seg(11.0), 8));
     assert_eq!(mf.occluded_mask(&seg(11.0)), mf.window_mask());
     assert_eq!(mf.dynamic_occluded_mask(&seg(11.0)), mask(&[3, 4, 5]));
     assert_eq!(
