@@ -190,6 +190,11 @@ pub(crate) fn frame_key(frame: &FrameScene, settings: &RenderSettings) -> u32 {
     }
 }
 
+/// How many tiles an image of `resolution` renders in.
+pub fn tile_count(resolution: [u32; 2]) -> usize {
+    (resolution[0].div_ceil(TILE) * resolution[1].div_ceil(TILE)) as usize
+}
+
 /// The tiles of a `w × h` image: (origin, size), row by row.
 pub(crate) fn tiles(w: u32, h: u32) -> Vec<(UVec2, UVec2)> {
     (0..h.div_ceil(TILE))

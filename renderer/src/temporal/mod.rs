@@ -117,6 +117,9 @@ pub struct Reuse {
     /// unchanged in every frame (moving lights and blockers ignored). Never set it otherwise.
     #[doc(hidden)]
     pub trust_every_path: bool,
+    /// Trace every frame of the window on its own instead of the multi-frame visibility
+    /// structure: the reference it is tested against (same answers, far slower).
+    pub per_frame_visibility: bool,
 }
 
 /// Renders `range`, reusing each sample in the frames of its window, and hands each written
@@ -157,6 +160,9 @@ pub fn render_range<E>(
     // Frame scenes by slot, built once, dropped when no window needs them.
     let per_frame = !scene.is_static_shot() && !reuse.trust_every_path;
     let mut built: HashMap<usize, FrameScene> = HashMap::new();
+    // What never changes, for the per-segment static half of the visibility queries.
+    let stable = per_frame.then(|| scene.stable_frame(range.frames[0], options));
+    let brute_force = reuse.per_frame_visibility;
     let mut targets = window::Targets::new(aovs, w, h, settings.spp, k as u32);
     for f in 0..n {
         let (lo, hi) = if per_frame {
@@ -177,13 +183,28 @@ pub fn render_range<E>(
         } else {
             MotionVectors::zero()
         };
-        let vis = if per_frame {
-            WindowVisibility::PerFrame {
+        // The moving part of the window in one structure, unless something moves that it does
+        // not model (then every frame is traced on its own).
+        let moving =
+            if per_frame && !brute_force && !(lo..=hi).any(|s| built[&s].has_unmodelled_blockers())
+            {
+                let slots: Vec<_> = (lo..=hi).map(|s| built[&s].dynamic_instances()).collect();
+                let empty = std::sync::Arc::new(crate::accel::Accel::default());
+                crate::accel::mfvds::Mfvds::build(empty, &slots).ok()
+            } else {
+                None
+            };
+        let vis = match (&moving, &stable) {
+            (Some(m), Some(st)) => WindowVisibility::Mfvds {
+                first: lo,
+                stable: st,
+                moving: m,
+            },
+            _ if per_frame => WindowVisibility::PerFrame {
                 first: lo,
                 frames: (lo..=hi).map(|s| &built[&s]).collect(),
-            }
-        } else {
-            WindowVisibility::Static(frame)
+            },
+            _ => WindowVisibility::Static(frame),
         };
         let win = Window {
             cameras: &cameras,

@@ -5,6 +5,7 @@
 //! vertices is blocked by something that moves (one segment, every frame). Frames are *slots*:
 //! positions in the pass's list of frames.
 
+use crate::accel::mfvds::Mfvds;
 use crate::geometry::Ray;
 use crate::world::FrameScene;
 
@@ -18,6 +19,14 @@ pub(crate) enum WindowVisibility<'s, 'a> {
         first: usize,
         frames: Vec<&'s FrameScene<'a>>,
     },
+    /// The multi-frame visibility structure over slots `first ..`: what never changes in
+    /// `stable` (traced once per segment), what moves in `moving` (one traversal answers every
+    /// frame).
+    Mfvds {
+        first: usize,
+        stable: &'s FrameScene<'a>,
+        moving: &'s Mfvds,
+    },
 }
 
 impl WindowVisibility<'_, '_> {
@@ -28,13 +37,32 @@ impl WindowVisibility<'_, '_> {
             Self::PerFrame { first, frames } => frames
                 .get(h.wrapping_sub(*first))
                 .is_some_and(|f| f.unoccluded(ray)),
+            Self::Mfvds {
+                first,
+                stable,
+                moving,
+            } => {
+                let bit = 1u64 << (h - first);
+                moving.dynamic_occluded_mask_in(ray, bit) & bit == 0 && stable.unoccluded(ray)
+            }
         }
     }
 
-    /// Bit `h − lo` set for each slot `h` in `lo ..= hi` where `ray` is blocked (at most 64).
+    /// Bit `h − lo` set for each slot `h` in `lo ..= hi` where something that moves blocks
+    /// `ray` (a segment of a path traced in the source frame: what never moves does not block
+    /// it in any frame).
     pub fn blocked(&self, ray: &Ray, lo: usize, hi: usize) -> u64 {
         match self {
             Self::Static(_) => 0,
+            Self::Mfvds { first, moving, .. } => {
+                let span = hi - lo + 1;
+                let window = if span >= 64 {
+                    u64::MAX
+                } else {
+                    (1u64 << span) - 1
+                };
+                (moving.dynamic_occluded_mask(ray) >> (lo - first)) & window
+            }
             Self::PerFrame { .. } => (lo..=hi)
                 .filter(|&h| !self.unoccluded(h, ray))
                 .fold(0u64, |m, h| m | (1 << (h - lo))),

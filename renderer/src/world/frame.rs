@@ -109,6 +109,16 @@ fn motion(
 impl Scene {
     /// Builds frame `frame_index` (an index into `desc.time.frames`).
     pub fn frame(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {
+        self.build_frame(frame_index, options, false)
+    }
+
+    /// Builds a frame, with only its stable instances and lights when `stable_only`.
+    pub(super) fn build_frame(
+        &self,
+        frame_index: usize,
+        options: &FrameOptions,
+        stable_only: bool,
+    ) -> FrameScene<'_> {
         let desc = &self.desc;
         let (key, keys) = motion_keys(self, frame_index);
         let frame_time = desc.time.frames.get(frame_index).copied().unwrap_or(0.0);
@@ -117,7 +127,7 @@ impl Scene {
         let mut instances = Vec::new();
         let mut object_to_instance = vec![None; desc.objects.len()];
         for (oi, o) in desc.objects.iter().enumerate() {
-            if !*o.visible.at(key) {
+            if !*o.visible.at(key) || stable_only && !self.in_static_world[oi] {
                 continue;
             }
             object_to_instance[oi] = Some(instances.len() as u32);
@@ -162,6 +172,9 @@ impl Scene {
                             .meshes
                             .get(part.mesh as usize)
                             .is_some_and(|m| m.points.is_static());
+                    if stable_only && !stable {
+                        continue;
+                    }
                     instances.push(InstanceData {
                         mesh: part.mesh,
                         material: part.material.or(inst_material),
@@ -243,11 +256,13 @@ impl Scene {
             if !*l.visible.at(key) {
                 continue;
             }
+            let stable = l.transform.is_static() && l.emission.is_static() && l.visible.is_static();
+            if stable_only && !stable {
+                continue;
+            }
             if let Some(light) = build_light(l, key) {
                 lights.push(light);
-                stable_lights.push(
-                    l.transform.is_static() && l.emission.is_static() && l.visible.is_static(),
-                );
+                stable_lights.push(stable);
             }
         }
         // The sphere lights at infinity start their rays from: the geometry and every light
@@ -510,6 +525,44 @@ fn build_light(l: &crate::scene::LightDesc, key: usize) -> Option<Light> {
 }
 
 impl FrameScene<'_> {
+    /// The instances that change over the shot, as the multi-frame visibility structure takes
+    /// them: (index into `instances`, bottom level, placement at the frame's time code).
+    pub fn dynamic_instances(&self) -> Vec<crate::accel::mfvds::DynamicInstance> {
+        let levels = self.accel.bottom_levels();
+        self.accel
+            .instances()
+            .iter()
+            .zip(&self.accel_to_instance)
+            .filter_map(|(a, i)| {
+                let i = (*i)?;
+                if self.instances[i as usize].stable {
+                    return None;
+                }
+                Some(crate::accel::mfvds::DynamicInstance {
+                    id: i,
+                    blas: levels.get(a.blas as usize)?.clone(),
+                    world_from_object: a.motion.at(0.0),
+                })
+            })
+            .collect()
+    }
+
+    /// True when some instance that changes over the shot has a cut-out material, or some light
+    /// that changes has a shape rays can hit: blockers the multi-frame visibility structure does
+    /// not model (it treats every triangle as opaque and holds no light shapes).
+    pub fn has_unmodelled_blockers(&self) -> bool {
+        let cutout_mover = self.scene.has_cutouts
+            && self.instances.iter().any(|i| {
+                !i.stable && {
+                    let mesh = &self.scene.desc.meshes[i.mesh as usize];
+                    std::iter::once(i.material)
+                        .chain(mesh.triangle_materials.iter().map(|m| m.or(i.material)))
+                        .any(|m| self.scene.material(m).is_cutout())
+                }
+            });
+        cutout_mover || self.shape_lights.iter().any(|&l| !self.light_is_stable(l))
+    }
+
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
     pub fn scene_is_static(&self) -> bool {
         self.scene.static_shot

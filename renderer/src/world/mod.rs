@@ -90,6 +90,12 @@ impl Scene {
         self.static_shot
     }
 
+    /// Frame `frame_index` with only what is the same in every frame of the shot (stable
+    /// instances and lights): what blocks a ray in any frame, for the multi-frame pass.
+    pub fn stable_frame(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {
+        self.build_frame(frame_index, options, true)
+    }
+
     /// The material with id `id`, or the fallback for unbound surfaces.
     pub fn material(&self, id: Option<u32>) -> &Arc<Material> {
         id.and_then(|i| self.materials.get(i as usize))

@@ -176,7 +176,81 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
     let trusting = Reuse {
         window: 2,
         trust_every_path: true,
+        ..Reuse::default()
     };
     assert!(!check("ball, trusting", &converges(&ball, trusting)));
     assert!(!check("light, trusting", &converges(&light, trusting)));
+}
+
+fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
+    images
+        .iter()
+        .map(|(px, _)| px.iter().map(|p| p.to_array().map(f32::to_bits)).collect())
+        .collect()
+}
+
+#[test]
+fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
+    // What lets a farm split a shot: frames 0..9 in one pass, and in two chunks with K frames
+    // of handles each side, give the same bits — for a moving camera and for moving geometry.
+    for d in [shots::dolly_box(9, 0.6), shots::ball_box(9, 0.5)] {
+        let d = small(d);
+        let k = 2;
+        let s = settings(IntegratorKind::Bdpt, 2, 3);
+        let frames = all(&d);
+        let whole = bits(&render_shot(&d, window(k), &s, 0..9, &frames));
+        // Chunk 1 writes frames 0..4 (handles 4, 5); chunk 2 writes 4..9 (handles 2, 3).
+        let first = bits(&render_shot(&d, window(k), &s, 0..4, &frames[0..6]));
+        let second = bits(&render_shot(&d, window(k), &s, 2..7, &frames[2..9]));
+        let chunked: Vec<_> = first.into_iter().chain(second).collect();
+        assert_eq!(chunked.len(), 9);
+        for (i, (a, b)) in whole.iter().zip(&chunked).enumerate() {
+            assert!(
+                a == b,
+                "{}: frame {i} differs between the whole range and its chunk",
+                d.source
+            );
+        }
+        // A chunk without handles is a different (still consistent) render: the check above
+        // is not vacuous.
+        let bare = bits(&render_shot(&d, window(k), &s, 0..5, &frames[4..9]));
+        assert!(
+            bare[0] != whole[4],
+            "{}: handles made no difference",
+            d.source
+        );
+    }
+}
+
+#[test]
+fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
+    // The ball shot through the MFVDS and through per-frame tracing: the same decisions, so
+    // the same image; and the pass is not the frame-by-frame one (reuse happened).
+    let d = small(shots::ball_box(5, 0.5));
+    let s = settings(IntegratorKind::Bdpt, 2, 5);
+    let frames = all(&d);
+    let mfvds = render_shot(&d, window(2), &s, 0..5, &frames);
+    let per_frame = Reuse {
+        window: 2,
+        per_frame_visibility: true,
+        ..Reuse::default()
+    };
+    let reference = render_shot(&d, per_frame, &s, 0..5, &frames);
+    assert_eq!(bits(&mfvds), bits(&reference));
+    assert!(mfvds[2].1.survived() > 0.5, "{:?}", mfvds[2].1);
+}
+
+#[test]
+fn a_pass_does_not_depend_on_the_thread_count() {
+    let d = small(shots::ball_box(4, 0.5));
+    let s = settings(IntegratorKind::Bdpt, 2, 9);
+    let frames = all(&d);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| bits(&render_shot(&d, window(1), &s, 0..4, &frames)))
+    };
+    assert_eq!(run(1), run(3));
 }

@@ -1,0 +1,176 @@
+//! The multi-frame pass against frame by frame at equal error, and its flicker.
+//!
+//!     cargo bench -p renderer --bench temporal [-- quick]
+//!
+//! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
+//! (`--reuse off`) and the pass at several sample counts, each timed as a whole shot. Error is
+//! the RMSE against the reference over the frames' pixels below 1 (the light seen directly is
+//! coverage noise every frame samples on its own), mean over the frames. Efficiency is
+//! 1 / (error² × time); the speed-up at equal error is the ratio of efficiencies (the pass's
+//! best against frame by frame's best). Flicker: the mean absolute frame-to-frame difference
+//! minus the reference's, on the still shot (nothing moves, so every pixel counts).
+
+use std::time::Instant;
+
+use renderer::geometry::Rgb;
+use renderer::integrator::{IntegratorKind, RenderSettings};
+use renderer::scene::SceneDesc;
+use renderer::scenes::temporal as shots;
+use renderer::temporal::{Range, Reuse, render_range};
+use renderer::world::{FrameOptions, Scene};
+
+fn render(scene: &Scene, res: [u32; 2], spp: u32, seed: u32, window: u32) -> (Vec<Vec<Rgb>>, f64) {
+    let frames: Vec<usize> = (0..scene.desc.time.frames.len()).collect();
+    let next = vec![None; frames.len()];
+    let range = Range {
+        frames: &frames,
+        write: 0..frames.len(),
+        next: &next,
+    };
+    let s = RenderSettings {
+        spp,
+        seed,
+        integrator: IntegratorKind::Bdpt,
+        ..RenderSettings::default()
+    };
+    let reuse = Reuse {
+        window,
+        ..Reuse::default()
+    };
+    let mut out = Vec::new();
+    let t = Instant::now();
+    render_range::<()>(
+        scene,
+        &range,
+        &FrameOptions { resolution: res },
+        &s,
+        &[],
+        reuse,
+        &|_, _| {},
+        &mut |_, img, _| {
+            out.push(img.film.beauty());
+            Ok(())
+        },
+    )
+    .unwrap();
+    (out, t.elapsed().as_secs_f64())
+}
+
+fn rmse(frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]) -> f64 {
+    let per: Vec<f64> = frames
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| {
+            let (s, n) = a
+                .iter()
+                .zip(b)
+                .filter(|(_, y)| y.max_element() < 1.0)
+                .fold((0.0, 0), |(s, n), (x, y)| {
+                    (s + ((*x - *y).length_squared() / 3.0) as f64, n + 1)
+                });
+            (s / n.max(1) as f64).sqrt()
+        })
+        .collect();
+    per.iter().sum::<f64>() / per.len() as f64
+}
+
+fn flicker(frames: &[Vec<Rgb>]) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for w in frames.windows(2) {
+        for (a, b) in w[0].iter().zip(&w[1]) {
+            if b.max_element() < 1.0 {
+                sum += ((*a - *b).abs().element_sum() / 3.0) as f64;
+                n += 1;
+            }
+        }
+    }
+    sum / n.max(1) as f64
+}
+
+fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
+    let scene = Scene::new(d);
+    let ref_spp = if quick { 256 } else { 1024 };
+    let (reference, t_ref) = render(&scene, res, ref_spp, 4242, 0);
+    println!(
+        "\n## {name}: {} frames at {}×{}, reference {ref_spp} spp frame by frame ({t_ref:.1} s)",
+        reference.len(),
+        res[0],
+        res[1]
+    );
+    println!("| pass | spp | seconds | RMSE | efficiency 1/(RMSE²·s) | flicker − reference's |");
+    println!("|---|---|---|---|---|---|");
+    let ref_flicker = flicker(&reference);
+    let mut best = [0.0f64; 2];
+    for (label, k, spps) in [
+        ("frame by frame", 0, [4u32, 8, 16, 32]),
+        ("multi-frame", window, [1, 2, 4, 8]),
+    ] {
+        for spp in spps {
+            // Median time of three runs (different seeds); error of the first.
+            let runs: Vec<(Vec<Vec<Rgb>>, f64)> = (0..3)
+                .map(|r| render(&scene, res, spp, 11 + r, k))
+                .collect();
+            let mut times: Vec<f64> = runs.iter().map(|r| r.1).collect();
+            times.sort_by(f64::total_cmp);
+            let t = times[1];
+            let e = runs.iter().map(|r| rmse(&r.0, &reference)).sum::<f64>() / 3.0;
+            let eff = 1.0 / (e * e * t);
+            let fl = runs.iter().map(|r| flicker(&r.0)).sum::<f64>() / 3.0 - ref_flicker;
+            let i = usize::from(k > 0);
+            best[i] = best[i].max(eff);
+            let pass = if k > 0 {
+                format!("{label} ±{k}")
+            } else {
+                label.to_string()
+            };
+            println!("| {pass} | {spp} | {t:.2} | {e:.4} | {eff:.0} | {fl:.4} |");
+        }
+    }
+    println!(
+        "equal-error speed-up (best efficiency ratio): {:.1}×",
+        best[1] / best[0]
+    );
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "quick");
+    let res = if quick { [32, 32] } else { [64, 64] };
+    let frames = if quick { 9 } else { 31 };
+    let k = if quick { 4 } else { 15 };
+    shot(
+        "camera dolly, static box",
+        shots::dolly_box(frames, 0.6),
+        res,
+        k,
+        quick,
+    );
+    shot(
+        "ball crossing the box",
+        shots::ball_box(frames, 0.6),
+        res,
+        k.min(8),
+        quick,
+    );
+    shot(
+        "still box (flicker)",
+        shots::dolly_box(frames, 0.0),
+        res,
+        k,
+        quick,
+    );
+    shot(
+        "light sliding on the ceiling",
+        shots::moving_light_box(frames, 0.4),
+        res,
+        k.min(8),
+        quick,
+    );
+    shot(
+        "glossy box, panning camera",
+        shots::glossy_pan(frames, 0.2),
+        res,
+        k,
+        quick,
+    );
+}
