@@ -1,31 +1,56 @@
-//! The `reel` pipeline: command line, shot loading and reports.
+//! The `reel` pipeline: the command line, the runner it shares with the watch-folder daemon and
+//! the Python module, and the daemon.
 //!
-//! - [`cli`]: the raw command-line flags (clap).
-//! - [`shot`]: loading a shot from USD (through `usd_bridge`) or from a flattened `.reel` file.
-//! - [`inspect`]: the `reel inspect` report (human text and `--json`).
-//! - [`render`]: rendering a shot's frames to OpenEXR files.
-//! - [`commands`]: one function per subcommand, shared by the CLI and (later) the daemon.
+//! - [`cli`]: the raw command-line flags (clap), turned into a [`job::JobSpec`].
+//! - [`job`]: `JobSpec`, the plain job description every front end builds (and `shot.json`).
+//! - [`shot`]: loading a shot from USD (in a child `reel flatten`, or in process) or `.reel`.
+//! - [`render`]: the runner: checks, the frame loop, atomic EXR writes; `--validate` plans.
+//! - [`progress`]: the progress event and its sinks (bar, ALF lines, JSON lines, channel).
+//! - [`error`]: the error classes and their exit codes.
+//! - [`interrupt`]: SIGINT/SIGTERM and parent-death handling.
+//! - [`daemon`]: `reel watch` and its SQLite job store; `status`, `retry`, `cancel`.
+//! - [`inspect`]: the `reel inspect` report; [`commands`]: one function per subcommand.
 
 pub mod cli;
 pub mod commands;
+pub mod daemon;
+pub mod error;
 pub mod inspect;
+pub mod interrupt;
+pub mod job;
 pub mod logging;
+pub mod progress;
 pub mod render;
 pub mod shot;
 
 pub use commands::run;
+pub use error::{ErrorKind, ReelError};
+pub use job::JobSpec;
 
 /// The whole `reel` program: parses the command line, runs one command, returns the exit code
-/// (0 success, 1 failure; usage errors exit 2 through clap).
+/// (see [`error`]: 0 success, 2 usage, 3 bad input, 4 render failure, 130 interrupted; clap's
+/// own usage errors exit 2 too).
 pub fn main() -> std::process::ExitCode {
     use clap::Parser;
     let cli = cli::Cli::parse();
-    logging::init(cli.verbose);
-    match run(cli.command) {
+    let verbosity = if cli.quiet { -1 } else { cli.verbose as i8 };
+    let log_file = cli.log_file.clone();
+    if let Err(e) = logging::init(verbosity, log_file.as_deref()) {
+        eprintln!("reel: error: {e}");
+        return std::process::ExitCode::from(ErrorKind::Usage.exit_code());
+    }
+    match run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("reel: error: {}", error_message(&e));
-            std::process::ExitCode::from(1)
+            let line = format!("reel: error: {e}");
+            eprintln!("{line}");
+            if let Some(path) = &log_file {
+                use std::io::Write;
+                if let Ok(mut f) = std::fs::OpenOptions::new().append(true).open(path) {
+                    let _ = writeln!(f, "{line}");
+                }
+            }
+            std::process::ExitCode::from(e.exit_code())
         }
     }
 }

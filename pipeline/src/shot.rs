@@ -1,32 +1,62 @@
 //! Loading a shot: USD through the bridge, or a flattened `.reel` file; [`load_for_render`] adds
-//! what a render needs besides (a camera, each frame's next time code).
+//! what a render needs besides (a camera, each frame's next time code), and [`check_assets`]
+//! refuses a shot with missing textures or unresolved assets.
+//!
+//! A render flattens USD in a child `reel flatten` ([`Flattener::Child`]): the embedded
+//! interpreter starts once per process and usd-core's stages hold memory, so the rendering
+//! process never starts one, frees nothing late, and a shot that crashes usd-core takes only
+//! the child down. The Python module flattens in its host interpreter instead
+//! ([`Flattener::InProcess`]).
 
-use std::path::Path;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
-use anyhow::{Context, Result, bail};
 use renderer::{FrameSpec, SceneDesc};
 use usd_bridge::FlattenOptions;
 
-use crate::cli::JobArgs;
+use crate::error::{ErrorKind, ReelError};
+use crate::job::JobSpec;
 
-/// Validated job options for loading a shot.
-pub fn flatten_options(job: &JobArgs, require_camera: bool) -> Result<FlattenOptions> {
-    let frames = job
+/// How USD shots are flattened.
+#[derive(Clone, Debug)]
+pub enum Flattener {
+    /// In this process's interpreter (the `reel` binary's embedded one, or the Python host of
+    /// the extension module).
+    InProcess,
+    /// In a child `reel flatten` process of this executable.
+    Child { exe: PathBuf },
+}
+
+impl Flattener {
+    /// A child of the running `reel` executable.
+    pub fn child_of_current_exe() -> Result<Self, ReelError> {
+        let exe = std::env::current_exe()
+            .map_err(|e| ReelError::Render(anyhow::anyhow!("finding the reel executable: {e}")))?;
+        Ok(Flattener::Child { exe })
+    }
+}
+
+/// Validated flattening options of a job.
+pub fn flatten_options(spec: &JobSpec, require_camera: bool) -> Result<FlattenOptions, ReelError> {
+    let frames = spec
         .frames
         .as_deref()
         .map(FrameSpec::parse)
         .transpose()
-        .context("--frames")?;
-    for p in &job.purposes {
+        .map_err(|e| ReelError::usage(format!("--frames: {e}")))?;
+    for p in &spec.purposes {
         if !matches!(p.as_str(), "default" | "render" | "proxy" | "guide") {
-            bail!("--purpose {p}: unknown purpose (expected default, render, proxy or guide)");
+            return Err(ReelError::usage(format!(
+                "--purpose {p}: unknown purpose (expected default, render, proxy or guide)"
+            )));
         }
     }
     Ok(FlattenOptions {
         frames,
-        camera: job.camera.clone(),
+        camera: spec.camera.clone(),
         require_camera,
-        purposes: (!job.purposes.is_empty()).then(|| job.purposes.clone()),
+        purposes: (!spec.purposes.is_empty()).then(|| spec.purposes.clone()),
         next_time_codes: false,
     })
 }
@@ -36,33 +66,133 @@ pub fn is_reel_file(path: &Path) -> bool {
     path.extension().is_some_and(|e| e == "reel")
 }
 
-/// Loads `path`: a `.reel` file as is, anything else through usd-core. The scene's warnings are
-/// the caller's to report.
-pub fn load(path: &Path, job: &JobArgs, require_camera: bool) -> Result<SceneDesc> {
-    let options = flatten_options(job, require_camera)?;
-    load_with(path, &options)
+/// Loads `spec.shot` in this process: a `.reel` file as is, anything else through usd-core.
+/// The scene's warnings are the caller's to report.
+pub fn load(spec: &JobSpec, require_camera: bool) -> Result<SceneDesc, ReelError> {
+    let options = flatten_options(spec, require_camera)?;
+    load_with(&spec.shot, &options, spec, &Flattener::InProcess)
 }
 
-fn load_with(path: &Path, options: &FlattenOptions) -> Result<SceneDesc> {
-    if is_reel_file(path) {
+fn load_with(
+    path: &Path,
+    options: &FlattenOptions,
+    spec: &JobSpec,
+    flattener: &Flattener,
+) -> Result<SceneDesc, ReelError> {
+    let scene = if is_reel_file(path) {
         if options.frames.is_some() || options.camera.is_some() || options.purposes.is_some() {
-            bail!(
-                "{}: --frames, --camera and --purpose apply when flattening; \
-                 this .reel file is already flattened (flatten the USD shot again instead)",
+            return Err(ReelError::usage(format!(
+                "{}: --frames, --camera and --purpose apply when flattening; this .reel file is \
+                 already flattened (flatten the USD shot again instead)",
                 path.display()
-            );
+            )));
         }
-        let scene = SceneDesc::load(path)?;
+        let scene = SceneDesc::load(path).map_err(|e| ReelError::Input(e.into()))?;
         if options.require_camera && scene.camera.is_none() {
-            bail!(
+            return Err(ReelError::input(format!(
                 "{}: the shot has no camera (its stage had none when it was flattened); add a \
                  camera to the stage and flatten it again (`reel flatten --camera PATH` picks one)",
                 path.display()
-            );
+            )));
         }
-        return Ok(scene);
+        scene
+    } else {
+        match flattener {
+            Flattener::InProcess => usd_bridge::flatten(path, options)?,
+            Flattener::Child { exe } => flatten_in_child(exe, path, options)?,
+        }
+    };
+    check_render_settings(&scene, spec)?;
+    Ok(scene)
+}
+
+/// `-s PRIM`: the bridge renders with the stage's own RenderSettings prim (its
+/// `renderSettingsPrimPath`, else the first one); another prim cannot be chosen yet, so asking
+/// for one is refused rather than silently ignored.
+fn check_render_settings(scene: &SceneDesc, spec: &JobSpec) -> Result<(), ReelError> {
+    let Some(wanted) = &spec.render_settings else {
+        return Ok(());
+    };
+    match &scene.render.path {
+        Some(p) if p == wanted => Ok(()),
+        found => Err(ReelError::usage(format!(
+            "-s {wanted}: the shot renders with {} (its renderSettingsPrimPath, else its first \
+             RenderSettings prim); Reel cannot pick another RenderSettings prim yet: point the \
+             stage's renderSettingsPrimPath at {wanted}, or leave -s out",
+            found.as_deref().unwrap_or("no RenderSettings prim")
+        ))),
     }
-    Ok(usd_bridge::flatten(path, options)?)
+}
+
+/// Runs `reel flatten` on `path` in a child process and loads what it wrote. The child's
+/// standard input is a pipe this process never writes: it stops when this one goes away.
+fn flatten_in_child(
+    exe: &Path,
+    path: &Path,
+    options: &FlattenOptions,
+) -> Result<SceneDesc, ReelError> {
+    let dir = tempfile::tempdir()
+        .map_err(|e| ReelError::Render(anyhow::anyhow!("creating a temporary folder: {e}")))?;
+    let out = dir.path().join("shot.reel");
+    let mut cmd = Command::new(exe);
+    cmd.arg("--quiet")
+        .arg("--exit-with-stdin")
+        .arg("flatten")
+        .arg(path)
+        .arg("-o")
+        .arg(&out);
+    if let Some(frames) = &options.frames {
+        let list: Vec<String> = frames.frames().iter().map(|f| f.to_string()).collect();
+        cmd.arg("--frames").arg(list.join(","));
+    }
+    if let Some(camera) = &options.camera {
+        cmd.arg("--camera").arg(camera);
+    }
+    for p in options.purposes.iter().flatten() {
+        cmd.arg("--purpose").arg(p);
+    }
+    if options.require_camera {
+        cmd.arg("--require-camera");
+    }
+    if options.next_time_codes {
+        cmd.arg("--next-time-codes");
+    }
+    let mut child = cmd
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| {
+            ReelError::Render(anyhow::anyhow!("starting {} flatten: {e}", exe.display()))
+        })?;
+    // Pass the child's lines on as they come, keeping its error message for ours.
+    let mut message = Vec::new();
+    if let Some(stderr) = child.stderr.take() {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            match line.strip_prefix("reel: error: ") {
+                Some(m) => message.push(m.to_string()),
+                None if !message.is_empty() => message.push(line),
+                None => eprintln!("{line}"),
+            }
+        }
+    }
+    let status = child
+        .wait()
+        .map_err(|e| ReelError::Render(anyhow::anyhow!("waiting for reel flatten: {e}")))?;
+    if !status.success() {
+        let text = if message.is_empty() {
+            format!("{}: reel flatten failed ({status})", path.display())
+        } else {
+            message.join("\n")
+        };
+        return Err(match status.code().and_then(ErrorKind::from_exit_code) {
+            Some(ErrorKind::Input) => ReelError::input(text),
+            Some(ErrorKind::Usage) => ReelError::Usage(text),
+            Some(ErrorKind::Interrupted) => ReelError::Interrupted,
+            _ => ReelError::Render(anyhow::anyhow!("{text}")),
+        });
+    }
+    SceneDesc::load(&out).map_err(|e| ReelError::Render(e.into()))
 }
 
 /// A shot loaded to render.
@@ -73,13 +203,56 @@ pub struct RenderShot {
     pub rendered: usize,
 }
 
-/// Loads `path` to render it: a camera is required, and with `motion` a USD shot is sampled at
-/// each frame's next time code too, so a frame's motion vectors come from the shot whichever
-/// frames the job holds (a `.reel` file has the samples it was flattened with).
-pub fn load_for_render(path: &Path, job: &JobArgs, motion: bool) -> Result<RenderShot> {
-    let mut options = flatten_options(job, true)?;
+/// Loads `spec.shot` to render it: a camera is required, and with `motion` a USD shot is
+/// sampled at each frame's next time code too, so a frame's motion vectors come from the shot
+/// whichever frames the job holds (a `.reel` file has the samples it was flattened with).
+pub fn load_for_render(
+    spec: &JobSpec,
+    motion: bool,
+    flattener: &Flattener,
+) -> Result<RenderShot, ReelError> {
+    let mut options = flatten_options(spec, true)?;
     options.next_time_codes = motion;
-    let scene = load_with(path, &options)?;
+    let scene = load_with(&spec.shot, &options, spec, flattener)?;
     let rendered = scene.time.frames.len();
     Ok(RenderShot { scene, rendered })
+}
+
+/// The scene's warnings that say an asset is missing: a texture not found or unreadable, a
+/// composition error (an unresolved reference, payload or sublayer), usd-core failing to open
+/// an asset.
+pub fn missing_assets(warnings: &[String]) -> Vec<&String> {
+    warnings
+        .iter()
+        .filter(|w| {
+            (w.contains("texture ")
+                && (w.contains(" not found") || w.contains("could not be read")))
+                || w.starts_with("composition error:")
+                || (w.starts_with("usd-core:")
+                    && (w.contains("Could not open")
+                        || w.contains("could not open")
+                        || w.contains("Failed to open")
+                        || w.contains("Cannot resolve")))
+        })
+        .collect()
+}
+
+/// Fails the job (as bad input) when assets are missing, unless `allow_missing`: then each is
+/// warned about with the other warnings.
+pub fn check_assets(scene: &SceneDesc, allow_missing: bool) -> Result<(), ReelError> {
+    let missing = missing_assets(&scene.warnings);
+    if !missing.is_empty() && !allow_missing {
+        let list: Vec<&str> = missing.iter().map(|s| s.as_str()).collect();
+        return Err(ReelError::input(format!(
+            "{}: {} missing asset(s):\n  {}\n(fix the paths, or render anyway with \
+             --allow-missing)",
+            scene.source,
+            missing.len(),
+            list.join("\n  ")
+        )));
+    }
+    for w in &scene.warnings {
+        tracing::warn!("{}: {w}", scene.source);
+    }
+    Ok(())
 }

@@ -58,6 +58,9 @@ fn every_real_asset_renders_through_an_override_layer() {
             "4",
             "--aov",
             "Z",
+            // The shader ball references MaterialX files usd-core cannot open here and a texture
+            // the test data lacks: missing assets fail a render unless allowed.
+            "--allow-missing",
         ]);
         assert!(run.ok(), "{asset}: reel render failed:\n{}", run.stderr());
         let v = python_json(&["-c".as_ref(), CHECK.as_ref(), out.as_os_str()]);

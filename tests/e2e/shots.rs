@@ -164,7 +164,8 @@ fn a_shot_without_a_camera_is_refused() {
     let out = dir.path().join("f.####.exr");
     let run = render(&shot, &out, &["--frames", "1", "--samples", "1"]);
     let err = run.failure();
-    assert_eq!(run.output.status.code(), Some(1), "{err}");
+    // Bad input: exit 3.
+    assert_eq!(run.output.status.code(), Some(3), "{err}");
     assert!(
         err.contains("no camera") && err.contains("--camera"),
         "the refusal says there is no camera and how to pass one: {err}"

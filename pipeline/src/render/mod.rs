@@ -1,20 +1,36 @@
-//! Rendering a shot frame by frame to OpenEXR files (the multi-frame pass replaces the loop
-//! when it lands).
+//! Rendering a job: [`run_job`] loads the shot, checks it, renders its frames through
+//! [`frames::render_frames`] and writes each finished frame atomically.
+//!
+//! - [`pattern`]: output path patterns (`$F4`, `####`, `%04d`).
+//! - [`frames`]: the frame loop, the one piece the multi-frame pass replaces.
+//! - [`plan`]: `--validate`: what a job would render, without rendering.
+//!
+//! [`RenderJob`] is the validated form of a [`JobSpec`]'s overrides over the shot's `reel:*`
+//! settings over the defaults.
+
+pub mod frames;
+pub mod pattern;
+pub mod plan;
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{Context, Result, bail};
 use renderer::SceneDesc;
 use renderer::aov::{Aov, MotionVectors, RenderVarSource};
-use renderer::integrator::{IntegratorKind, RenderSettings, render_frame_with_aovs};
+use renderer::integrator::{IntegratorKind, RenderSettings};
 use renderer::output::{ExrCompression, FrameMeta};
 use renderer::world::{FrameOptions, Scene};
 
-use crate::cli::{ColorFormatArg, CompressionArg, IntegratorArg, RenderArgs};
-use crate::shot::RenderShot;
+use crate::error::{Classify, ReelError};
+use crate::job::{ColorFormat, Compression, Integrator, JobSpec};
+use crate::progress::{ProgressSink, Tracker};
+use crate::shot::{self, Flattener, RenderShot};
 
-/// A render job's validated settings: flags over the shot's `reel:*` settings over defaults.
+pub use pattern::{frame_path, has_frame_token, pattern_dir};
+
+/// A render job's validated settings: the spec's overrides over the shot's `reel:*` settings
+/// over defaults.
 #[derive(Clone, Debug)]
 pub struct RenderJob {
     pub resolution: [u32; 2],
@@ -26,12 +42,17 @@ pub struct RenderJob {
     pub float_color: bool,
     /// Cryptomatte ranks per pixel.
     pub crypto_ranks: usize,
+    /// Reuse across frames (default on; frame by frame until the multi-frame pass lands).
+    pub reuse: bool,
+    /// Frames per multi-frame window.
+    pub window: Option<u32>,
+    pub handles: u32,
     /// What the job ignored (RenderVars Reel cannot render), one line each.
     pub warnings: Vec<String>,
 }
 
 /// The AOVs of a job: `--aov` names, else the shot's RenderVars (beauty is always written).
-fn choose_aovs(scene: &SceneDesc, names: &[String]) -> Result<(Vec<Aov>, Vec<String>)> {
+fn choose_aovs(scene: &SceneDesc, names: &[String]) -> Result<(Vec<Aov>, Vec<String>), ReelError> {
     let mut aovs = Vec::new();
     let mut warnings = Vec::new();
     let mut push = |a: Aov| {
@@ -43,7 +64,12 @@ fn choose_aovs(scene: &SceneDesc, names: &[String]) -> Result<(Vec<Aov>, Vec<Str
         for n in names {
             match Aov::from_name(n) {
                 Some(a) => push(a),
-                None => bail!("--aov {n}: unknown AOV; valid names: {}", Aov::names()),
+                None => {
+                    return Err(ReelError::usage(format!(
+                        "--aov {n}: unknown AOV; valid names: {}",
+                        Aov::names()
+                    )));
+                }
             }
         }
         return Ok((aovs, warnings));
@@ -71,121 +97,283 @@ fn choose_aovs(scene: &SceneDesc, names: &[String]) -> Result<(Vec<Aov>, Vec<Str
 }
 
 impl RenderJob {
-    pub fn new(scene: &SceneDesc, args: &RenderArgs) -> Result<Self> {
+    pub fn new(scene: &SceneDesc, spec: &JobSpec) -> Result<Self, ReelError> {
         let reel = &scene.render.reel;
-        let resolution = match &args.res {
-            Some(r) if r.len() == 2 => [r[0], r[1]],
-            Some(_) => bail!("--res takes two numbers: width and height"),
-            None => scene.render.resolution,
-        };
+        let o = &spec.overrides;
+        let resolution = o.resolution.unwrap_or(scene.render.resolution);
         if resolution[0] == 0
             || resolution[1] == 0
             || resolution[0] > 65536
             || resolution[1] > 65536
         {
-            bail!(
+            return Err(ReelError::usage(format!(
                 "--res {} {}: width and height must be between 1 and 65536",
-                resolution[0],
-                resolution[1]
-            );
+                resolution[0], resolution[1]
+            )));
         }
-        let spp = args.samples.or(reel.samples).unwrap_or(16);
+        let spp = o.samples.or(reel.samples).unwrap_or(16);
         if spp == 0 {
-            bail!("--samples 0: at least one sample per pixel is needed");
+            return Err(ReelError::usage(
+                "--samples 0: at least one sample per pixel is needed",
+            ));
         }
-        let integrator = match args.integrator {
-            Some(IntegratorArg::Bdpt) => IntegratorKind::Bdpt,
-            Some(IntegratorArg::Pt) => IntegratorKind::Pt,
+        let integrator = match o.integrator {
+            Some(Integrator::Bdpt) => IntegratorKind::Bdpt,
+            Some(Integrator::Pt) => IntegratorKind::Pt,
             None => match reel.integrator.as_deref() {
                 None => IntegratorKind::Bdpt,
                 Some(s) => s.parse().map_err(|e: String| {
-                    anyhow::anyhow!("{}: reel:integrator: {e}", scene.source)
+                    ReelError::input(format!("{}: reel:integrator: {e}", scene.source))
                 })?,
             },
         };
-        if args.strategy_images && integrator != IntegratorKind::Bdpt {
-            bail!("--strategy-images needs --integrator bdpt");
+        if spec.exr.strategy_images && integrator != IntegratorKind::Bdpt {
+            return Err(ReelError::usage(
+                "--strategy-images needs --integrator bdpt",
+            ));
         }
-        if args.crypto_ranks == 0 || args.crypto_ranks > 32 {
-            bail!("--crypto-ranks {}: between 1 and 32", args.crypto_ranks);
+        if spec.exr.crypto_ranks == 0 || spec.exr.crypto_ranks > 32 {
+            return Err(ReelError::usage(format!(
+                "--crypto-ranks {}: between 1 and 32",
+                spec.exr.crypto_ranks
+            )));
         }
-        if args.threads == Some(0) {
-            bail!("--threads 0: at least one thread is needed");
+        if o.threads == Some(0) {
+            return Err(ReelError::usage(
+                "--threads 0: at least one thread is needed",
+            ));
         }
-        let (aovs, warnings) = choose_aovs(scene, &args.aovs)?;
+        let window = o.window.or(reel.window);
+        if window == Some(0) {
+            return Err(ReelError::usage(
+                "--window 0: a window holds at least one frame",
+            ));
+        }
+        let (aovs, warnings) = choose_aovs(scene, &spec.aovs)?;
         Ok(Self {
             aovs,
-            compression: match args.compression {
-                CompressionArg::Zip => ExrCompression::Zip,
-                CompressionArg::Piz => ExrCompression::Piz,
-                CompressionArg::None => ExrCompression::None,
+            compression: match spec.exr.compression {
+                Compression::Zip => ExrCompression::Zip,
+                Compression::Piz => ExrCompression::Piz,
+                Compression::None => ExrCompression::None,
             },
-            float_color: args.color_format == ColorFormatArg::Float,
-            crypto_ranks: args.crypto_ranks,
+            float_color: spec.exr.color_format == ColorFormat::Float,
+            crypto_ranks: spec.exr.crypto_ranks,
+            reuse: o.reuse.or(reel.reuse).unwrap_or(true),
+            window,
+            handles: spec.handles,
             warnings,
             resolution,
             settings: RenderSettings {
                 spp,
                 integrator,
-                seed: args.seed.or(reel.seed).unwrap_or(0),
-                strategy_images: args.strategy_images,
+                seed: o.seed.or(reel.seed).unwrap_or(0),
+                strategy_images: spec.exr.strategy_images,
                 ..RenderSettings::default()
             },
-            threads: args.threads,
+            threads: o.threads,
         })
     }
-}
 
-/// The output path of `frame` for a pattern with `$F4`, `$F` or `####` in it.
-pub fn frame_path(pattern: &str, frame: f64) -> String {
-    let padded = |width: usize| {
-        if frame.fract() == 0.0 {
-            format!("{:0width$}", frame as i64)
-        } else {
-            let whole = format!("{:0width$}", frame.trunc() as i64);
-            let frac = format!("{:.3}", frame.fract().abs());
-            format!(
-                "{whole}{}",
-                frac.trim_start_matches('0').trim_end_matches('0')
-            )
-        }
-    };
-    let mut out = String::new();
-    let mut rest = pattern;
-    while !rest.is_empty() {
-        if let Some(r) = rest.strip_prefix("$F") {
-            let digits: String = r.chars().take_while(|c| c.is_ascii_digit()).collect();
-            let width = digits.parse().unwrap_or(1);
-            out.push_str(&padded(width));
-            rest = &r[digits.len()..];
-        } else if rest.starts_with('#') {
-            let width = rest.chars().take_while(|&c| c == '#').count();
-            out.push_str(&padded(width));
-            rest = &rest[width..];
-        } else {
-            let c = rest.chars().next().unwrap_or_default();
-            out.push(c);
-            rest = &rest[c.len_utf8()..];
-        }
+    /// The `reel/*` header attributes of every frame.
+    fn header_settings(&self, source: &str) -> Vec<(String, String)> {
+        vec![
+            ("samples".to_string(), self.settings.spp.to_string()),
+            (
+                "integrator".to_string(),
+                format!("{:?}", self.settings.integrator).to_lowercase(),
+            ),
+            ("seed".to_string(), self.settings.seed.to_string()),
+            ("maxDepth".to_string(), self.settings.max_depth.to_string()),
+            ("source".to_string(), header_text(source)),
+        ]
     }
-    out
 }
 
-/// `NAME.exr` → `NAME.s<S>t<T>.exr`.
-fn strategy_path(frame: &Path, s: u32, t: u32) -> PathBuf {
-    let stem = frame
-        .file_stem()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = frame
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "exr".into());
-    frame.with_file_name(format!("{stem}.s{s}t{t}.{ext}"))
+/// `text` as an EXR header string: OpenEXR text attributes hold bytes, and the `exr` crate
+/// refuses (panics on) characters past Latin-1, so anything outside printable ASCII is written as
+/// a `\u{…}` escape (a shot path with odd Unicode in it must not crash the write).
+fn header_text(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_ascii() && !c.is_ascii_control() {
+                c.to_string()
+            } else {
+                c.escape_unicode().to_string()
+            }
+        })
+        .collect()
 }
 
-fn has_frame_token(pattern: &str) -> bool {
-    pattern.contains("$F") || pattern.contains('#')
+/// What a finished job did.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct JobOutcome {
+    /// Frames written, in order.
+    pub written: Vec<PathBuf>,
+    /// Frames left alone because their file existed (`skip_existing`).
+    pub skipped: Vec<PathBuf>,
+    pub resolution: [u32; 2],
+    pub samples: u32,
+    pub integrator: String,
+    pub seconds: f64,
+}
+
+/// Loads `spec`'s shot (flattening USD with `flattener`) and renders it; see [`render_shot`].
+pub fn run_job(
+    spec: &JobSpec,
+    flattener: &Flattener,
+    sink: &dyn ProgressSink,
+    cancel: Option<&AtomicBool>,
+) -> Result<JobOutcome, ReelError> {
+    if spec.output.is_empty() {
+        return Err(ReelError::usage("-o: an output pattern is needed"));
+    }
+    Tracker::new(sink, 0, 0).loading();
+    // Without --aov the shot's RenderVars, known once it is loaded, may ask for motion.
+    let motion = spec.aovs.is_empty() || spec.aovs.iter().any(|a| a == Aov::Motion.name());
+    let shot = shot::load_for_render(spec, motion, flattener)?;
+    shot::check_assets(&shot.scene, spec.allow_missing)?;
+    render_shot(shot, spec, sink, cancel)
+}
+
+/// Renders the frames of a loaded `shot` to `spec.output`, writing each through
+/// [`renderer::fs::write_atomic`] under [`crate::interrupt::guard_write`]. With `cancel` set
+/// (the Python module's interrupt) the job stops before writing the next frame.
+pub fn render_shot(
+    shot: RenderShot,
+    spec: &JobSpec,
+    sink: &dyn ProgressSink,
+    cancel: Option<&AtomicBool>,
+) -> Result<JobOutcome, ReelError> {
+    let started = std::time::Instant::now();
+    let job = RenderJob::new(&shot.scene, spec)?;
+    let RenderShot {
+        mut scene,
+        rendered,
+    } = shot;
+    let pattern = spec.output.as_str();
+    let times = scene.time.frames[..rendered].to_vec();
+    if times.len() > 1 && !has_frame_token(pattern) {
+        return Err(ReelError::usage(format!(
+            "-o {pattern}: {} frames would all go to one file; put $F4, #### or %04d in the \
+             pattern",
+            times.len()
+        )));
+    }
+    // Frames whose file exists are left alone with skip_existing (a requeued daemon job
+    // resumes this way: files are whole or absent, never partial).
+    let paths: Vec<PathBuf> = times
+        .iter()
+        .map(|&t| PathBuf::from(frame_path(pattern, t)))
+        .collect();
+    let mut outcome = JobOutcome {
+        resolution: job.resolution,
+        samples: job.settings.spp,
+        integrator: format!("{:?}", job.settings.integrator).to_lowercase(),
+        ..JobOutcome::default()
+    };
+    let todo: Vec<usize> = (0..rendered)
+        .filter(|&i| {
+            let skip = spec.skip_existing && paths[i].is_file();
+            if skip {
+                outcome.skipped.push(paths[i].clone());
+            }
+            !skip
+        })
+        .collect();
+    // Motion vectors of a closed shutter need the scene at each frame's next time code.
+    let next = if job.aovs.contains(&Aov::Motion) {
+        let next = next_time_codes(&mut scene, rendered);
+        let unmoved: Vec<String> = todo
+            .iter()
+            .filter(|&&i| next[i].is_none() && !MotionVectors::from_shutter(&scene, times[i]))
+            .map(|&i| format!("{} (time code {})", times[i], times[i] + 1.0))
+            .collect();
+        if !unmoved.is_empty() {
+            tracing::warn!(
+                "{}: motion vectors are zero at frame {}: the shutter is closed and the shot \
+                 has no sample at the next time code (a USD shot rendered with --frames samples \
+                 it; a .reel file holds the frames it was flattened with)",
+                scene.source,
+                unmoved.join(", ")
+            );
+        }
+        next
+    } else {
+        vec![None; rendered]
+    };
+    let fps = scene.time.frames_per_second;
+    let frames: Vec<frames::FrameToRender> = todo
+        .iter()
+        .map(|&i| frames::FrameToRender {
+            index: i,
+            next: next[i],
+        })
+        .collect();
+    let pixels = u64::from(job.resolution[0]) * u64::from(job.resolution[1]);
+    let tracker = Tracker::new(sink, rendered, pixels * u64::from(job.settings.spp));
+    for _ in &outcome.skipped {
+        tracker.frame_finished(true);
+    }
+    if !frames.is_empty() {
+        let built = Scene::new(scene);
+        for w in built.warnings.iter().chain(&job.warnings) {
+            tracing::warn!("{}: {w}", built.desc.source);
+        }
+        let header = job.header_settings(&built.desc.source);
+        let pass = frames::PassSettings {
+            settings: job.settings.clone(),
+            options: FrameOptions {
+                resolution: job.resolution,
+            },
+            reuse: job.reuse,
+            window: job.window,
+            handles: job.handles,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(job.threads.unwrap_or(0))
+            .build()
+            .render_err("starting the render threads")?;
+        let mut write = |position: usize,
+                         image: renderer::integrator::FrameImage,
+                         camera: frames::CameraHeader| {
+            if cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
+                return Err(ReelError::Interrupted);
+            }
+            let i = frames[position].index;
+            let (t, path) = (times[i], &paths[i]);
+            let meta = FrameMeta {
+                frame: t,
+                fps,
+                world_to_camera: Some(camera.world_to_camera),
+                world_to_ndc: Some(camera.world_to_ndc),
+                compression: job.compression,
+                float_color: job.float_color,
+                crypto_ranks: job.crypto_ranks,
+                settings: header.clone(),
+            };
+            crate::interrupt::guard_write(|| -> Result<(), ReelError> {
+                renderer::output::write_frame(path, &image.film, Some(&image.aovs), &meta)
+                    .render_err(format!("frame {t}"))?;
+                for ((s, k), film) in &image.strategies {
+                    let debug = pattern::strategy_path(path, *s, *k);
+                    renderer::output::write_beauty(&debug, film, t, fps)
+                        .render_err(format!("frame {t}"))?;
+                }
+                Ok(())
+            })?;
+            tracing::info!("frame {t}: {}", path.display());
+            outcome.written.push(path.clone());
+            tracker.frame_finished(false);
+            Ok(())
+        };
+        pool.install(|| {
+            frames::render_frames(&built, &frames, &pass, &job.aovs, &tracker, &mut write)
+        })?;
+    }
+    tracker.done();
+    outcome.seconds = started.elapsed().as_secs_f64();
+    Ok(outcome)
 }
 
 /// For each of the first `rendered` frames of `scene` whose motion vectors need it (a closed
@@ -215,146 +403,33 @@ fn next_time_codes(scene: &mut SceneDesc, rendered: usize) -> Vec<Option<usize>>
         .collect()
 }
 
-/// Renders the frames of `shot` to `pattern`. Returns the files written.
-pub fn render(shot: RenderShot, pattern: &str, job: &RenderJob) -> Result<Vec<PathBuf>> {
-    let RenderShot {
-        mut scene,
-        rendered,
-    } = shot;
-    let frames = scene.time.frames[..rendered].to_vec();
-    if frames.len() > 1 && !has_frame_token(pattern) {
-        bail!(
-            "-o {pattern}: {} frames would all go to one file; put $F4 or #### in the pattern",
-            frames.len()
-        );
-    }
-    // Motion vectors of a closed shutter need the scene at each frame's next time code.
-    let (next, unmoved) = if job.aovs.contains(&Aov::Motion) {
-        let next = next_time_codes(&mut scene, rendered);
-        let unmoved: Vec<String> = frames
-            .iter()
-            .zip(&next)
-            .filter(|(t, n)| n.is_none() && !MotionVectors::from_shutter(&scene, **t))
-            .map(|(t, _)| format!("{t} (time code {})", t + 1.0))
-            .collect();
-        (next, unmoved)
-    } else {
-        (vec![None; rendered], Vec::new())
-    };
-    let fps = scene.time.frames_per_second;
-    let built = Scene::new(scene);
-    for w in built.warnings.iter().chain(&job.warnings) {
-        tracing::warn!("{}: {w}", built.desc.source);
-    }
-    if !unmoved.is_empty() {
-        tracing::warn!(
-            "{}: motion vectors are zero at frame {}: the shutter is closed and the shot has no \
-             sample at the next time code (a USD shot rendered with --frames samples it; a .reel \
-             file holds the frames it was flattened with)",
-            built.desc.source,
-            unmoved.join(", ")
-        );
-    }
-    let settings_text = vec![
-        ("samples".to_string(), job.settings.spp.to_string()),
-        (
-            "integrator".to_string(),
-            format!("{:?}", job.settings.integrator).to_lowercase(),
-        ),
-        ("seed".to_string(), job.settings.seed.to_string()),
-        ("maxDepth".to_string(), job.settings.max_depth.to_string()),
-        ("source".to_string(), built.desc.source.clone()),
-    ];
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(job.threads.unwrap_or(0))
-        .build()
-        .context("starting the render threads")?;
-    let bar = indicatif::ProgressBar::new(frames.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] frame {pos}/{len}, tiles {msg} ({elapsed} elapsed, eta {eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_prefix("reel");
-    let options = FrameOptions {
-        resolution: job.resolution,
-    };
-    let mut written = Vec::new();
-    // The scene at the last frame's next time code, kept when it is the next frame rendered.
-    let mut kept = None;
-    for (i, &t) in frames.iter().enumerate() {
-        let path = PathBuf::from(frame_path(pattern, t));
-        let started = std::time::Instant::now();
-        let (image, world_to_camera, world_to_ndc) = pool.install(|| {
-            let frame = match kept.take() {
-                Some((j, frame)) if j == i => frame,
-                _ => built.frame(i, &options),
-            };
-            let later = next[i].map(|j| (j, built.frame(j, &options)));
-            let image = render_frame_with_aovs(
-                &frame,
-                later.as_ref().map(|(_, f)| f),
-                &job.settings,
-                &job.aovs,
-                &|done, total| bar.set_message(format!("{done}/{total}")),
-            );
-            let (w2c, w2ndc) = frame.camera.header_matrices(0.0);
-            kept = later;
-            (image, w2c, w2ndc)
-        });
-        let meta = FrameMeta {
-            frame: t,
-            fps,
-            world_to_camera: Some(world_to_camera),
-            world_to_ndc: Some(world_to_ndc),
-            compression: job.compression,
-            float_color: job.float_color,
-            crypto_ranks: job.crypto_ranks,
-            settings: settings_text.clone(),
-        };
-        renderer::output::write_frame(&path, &image.film, Some(&image.aovs), &meta)?;
-        for ((s, k), film) in &image.strategies {
-            let debug = strategy_path(&path, *s, *k);
-            renderer::output::write_beauty(&debug, film, t, fps)?;
-        }
-        bar.inc(1);
-        tracing::info!(
-            "frame {t}: {} in {:.2} s",
-            path.display(),
-            started.elapsed().as_secs_f64()
-        );
-        written.push(path);
-    }
-    bar.finish_and_clear();
-    Ok(written)
-}
-
-/// The folder a pattern writes into, for messages.
-pub fn pattern_dir(pattern: &str) -> &Path {
-    match Path::new(pattern).parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn frame_tokens_expand() {
-        assert_eq!(frame_path("a.$F4.exr", 7.0), "a.0007.exr");
-        assert_eq!(frame_path("a.####.exr", 101.0), "a.0101.exr");
-        assert_eq!(frame_path("a.$F.exr", 12.0), "a.12.exr");
-        assert_eq!(frame_path("a_$F2_#.exr", 3.0), "a_03_3.exr");
-        assert_eq!(frame_path("a.$F4.exr", 101.5), "a.0101.5.exr");
-        assert_eq!(frame_path("still.exr", 1.0), "still.exr");
-        assert!(has_frame_token("x.####.exr") && !has_frame_token("x.exr"));
+    fn overrides_beat_shot_settings_and_reuse_defaults_on() {
+        let mut scene = renderer::scenes::empty("test");
+        scene.render.reel.samples = Some(64);
+        scene.render.reel.window = Some(12);
+        let mut spec = JobSpec::default();
+        let job = RenderJob::new(&scene, &spec).unwrap();
         assert_eq!(
-            strategy_path(Path::new("out/a.0001.exr"), 1, 2),
-            PathBuf::from("out/a.0001.s1t2.exr")
+            (job.settings.spp, job.window, job.reuse),
+            (64, Some(12), true)
         );
+        spec.overrides.samples = Some(2);
+        spec.overrides.reuse = Some(false);
+        let job = RenderJob::new(&scene, &spec).unwrap();
+        assert_eq!((job.settings.spp, job.reuse), (2, false));
+        spec.overrides.samples = Some(0);
+        let e = RenderJob::new(&scene, &spec).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+    }
+
+    #[test]
+    fn header_text_escapes_what_exr_cannot_hold() {
+        assert_eq!(header_text("/a/b.usda"), "/a/b.usda");
+        assert_eq!(header_text("x\u{202e}é"), "x\\u{202e}\\u{e9}");
     }
 }
