@@ -83,9 +83,10 @@ impl Window<'_> {
         counts: &mut ReuseCounts,
         out: &mut impl FnMut(Splat),
     ) {
-        let Some(bsdf) = rec.bsdf else {
-            return;
-        };
+        let bsdf = rec.bsdf;
+        // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
+        // shape, the side toward the sample's camera (one-sided emitters emit only there).
+        let front = bsdf.map_or_else(|| rec.ng * rec.ng.dot(rec.wo).signum(), |b| b.ng);
         let f = self.source;
         // Densities over every frame any target's window can reach: f − 2K ..= f + 2K.
         let (lo, hi) = self.range(f, 2 * self.k);
@@ -94,7 +95,7 @@ impl Window<'_> {
                 let cam = &self.cameras[h];
                 let c = cam.connect(rec.p, rec.u_lens, rec.time)?;
                 // Seen from the same side as the sample saw it (the BSDF reflects only there).
-                if !(c.wi.dot(bsdf.ng) > 0.0) {
+                if !(c.wi.dot(front) > 0.0) {
                     return None;
                 }
                 let cos = rec.ng.dot(c.wi).abs();
@@ -166,6 +167,11 @@ impl Window<'_> {
             let mut value = rec.emitted * (scale / all);
             let mut parts = LightParts::default();
             let mut cached: Option<(u64, f32)> = None;
+            let Some(bsdf) = bsdf else {
+                // A light's shape: its emission is the whole estimate.
+                push(self, g, view, value, parts, counts, out);
+                continue;
+            };
             for (c, &mask) in rec.connections.iter().zip(&blocked) {
                 let stable = c.stable || self.trust_every_path;
                 let w = if !stable || mask != 0 {
@@ -198,22 +204,35 @@ impl Window<'_> {
                     parts.add(c.bounces, bsdf.diffuse_share(wo, c.wi), v);
                 }
             }
-            if g != f {
-                counts.survived += 1;
-            }
-            let [w, h] = self.cameras[g].resolution();
-            let (x, y) = (view.c.raster.x.floor(), view.c.raster.y.floor());
-            if !(x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32) || !value.is_finite() {
-                continue;
-            }
-            out(Splat {
-                slot: g,
-                pixel: y as u32 * w + x as u32,
-                value,
-                parts,
-            });
+            push(self, g, view, value, parts, counts, out);
         }
     }
+}
+
+/// Hands target `g` its contribution at the pixel where x1 lands.
+fn push(
+    win: &Window,
+    g: usize,
+    view: &View,
+    value: Rgb,
+    parts: LightParts,
+    counts: &mut ReuseCounts,
+    out: &mut impl FnMut(Splat),
+) {
+    if g != win.source {
+        counts.survived += 1;
+    }
+    let [w, h] = win.cameras[g].resolution();
+    let (x, y) = (view.c.raster.x.floor(), view.c.raster.y.floor());
+    if !(x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32) || !value.is_finite() {
+        return;
+    }
+    out(Splat {
+        slot: g,
+        pixel: y as u32 * w + x as u32,
+        value,
+        parts,
+    });
 }
 
 /// The segment from x1 to camera h's lens, ending at the near plane like a light-tracing

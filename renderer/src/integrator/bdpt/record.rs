@@ -89,17 +89,22 @@ impl Bdpt<'_> {
         let Some(v) = self.camera.get(1) else {
             return;
         };
-        let Some(bsdf) = v.bsdf.filter(reusable_bsdf) else {
-            return;
-        };
         if v.kind != VertexKind::Surface || !self.stable_vertex(v) {
             return;
         }
+        // A surface with a BSDF another view can re-evaluate, or a light's shape (its
+        // emission is all the record holds).
+        let bsdf = match v.bsdf {
+            Some(b) if reusable_bsdf(&b) => Some(b),
+            Some(_) => return,
+            None if v.light.is_some() => None,
+            None => return,
+        };
         r.reusable = true;
         r.p = v.p;
         r.ng = v.ng;
         r.wo = v.wo;
-        r.bsdf = Some(bsdf);
+        r.bsdf = bsdf;
         r.u_lens = u_lens;
         r.time = v.time;
         if frame.scene_is_static() {
