@@ -136,10 +136,18 @@ impl Targets {
 /// disocclusions and where the view direction turns (glossy lobes). The default is the number
 /// of frames over which the scene's bounding box corners move by an eighth of the image width
 /// on screen (median over the corners and the shot's frame steps), clamped to 1 ..= 8; a shot
-/// with moving geometry or lights gets at most 4 (its per-frame visibility costs more, and
-/// disocclusions cut reuse short).
+/// with moving geometry gets at most 4 (its per-frame visibility costs more, and
+/// disocclusions cut reuse short); one with a light that changes renders frame by frame.
 pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -> u32 {
     if frames.len() < 2 {
+        return 0;
+    }
+    // A light that changes takes every path it lights out of reuse: the pass would pay its
+    // visibility work and its camera-independent estimator for nothing (measured at 0.4× the
+    // efficiency of frame by frame on `scenes::temporal::moving_light_box`).
+    if scene.desc.lights.iter().any(|l| {
+        !(l.transform.is_static() && l.emission.is_static() && l.visible.is_static())
+    }) {
         return 0;
     }
     let cap = if scene.is_static_shot() { 8 } else { 4 };
