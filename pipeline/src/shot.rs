@@ -256,3 +256,42 @@ pub fn check_assets(scene: &SceneDesc, allow_missing: bool) -> Result<(), ReelEr
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_assets_are_told_from_other_warnings() {
+        let w: Vec<String> = [
+            "/Mat: texture ./a.png not found; its fallback value is used",
+            "/Mat: texture pkg.usdz[b.png] could not be read through USD's asset resolver",
+            "composition error: Could not open asset @./rocks.usda@ for reference",
+            "usd-core: Could not open asset @./missing_layer.usda@ for sublayer",
+            "/World/Light: UsdLux shaping is not rendered yet",
+        ]
+        .map(String::from)
+        .to_vec();
+        assert_eq!(missing_assets(&w).len(), 4);
+        let mut scene = renderer::scenes::empty("s.usda");
+        scene.warnings = w;
+        let e = check_assets(&scene, false).unwrap_err();
+        assert_eq!(e.exit_code(), 3);
+        assert!(e.to_string().contains("--allow-missing"), "{e}");
+        assert!(check_assets(&scene, true).is_ok());
+    }
+
+    #[test]
+    fn a_render_settings_prim_other_than_the_stages_is_refused() {
+        let mut scene = renderer::scenes::empty("s.usda");
+        scene.render.path = Some("/Render/Main".into());
+        let mut spec = JobSpec::default();
+        assert!(check_render_settings(&scene, &spec).is_ok());
+        spec.render_settings = Some("/Render/Main".into());
+        assert!(check_render_settings(&scene, &spec).is_ok());
+        spec.render_settings = Some("/Render/Other".into());
+        let e = check_render_settings(&scene, &spec).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("/Render/Main"), "{e}");
+    }
+}

@@ -6,10 +6,11 @@
 //!
 //!     cargo bench -p renderer --bench mfvds
 //!
-//! One thread, timed in thread CPU time. Each of 5 runs times the three ways back to back on the
-//! same rays, so the ratios are taken within a run (the machine is shared); printed are the medians over the runs. Ray
-//! sets: random rays (half aimed at dynamic objects), rays that enter no cluster's swept box,
-//! and rays that hit dynamic geometry in no frame of the window (but may cross swept boxes).
+//! One thread, timed in thread CPU time (each measurement repeated for at least 0.25 s). Each of
+//! 5 runs times the three ways back to back on the same rays, so the ratios are taken within a
+//! run (the machine is shared); printed are the medians over the runs. Ray sets: random rays
+//! (half aimed at dynamic objects), rays that enter no cluster's swept box, and rays that hit
+//! dynamic geometry in no frame of the window (but may cross swept boxes).
 //! Prints markdown tables for `bench/README.md`.
 
 use std::sync::Arc;
@@ -22,8 +23,7 @@ use renderer::accel::mfvds::{BuildOptions, Mfvds};
 use renderer::geometry::{Aabb, Ray};
 
 const RUNS: usize = 5;
-/// Enough that one single-frame pass takes ~0.1 s, well above the CPU clock's tick.
-const RAYS: usize = 50_000;
+const RAYS: usize = 20_000;
 const TRIANGLES: usize = 100_000;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -31,22 +31,34 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Seconds this thread spent on a CPU (Linux `schedstat`, nanoseconds, accounted at each
-/// scheduler tick): other processes on the shared machine do not inflate it the way they inflate
-/// wall time. `None` where the kernel does not provide it.
+/// Seconds this thread spent on a CPU (Linux `schedstat`, nanoseconds): other processes on the
+/// shared machine do not inflate it the way they inflate wall time. The kernel brings it up to
+/// date only at scheduler ticks, so [`time`] measures for at least [`MIN_SECONDS`]. `None`
+/// where the kernel does not provide it.
 fn cpu_seconds() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
     Some(ns * 1e-9)
 }
 
-/// CPU seconds of `f` (wall seconds where the kernel gives no CPU time).
-fn time(f: impl FnOnce() -> u64) -> f64 {
-    let (c, t) = (cpu_seconds(), Instant::now());
-    std::hint::black_box(f());
-    match (c, cpu_seconds()) {
-        (Some(a), Some(b)) => b - a,
-        _ => t.elapsed().as_secs_f64(),
+/// Long enough that a few milliseconds of tick granularity stay under 2 %.
+const MIN_SECONDS: f64 = 0.25;
+
+/// CPU seconds of one call of `f` (wall seconds where the kernel gives no CPU time), from as
+/// many calls as take [`MIN_SECONDS`].
+fn time(f: impl Fn() -> u64) -> f64 {
+    let (c0, t0) = (cpu_seconds(), Instant::now());
+    let mut calls = 0;
+    loop {
+        std::hint::black_box(f());
+        calls += 1;
+        let spent = match (c0, cpu_seconds()) {
+            (Some(a), Some(b)) => b - a,
+            _ => t0.elapsed().as_secs_f64(),
+        };
+        if spent >= MIN_SECONDS {
+            return spent / calls as f64;
+        }
     }
 }
 
@@ -64,13 +76,20 @@ fn measure(
     rays: &[Ray],
     single: impl Fn(&Ray) -> u64,
     multi: impl Fn(&Ray) -> u64,
-    every_frame: impl Fn(&Ray) -> u64,
+    frame: impl Fn(usize, &Ray) -> u64,
+    window: usize,
 ) -> Timing {
     let (mut s, mut m, mut a, mut r, mut q) = (vec![], vec![], vec![], vec![], vec![]);
     for _ in 0..RUNS {
         let ts = time(|| rays.iter().map(&single).sum());
         let tm = time(|| rays.iter().map(&multi).sum());
-        let ta = time(|| rays.iter().map(&every_frame).sum());
+        // Frame by frame: every ray in frame 0, then every ray in frame 1, ... as separate
+        // renders would trace them (not one ray through W structures while it is in cache).
+        let ta = time(|| {
+            (0..window)
+                .map(|f| rays.iter().map(|r| frame(f, r)).sum::<u64>())
+                .sum()
+        });
         s.push(ts);
         m.push(tm);
         a.push(ta);
@@ -191,7 +210,8 @@ fn main() {
                         let a = mf.intersect(r, q);
                         a.changed ^ a.hit.map_or(0, |h| h.prim as u64)
                     },
-                    |r| frames.iter().map(|a| hit(a.intersect(r))).sum(),
+                    |f, r| hit(frames[f].intersect(r)),
+                    window,
                 );
                 row(what, window, share, set.len(), &t);
             }
@@ -202,7 +222,8 @@ fn main() {
                 &segments,
                 |r| frames[q].occluded(r) as u64,
                 |r| mf.occluded_mask(r),
-                |r| frames.iter().map(|a| a.occluded(r) as u64).sum(),
+                |f, r| frames[f].occluded(r) as u64,
+                window,
             );
             row("occluded", window, share, segments.len(), &t);
         }

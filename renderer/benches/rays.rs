@@ -1,20 +1,39 @@
-//! Ray-casting benchmark: Reel's two-level BVH on a dumped mesh and ray set, one core and all
-//! cores, for the rays in each file given. Driven by `bench/embree_rays.sh`, which runs Embree on
-//! the same files; standalone:
+//! Ray-casting benchmark: Reel's two-level BVH, and obvhs's CWBVH side by side, on dumped scenes,
+//! one core and all cores. Driven by `bench/embree_rays.sh`, which runs Embree on the same files;
+//! standalone:
 //!
-//!     cargo bench -p renderer --bench rays -- MESH.bin RAYS.bin [RAYS.bin ...]
+//!     cargo bench -p renderer --bench rays -- [--results FILE] [--engines reel,obvhs,...] \
+//!         SCENE_DIR [SCENE_DIR ...]
 //!
-//! Mesh file: u32 point count, u32 triangle count, f32 xyz points, u32 triangle indices.
-//! Ray file: u32 count, f32 xyz origins, f32 xyz directions. All little-endian.
-//! Prints one line per ray file and thread count: rays/s (median of 5 runs), hits, Σt.
+//! A scene folder holds `mesh.bin` (u32 point count, u32 triangle count, f32 xyz points, u32
+//! triangle indices) and ray files `coherent.bin` / `incoherent.bin` (u32 count, f32 xyz origins,
+//! f32 xyz directions), all little-endian (`bench/embree_rays.py dump` writes them). Prints one
+//! line per engine, ray file and thread count: rays/s (median of 5 runs), hits, Σt; on one
+//! thread also rays per second of the thread's CPU time, which the other processes of a shared
+//! machine skew far less than wall time. With `--results`, appends the same numbers as JSON lines
+//! for `embree_rays.py report` (`threads: 0` marks the CPU-time rate).
+//!
+//! obvhs is run twice: with its own (Möller–Trumbore, not watertight) triangle test, and with
+//! Reel's watertight test in its leaves, so the traversal is compared on equal triangle work.
 
+use std::io::Write;
+use std::path::Path;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
+use cpu_time::ThreadTime;
 use glam::{Affine3A, Vec3};
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::ray::{Ray as ORay, RayHit};
+use obvhs::triangle::Triangle as OTriangle;
+use obvhs::{BvhBuildParams, cwbvh::CwBvh};
+use obvhs_glam::Vec3A as OVec3A;
 use rayon::prelude::*;
+use renderer::accel::triangle::{RayPrep, intersect};
 use renderer::accel::{Accel, Blas, Instance, Motion};
 use renderer::geometry::Ray;
+
+const RUNS: usize = 5;
 
 fn read_u32s(b: &[u8]) -> Vec<u32> {
     b.chunks_exact(4)
@@ -28,38 +47,192 @@ fn read_f32s(b: &[u8]) -> Vec<f32> {
         .collect()
 }
 
-fn trace(accel: &Accel, rays: &[Ray]) -> (usize, f64) {
-    rays.iter()
-        .fold((0, 0.0), |(n, s), r| match accel.intersect(r) {
-            Some(h) => (n + 1, s + h.t as f64),
-            None => (n, s),
-        })
-}
-
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
 
-fn main() {
-    let args: Vec<String> = std::env::args()
-        .skip(1)
-        .filter(|a| a != "--bench")
-        .collect();
-    if args.len() < 2 {
-        eprintln!("usage: rays MESH.bin RAYS.bin [RAYS.bin ...] (see bench/embree_rays.sh)");
-        std::process::exit(2);
-    }
-    let mesh = std::fs::read(&args[0]).expect("mesh file");
+fn load_mesh(path: &Path) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let mesh = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let np = u32::from_le_bytes(mesh[0..4].try_into().unwrap()) as usize;
     let nt = u32::from_le_bytes(mesh[4..8].try_into().unwrap()) as usize;
     let pts = read_f32s(&mesh[8..8 + 12 * np]);
     let idx = read_u32s(&mesh[8 + 12 * np..8 + 12 * np + 12 * nt]);
-    let points: Vec<[f32; 3]> = pts.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    let tris: Vec<[u32; 3]> = idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    let t = Instant::now();
-    let blas = Arc::new(Blas::build(&points, &tris));
-    let build = t.elapsed().as_secs_f64();
+    (
+        pts.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+    )
+}
+
+fn load_rays(path: &Path) -> Vec<Ray> {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let n = u32::from_le_bytes(b[0..4].try_into().unwrap()) as usize;
+    let o = read_f32s(&b[4..4 + 12 * n]);
+    let d = read_f32s(&b[4 + 12 * n..4 + 24 * n]);
+    (0..n)
+        .map(|i| {
+            Ray::new(
+                Vec3::new(o[3 * i], o[3 * i + 1], o[3 * i + 2]),
+                Vec3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]),
+                f32::INFINITY,
+                0.0,
+            )
+        })
+        .collect()
+}
+
+/// Where the numbers go: stdout, and JSON lines when asked; and which engines run.
+struct Report {
+    results: Option<std::fs::File>,
+    engines: Vec<String>,
+}
+
+impl Report {
+    fn record(&mut self, engine: &str, scene: &str, kind: &str, threads: usize, value: f64) {
+        self.record_hits(engine, scene, kind, threads, value, None);
+    }
+
+    fn record_hits(
+        &mut self,
+        engine: &str,
+        scene: &str,
+        kind: &str,
+        threads: usize,
+        value: f64,
+        hits: Option<usize>,
+    ) {
+        if let Some(f) = &mut self.results {
+            let hits = hits.map_or(String::new(), |h| format!(", \"hits\": {h}"));
+            writeln!(
+                f,
+                "{{\"engine\": \"{engine}\", \"scene\": \"{scene}\", \"kind\": \"{kind}\", \
+                 \"threads\": {threads}, \"value\": {value}{hits}}}"
+            )
+            .expect("results file");
+        }
+    }
+}
+
+/// Times `trace` over `rays` on one thread and on all, median of [`RUNS`]; prints and records.
+fn measure(
+    report: &mut Report,
+    engine: &str,
+    scene: &str,
+    kind: &str,
+    rays: &[Ray],
+    trace: impl Fn(&Ray) -> Option<f32> + Sync,
+) {
+    if !report.engines.iter().any(|e| e == engine) {
+        return;
+    }
+    let run = |rays: &[Ray]| {
+        rays.iter()
+            .fold((0usize, 0.0f64), |(n, s), r| match trace(r) {
+                Some(t) => (n + 1, s + t as f64),
+                None => (n, s),
+            })
+    };
+    let (mut times, mut cpu) = (Vec::new(), Vec::new());
+    let mut result = (0, 0.0);
+    for _ in 0..RUNS {
+        let (t, c) = (Instant::now(), ThreadTime::now());
+        result = run(rays);
+        cpu.push(c.elapsed().as_secs_f64());
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let rate = rays.len() as f64 / median(times) / 1e6;
+    let cpu_rate = rays.len() as f64 / median(cpu) / 1e6;
+    println!(
+        "{engine} {scene} {kind} 1 thread: {rate:.2} Mrays/s ({cpu_rate:.2} per CPU second), \
+         hits {}, sum t {:.1}",
+        result.0, result.1
+    );
+    report.record_hits(engine, scene, kind, 1, rate, Some(result.0));
+    report.record(engine, scene, kind, 0, cpu_rate);
+    let mut times = Vec::new();
+    for _ in 0..RUNS {
+        let t = Instant::now();
+        result = rays
+            .par_chunks(4096)
+            .map(run)
+            .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let threads = rayon::current_num_threads();
+    let rate = rays.len() as f64 / median(times) / 1e6;
+    println!(
+        "{engine} {scene} {kind} {threads} threads: {rate:.2} Mrays/s, hits {}",
+        result.0
+    );
+    report.record_hits(engine, scene, kind, threads, rate, Some(result.0));
+}
+
+fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+    let mut times = Vec::new();
+    let mut out = None;
+    for _ in 0..RUNS {
+        let t = Instant::now();
+        out = Some(f());
+        times.push(t.elapsed().as_secs_f64());
+    }
+    (out.unwrap(), median(times))
+}
+
+/// obvhs's tree over the mesh, and the triangles in its leaf order (its own type and Reel's).
+fn obvhs_build(
+    report: &mut Report,
+    scene: &str,
+    points: &[[f32; 3]],
+    tris: &[[u32; 3]],
+) -> (CwBvh, Vec<OTriangle>, Vec<[Vec3; 3]>) {
+    let corners: Vec<[Vec3; 3]> = tris
+        .iter()
+        .map(|t| t.map(|i| Vec3::from(points[i as usize])))
+        .collect();
+    let otris: Vec<OTriangle> = corners
+        .iter()
+        .map(|c| {
+            let [v0, v1, v2] = c.map(|v| OVec3A::from_array(v.to_array()));
+            OTriangle { v0, v1, v2 }
+        })
+        .collect();
+    let ((cw, ordered), build) = median_time(|| {
+        let cw: CwBvh = build_cwbvh_from_tris(
+            &otris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let ordered: Vec<OTriangle> = cw
+            .primitive_indices
+            .iter()
+            .map(|&i| otris[i as usize])
+            .collect();
+        (cw, ordered)
+    });
+    let threads = rayon::current_num_threads();
+    println!(
+        "obvhs {scene} build {} triangles: {build:.3} s ({threads} threads)",
+        tris.len()
+    );
+    report.record("obvhs", scene, "build", threads, build);
+    let ordered_w = cw
+        .primitive_indices
+        .iter()
+        .map(|&i| corners[i as usize])
+        .collect();
+    (cw, ordered, ordered_w)
+}
+
+fn bench_scene(report: &mut Report, dir: &Path) {
+    let scene = dir.file_name().unwrap().to_string_lossy().into_owned();
+    let (points, tris) = load_mesh(&dir.join("mesh.bin"));
+    let nt = tris.len();
+    let threads = rayon::current_num_threads();
+
+    // Reel: one bottom level, one identity instance (the renderer's static world).
+    let (blas, build) = median_time(|| Arc::new(Blas::build(&points, &tris)));
+    println!("reel {scene} build {nt} triangles: {build:.3} s ({threads} threads)");
+    report.record("reel", &scene, "build", threads, build);
     let accel = Accel::build(
         vec![blas],
         vec![Instance {
@@ -67,59 +240,82 @@ fn main() {
             motion: Motion::new(vec![0.0], vec![Affine3A::IDENTITY]),
         }],
     );
-    println!(
-        "reel build {nt} triangles: {build:.3} s ({} threads)",
-        rayon::current_num_threads()
-    );
-    for file in &args[1..] {
-        let b = std::fs::read(file).expect("ray file");
-        let n = u32::from_le_bytes(b[0..4].try_into().unwrap()) as usize;
-        let o = read_f32s(&b[4..4 + 12 * n]);
-        let d = read_f32s(&b[4 + 12 * n..4 + 24 * n]);
-        let rays: Vec<Ray> = (0..n)
-            .map(|i| {
-                Ray::new(
-                    Vec3::new(o[3 * i], o[3 * i + 1], o[3 * i + 2]),
-                    Vec3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]),
-                    f32::INFINITY,
-                    0.0,
-                )
+
+    // obvhs: CWBVH from its medium preset (PLOC, reinsertion, pre-splits), triangles reordered
+    // to its leaf order as its examples do.
+    let obvhs = report
+        .engines
+        .iter()
+        .any(|e| e.starts_with("obvhs"))
+        .then(|| obvhs_build(report, &scene, &points, &tris));
+    for kind in ["coherent", "incoherent"] {
+        let rays = load_rays(&dir.join(format!("{kind}.bin")));
+        measure(report, "reel", &scene, kind, &rays, |r| {
+            accel.intersect(r).map(|h| h.t)
+        });
+        let Some((cw, ordered, ordered_w)) = &obvhs else {
+            continue;
+        };
+        let oray = |r: &Ray| {
+            ORay::new_inf(
+                OVec3A::from_array(r.origin.to_array()),
+                OVec3A::from_array(r.dir.to_array()),
+            )
+        };
+        measure(report, "obvhs", &scene, kind, &rays, |r| {
+            let mut hit = RayHit::none();
+            cw.ray_traverse(oray(r), &mut hit, |ray, id| ordered[id].intersect(ray))
+                .then_some(hit.t)
+        });
+        measure(report, "obvhs+watertight", &scene, kind, &rays, |r| {
+            let prep = RayPrep::new(r.origin, r.dir);
+            let mut hit = RayHit::none();
+            cw.ray_traverse(oray(r), &mut hit, |ray, id| {
+                intersect(&prep, &ordered_w[id], ray.tmax).map_or(f32::INFINITY, |h| h.t)
             })
-            .collect();
-        let name = std::path::Path::new(file)
-            .file_stem()
-            .unwrap()
-            .to_string_lossy();
-        // One core.
-        let mut times = Vec::new();
-        let mut result = (0, 0.0);
-        for _ in 0..5 {
-            let t = Instant::now();
-            result = trace(&accel, &rays);
-            times.push(t.elapsed().as_secs_f64());
-        }
-        println!(
-            "reel {name} 1 thread: {:.2} Mrays/s, hits {}, sum t {:.1}",
-            n as f64 / median(times) / 1e6,
-            result.0,
-            result.1
+            .then_some(hit.t)
+        });
+    }
+}
+
+fn main() {
+    let mut args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    let mut report = Report {
+        results: None,
+        engines: ["reel", "obvhs", "obvhs+watertight"].map(String::from).to_vec(),
+    };
+    let mut value_of = |flag: &str| {
+        let i = args.iter().position(|a| a == flag)?;
+        let v = args.get(i + 1).cloned().unwrap_or_else(|| {
+            eprintln!("{flag} needs a value");
+            std::process::exit(2)
+        });
+        args.drain(i..i + 2);
+        Some(v)
+    };
+    if let Some(list) = value_of("--engines") {
+        report.engines = list.split(',').map(String::from).collect();
+    }
+    if let Some(path) = value_of("--results") {
+        report.results = Some(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+                .unwrap_or_else(|e| panic!("{path}: {e}")),
         );
-        // All cores.
-        let mut times = Vec::new();
-        for _ in 0..5 {
-            let t = Instant::now();
-            let r: (usize, f64) = rays
-                .par_chunks(4096)
-                .map(|c| trace(&accel, c))
-                .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-            times.push(t.elapsed().as_secs_f64());
-            result = r;
-        }
-        println!(
-            "reel {name} {} threads: {:.2} Mrays/s, hits {}",
-            rayon::current_num_threads(),
-            n as f64 / median(times) / 1e6,
-            result.0
+    }
+    if args.is_empty() {
+        eprintln!(
+            "usage: rays [--results FILE] [--engines reel,obvhs,obvhs+watertight] SCENE_DIR ... \
+             (see bench/embree_rays.sh)"
         );
+        std::process::exit(2);
+    }
+    for dir in &args {
+        bench_scene(&mut report, Path::new(dir));
     }
 }

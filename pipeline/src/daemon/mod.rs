@@ -151,6 +151,7 @@ pub fn watch(args: &WatchArgs) -> Result<(), ReelError> {
     );
     let rescan = Duration::from_secs_f64(args.rescan);
     let mut last_scan: Option<Instant> = None;
+    let mut settling = false;
     while !stop.load(Ordering::SeqCst) {
         let mut dirty = false;
         while let Ok(event) = rx.try_recv() {
@@ -159,11 +160,16 @@ pub fn watch(args: &WatchArgs) -> Result<(), ReelError> {
                 daemon.note_event(&event);
             }
         }
-        // Unsettled shots need looking at again soon, events or not.
-        let due = last_scan.is_none_or(|t| t.elapsed() >= rescan.min(Duration::from_millis(500)));
-        if dirty || due {
-            if let Err(e) = daemon.scan() {
-                tracing::error!("scanning {}: {e}", daemon.inbox.display());
+        // A full rescan every --rescan; while a shot is settling, every half second.
+        let every = if settling {
+            rescan.min(Duration::from_millis(500))
+        } else {
+            rescan
+        };
+        if dirty || last_scan.is_none_or(|t| t.elapsed() >= every) {
+            match daemon.scan() {
+                Ok(s) => settling = s,
+                Err(e) => tracing::error!("scanning {}: {e}", daemon.inbox.display()),
             }
             last_scan = Some(Instant::now());
         }
@@ -198,8 +204,10 @@ impl Daemon {
         }
     }
 
-    /// Looks at every inbox entry: ready shots become jobs.
-    fn scan(&mut self) -> Result<(), ReelError> {
+    /// Looks at every inbox entry: ready shots become jobs. True when a shot is still
+    /// settling (to be looked at again soon).
+    fn scan(&mut self) -> Result<bool, ReelError> {
+        let mut settling = false;
         let entries = inbox::scan(&self.inbox).map_err(io_err("reading the inbox"))?;
         for entry in entries {
             let fingerprint = entry.fingerprint();
@@ -215,12 +223,13 @@ impl Daemon {
                 continue;
             }
             if entry.kind != EntryKind::Symlink && !self.readiness.ready(&entry, &self.inbox) {
+                settling = true;
                 continue;
             }
             self.readiness.forget(&entry.file_name);
             self.pick_up(&entry, &fingerprint)?;
         }
-        Ok(())
+        Ok(settling)
     }
 
     /// Makes `entry` a job: queued, or failed at once when it cannot be one.

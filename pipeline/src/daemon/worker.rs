@@ -162,20 +162,29 @@ pub fn last_error(out_dir: &Path) -> Option<String> {
     Some(text[start + "reel: error: ".len()..].trim().to_string())
 }
 
-/// The EXR files in a shot's output folder (no temporaries), sorted.
+/// The EXR files under a shot's output folder (`shot.json` outputs may sit in subfolders; no
+/// hidden files or temporaries), sorted.
 pub fn outputs(out_dir: &Path) -> Vec<String> {
-    let mut files: Vec<String> = std::fs::read_dir(out_dir)
-        .map(|entries| {
-            entries
-                .flatten()
-                .filter(|e| {
-                    let n = e.file_name().to_string_lossy().into_owned();
-                    n.ends_with(".exr") && !n.starts_with('.')
-                })
-                .map(|e| e.path().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
+    let mut files = Vec::new();
+    let mut stack = vec![out_dir.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') {
+                continue;
+            }
+            match e.file_type() {
+                Ok(t) if t.is_dir() => stack.push(e.path()),
+                Ok(t) if t.is_file() && name.ends_with(".exr") => {
+                    files.push(e.path().to_string_lossy().into_owned())
+                }
+                _ => {}
+            }
+        }
+    }
     files.sort();
     files
 }

@@ -190,6 +190,29 @@ impl RenderJob {
     }
 }
 
+/// The header's settings plus what the multi-frame pass did for the frame: the window, the
+/// share of reused samples that survived validation, the effective samples per pixel.
+fn with_reuse_stats(
+    header: &[(String, String)],
+    stats: Option<&renderer::temporal::FrameStats>,
+) -> Vec<(String, String)> {
+    let mut out = header.to_vec();
+    let (window, survived, effective) = match stats {
+        Some(s) => (
+            s.window.to_string(),
+            format!("{:.3}", s.survived()),
+            format!("{:.1}", s.effective_spp()),
+        ),
+        None => ("0".into(), "0".into(), String::new()),
+    };
+    out.push(("reuseWindow".into(), window));
+    out.push(("reuseSurvived".into(), survived));
+    if !effective.is_empty() {
+        out.push(("effectiveSamples".into(), effective));
+    }
+    out
+}
+
 /// `text` as an EXR header string: OpenEXR text attributes hold bytes, and the `exr` crate
 /// refuses (panics on) characters past Latin-1, so anything outside printable ASCII is written as
 /// a `\u{…}` escape (a shot path with odd Unicode in it must not crash the write).
@@ -350,7 +373,7 @@ pub fn render_shot(
                 compression: job.compression,
                 float_color: job.float_color,
                 crypto_ranks: job.crypto_ranks,
-                settings: header.clone(),
+                settings: with_reuse_stats(&header, camera.reuse.as_ref()),
             };
             crate::interrupt::guard_write(|| -> Result<(), ReelError> {
                 renderer::output::write_frame(path, &image.film, Some(&image.aovs), &meta)

@@ -1,20 +1,22 @@
-//! The bottom level: a BVH over one mesh's triangles in object space.
+//! The bottom level: a 4-wide BVH over one mesh's triangles in object space, whose leaves hold
+//! packets of four triangles tested at once.
 
 use glam::Vec3;
 
 use super::bvh::Bvh;
-use super::traverse::traverse;
-use super::triangle::{RayPrep, TriHit, intersect};
+use super::triangle::{RayPrep, TriHit};
+use super::triangle_packet::{PacketRay, Triangle4, intersect4, occluded4};
+use super::wide_bvh::{BoxRay, WideBvh, traverse_prefetching};
 use crate::geometry::Aabb;
 
-/// One mesh's triangles, reordered to the BVH's leaf order so a leaf's triangles are contiguous.
+/// One mesh's triangles in packets, in the BVH's leaf order so a leaf's packets are contiguous.
 #[derive(Debug, Default)]
 pub struct Blas {
-    bvh: Bvh,
-    /// Triangle corners in leaf order.
-    tris: Vec<[Vec3; 3]>,
-    /// Leaf order → the mesh's triangle index.
-    prims: Vec<u32>,
+    bvh: WideBvh,
+    packets: Vec<Triangle4>,
+    /// Per packet lane: the mesh's triangle index.
+    prims: Vec<[u32; 4]>,
+    triangles: usize,
 }
 
 impl Blas {
@@ -30,14 +32,28 @@ impl Blas {
             .iter()
             .map(|c| c.map_or(Aabb::EMPTY, Aabb::from_points))
             .collect();
-        let bvh = Bvh::build(&bounds);
-        let tris = bvh
-            .indices
-            .iter()
-            .map(|&i| corners[i as usize].unwrap_or([Vec3::ZERO; 3]))
-            .collect();
-        let prims = bvh.indices.clone();
-        Self { bvh, tris, prims }
+        let binary = Bvh::build_grouped(&bounds, 4);
+        let mut packets = Vec::with_capacity(binary.indices.len() / 3 + 1);
+        let mut prims = Vec::with_capacity(packets.capacity());
+        let bvh = WideBvh::from_binary(&binary, |first, count| {
+            let start = packets.len() as u32;
+            let leaf = &binary.indices[first as usize..(first + count) as usize];
+            for chunk in leaf.chunks(4) {
+                let tris: Vec<[Vec3; 3]> = chunk
+                    .iter()
+                    .map(|&i| corners[i as usize].unwrap_or([Vec3::ZERO; 3]))
+                    .collect();
+                packets.push(Triangle4::new(&tris));
+                prims.push([0, 1, 2, 3].map(|l| chunk[l.min(chunk.len() - 1)]));
+            }
+            (start, packets.len() as u32 - start)
+        });
+        Self {
+            bvh,
+            packets,
+            prims,
+            triangles: binary.indices.len(),
+        }
     }
 
     pub fn bounds(&self) -> Aabb {
@@ -45,47 +61,50 @@ impl Blas {
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.tris.len()
+        self.triangles
+    }
+
+    /// Asks for the cache lines of packets `first..first + count`.
+    #[inline(always)]
+    fn prefetch(&self, first: u32, count: u32) {
+        for p in &self.packets[first as usize..(first + count) as usize] {
+            p.prefetch();
+        }
     }
 
     /// Closest hit before `t_max`: the hit and the mesh's triangle index.
     #[inline]
     pub fn intersect(&self, prep: &RayPrep, t_max: &mut f32) -> Option<(TriHit, u32)> {
+        let ray = BoxRay::new(prep.org, prep.inv_dir);
+        let packet_ray = PacketRay::new(prep);
         let mut best = None;
-        traverse(
-            &self.bvh,
-            prep.org,
-            prep.inv_dir,
-            t_max,
-            |first, count, t_max| {
-                for k in first..first + count {
-                    if let Some(h) = intersect(prep, &self.tris[k as usize], *t_max) {
-                        *t_max = h.t;
-                        best = Some((h, self.prims[k as usize]));
-                    }
+        let prefetch = |first, count| self.prefetch(first, count);
+        traverse_prefetching(&self.bvh, &ray, t_max, prefetch, |first, count, t_max| {
+            for k in first as usize..(first + count) as usize {
+                if let Some((lane, h)) = intersect4(&packet_ray, &self.packets[k], *t_max) {
+                    *t_max = h.t;
+                    best = Some((h, self.prims[k][lane]));
                 }
-                false
-            },
-        );
+            }
+            false
+        });
         best
     }
 
-    /// True when anything is hit before `t_max`.
+    /// True when anything is hit before `t_max`; stops at the first hit found.
     #[inline]
     pub fn occluded(&self, prep: &RayPrep, t_max: f32) -> bool {
-        let mut hit = false;
+        let ray = BoxRay::new(prep.org, prep.inv_dir);
+        let packet_ray = PacketRay::new(prep);
         let mut t = t_max;
-        traverse(
-            &self.bvh,
-            prep.org,
-            prep.inv_dir,
-            &mut t,
-            |first, count, t_max| {
-                hit = (first..first + count)
-                    .any(|k| intersect(prep, &self.tris[k as usize], *t_max).is_some());
-                hit
-            },
-        );
+        let mut hit = false;
+        let prefetch = |first, count| self.prefetch(first, count);
+        traverse_prefetching(&self.bvh, &ray, &mut t, prefetch, |first, count, t_max| {
+            hit = self.packets[first as usize..(first + count) as usize]
+                .iter()
+                .any(|p| occluded4(&packet_ray, p, *t_max));
+            hit
+        });
         hit
     }
 }

@@ -20,6 +20,12 @@ const MAX_LEAF: usize = 8;
 const PARALLEL_MIN: usize = 32 * 1024;
 /// SAH cost of one traversal step relative to one primitive test.
 const TRAVERSAL_COST: f32 = 1.0;
+/// No node is deeper than this (the root is at depth 0): the builder's recursion and traversal
+/// stacks stay small.
+pub(crate) const MAX_DEPTH: usize = 80;
+/// Below this depth the builder stops looking for SAH splits and halves (an adversarial input
+/// could otherwise peel one primitive per level); halving reaches leaves within 32 more levels.
+const MEDIAN_DEPTH: usize = MAX_DEPTH - 33;
 
 /// One node: the box, and either two children (`count == 0`, the children are pair `first`) or a
 /// leaf of `count` primitives starting at `first` in [`Bvh::indices`].
@@ -83,6 +89,14 @@ struct Prim {
 impl Bvh {
     /// Builds over primitives with the given boxes. Empty boxes are left out.
     pub fn build(bounds: &[Aabb]) -> Self {
+        Self::build_grouped(bounds, 1)
+    }
+
+    /// Builds for leaves whose primitives are tested `group` at a time (packets of
+    /// [`super::triangle_packet::Triangle4`]): the SAH prices a leaf of `n` primitives as
+    /// `⌈n / group⌉` tests, so leaves fill whole packets.
+    pub fn build_grouped(bounds: &[Aabb], group: u32) -> Self {
+        let group = group.max(1);
         let prims: Vec<Prim> = bounds
             .iter()
             .map(|&b| Prim {
@@ -96,7 +110,7 @@ impl Bvh {
         if indices.is_empty() {
             return Self::default();
         }
-        let nodes = build_subtree(&prims, &mut indices, 0);
+        let nodes = build_subtree(&prims, &mut indices, 0, Level { depth: 0, group });
         // The builder keeps every sibling pair at odd positions (1–2, 3–4, …) after the root.
         let pair_of = |mut n: Node| {
             if !n.is_leaf() {
@@ -135,6 +149,22 @@ fn range_bounds(prims: &[Prim], idx: &[u32]) -> (Aabb, Aabb) {
     })
 }
 
+/// Where a node is built: its depth, and the primitives its leaves test at a time.
+#[derive(Clone, Copy)]
+struct Level {
+    depth: usize,
+    group: u32,
+}
+
+impl Level {
+    fn below(self) -> Self {
+        Self {
+            depth: self.depth + 1,
+            ..self
+        }
+    }
+}
+
 /// How a node is divided: on `axis` at bin boundary `bin`, or at the median when the centroids
 /// coincide.
 enum Split {
@@ -143,10 +173,25 @@ enum Split {
     Median,
 }
 
-fn choose_split(prims: &[Prim], idx: &[u32], bounds: Aabb, centroids: Aabb) -> Split {
+fn choose_split(
+    prims: &[Prim],
+    idx: &[u32],
+    bounds: Aabb,
+    centroids: Aabb,
+    at: Level,
+) -> Split {
+    let depth = at.depth;
+    let cost = |n: u32| n.div_ceil(at.group) as f32;
     let n = idx.len();
     if n == 1 {
         return Split::Leaf;
+    }
+    if depth >= MEDIAN_DEPTH {
+        return if n <= MAX_LEAF {
+            Split::Leaf
+        } else {
+            Split::Median
+        };
     }
     let extent = centroids.extent();
     if extent.max_element() <= 0.0 {
@@ -189,13 +234,13 @@ fn choose_split(prims: &[Prim], idx: &[u32], bounds: Aabb, centroids: Aabb) -> S
             if cnt == 0 || right_count[b] == 0 {
                 continue;
             }
-            let cost = acc.half_area() * cnt as f32 + right_area[b] * right_count[b] as f32;
+            let cost = acc.half_area() * cost(cnt) + right_area[b] * cost(right_count[b]);
             if cost < best.0 {
                 best = (cost, axis, b);
             }
         }
     }
-    let leaf_cost = n as f32;
+    let leaf_cost = cost(n as u32);
     let split_cost = TRAVERSAL_COST + best.0 / bounds.half_area().max(f32::MIN_POSITIVE);
     if best.0.is_infinite() {
         return if n <= MAX_LEAF {
@@ -237,9 +282,9 @@ fn partition(prims: &[Prim], idx: &mut [u32], split: &Split, centroids: Aabb) ->
 
 /// Builds the subtree over `idx` (which starts at `offset` in the final index array); the
 /// returned nodes are numbered from this subtree's root at 0.
-fn build_subtree(prims: &[Prim], idx: &mut [u32], offset: u32) -> Vec<Node> {
+fn build_subtree(prims: &[Prim], idx: &mut [u32], offset: u32, at: Level) -> Vec<Node> {
     let (bounds, centroids) = range_bounds(prims, idx);
-    let split = choose_split(prims, idx, bounds, centroids);
+    let split = choose_split(prims, idx, bounds, centroids, at);
     let mut root = Node::new(bounds);
     if matches!(split, Split::Leaf) {
         root.first = offset;
@@ -251,33 +296,34 @@ fn build_subtree(prims: &[Prim], idx: &mut [u32], offset: u32) -> Vec<Node> {
     if l.len() + r.len() < PARALLEL_MIN {
         let mut nodes = Vec::with_capacity(2 * (l.len() + r.len()) / 3 + 1);
         nodes.push(root);
-        build_children(prims, &mut nodes, 0, l, r, offset);
+        build_children(prims, &mut nodes, 0, l, r, offset, at.below());
         return nodes;
     }
     let (left, right) = rayon::join(
-        || build_subtree(prims, l, offset),
-        || build_subtree(prims, r, offset + mid as u32),
+        || build_subtree(prims, l, offset, at.below()),
+        || build_subtree(prims, r, offset + mid as u32, at.below()),
     );
     stitch(root, left, right)
 }
 
-/// Serial build of node `at`'s two children into `nodes`.
+/// Serial build of node `parent`'s two children (at level `at`) into `nodes`.
 fn build_children(
     prims: &[Prim],
     nodes: &mut Vec<Node>,
-    at: usize,
+    parent: usize,
     l: &mut [u32],
     r: &mut [u32],
     offset: u32,
+    at: Level,
 ) {
     let first = nodes.len();
-    nodes[at].first = first as u32;
+    nodes[parent].first = first as u32;
     nodes.push(Node::new(Aabb::EMPTY));
     nodes.push(Node::new(Aabb::EMPTY));
     let mid = l.len() as u32;
     for (child, part, part_offset) in [(first, l, offset), (first + 1, r, offset + mid)] {
         let (bounds, centroids) = range_bounds(prims, part);
-        let split = choose_split(prims, part, bounds, centroids);
+        let split = choose_split(prims, part, bounds, centroids, at);
         nodes[child] = Node::new(bounds);
         if matches!(split, Split::Leaf) {
             nodes[child].first = part_offset;
@@ -286,7 +332,7 @@ fn build_children(
         }
         let m = partition(prims, part, &split, centroids);
         let (pl, pr) = part.split_at_mut(m);
-        build_children(prims, nodes, child, pl, pr, part_offset);
+        build_children(prims, nodes, child, pl, pr, part_offset, at.below());
     }
 }
 

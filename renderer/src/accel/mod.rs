@@ -1,7 +1,12 @@
 //! Ray tracing acceleration: a two-level BVH.
 //!
-//! - [`bvh`]: the binned-SAH binary BVH both levels use, built in parallel.
-//! - [`triangle`]: watertight ray/triangle intersection.
+//! - [`bvh`]: the binned-SAH binary BVH both levels are built as, in parallel.
+//! - [`wide_bvh`]: that tree collapsed to eight children per node, and the traversal loop shared
+//!   by both levels and by closest-hit and any-hit queries: eight child boxes per SIMD test,
+//!   nearest child first, any-hit stopping at the first hit.
+//! - `traverse`: the traversal loop of the binary tree, for structures that keep it binary.
+//! - [`triangle`]: watertight ray/triangle intersection; [`triangle_packet`]: the same test on
+//!   four triangles at once, bit for bit.
 //! - [`blas`]: the bottom level, one per mesh or prototype mesh, in object space; static meshes are
 //!   built once per shot, deforming ones per frame.
 //! - [`tlas`]: the top level over instances with their transforms (and motion keys), and the
@@ -14,6 +19,11 @@ pub mod mfvds;
 pub mod tlas;
 mod traverse;
 pub mod triangle;
+pub mod triangle_packet;
+pub mod wide_bvh;
+
+#[cfg(test)]
+mod tests;
 
 pub use crate::geometry::Motion;
 pub use blas::Blas;

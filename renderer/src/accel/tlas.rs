@@ -1,5 +1,6 @@
-//! The top level: a BVH over placed instances of bottom-level structures, each with its transform
-//! at the frame or its transforms at the motion keys inside the shutter.
+//! The top level: a 4-wide BVH over placed instances of bottom-level structures, each with its
+//! transform at the frame or its transforms at the motion keys inside the shutter. A ray is taken
+//! into an instance's object space once per visit of its top-level leaf.
 
 use std::sync::Arc;
 
@@ -7,8 +8,8 @@ use glam::{Affine3A, Vec3};
 
 use super::blas::Blas;
 use super::bvh::Bvh;
-use super::traverse::traverse;
 use super::triangle::RayPrep;
+use super::wide_bvh::{BoxRay, WideBvh, traverse};
 use crate::geometry::{Aabb, Motion, Ray};
 
 /// One placed bottom-level structure.
@@ -34,7 +35,9 @@ pub struct Hit {
 pub struct Accel {
     blas: Vec<Arc<Blas>>,
     instances: Vec<Instance>,
-    top: Bvh,
+    top: WideBvh,
+    /// Leaf order → instance index.
+    order: Vec<u32>,
 }
 
 impl Accel {
@@ -47,16 +50,23 @@ impl Accel {
                     .map_or(Aabb::EMPTY, |b| i.motion.bounds(b.bounds()))
             })
             .collect();
-        let top = Bvh::build(&bounds);
+        let binary = Bvh::build(&bounds);
+        let top = WideBvh::from_binary(&binary, |first, count| (first, count));
         Self {
             blas,
             instances,
             top,
+            order: binary.indices,
         }
     }
 
     pub fn instances(&self) -> &[Instance] {
         &self.instances
+    }
+
+    /// The bottom levels the instances index.
+    pub fn bottom_levels(&self) -> &[Arc<Blas>] {
+        &self.blas
     }
 
     /// The world box of everything.
@@ -71,12 +81,11 @@ impl Accel {
         let mut t_max = ray.t_max;
         traverse(
             &self.top,
-            world.org,
-            world.inv_dir,
+            &BoxRay::new(world.org, world.inv_dir),
             &mut t_max,
             |first, count, t_max| {
                 for k in first..first + count {
-                    let id = self.top.indices[k as usize];
+                    let id = self.order[k as usize];
                     let inst = &self.instances[id as usize];
                     let prep = self.object_ray(inst, ray, &world);
                     if let Some((h, prim)) = self.blas[inst.blas as usize].intersect(&prep, t_max) {
@@ -102,12 +111,11 @@ impl Accel {
         let mut hit = false;
         traverse(
             &self.top,
-            world.org,
-            world.inv_dir,
+            &BoxRay::new(world.org, world.inv_dir),
             &mut t_max,
             |first, count, t_max| {
                 hit = (first..first + count).any(|k| {
-                    let inst = &self.instances[self.top.indices[k as usize] as usize];
+                    let inst = &self.instances[self.order[k as usize] as usize];
                     let prep = self.object_ray(inst, ray, &world);
                     self.blas[inst.blas as usize].occluded(&prep, *t_max)
                 });

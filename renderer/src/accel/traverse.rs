@@ -1,4 +1,5 @@
-//! The one BVH traversal loop, shared by both levels and by closest-hit and any-hit queries.
+//! The traversal loop of the binary BVH, for closest-hit and any-hit queries of structures that
+//! traverse the binary tree directly (the two levels of [`super::Accel`] use the wide tree).
 
 use glam::Vec3A;
 

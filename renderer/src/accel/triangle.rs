@@ -51,6 +51,16 @@ impl RayPrep {
             sz: 1.0 / dir[kz],
         }
     }
+
+    /// The axes `kx, ky, kz` of the shear: `kz` the direction's largest component.
+    pub(crate) fn axes(&self) -> [usize; 3] {
+        [self.kx, self.ky, self.kz]
+    }
+
+    /// The shear constants `sx, sy, sz`.
+    pub(crate) fn shear(&self) -> [f32; 3] {
+        [self.sx, self.sy, self.sz]
+    }
 }
 
 /// A hit on a triangle: distance and the barycentric weights of its second and third vertex.

@@ -224,7 +224,7 @@ fn push(
     }
     let [w, h] = win.cameras[g].resolution();
     let (x, y) = (view.c.raster.x.floor(), view.c.raster.y.floor());
-    if !(x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32) || !value.is_finite() {
+    if !(x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32 && value.is_finite()) {
         return;
     }
     out(Splat {

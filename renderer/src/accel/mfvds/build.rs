@@ -4,6 +4,8 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
+use glam::Affine3A;
+
 use super::{Cluster, DynamicInstance, MAX_WINDOW, Mfvds, MfvdsError, Placement};
 use crate::accel::bvh::Bvh;
 use crate::accel::tlas::Accel;
@@ -110,6 +112,7 @@ fn merge_placements(frames: &[Vec<DynamicInstance>]) -> Result<Merged, MfvdsErro
     // Building up frame masks needs mutation; the `Arc`s are only handed out at the end.
     let mut by_id: HashMap<u32, Vec<Placement>> = HashMap::new();
     let mut slots: Vec<Vec<(u32, usize)>> = Vec::with_capacity(frames.len());
+    let mut transforms = HashMap::new();
     for (f, instances) in frames.iter().enumerate() {
         let mut slot = Vec::with_capacity(instances.len());
         for inst in instances {
@@ -150,6 +153,7 @@ fn merge_placements(frames: &[Vec<DynamicInstance>]) -> Result<Merged, MfvdsErro
                         world_from_object: m,
                         object_from_world: inverse,
                         bounds: inst.blas.bounds().transformed(&m),
+                        transform: transform_number(&mut transforms, &m),
                     });
                     list.len() - 1
                 }
@@ -171,6 +175,13 @@ fn merge_placements(frames: &[Vec<DynamicInstance>]) -> Result<Merged, MfvdsErro
         })
         .collect();
     Ok((by_id, slots))
+}
+
+/// The number shared by every placement with transform `m` (compared bit for bit).
+fn transform_number(numbers: &mut HashMap<[u32; 12], u32>, m: &Affine3A) -> u32 {
+    let key = m.to_cols_array().map(f32::to_bits);
+    let next = numbers.len() as u32;
+    *numbers.entry(key).or_insert(next)
 }
 
 /// Splits one object's placements (ordered by first frame) into runs whose union box keeps its

@@ -30,6 +30,45 @@
 //!
 //! Each frame's instances are taken at the frame's time (closed shutter); motion blur is the
 //! caller's business.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use glam::{Affine3A, Vec3};
+//! use renderer::accel::mfvds::{DynamicInstance, Mfvds, Surface};
+//! use renderer::accel::{Accel, Blas, Instance, Motion};
+//! use renderer::geometry::Ray;
+//!
+//! let quad = |h: f32| {
+//!     let p = [[-h, -h, 0.0], [h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0]];
+//!     Arc::new(Blas::build(&p, &[[0, 1, 2], [0, 2, 3]]))
+//! };
+//! // The static world, built once per shot: a wall at z = -5.
+//! let wall = Instance {
+//!     blas: 0,
+//!     motion: Motion::new(vec![0.0], vec![Affine3A::from_translation(-5.0 * Vec3::Z)]),
+//! };
+//! let static_world = Arc::new(Accel::build(vec![quad(50.0)], vec![wall]));
+//! // A card (caller's id 7) sliding along x over four frame slots.
+//! let card = quad(0.5);
+//! let frames: Vec<Vec<DynamicInstance>> = (0..4)
+//!     .map(|f| {
+//!         vec![DynamicInstance {
+//!             id: 7,
+//!             blas: card.clone(),
+//!             world_from_object: Affine3A::from_translation(Vec3::X * (f as f32 - 2.0)),
+//!         }]
+//!     })
+//!     .collect();
+//! let mf = Mfvds::build(static_world, &frames).unwrap();
+//! let ray = Ray::new(Vec3::new(0.1, 0.0, 5.0), -Vec3::Z, f32::INFINITY, 0.0);
+//! // Frame 0 sees the wall; in frame 2 the card is in front of it.
+//! let answer = mf.intersect(&ray, 0);
+//! assert_eq!(answer.hit.unwrap().surface, Surface::Static { instance: 0 });
+//! assert_eq!(answer.changed, 1 << 2);
+//! // A segment to a point in front of the wall is blocked in frame 2 only.
+//! let segment = Ray::new(ray.origin, ray.dir, 9.0, 0.0);
+//! assert_eq!(mf.occluded_mask(&segment), 1 << 2);
+//! ```
 
 pub mod build;
 pub mod query;
@@ -80,6 +119,9 @@ pub struct Placement {
     pub(super) object_from_world: Affine3A,
     /// The world box.
     pub(super) bounds: Aabb,
+    /// Placements with equal transforms share this number, so a query computes the object-space
+    /// ray once for all of them (a deforming mesh: one transform, a bottom level per frame).
+    pub(super) transform: u32,
 }
 
 impl Placement {

@@ -194,6 +194,7 @@ impl Mfvds {
                     if c.frames & bit == 0 {
                         continue;
                     }
+                    let mut prep = ObjectRay::new(*world);
                     traverse(
                         &c.bvh,
                         world.org,
@@ -206,8 +207,8 @@ impl Mfvds {
                                 if p.frames & bit == 0 || !enters(p, world, *t_max) {
                                     continue;
                                 }
-                                let prep = object_ray(p, ray, world);
-                                if let Some((h, prim)) = p.blas.intersect(&prep, t_max) {
+                                let prep = prep.of(p, ray);
+                                if let Some((h, prim)) = p.blas.intersect(prep, t_max) {
                                     best = Some(MfHit {
                                         t: h.t,
                                         b1: h.b1,
@@ -272,6 +273,7 @@ impl Mfvds {
             return *blocked == todo;
         }
         let mut t = t_max;
+        let mut prep = ObjectRay::new(*world);
         traverse(
             &c.bvh,
             world.org,
@@ -285,8 +287,7 @@ impl Mfvds {
                     if open == 0 || index == skip || !enters(p, world, *t_max) {
                         continue;
                     }
-                    let prep = object_ray(p, ray, world);
-                    if p.blas.occluded(&prep, *t_max) {
+                    if p.blas.occluded(prep.of(p, ray), *t_max) {
                         *blocked |= open;
                         if *blocked == todo {
                             return true;
@@ -345,13 +346,35 @@ fn enters(p: &Placement, world: &RayPrep, t_max: f32) -> bool {
     near <= far && near < t_max
 }
 
-/// The ray in `p`'s object space, computed as [`crate::accel::Accel`] computes it (an identity
-/// placement reuses the world ray), so hits agree with a per-frame `Accel` bit for bit.
-#[inline]
-fn object_ray(p: &Placement, ray: &Ray, world: &RayPrep) -> RayPrep {
-    if p.object_from_world == Affine3A::IDENTITY {
-        return *world;
+/// The ray in a placement's object space, computed as [`crate::accel::Accel`] computes it (an
+/// identity placement reuses the world ray), so hits agree with a per-frame `Accel` bit for bit;
+/// kept while the next placement has the same transform.
+struct ObjectRay {
+    world: RayPrep,
+    transform: u32,
+    prep: RayPrep,
+}
+
+impl ObjectRay {
+    fn new(world: RayPrep) -> Self {
+        Self {
+            world,
+            transform: u32::MAX,
+            prep: world,
+        }
     }
-    let m = p.object_from_world;
-    RayPrep::new(m.transform_point3(ray.origin), m.transform_vector3(ray.dir))
+
+    #[inline]
+    fn of(&mut self, p: &Placement, ray: &Ray) -> &RayPrep {
+        if p.transform != self.transform {
+            self.transform = p.transform;
+            let m = p.object_from_world;
+            self.prep = if m == Affine3A::IDENTITY {
+                self.world
+            } else {
+                RayPrep::new(m.transform_point3(ray.origin), m.transform_vector3(ray.dir))
+            };
+        }
+        &self.prep
+    }
 }

@@ -428,6 +428,12 @@ fn grazing_rays_along_the_swept_boxes_agree_with_brute_force() {
 }
 
 #[test]
+fn the_structure_can_be_shared_between_threads() {
+    fn shared<T: Send + Sync>() {}
+    shared::<Mfvds>();
+}
+
+#[test]
 fn bad_windows_are_errors() {
     let card = quad(1.0, 1.0);
     let inst = |id, m| DynamicInstance {

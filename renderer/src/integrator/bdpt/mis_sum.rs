@@ -25,7 +25,7 @@ impl Bdpt<'_> {
         pixel: UVec2,
         sampler: &mut Sampler,
     ) -> Vec<(usize, usize, Vec<Vertex>, f32)> {
-        let time = self.camera_subpath(pixel, sampler);
+        let (time, _) = self.camera_subpath(pixel, sampler);
         self.light_subpath(time, sampler);
         let mut out = Vec::new();
         for (s, t) in self.strategies() {
@@ -227,6 +227,7 @@ fn weight_sum(
                 settings,
                 camera: r.camera,
                 light: r.light,
+                reuse: false,
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
         })
@@ -274,6 +275,7 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 settings: &settings,
                 camera: r.camera,
                 light: r.light,
+                reuse: false,
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());
             if (w_rebuilt - w_sampled).abs() > 1e-2 {

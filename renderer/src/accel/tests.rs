@@ -1,0 +1,336 @@
+//! Tests of the whole kernel (wide BVH, triangle packets, both levels) against brute force: every
+//! query must answer what testing every triangle of every instance with the scalar watertight
+//! test answers.
+
+use std::sync::Arc;
+
+use glam::{Affine3A, Quat, Vec3};
+
+use super::triangle::{RayPrep, TriHit, intersect};
+use super::{Accel, Blas, Hit, Instance, Motion};
+use crate::geometry::Ray;
+
+/// xorshift32 in [0, 1).
+struct Rng(u32);
+
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 17;
+        self.0 ^= self.0 << 5;
+        (self.0 >> 8) as f32 / (1 << 24) as f32
+    }
+
+    fn sym(&mut self) -> f32 {
+        self.f() * 2.0 - 1.0
+    }
+
+    fn vec(&mut self) -> Vec3 {
+        Vec3::new(self.sym(), self.sym(), self.sym())
+    }
+
+    fn dir(&mut self) -> Vec3 {
+        loop {
+            let v = self.vec();
+            if v.length_squared() > 1e-2 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+}
+
+struct Mesh {
+    points: Vec<[f32; 3]>,
+    tris: Vec<[u32; 3]>,
+}
+
+impl Mesh {
+    fn corners(&self, t: usize) -> [Vec3; 3] {
+        self.tris[t].map(|i| Vec3::from(self.points[i as usize]))
+    }
+
+    /// Random triangles of assorted sizes, some long and thin, in [-1, 1]³.
+    fn soup(rng: &mut Rng, n: usize) -> Self {
+        let mut points = Vec::new();
+        for k in 0..n {
+            let c = rng.vec();
+            let size = if k % 7 == 0 { 0.8 } else { 0.08 };
+            let thin = if k % 5 == 0 { 0.01 } else { 1.0 };
+            let a = c + rng.vec() * size;
+            let b = c + rng.vec() * size;
+            let d = a.lerp(b, 0.5) + rng.vec() * size * thin;
+            points.extend([a, b, d].map(|p| p.to_array()));
+        }
+        let tris = (0..n as u32)
+            .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
+            .collect();
+        Self { points, tris }
+    }
+
+    /// A closed, bumpy "cube sphere": each cube face an `n × n` grid, vertices shared along every
+    /// edge, pushed out to a sphere and displaced.
+    fn closed(n: u32) -> Self {
+        let mut points = Vec::new();
+        let mut index = std::collections::HashMap::new();
+        let mut tris = Vec::new();
+        let mut vertex = |p: [i32; 3], points: &mut Vec<[f32; 3]>| -> u32 {
+            *index.entry(p).or_insert_with(|| {
+                let v = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) / n as f32;
+                let s = v.normalize();
+                let r =
+                    1.0 + 0.1 * (7.0 * s.x).sin() * (5.0 * s.y).cos() + 0.05 * (11.0 * s.z).sin();
+                points.push((s * r).to_array());
+                points.len() as u32 - 1
+            })
+        };
+        let n = n as i32;
+        for axis in 0..3 {
+            for side in [-n, n] {
+                let at = |i: i32, j: i32| {
+                    let mut p = [0; 3];
+                    p[axis] = side;
+                    p[(axis + 1) % 3] = i;
+                    p[(axis + 2) % 3] = j;
+                    p
+                };
+                for i in (-n..n).step_by(2) {
+                    for j in (-n..n).step_by(2) {
+                        let q = [at(i, j), at(i + 2, j), at(i + 2, j + 2), at(i, j + 2)]
+                            .map(|p| vertex(p, &mut points));
+                        let (t0, t1) = if side > 0 {
+                            ([q[0], q[1], q[2]], [q[0], q[2], q[3]])
+                        } else {
+                            ([q[0], q[2], q[1]], [q[0], q[3], q[2]])
+                        };
+                        tris.extend([t0, t1]);
+                    }
+                }
+            }
+        }
+        Self { points, tris }
+    }
+}
+
+/// The closest hit by testing every triangle of every instance (first found among equal `t`).
+fn brute(meshes: &[&Mesh], instances: &[Instance], ray: &Ray) -> Option<Hit> {
+    let mut best: Option<Hit> = None;
+    let mut t_max = ray.t_max;
+    for (id, inst) in instances.iter().enumerate() {
+        let m = inst.motion.inverse_at(ray.time);
+        let prep = RayPrep::new(m.transform_point3(ray.origin), m.transform_vector3(ray.dir));
+        let mesh = meshes[inst.blas as usize];
+        for k in 0..mesh.tris.len() {
+            if let Some(TriHit { t, b1, b2 }) = intersect(&prep, &mesh.corners(k), t_max) {
+                t_max = t;
+                best = Some(Hit {
+                    t,
+                    b1,
+                    b2,
+                    instance: id as u32,
+                    prim: k as u32,
+                });
+            }
+        }
+    }
+    best
+}
+
+/// The accelerated answer equals brute force: hit or miss alike, the same triangle at the same
+/// distance, or, where several triangles meet the ray within a few ulps of each other (through a
+/// shared vertex or edge), one of them: a box whose entry distance rounds to the best distance so
+/// far is not entered, as in any BVH, so such near-ties may go either way.
+fn check(accel: &Accel, meshes: &[&Mesh], ray: &Ray) -> Option<Hit> {
+    let want = brute(meshes, accel.instances(), ray);
+    let got = accel.intersect(ray);
+    match (got, want) {
+        (None, None) => {}
+        (Some(g), Some(w)) => {
+            let ulps = (g.t.to_bits() as i64 - w.t.to_bits() as i64).abs();
+            assert!(ulps <= 4, "ray {ray:?}: t {} against {}", g.t, w.t);
+            if (g.instance, g.prim) != (w.instance, w.prim) {
+                // A near-tie: the reported triangle must be hit at the reported distance.
+                let inst = &accel.instances()[g.instance as usize];
+                let m = inst.motion.inverse_at(ray.time);
+                let prep =
+                    RayPrep::new(m.transform_point3(ray.origin), m.transform_vector3(ray.dir));
+                let mesh = meshes[inst.blas as usize];
+                let h = intersect(&prep, &mesh.corners(g.prim as usize), f32::INFINITY);
+                assert_eq!(h.map(|h| h.t.to_bits()), Some(g.t.to_bits()), "ray {ray:?}");
+            }
+        }
+        _ => panic!("ray {ray:?}: accel {got:?}, brute force {want:?}"),
+    }
+    // Any-hit agrees with closest-hit.
+    assert_eq!(accel.occluded(ray), got.is_some(), "ray {ray:?}");
+    got
+}
+
+fn one(mesh: &Mesh) -> Accel {
+    Accel::build(
+        vec![Arc::new(Blas::build(&mesh.points, &mesh.tris))],
+        vec![Instance {
+            blas: 0,
+            motion: Motion::new(vec![0.0], vec![Affine3A::IDENTITY]),
+        }],
+    )
+}
+
+#[test]
+fn wide_bvh_matches_brute_force_on_random_rays() {
+    let mut rng = Rng(12345);
+    let mesh = Mesh::soup(&mut rng, 3000);
+    let accel = one(&mesh);
+    let mut hits = 0;
+    for k in 0..3000 {
+        let org = rng.vec() * 1.5;
+        let t_max = if k % 3 == 0 {
+            rng.f() * 2.0
+        } else {
+            f32::INFINITY
+        };
+        let ray = Ray::new(org, rng.dir(), t_max, 0.0);
+        hits += check(&accel, &[&mesh], &ray).is_some() as u32;
+    }
+    assert!(
+        hits > 1000 && hits < 2900,
+        "{hits} hits: the test needs hits and misses"
+    );
+}
+
+#[test]
+fn closed_mesh_leaks_no_ray_through_its_edges_and_vertices() {
+    let mesh = Mesh::closed(24);
+    let accel = one(&mesh);
+    let mut rng = Rng(99);
+    // Aim at every vertex, at edge midpoints and at points along edges, from inside.
+    let mut targets: Vec<Vec3> = mesh.points.iter().map(|&p| Vec3::from(p)).collect();
+    for (k, t) in mesh.tris.iter().enumerate().step_by(3) {
+        let c = t.map(|i| Vec3::from(mesh.points[i as usize]));
+        targets.push((c[0] + c[1]) * 0.5);
+        targets.push(c[1].lerp(c[2], (k % 97) as f32 / 97.0));
+    }
+    for (k, target) in targets.iter().enumerate() {
+        // Axis-aligned origins too, so edge functions come out exactly zero.
+        let org = if k % 4 == 0 {
+            Vec3::ZERO
+        } else {
+            rng.vec() * 0.4
+        };
+        let ray = Ray::new(org, (*target - org).normalize(), f32::INFINITY, 0.0);
+        let hit = check(&accel, &[&mesh], &ray);
+        assert!(
+            hit.is_some(),
+            "ray to {target} leaked out of the closed mesh"
+        );
+    }
+    // Axis-parallel rays through the grid's lattice lines: the exact (double) path.
+    for i in -20..=20 {
+        let ray = Ray::new(
+            Vec3::ZERO,
+            Vec3::new(i as f32 / 20.0, 0.0, 1.0),
+            f32::INFINITY,
+            0.0,
+        );
+        assert!(check(&accel, &[&mesh], &ray).is_some());
+        let ray = Ray::new(
+            Vec3::new(0.0, i as f32 / 40.0, 0.0),
+            Vec3::X,
+            f32::INFINITY,
+            0.0,
+        );
+        assert!(check(&accel, &[&mesh], &ray).is_some());
+    }
+}
+
+#[test]
+fn instanced_and_moving_instances_answer_at_the_ray_time() {
+    let mut rng = Rng(7);
+    let soup = Mesh::soup(&mut rng, 400);
+    let ball = Mesh::closed(6);
+    let meshes = [&soup, &ball];
+    let blas: Vec<Arc<Blas>> = meshes
+        .iter()
+        .map(|m| Arc::new(Blas::build(&m.points, &m.tris)))
+        .collect();
+    let mut instances = Vec::new();
+    for k in 0..40 {
+        let place = |rng: &mut Rng| {
+            Affine3A::from_scale_rotation_translation(
+                Vec3::splat(0.3 + rng.f() * 0.5),
+                Quat::from_axis_angle(rng.dir(), rng.f() * 6.0),
+                rng.vec() * 6.0,
+            )
+        };
+        let motion = if k % 3 == 0 {
+            // Moving: three keys across the shutter.
+            Motion::new(
+                vec![0.0, 0.5, 1.0],
+                (0..3).map(|_| place(&mut rng)).collect(),
+            )
+        } else {
+            Motion::new(vec![0.0], vec![place(&mut rng)])
+        };
+        instances.push(Instance {
+            blas: k % 2,
+            motion,
+        });
+    }
+    let accel = Accel::build(blas, instances);
+    let mut moving_hits = 0;
+    for k in 0..2000 {
+        let time = [0.0, 0.25, 0.5, 0.9, 1.0][k % 5];
+        let ray = Ray::new(rng.vec() * 7.0, rng.dir(), f32::INFINITY, time);
+        if let Some(h) = check(&accel, &meshes, &ray) {
+            moving_hits += (h.instance % 3 == 0) as u32;
+        }
+    }
+    assert!(
+        moving_hits > 50,
+        "only {moving_hits} hits on moving instances"
+    );
+}
+
+#[test]
+fn occlusion_agrees_with_the_closest_hit_at_every_distance() {
+    let mut rng = Rng(2024);
+    let mesh = Mesh::soup(&mut rng, 2000);
+    let accel = one(&mesh);
+    let (mut blocked, mut clear) = (0, 0);
+    for _ in 0..3000 {
+        let org = rng.vec() * 1.2;
+        let dir = rng.dir();
+        let t_max = rng.f() * 3.0;
+        let ray = Ray::new(org, dir, t_max, 0.0);
+        let closest = accel.intersect(&Ray::new(org, dir, f32::INFINITY, 0.0));
+        let want = closest.is_some_and(|h| h.t < t_max);
+        assert_eq!(accel.occluded(&ray), want, "ray {ray:?}");
+        if want { blocked += 1 } else { clear += 1 }
+    }
+    assert!(
+        blocked > 300 && clear > 300,
+        "{blocked} blocked, {clear} clear"
+    );
+}
+
+#[test]
+fn empty_and_tiny_structures_answer_nothing_or_their_one_triangle() {
+    let empty = Accel::build(vec![Arc::new(Blas::default())], vec![]);
+    let ray = Ray::new(Vec3::ZERO, Vec3::Z, f32::INFINITY, 0.0);
+    assert!(empty.intersect(&ray).is_none() && !empty.occluded(&ray));
+    // One triangle (the root is a leaf), and a triangle naming a missing point.
+    let mesh = Mesh {
+        points: vec![[-1.0, -1.0, 2.0], [1.0, -1.0, 2.0], [0.0, 1.0, 2.0]],
+        tris: vec![[0, 1, 2], [0, 1, 9]],
+    };
+    let blas = Blas::build(&mesh.points, &mesh.tris);
+    assert_eq!(blas.triangle_count(), 1);
+    let accel = Accel::build(
+        vec![Arc::new(blas)],
+        vec![Instance {
+            blas: 0,
+            motion: Motion::new(vec![0.0], vec![Affine3A::IDENTITY]),
+        }],
+    );
+    let h = accel.intersect(&ray).expect("hits the triangle");
+    assert_eq!((h.t, h.prim), (2.0, 0));
+}
