@@ -162,7 +162,14 @@ pub fn render_range<E>(
     let mut built: HashMap<usize, FrameScene> = HashMap::new();
     // What never changes, for the per-segment static half of the visibility queries.
     let stable = per_frame.then(|| scene.stable_frame(range.frames[0], options));
-    let brute_force = reuse.per_frame_visibility;
+    // The MFVDS places moving instances at their frame's time code: with an open shutter they
+    // move inside it, so every frame is traced on its own.
+    let open_shutter = scene
+        .desc
+        .camera
+        .as_ref()
+        .is_some_and(|c| c.shutter[0] != c.shutter[1]);
+    let brute_force = reuse.per_frame_visibility || open_shutter;
     let mut targets = window::Targets::new(aovs, w, h, settings.spp, k as u32);
     for f in 0..n {
         let (lo, hi) = if per_frame {
