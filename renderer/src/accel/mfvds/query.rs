@@ -2,8 +2,9 @@
 //! differs, and segment occlusion in every frame at once.
 //!
 //! Each query first asks the static world (one query, as in a static scene), then walks the top
-//! BVH over the clusters' swept boxes; a ray that meets none of them stops at its root. Inside a
-//! cluster only placements present in the frames still undecided are tested.
+//! BVH over the clusters' swept boxes once; a ray that meets none of them tests no cluster (the
+//! walk ends at the root, or in the inner nodes). Inside a cluster only placements present in
+//! the frames still undecided are tested, each first against its world box.
 
 use glam::Affine3A;
 
