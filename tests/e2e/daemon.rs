@@ -419,3 +419,82 @@ fn nothing_in_the_inbox_can_write_outside_the_output_root() {
     assert_eq!(root_now, ["inbox".to_string(), "out".to_string()].into());
     assert_eq!(daemon.term(), Some(0));
 }
+
+#[test]
+fn cancel_stops_a_running_render_and_sigterm_requeues() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (inbox, out, store) = (
+        tmp.path().join("inbox"),
+        tmp.path().join("out"),
+        tmp.path().join("jobs.sqlite"),
+    );
+    std::fs::create_dir_all(&inbox).unwrap();
+    for name in ["first", "second"] {
+        let d = tmp.path().join("staging").join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        tiny_shot(&d, "shot.usda", 40);
+        std::fs::write(
+            d.join("shot.json"),
+            r#"{"settings": {"resolution": [48, 27], "samples": 4, "reuse": false}}"#,
+        )
+        .unwrap();
+        std::fs::rename(&d, inbox.join(name)).unwrap();
+    }
+    let mut daemon = Daemon::start(&inbox, &out, &store);
+    // Cancel the first once it has written a frame: its render stops, the second starts.
+    let frames_of = |name: &str| exrs(&out.join(name)).len();
+    let start = Instant::now();
+    while frames_of("first") == 0 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no frame of the first shot"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let first = jobs(&store)
+        .into_iter()
+        .find(|j| j.name == "first")
+        .unwrap();
+    reel(&[
+        "cancel".as_ref(),
+        "--store".as_ref(),
+        store.as_os_str(),
+        first.id.to_string().as_ref(),
+    ])
+    .success();
+    wait_for(&store, 30, "the second shot running", |j| {
+        state_of(j, "second") == Some(State::Running)
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let stopped_at = frames_of("first");
+    assert!(stopped_at < 40, "the cancelled render ran to the end");
+    std::thread::sleep(Duration::from_millis(1000));
+    assert_eq!(
+        frames_of("first"),
+        stopped_at,
+        "the cancelled render went on"
+    );
+    assert_eq!(state_of(&jobs(&store), "first"), Some(State::Cancelled));
+    // SIGTERM while the second renders: it stops, is requeued (not failed), the daemon exits 0.
+    while frames_of("second") == 0 {
+        assert!(
+            start.elapsed() < Duration::from_secs(90),
+            "no frame of the second shot"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(daemon.term(), Some(0));
+    assert_eq!(state_of(&jobs(&store), "second"), Some(State::Queued));
+    for name in ["first", "second"] {
+        let names: Vec<String> = std::fs::read_dir(out.join(name))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            !names.iter().any(|n| renderer::fs::is_temporary(n)),
+            "{names:?}"
+        );
+    }
+    assert_whole_exrs(&exrs(&out.join("second")));
+}

@@ -467,3 +467,50 @@ fn sigterm_stops_cleanly_with_130_and_no_partial_frame() {
     let files: Vec<PathBuf> = names.iter().map(|n| outdir.join(n)).collect();
     assert_whole_exrs(&files);
 }
+
+#[test]
+fn settings_prim_logs_and_quiet() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = tiny_shot(dir.path(), "shot.usda", 1);
+    let out = dir.path().join("o.####.exr");
+    let log = dir.path().join("reel.log");
+    let render = |extra: &[&str]| {
+        let mut a: Vec<std::ffi::OsString> = vec![
+            "render".into(),
+            shot.clone().into(),
+            "-o".into(),
+            out.clone().into(),
+        ];
+        a.extend(extra.iter().map(|s| s.into()));
+        reel(&a)
+    };
+    // `-s` naming the stage's RenderSettings prim renders; another is refused, naming both.
+    render(&["-s", "/Render/Settings"]).success();
+    let run = render(&["-s", "/Render/Other", "--log-file", log.to_str().unwrap()]);
+    assert_eq!(run.output.status.code(), Some(2), "{}", run.stderr());
+    assert!(run.stderr().contains("/Render/Other") && run.stderr().contains("/Render/Settings"));
+    // The log file gets the error line too; -v adds info lines (each frame written).
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("reel: error: -s /Render/Other"), "{text}");
+    render(&["-v", "--log-file", log.to_str().unwrap()]).success();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.contains("INFO") && text.contains("o.0001.exr"),
+        "{text}"
+    );
+    // -q: nothing but errors on stderr (no warnings, no summary from the tracing layer).
+    let missing = missing_texture_shot(dir.path());
+    let run = reel(&[
+        "-q".as_ref(),
+        "render".as_ref(),
+        missing.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--allow-missing".as_ref(),
+        "--res".as_ref(),
+        "8".as_ref(),
+        "8".as_ref(),
+    ]);
+    run.success();
+    assert!(!run.stderr().contains("WARN"), "{}", run.stderr());
+}
