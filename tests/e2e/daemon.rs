@@ -123,8 +123,8 @@ fn valid_malformed_and_slowly_copied_shots() {
     std::fs::rename(&good, inbox.join("good.usda")).unwrap();
     // A malformed one.
     std::fs::write(inbox.join("bad.usda"), "#usda 1.0\n def Xform \"A\" {{{").unwrap();
-    // One copied in slowly: six chunks over three seconds, each gap shorter than the settle
-    // time, so it must not be taken half-written.
+    // One copied in slowly: six chunks over 2.4 seconds, each gap well under the settle time
+    // (1 s), so it must not be taken half-written.
     let slow_text = std::fs::read(tiny_shot(&staging, "slow_src.usda", 2)).unwrap();
     let slow = inbox.join("slow.usda");
     {
@@ -133,7 +133,7 @@ fn valid_malformed_and_slowly_copied_shots() {
         for chunk in slow_text.chunks(slow_text.len().div_ceil(6)) {
             f.write_all(chunk).unwrap();
             f.flush().unwrap();
-            std::thread::sleep(Duration::from_millis(500));
+            std::thread::sleep(Duration::from_millis(400));
             assert!(
                 state_of(&jobs_if(&store), "slow").is_none(),
                 "the slow shot was taken while being written"
