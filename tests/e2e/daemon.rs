@@ -435,7 +435,8 @@ fn cancel_stops_a_running_render_and_sigterm_requeues() {
         tiny_shot(&d, "shot.usda", 40);
         std::fs::write(
             d.join("shot.json"),
-            r#"{"settings": {"resolution": [48, 27], "samples": 4, "reuse": false}}"#,
+            // Slow enough (a few tenths of a second a frame) that neither finishes first.
+            r#"{"settings": {"resolution": [96, 54], "samples": 8, "reuse": false}}"#,
         )
         .unwrap();
         std::fs::rename(&d, inbox.join(name)).unwrap();
