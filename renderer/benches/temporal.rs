@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium] [dolly ball still light glossy]
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
 //! (`--reuse off`) and the pass at several sample counts, each timed as a whole shot. Error is
@@ -134,43 +134,69 @@ fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
 }
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "quick");
-    let res = if quick { [32, 32] } else { [64, 64] };
-    let frames = if quick { 9 } else { 31 };
-    let k = if quick { 4 } else { 15 };
-    shot(
-        "camera dolly, static box",
-        shots::dolly_box(frames, 0.6),
-        res,
-        k,
-        quick,
-    );
-    shot(
-        "ball crossing the box",
-        shots::ball_box(frames, 0.6),
-        res,
-        k.min(8),
-        quick,
-    );
-    shot(
-        "still box (flicker)",
-        shots::dolly_box(frames, 0.0),
-        res,
-        k,
-        quick,
-    );
-    shot(
-        "light sliding on the ceiling",
-        shots::moving_light_box(frames, 0.4),
-        res,
-        k.min(8),
-        quick,
-    );
-    shot(
-        "glossy box, panning camera",
-        shots::glossy_pan(frames, 0.2),
-        res,
-        k,
-        quick,
-    );
+    let args: Vec<String> = std::env::args().collect();
+    let has = |a: &str| args.iter().any(|x| x == a);
+    // quick: 32×32, 9 frames, ±4; medium: 48×48, 17 frames, ±8; else 64×64, 31 frames, ±15.
+    let (res, frames, k) = if has("quick") {
+        ([32, 32], 9, 4)
+    } else if has("medium") {
+        ([48, 48], 17, 8)
+    } else {
+        ([64, 64], 31, 15)
+    };
+    let quick = has("quick") || has("medium");
+    // Shot names after the mode pick a subset: dolly, ball, still, light, glossy.
+    let wanted = |name: &str| {
+        let picks: Vec<&String> = args
+            .iter()
+            .skip(1)
+            .filter(|a| ["dolly", "ball", "still", "light", "glossy"].contains(&a.as_str()))
+            .collect();
+        picks.is_empty() || picks.iter().any(|p| p.as_str() == name)
+    };
+    if wanted("dolly") {
+        shot(
+            "camera dolly, static box",
+            shots::dolly_box(frames, 0.6),
+            res,
+            k,
+            quick,
+        );
+    }
+    if wanted("ball") {
+        shot(
+            "ball crossing the box",
+            shots::ball_box(frames, 0.6),
+            res,
+            k.min(8),
+            quick,
+        );
+    }
+    if wanted("still") {
+        shot(
+            "still box (flicker)",
+            shots::dolly_box(frames, 0.0),
+            res,
+            k,
+            quick,
+        );
+    }
+    if wanted("light") {
+        shot(
+            "light sliding on the ceiling",
+            shots::moving_light_box(frames, 0.4),
+            res,
+            k.min(8),
+            quick,
+        );
+    }
+    if wanted("glossy") {
+        shot(
+            "glossy box, panning camera",
+            shots::glossy_pan(frames, 0.2),
+            res,
+            k,
+            quick,
+        );
+    }
 }

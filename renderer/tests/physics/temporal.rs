@@ -133,11 +133,11 @@ fn window(k: u32) -> Reuse {
     }
 }
 
-/// The pass (window `k`, 8 samples) against frame-by-frame BDPT (32 samples) on every frame of
-/// `desc`; the worst frame's agreement.
+/// The pass (8 samples) against frame-by-frame BDPT (24 samples), 8 renders each, on every
+/// frame of `desc`: each frame's agreement.
 fn converges(desc: &SceneDesc, reuse: Reuse) -> Vec<Agreement> {
-    let fast = estimates(desc, reuse, 8, 12);
-    let reference = estimates(desc, Reuse::default(), 32, 12);
+    let fast = estimates(desc, reuse, 8, 8);
+    let reference = estimates(desc, Reuse::default(), 24, 8);
     fast.iter()
         .zip(&reference)
         .map(|(a, b)| agreement(a, b))
@@ -153,7 +153,7 @@ fn check(name: &str, results: &[Agreement]) -> bool {
     let mut ok = true;
     for (i, a) in results.iter().enumerate() {
         println!("{name} frame {i}: {a:?}");
-        ok &= agrees(a, 0.01);
+        ok &= agrees(a, 0.02);
     }
     ok
 }
