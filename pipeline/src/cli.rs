@@ -51,6 +51,9 @@ pub enum Command {
         /// Also sample each frame's next time code (for motion vectors of a closed shutter).
         #[arg(long, hide = true)]
         next_time_codes: bool,
+        /// Also sample N frames each side of the range (a render's handles, fed to reuse).
+        #[arg(long = "sample-handles", hide = true, default_value_t = 0, value_name = "N")]
+        sample_handles: u32,
     },
     /// Summarise a shot (USD or .reel): frames, camera, meshes, lights, materials, storage.
     Inspect {

@@ -26,11 +26,13 @@ pub fn run(cli: Cli) -> Result<(), ReelError> {
             job,
             require_camera,
             next_time_codes,
+            sample_handles,
         } => flatten(
             &job.to_spec(shot)?,
             &output,
             require_camera,
             next_time_codes,
+            sample_handles,
             !cli.quiet,
         ),
         Command::Inspect { shot, json, job } => {
@@ -105,10 +107,12 @@ fn flatten(
     output: &Path,
     require_camera: bool,
     next_time_codes: bool,
+    handles: u32,
     announce: bool,
 ) -> Result<(), ReelError> {
     let mut options = shot::flatten_options(spec, require_camera)?;
     options.next_time_codes = next_time_codes;
+    options.handles = handles;
     if shot::is_reel_file(&spec.shot) {
         return Err(ReelError::usage(format!(
             "{}: already a flattened .reel file",
@@ -141,7 +145,7 @@ fn demo(dir: &Path, args: &RenderArgs) -> Result<(), ReelError> {
     let usd = dir.join("shot.usda");
     std::fs::write(&usd, DEMO_SHOT).render_err(format!("writing {}", usd.display()))?;
     let reel = dir.join("shot.reel");
-    flatten(&JobArgs::default().to_spec(usd)?, &reel, false, false, true)?;
+    flatten(&JobArgs::default().to_spec(usd)?, &reel, false, false, 0, true)?;
     let scene = shot::load(&JobArgs::default().to_spec(reel.clone())?, false)?;
     print!("{}", inspect::Report::new(&scene).to_text());
     // After the in-process flatten: these handlers chain to the interpreter's own.

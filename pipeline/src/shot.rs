@@ -58,6 +58,7 @@ pub fn flatten_options(spec: &JobSpec, require_camera: bool) -> Result<FlattenOp
         require_camera,
         purposes: (!spec.purposes.is_empty()).then(|| spec.purposes.clone()),
         next_time_codes: false,
+        handles: 0,
     })
 }
 
@@ -157,6 +158,9 @@ fn flatten_in_child(
     if options.next_time_codes {
         cmd.arg("--next-time-codes");
     }
+    if options.handles > 0 {
+        cmd.arg("--sample-handles").arg(options.handles.to_string());
+    }
     let mut child = cmd
         .stdin(Stdio::piped())
         .stdout(Stdio::null())
@@ -213,8 +217,16 @@ pub fn load_for_render(
 ) -> Result<RenderShot, ReelError> {
     let mut options = flatten_options(spec, true)?;
     options.next_time_codes = motion;
-    let scene = load_with(&spec.shot, &options, spec, flattener)?;
+    options.handles = spec.handles;
+    let mut scene = load_with(&spec.shot, &options, spec, flattener)?;
     let rendered = scene.time.frames.len();
+    // Handle frames the shot has samples for become frames after the rendered ones (built and
+    // rendered by the multi-frame pass to feed its reuse, never written).
+    for t in renderer::scene::handle_times(&scene.time.frames[..rendered], spec.handles) {
+        if scene.time.sample_index(t).is_some() && !scene.time.frames.contains(&t) {
+            scene.time.frames.push(t);
+        }
+    }
     Ok(RenderShot { scene, rendered })
 }
 

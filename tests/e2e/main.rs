@@ -11,6 +11,7 @@ mod bridge_ngons;
 mod cli;
 mod daemon;
 mod implicit;
+mod multiframe;
 mod pipeline_cli;
 mod python_module;
 mod real;

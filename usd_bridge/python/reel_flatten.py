@@ -22,6 +22,21 @@ from reel_skel import bake_skinning  # registered in sys.modules by the bridge
 from reel_tessellate import tessellate  # registered in sys.modules by the bridge
 
 
+
+def handle_times(frames, handles):
+    """Time codes of `handles` frames each side of `frames`, one frame step (the smallest gap
+    between the frames, else 1) before the first and after the last: renderer::scene::handle_times."""
+    ordered = sorted(set(frames))
+    if not ordered or handles <= 0:
+        return []
+    gaps = [b - a for a, b in zip(ordered, ordered[1:]) if b - a > 0]
+    step = min(gaps) if gaps else 1.0
+    first, last = ordered[0], ordered[-1]
+    out = []
+    for j in range(1, handles + 1):
+        out += [first - j * step, last + j * step]
+    return out
+
 class FlattenError(Exception):
     """An error the user must fix; its message names the file, prim or option."""
 
@@ -207,8 +222,12 @@ class _Flattener:
                 self.warnings.append(
                     f"frame(s) {shown} lie outside the stage's time range {lo:g}..{hi:g} "
                     "(startTimeCode/endTimeCode); animated values hold their nearest samples there")
+        # Handle frames around the range (sampled, never rendered as frames here): the
+        # multi-frame pass renders them to feed its reuse. The same rule as Rust's
+        # renderer::scene::handle_times, so both sides compute the same time codes.
+        handles = handle_times(self.frames, int(self.options.get("handles") or 0))
         # Shutter sub-samples: only when the render camera's shutter is open.
-        samples = set(self.frames)
+        samples = set(self.frames) | set(handles)
         # Each frame's next time code, for motion vectors (samples only, never rendered).
         if self.options.get("next_time_codes"):
             samples.update(f + 1.0 for f in self.frames)
@@ -225,7 +244,7 @@ class _Flattener:
             self.shutter = (open_, close)
             m = settings["reel"].get("motion_samples") or 2
             if close > open_ and m >= 2:
-                for f in self.frames:
+                for f in self.frames + handles:
                     for k in range(m):
                         samples.add(f + open_ + (close - open_) * k / (m - 1))
         self.samples = sorted(samples)

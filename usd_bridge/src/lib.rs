@@ -40,6 +40,9 @@ pub struct FlattenOptions {
     /// Also sample each frame's next time code (not as a frame): what motion vectors of a
     /// closed shutter are taken from.
     pub next_time_codes: bool,
+    /// Also sample `handles` frames each side of the range (not as frames; see
+    /// `renderer::scene::handle_times`): what the multi-frame pass feeds its reuse with.
+    pub handles: u32,
 }
 
 /// Opens `path` with usd-core and flattens it.
@@ -58,6 +61,8 @@ pub fn flatten(path: &std::path::Path, options: &FlattenOptions) -> Result<Scene
         opts.set_item("require_camera", options.require_camera)
             .map_err(internal)?;
         opts.set_item("next_time_codes", options.next_time_codes)
+            .map_err(internal)?;
+        opts.set_item("handles", options.handles)
             .map_err(internal)?;
         opts.set_item("purposes", options.purposes.clone())
             .map_err(internal)?;

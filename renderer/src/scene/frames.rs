@@ -75,6 +75,28 @@ impl FrameSpec {
     }
 }
 
+/// The time codes of `handles` frames each side of `frames` (any order): one frame step (the
+/// smallest gap between the frames, else 1) apart, before the first and after the last. The
+/// multi-frame pass renders them to feed its reuse and writes nothing for them; the USD bridge
+/// samples the same times (`reel_flatten.py`'s `handle_times` follows this rule).
+pub fn handle_times(frames: &[f64], handles: u32) -> Vec<f64> {
+    let mut sorted = frames.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    let (Some(&first), Some(&last)) = (sorted.first(), sorted.last()) else {
+        return Vec::new();
+    };
+    let step = sorted
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let step = if step.is_finite() { step } else { 1.0 };
+    (1..=handles)
+        .flat_map(|j| [first - j as f64 * step, last + j as f64 * step])
+        .collect()
+}
+
 impl std::str::FromStr for FrameSpec {
     type Err = SceneError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
@@ -100,6 +122,14 @@ mod tests {
         assert_eq!(frames("4:1"), vec![4.0, 3.0, 2.0, 1.0]);
         assert_eq!(frames("1:3, 10"), vec![1.0, 2.0, 3.0, 10.0]);
         assert_eq!(frames("0:1x0.1").len(), 11);
+    }
+
+    #[test]
+    fn handles_sit_one_frame_step_outside_the_range() {
+        assert_eq!(handle_times(&[3.0, 1.0, 2.0], 2), vec![0.0, 4.0, -1.0, 5.0]);
+        assert_eq!(handle_times(&[101.0, 103.0, 105.0], 1), vec![99.0, 107.0]);
+        assert_eq!(handle_times(&[7.0], 1), vec![6.0, 8.0]);
+        assert!(handle_times(&[1.0, 2.0], 0).is_empty());
     }
 
     #[test]

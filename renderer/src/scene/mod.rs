@@ -23,7 +23,7 @@ pub mod validate;
 pub use animated::{Animated, TimeDesc};
 pub use desc::*;
 pub use error::SceneError;
-pub use frames::FrameSpec;
+pub use frames::{FrameSpec, handle_times};
 
 use glam::{DAffine3, DMat4};
 

@@ -1,0 +1,95 @@
+//! The multi-frame pass through `reel render`: the default, farm chunks with handles that give
+//! the whole range's bits, the reuse statistics in the EXR header.
+
+use std::path::Path;
+
+use crate::util::*;
+
+/// `reel render` of the demo shot at a tiny size with `extra` flags.
+fn render(out: &Path, frames: &str, extra: &[&str]) -> String {
+    let shot = root().join("pipeline/demo/shot.usda");
+    let pattern = out.join("f.$F4.exr");
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "render".as_ref(),
+        shot.as_os_str(),
+        "-o".as_ref(),
+        pattern.as_os_str(),
+        "--frames".as_ref(),
+        frames.as_ref(),
+        "--res".as_ref(),
+        "24".as_ref(),
+        "14".as_ref(),
+        "--samples".as_ref(),
+        "2".as_ref(),
+        "--window".as_ref(),
+        "2".as_ref(),
+        "-v".as_ref(),
+    ];
+    args.extend(extra.iter().map(|a| a.as_ref() as &std::ffi::OsStr));
+    let run = reel(&args);
+    run.success();
+    run.stderr()
+}
+
+/// The pixels of every channel of an EXR, as the reference OpenEXR library reads them, and its
+/// header's reuse statistics.
+fn read(path: &Path) -> serde_json::Value {
+    let script = r#"
+import json, sys, numpy as np, OpenEXR
+p = OpenEXR.File(sys.argv[1]).parts[0]
+h = p.header
+print(json.dumps({
+    "pixels": {k: c.pixels.astype(np.float64).ravel().tolist() for k, c in sorted(p.channels.items())},
+    "window": str(h.get("reel/reuseWindow")),
+    "survived": str(h.get("reel/reuseSurvived")),
+    "effective": str(h.get("reel/effectiveSamples")),
+}))
+"#;
+    python_json(&["-c".as_ref(), script.as_ref(), path.as_ref()])
+}
+
+#[test]
+fn chunks_with_handles_give_the_whole_ranges_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
+    let log = render(&whole, "3:10", &["--handles", "2"]);
+    assert!(log.contains("multi-frame pass"), "{log}");
+    render(&chunks, "3:6", &["--handles", "2"]);
+    render(&chunks, "7:10", &["--handles", "2"]);
+    // Handles are rendered, never written.
+    let mut names: Vec<String> = std::fs::read_dir(&chunks)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let expected: Vec<String> = (3..=10).map(|f| format!("f.{f:04}.exr")).collect();
+    assert_eq!(names, expected);
+    for f in [3, 6, 7, 10] {
+        let name = format!("f.{f:04}.exr");
+        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
+        assert!(
+            a["pixels"] == b["pixels"],
+            "frame {f}: a chunk's pixels differ from the whole range's"
+        );
+        assert_eq!(a["window"], "2");
+        let effective: f64 = a["effective"].as_str().unwrap().parse().unwrap();
+        assert!(
+            effective > 2.5,
+            "frame {f}: {effective} effective samples from 2 own"
+        );
+    }
+    // Without handles the chunk's first frame is a different (still consistent) render: the
+    // comparison above is not vacuous.
+    let bare = dir.path().join("bare");
+    render(&bare, "7:10", &[]);
+    assert!(read(&bare.join("f.0007.exr"))["pixels"] != read(&whole.join("f.0007.exr"))["pixels"]);
+}
+
+#[test]
+fn reuse_off_renders_frame_by_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = render(dir.path(), "3:4", &["--reuse", "off"]);
+    assert!(!log.contains("multi-frame pass"), "{log}");
+    let h = read(&dir.path().join("f.0003.exr"));
+    assert_eq!(h["window"], "0");
+}
