@@ -56,8 +56,14 @@ fn render(scene: &Scene, res: [u32; 2], spp: u32, seed: u32, window: u32) -> (Ve
     (out, t.elapsed().as_secs_f64())
 }
 
-fn rmse(frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]) -> f64 {
-    let per: Vec<f64> = frames
+/// Mean squared error per frame (per channel) over the pixels below 1, averaged over frames.
+fn mse(frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]) -> f64 {
+    let e = rmse_parts(frames, reference);
+    e.iter().sum::<f64>() / e.len() as f64
+}
+
+fn rmse_parts(frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]) -> Vec<f64> {
+    frames
         .iter()
         .zip(reference)
         .map(|(a, b)| {
@@ -68,10 +74,9 @@ fn rmse(frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]) -> f64 {
                 .fold((0.0, 0), |(s, n), (x, y)| {
                     (s + ((*x - *y).length_squared() / 3.0) as f64, n + 1)
                 });
-            (s / n.max(1) as f64).sqrt()
+            s / n.max(1) as f64
         })
-        .collect();
-    per.iter().sum::<f64>() / per.len() as f64
+        .collect()
 }
 
 fn flicker(frames: &[Vec<Rgb>]) -> f64 {
@@ -91,13 +96,27 @@ fn flicker(frames: &[Vec<Rgb>]) -> f64 {
 fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
     let scene = Scene::new(d);
     let ref_spp = if quick { 256 } else { 1024 };
-    let (reference, t_ref) = render(&scene, res, ref_spp, 4242, 0);
+    // The reference in two independent halves: their difference measures its own noise, which
+    // is taken off every error (against a noisy reference, MSE = true MSE + its variance).
+    let (a, t_a) = render(&scene, res, ref_spp / 2, 4242, 0);
+    let (b, t_b) = render(&scene, res, ref_spp / 2, 4343, 0);
+    let t_ref = t_a + t_b;
+    let reference: Vec<Vec<Rgb>> = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p + *q) * 0.5).collect())
+        .collect();
+    let ref_var = mse(&a, &b) / 4.0;
+    let rmse = |frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]| {
+        (mse(frames, reference) - ref_var).max(0.0).sqrt()
+    };
     println!(
         "\n## {name}: {} frames at {}×{}, reference {ref_spp} spp frame by frame ({t_ref:.1} s)",
         reference.len(),
         res[0],
         res[1]
     );
+    println!("reference noise (RMSE) {:.4}, taken off every error below", ref_var.sqrt());
     println!("| pass | spp | seconds | RMSE | efficiency 1/(RMSE²·s) | flicker − reference's |");
     println!("|---|---|---|---|---|---|");
     let ref_flicker = flicker(&reference);
