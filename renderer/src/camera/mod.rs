@@ -28,6 +28,9 @@ struct Pose {
 #[derive(Clone, Debug)]
 pub struct Camera {
     poses: Vec<Pose>,
+    /// World from camera and its inverse when the camera holds still inside the shutter (one
+    /// pose): the reuse asks every frame's camera about every sample, so they are kept.
+    fixed: Option<(Affine3A, Affine3A)>,
     projection: Projection,
     /// Film half-extent at distance 1 in front of the lens (perspective), or in metres
     /// (orthographic), after conforming to the image aspect.
@@ -75,6 +78,10 @@ pub struct CameraConnection {
     pub importance: f32,
     pub pdf: f32,
     pub forward: Vec3,
+    /// Solid-angle density of the direction `-wi` among the camera's rays from the lens point
+    /// (uniform over the film): with the cosine at the point over the distance squared, the
+    /// camera's area density of the point.
+    pub pdf_dir: f32,
 }
 
 impl Camera {
@@ -158,7 +165,12 @@ impl Camera {
             }
             Projection::Orthographic => (1.0 / 1000.0, 0.0),
         };
+        let fixed = (poses.len() == 1).then(|| {
+            let m = Affine3A::from_rotation_translation(poses[0].rotation, poses[0].translation);
+            (m, m.inverse())
+        });
         Self {
+            fixed,
             poses,
             projection,
             half: Vec2::new(h, v) * 0.5 * scale,
@@ -203,6 +215,9 @@ impl Camera {
 
     /// World from camera at `time`.
     pub fn world_from_camera(&self, time: f32) -> Affine3A {
+        if let Some((m, _)) = self.fixed {
+            return m;
+        }
         let p = &self.poses;
         let i = p.partition_point(|k| k.time <= time);
         let (r, t) = if i == 0 || p.len() == 1 {
@@ -295,10 +310,14 @@ impl Camera {
     /// direction densities of sampling that ray. Zero outside the film. Perspective only:
     /// orthographic cameras are not reached by light tracing.
     pub fn importance(&self, origin: Vec3, dir: Vec3, time: f32) -> (f32, f32, f32) {
+        self.importance_in(&self.world_from_camera(time).inverse(), origin, dir)
+    }
+
+    /// [`Camera::importance`] with camera-from-world at the time already known.
+    fn importance_in(&self, inv: &Affine3A, origin: Vec3, dir: Vec3) -> (f32, f32, f32) {
         if self.projection != Projection::Perspective {
             return (0.0, 0.0, 0.0);
         }
-        let inv = self.world_from_camera(time).inverse();
         let d_cam = inv.transform_vector3(dir).normalize();
         let cos = -d_cam.z;
         if cos <= 0.0 {
@@ -379,7 +398,8 @@ impl Camera {
         } else {
             Vec3::ZERO
         };
-        let p_cam = m.inverse().transform_point3(p);
+        let inv = self.fixed.map_or_else(|| m.inverse(), |(_, inv)| inv);
+        let p_cam = inv.transform_point3(p);
         let depth = -p_cam.z;
         if depth < self.near || depth > self.far {
             return None;
@@ -394,7 +414,7 @@ impl Camera {
         }
         let wi = to_lens / dist;
         let forward = m.transform_vector3(-Vec3::Z).normalize();
-        let (we, _, _) = self.importance(lens_point, -wi, time);
+        let (we, _, pdf_dir) = self.importance_in(&inv, lens_point, -wi);
         let cos = forward.dot(-wi);
         if !(we > 0.0) || cos <= 0.0 {
             return None;
@@ -410,6 +430,7 @@ impl Camera {
             importance: we,
             pdf,
             forward,
+            pdf_dir,
         })
     }
 }

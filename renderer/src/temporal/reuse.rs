@@ -99,8 +99,7 @@ impl Window<'_> {
                     return None;
                 }
                 let cos = rec.ng.dot(c.wi).abs();
-                let (_, _, pdf_dir) = cam.importance(c.lens_point, -c.wi, rec.time);
-                let density = pdf_dir * cos / (c.dist * c.dist);
+                let density = c.pdf_dir * cos / (c.dist * c.dist);
                 if !(density > 0.0) || !density.is_finite() {
                     return None;
                 }

@@ -254,3 +254,33 @@ fn a_pass_does_not_depend_on_the_thread_count() {
     };
     assert_eq!(run(1), run(3));
 }
+
+/// For profiling (`perf record`): the dolly shot through the pass, nothing checked.
+#[test]
+#[ignore]
+fn profile_the_pass() {
+    let mut d = shots::dolly_box(17, 0.6);
+    d.render.resolution = [48, 48];
+    let f = all(&d);
+    let t = std::time::Instant::now();
+    render_shot(
+        &d,
+        window(8),
+        &settings(IntegratorKind::Bdpt, 4, 1),
+        0..17,
+        &f,
+    );
+    let reuse = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    render_shot(
+        &d,
+        Reuse::default(),
+        &settings(IntegratorKind::Bdpt, 4, 1),
+        0..17,
+        &f,
+    );
+    println!(
+        "pass {reuse:.2} s, frame by frame {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+}
