@@ -187,21 +187,21 @@ pub fn write_frame(
     let mut attributes = LayerAttributes::default();
     attributes
         .other
-        .insert(Text::from("frame"), AttributeValue::F32(meta.frame as f32));
+        .insert(header_text("frame"), AttributeValue::F32(meta.frame as f32));
     attributes.frames_per_second = Some((meta.fps.round() as i32, 1));
-    attributes.software_name = Some(Text::from("Reel"));
+    attributes.software_name = Some(header_text("Reel"));
     attributes.world_to_camera = meta.world_to_camera;
     attributes.world_to_normalized_device = meta.world_to_ndc;
     for (k, v) in &crypto_attrs {
         attributes.other.insert(
-            Text::from(k.as_str()),
-            AttributeValue::Text(Text::from(v.as_str())),
+            header_text(k.as_str()),
+            AttributeValue::Text(header_text(v.as_str())),
         );
     }
     for (k, v) in &meta.settings {
         attributes.other.insert(
-            Text::from(format!("reel/{k}").as_str()),
-            AttributeValue::Text(Text::from(v.as_str())),
+            header_text(format!("reel/{k}").as_str()),
+            AttributeValue::Text(header_text(v.as_str())),
         );
     }
     let compression = match meta.compression {
@@ -276,5 +276,37 @@ mod tests {
         // No temporary file is left behind.
         let left: Vec<_> = std::fs::read_dir(path.parent().unwrap()).unwrap().collect();
         assert_eq!(left.len(), 1);
+    }
+}
+
+/// Header text in OpenEXR's 8-bit strings: characters beyond Latin-1 (a shot path or prim name
+/// in another script) are written as `\u{XXXX}` escapes rather than failing the frame (the
+/// `exr` crate panics on them).
+fn header_text(s: &str) -> Text {
+    if let Some(t) = Text::new_or_none(s) {
+        return t;
+    }
+    let escaped: String = s
+        .chars()
+        .map(|c| {
+            if (c as u32) < 256 {
+                c.to_string()
+            } else {
+                format!("\\u{{{:04X}}}", c as u32)
+            }
+        })
+        .collect();
+    Text::new_or_none(&escaped).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod text_tests {
+    use super::header_text;
+
+    #[test]
+    fn header_text_beyond_latin1_is_escaped_not_a_panic() {
+        assert_eq!(header_text("/World/Ball").to_string(), "/World/Ball");
+        assert_eq!(header_text("café").to_string(), "café");
+        assert_eq!(header_text("/World/球").to_string(), "/World/\\u{7403}");
     }
 }
