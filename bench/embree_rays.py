@@ -292,7 +292,7 @@ def report(out):
     """A markdown table: each engine's median and its ratio to Embree's, per scene and query."""
     rows = [json.loads(line) for line in open(os.path.join(out, "results.jsonl"))]
     val = {(r["engine"], r["scene"], r["kind"], r["threads"]): r for r in rows}
-    engines = [e for e in ("reel", "obvhs", "obvhs+watertight") if any(r["engine"] == e for r in rows)]
+    engines = list(dict.fromkeys(r["engine"] for r in rows if r["engine"] != "embree"))
     head = "| scene | query | Embree | " + " | ".join(f"{e} | {e} / Embree" for e in engines) + " |"
     print(head)
     print("|" + "---|" * (3 + 2 * len(engines)))

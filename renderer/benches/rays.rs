@@ -5,6 +5,8 @@
 //!     cargo bench -p renderer --bench rays -- [--results FILE] [--engines reel,obvhs,...] \
 //!         SCENE_DIR [SCENE_DIR ...]
 //!
+//! With no folder (plain `cargo bench`) it traces a synthetic 200 k-triangle sphere instead.
+//!
 //! A scene folder holds `mesh.bin` (u32 point count, u32 triangle count, f32 xyz points, u32
 //! triangle indices) and ray files `coherent.bin` / `incoherent.bin` (u32 count, f32 xyz origins,
 //! f32 xyz directions), all little-endian (`bench/embree_rays.py dump` writes them). Prints one
@@ -223,16 +225,103 @@ fn obvhs_build(
     (cw, ordered, ordered_w)
 }
 
-fn bench_scene(report: &mut Report, dir: &Path) {
-    let scene = dir.file_name().unwrap().to_string_lossy().into_owned();
-    let (points, tris) = load_mesh(&dir.join("mesh.bin"));
+/// A scene to trace: its mesh, and ray sets by name.
+struct Scene {
+    name: String,
+    points: Vec<[f32; 3]>,
+    tris: Vec<[u32; 3]>,
+    rays: Vec<(&'static str, Vec<Ray>)>,
+}
+
+impl Scene {
+    /// A scene folder written by `bench/embree_rays.py dump`.
+    fn load(dir: &Path) -> Self {
+        let (points, tris) = load_mesh(&dir.join("mesh.bin"));
+        Self {
+            name: dir.file_name().unwrap().to_string_lossy().into_owned(),
+            points,
+            tris,
+            rays: ["coherent", "incoherent"]
+                .map(|k| (k, load_rays(&dir.join(format!("{k}.bin")))))
+                .into(),
+        }
+    }
+
+    /// With no scene folders (`cargo bench` alone): a 200 k-triangle displaced sphere like the
+    /// dump's, camera rays from outside and random rays from inside, 256 k of each.
+    fn synthetic() -> Self {
+        let (rings, segments) = (224u32, 448u32);
+        let mut points = Vec::new();
+        for i in 0..=rings {
+            let theta = std::f32::consts::PI * i as f32 / rings as f32;
+            for j in 0..segments {
+                let phi = std::f32::consts::TAU * j as f32 / segments as f32;
+                let r = 1.0 + 0.05 * (23.0 * phi).sin() * (17.0 * theta).sin();
+                let (st, ct) = theta.sin_cos();
+                points.push([r * st * phi.cos(), r * ct, -r * st * phi.sin()]);
+            }
+        }
+        let mut tris = Vec::new();
+        for i in 0..rings {
+            for j in 0..segments {
+                let (a, b) = (i * segments + j, i * segments + (j + 1) % segments);
+                let (c, d) = (a + segments, b + segments);
+                if i > 0 {
+                    tris.push([a, c, b]);
+                }
+                if i + 1 < rings {
+                    tris.push([b, c, d]);
+                }
+            }
+        }
+        let mut s = 1u32;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        let side = 512;
+        let coherent = (0..side * side)
+            .map(|k| {
+                let (x, y) = (
+                    (k % side) as f32 / side as f32,
+                    (k / side) as f32 / side as f32,
+                );
+                let d = Vec3::new(x - 0.5, y - 0.5, -1.0).normalize();
+                Ray::new(Vec3::new(0.0, 0.0, 3.0), d, f32::INFINITY, 0.0)
+            })
+            .collect();
+        let incoherent = (0..side * side)
+            .map(|_| {
+                let o = Vec3::new(rnd(), rnd(), rnd()) * 0.55;
+                let d = Vec3::new(rnd(), rnd(), rnd() + 1e-3).normalize();
+                Ray::new(o, d, f32::INFINITY, 0.0)
+            })
+            .collect();
+        Self {
+            name: "synthetic-sphere".into(),
+            points,
+            tris,
+            rays: vec![("coherent", coherent), ("incoherent", incoherent)],
+        }
+    }
+}
+
+fn bench_scene(report: &mut Report, scene: &Scene) {
+    let Scene {
+        name: scene,
+        points,
+        tris,
+        rays: sets,
+    } = scene;
     let nt = tris.len();
     let threads = rayon::current_num_threads();
 
     // Reel: one bottom level, one identity instance (the renderer's static world).
-    let (blas, build) = median_time(|| Arc::new(Blas::build(&points, &tris)));
+    let (blas, build) = median_time(|| Arc::new(Blas::build(points, tris)));
     println!("reel {scene} build {nt} triangles: {build:.3} s ({threads} threads)");
-    report.record("reel", &scene, "build", threads, build);
+    report.record("reel", scene, "build", threads, build);
     let accel = Accel::build(
         vec![blas],
         vec![Instance {
@@ -247,10 +336,9 @@ fn bench_scene(report: &mut Report, dir: &Path) {
         .engines
         .iter()
         .any(|e| e.starts_with("obvhs"))
-        .then(|| obvhs_build(report, &scene, &points, &tris));
-    for kind in ["coherent", "incoherent"] {
-        let rays = load_rays(&dir.join(format!("{kind}.bin")));
-        measure(report, "reel", &scene, kind, &rays, |r| {
+        .then(|| obvhs_build(report, scene, points, tris));
+    for &(kind, ref rays) in sets {
+        measure(report, "reel", scene, kind, rays, |r| {
             accel.intersect(r).map(|h| h.t)
         });
         let Some((cw, ordered, ordered_w)) = &obvhs else {
@@ -262,12 +350,12 @@ fn bench_scene(report: &mut Report, dir: &Path) {
                 OVec3A::from_array(r.dir.to_array()),
             )
         };
-        measure(report, "obvhs", &scene, kind, &rays, |r| {
+        measure(report, "obvhs", scene, kind, rays, |r| {
             let mut hit = RayHit::none();
             cw.ray_traverse(oray(r), &mut hit, |ray, id| ordered[id].intersect(ray))
                 .then_some(hit.t)
         });
-        measure(report, "obvhs+watertight", &scene, kind, &rays, |r| {
+        measure(report, "obvhs+watertight", scene, kind, rays, |r| {
             let prep = RayPrep::new(r.origin, r.dir);
             let mut hit = RayHit::none();
             cw.ray_traverse(oray(r), &mut hit, |ray, id| {
@@ -285,7 +373,9 @@ fn main() {
         .collect();
     let mut report = Report {
         results: None,
-        engines: ["reel", "obvhs", "obvhs+watertight"].map(String::from).to_vec(),
+        engines: ["reel", "obvhs", "obvhs+watertight"]
+            .map(String::from)
+            .to_vec(),
     };
     let mut value_of = |flag: &str| {
         let i = args.iter().position(|a| a == flag)?;
@@ -309,13 +399,10 @@ fn main() {
         );
     }
     if args.is_empty() {
-        eprintln!(
-            "usage: rays [--results FILE] [--engines reel,obvhs,obvhs+watertight] SCENE_DIR ... \
-             (see bench/embree_rays.sh)"
-        );
-        std::process::exit(2);
+        println!("no scene folders given (see bench/embree_rays.sh): a synthetic sphere");
+        bench_scene(&mut report, &Scene::synthetic());
     }
     for dir in &args {
-        bench_scene(&mut report, Path::new(dir));
+        bench_scene(&mut report, &Scene::load(Path::new(dir)));
     }
 }

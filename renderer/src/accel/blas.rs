@@ -1,12 +1,14 @@
-//! The bottom level: a 4-wide BVH over one mesh's triangles in object space, whose leaves hold
-//! packets of four triangles tested at once.
+//! The bottom level: an 8-wide BVH over one mesh's triangles in object space, whose leaves hold
+//! packets of four triangles tested at once. Queries run the AVX2 box test where the CPU has it
+//! ([`super::avx2`]), the portable one elsewhere; both answer the same.
 
 use glam::Vec3;
 
+use super::avx2::Avx2;
 use super::bvh::Bvh;
 use super::triangle::{RayPrep, TriHit};
 use super::triangle_packet::{PacketRay, Triangle4, intersect4, occluded4};
-use super::wide_bvh::{BoxRay, WideBvh, traverse_prefetching};
+use super::wide_bvh::{BoxRay, ChildTest, Lanes, WideBvh, traverse_prefetching};
 use crate::geometry::Aabb;
 
 /// One mesh's triangles in packets, in the BVH's leaf order so a leaf's packets are contiguous.
@@ -52,7 +54,7 @@ impl Blas {
             bvh,
             packets,
             prims,
-            triangles: binary.indices.len(),
+            triangles: bounds.iter().filter(|b| !b.is_empty()).count(),
         }
     }
 
@@ -75,36 +77,73 @@ impl Blas {
     /// Closest hit before `t_max`: the hit and the mesh's triangle index.
     #[inline]
     pub fn intersect(&self, prep: &RayPrep, t_max: &mut f32) -> Option<(TriHit, u32)> {
-        let ray = BoxRay::new(prep.org, prep.inv_dir);
-        let packet_ray = PacketRay::new(prep);
-        let mut best = None;
-        let prefetch = |first, count| self.prefetch(first, count);
-        traverse_prefetching(&self.bvh, &ray, t_max, prefetch, |first, count, t_max| {
-            for k in first as usize..(first + count) as usize {
-                if let Some((lane, h)) = intersect4(&packet_ray, &self.packets[k], *t_max) {
-                    *t_max = h.t;
-                    best = Some((h, self.prims[k][lane]));
-                }
-            }
-            false
-        });
-        best
+        match Avx2::detect() {
+            Some(avx2) => avx2.run(|| self.intersect_with(avx2, prep, t_max)),
+            None => self.intersect_with(Lanes, prep, t_max),
+        }
     }
 
     /// True when anything is hit before `t_max`; stops at the first hit found.
     #[inline]
     pub fn occluded(&self, prep: &RayPrep, t_max: f32) -> bool {
+        match Avx2::detect() {
+            Some(avx2) => avx2.run(|| self.occluded_with(avx2, prep, t_max)),
+            None => self.occluded_with(Lanes, prep, t_max),
+        }
+    }
+
+    /// [`Self::intersect`] with the box test `test`.
+    #[inline(always)]
+    pub(super) fn intersect_with(
+        &self,
+        test: impl ChildTest,
+        prep: &RayPrep,
+        t_max: &mut f32,
+    ) -> Option<(TriHit, u32)> {
+        let ray = BoxRay::new(prep.org, prep.inv_dir);
+        let packet_ray = PacketRay::new(prep);
+        let mut best = None;
+        let prefetch = |first, count| self.prefetch(first, count);
+        traverse_prefetching(
+            &self.bvh,
+            &ray,
+            test,
+            t_max,
+            prefetch,
+            |first, count, t_max| {
+                for k in first as usize..(first + count) as usize {
+                    if let Some((lane, h)) = intersect4(&packet_ray, &self.packets[k], *t_max) {
+                        *t_max = h.t;
+                        best = Some((h, self.prims[k][lane]));
+                    }
+                }
+                false
+            },
+        );
+        best
+    }
+
+    /// [`Self::occluded`] with the box test `test`.
+    #[inline(always)]
+    pub(super) fn occluded_with(&self, test: impl ChildTest, prep: &RayPrep, t_max: f32) -> bool {
         let ray = BoxRay::new(prep.org, prep.inv_dir);
         let packet_ray = PacketRay::new(prep);
         let mut t = t_max;
         let mut hit = false;
         let prefetch = |first, count| self.prefetch(first, count);
-        traverse_prefetching(&self.bvh, &ray, &mut t, prefetch, |first, count, t_max| {
-            hit = self.packets[first as usize..(first + count) as usize]
-                .iter()
-                .any(|p| occluded4(&packet_ray, p, *t_max));
-            hit
-        });
+        traverse_prefetching(
+            &self.bvh,
+            &ray,
+            test,
+            &mut t,
+            prefetch,
+            |first, count, t_max| {
+                hit = self.packets[first as usize..(first + count) as usize]
+                    .iter()
+                    .any(|p| occluded4(&packet_ray, p, *t_max));
+                hit
+            },
+        );
         hit
     }
 }

@@ -22,7 +22,7 @@ const PARALLEL_MIN: usize = 32 * 1024;
 const TRAVERSAL_COST: f32 = 1.0;
 /// No node is deeper than this (the root is at depth 0): the builder's recursion and traversal
 /// stacks stay small.
-pub(crate) const MAX_DEPTH: usize = 80;
+const MAX_DEPTH: usize = 80;
 /// Below this depth the builder stops looking for SAH splits and halves (an adversarial input
 /// could otherwise peel one primitive per level); halving reaches leaves within 32 more levels.
 const MEDIAN_DEPTH: usize = MAX_DEPTH - 33;
@@ -173,13 +173,7 @@ enum Split {
     Median,
 }
 
-fn choose_split(
-    prims: &[Prim],
-    idx: &[u32],
-    bounds: Aabb,
-    centroids: Aabb,
-    at: Level,
-) -> Split {
+fn choose_split(prims: &[Prim], idx: &[u32], bounds: Aabb, centroids: Aabb, at: Level) -> Split {
     let depth = at.depth;
     let cost = |n: u32| n.div_ceil(at.group) as f32;
     let n = idx.len();
@@ -387,6 +381,33 @@ mod tests {
             seen.iter().all(|&s| s),
             "every primitive is in exactly one leaf"
         );
+    }
+
+    fn depth(bvh: &Bvh, n: &Node) -> usize {
+        if n.is_leaf() {
+            return 0;
+        }
+        1 + bvh.pairs[n.first as usize]
+            .0
+            .iter()
+            .map(|c| depth(bvh, c))
+            .max()
+            .unwrap_or(0)
+    }
+
+    #[test]
+    fn adversarial_inputs_stay_within_the_depth_bound() {
+        // Exponentially spaced boxes: the SAH peels a few off per level.
+        let boxes: Vec<Aabb> = (0..3000)
+            .map(|i| {
+                let x = 1.03f32.powi(i);
+                Aabb::from_points([Vec3::new(x, 0.0, 0.0), Vec3::new(x, 1.0, 1.0)])
+            })
+            .collect();
+        let bvh = Bvh::build(&boxes);
+        check(&bvh, &boxes);
+        let d = depth(&bvh, &bvh.root.unwrap());
+        assert!(d > 20 && d <= MAX_DEPTH, "depth {d}");
     }
 
     #[test]

@@ -4,6 +4,8 @@
 //! - [`wide_bvh`]: that tree collapsed to eight children per node, and the traversal loop shared
 //!   by both levels and by closest-hit and any-hit queries: eight child boxes per SIMD test,
 //!   nearest child first, any-hit stopping at the first hit.
+//! - `avx2`: the wide box test in AVX2 behind run-time detection (the one module allowed
+//!   `unsafe`).
 //! - `traverse`: the traversal loop of the binary tree, for structures that keep it binary.
 //! - [`triangle`]: watertight ray/triangle intersection; [`triangle_packet`]: the same test on
 //!   four triangles at once, bit for bit.
@@ -13,6 +15,7 @@
 //!   world-space `intersect` / `occluded` queries.
 //! - [`mfvds`]: multi-frame visibility: one query answers for every frame of a window of frames.
 
+mod avx2;
 pub mod blas;
 pub mod bvh;
 pub mod mfvds;

@@ -334,3 +334,63 @@ fn empty_and_tiny_structures_answer_nothing_or_their_one_triangle() {
     let h = accel.intersect(&ray).expect("hits the triangle");
     assert_eq!((h.t, h.prim), (2.0, 0));
 }
+
+#[test]
+fn a_degenerate_deep_tree_still_answers_exactly() {
+    // Small squares across the x axis at exponentially growing distances: the SAH peels a few
+    // off per level, so the tree is deep and a ray along x enters every box (the traversal stack
+    // outgrows its fixed part and spills).
+    let mut points = Vec::new();
+    let mut tris = Vec::new();
+    for i in 0..400u32 {
+        let x = 1.1f32.powi(i as i32);
+        let s = 0.5 + i as f32 * 0.01;
+        points.extend([[x, -s, -s], [x, s, -s], [x, 0.0, s]]);
+        tris.push([3 * i, 3 * i + 1, 3 * i + 2]);
+    }
+    let mesh = Mesh { points, tris };
+    let accel = one(&mesh);
+    for (k, org) in [-1e20f32, 0.5, 1.05, 1.5e3, 3e8].into_iter().enumerate() {
+        for dir in [Vec3::X, -Vec3::X, Vec3::new(1.0, 1e-3, -1e-3).normalize()] {
+            let ray = Ray::new(Vec3::new(org, 0.0, 0.0), dir, f32::INFINITY, 0.0);
+            let hit = check(&accel, &[&mesh], &ray);
+            if k == 1 && dir == Vec3::X {
+                assert_eq!(hit.map(|h| h.prim), Some(0));
+            }
+        }
+    }
+}
+
+#[test]
+fn a_closed_room_around_small_triangles_leaks_nothing_and_matches_brute_force() {
+    // Six huge wall quads around a cloud of small triangles (boxes of every size): rays from
+    // inside always hit something, and the closest hit is brute force's.
+    let mut rng = Rng(5);
+    let mut mesh = Mesh::soup(&mut rng, 1500);
+    for p in &mut mesh.points {
+        *p = (Vec3::from(*p) * 0.1).to_array();
+    }
+    let cube = Mesh::closed(1);
+    let base = mesh.points.len() as u32;
+    mesh.points.extend(
+        cube.points
+            .iter()
+            .map(|&p| (Vec3::from(p) * 5.0).to_array()),
+    );
+    mesh.tris
+        .extend(cube.tris.iter().map(|t| t.map(|i| i + base)));
+    let accel = one(&mesh);
+    for k in 0..3000 {
+        // Inside the cube: its faces are 5 / √3 from the centre.
+        let org = if k % 3 == 0 {
+            Vec3::ZERO
+        } else {
+            rng.vec() * 1.5
+        };
+        let ray = Ray::new(org, rng.dir(), f32::INFINITY, 0.0);
+        assert!(
+            check(&accel, &[&mesh], &ray).is_some(),
+            "ray {ray:?} left the room"
+        );
+    }
+}

@@ -19,6 +19,7 @@ pub struct RayPrep {
 }
 
 impl RayPrep {
+    #[inline]
     pub fn new(org: Vec3, dir: Vec3) -> Self {
         let a = dir.abs();
         let kz = if a.x > a.y {
@@ -53,11 +54,13 @@ impl RayPrep {
     }
 
     /// The axes `kx, ky, kz` of the shear: `kz` the direction's largest component.
+    #[inline(always)]
     pub(crate) fn axes(&self) -> [usize; 3] {
         [self.kx, self.ky, self.kz]
     }
 
     /// The shear constants `sx, sy, sz`.
+    #[inline(always)]
     pub(crate) fn shear(&self) -> [f32; 3] {
         [self.sx, self.sy, self.sz]
     }

@@ -58,14 +58,19 @@ pub struct PacketRay {
 }
 
 impl PacketRay {
+    #[inline(always)]
     pub fn new(prep: &RayPrep) -> Self {
         let k = prep.axes();
         let s = prep.shear();
         Self {
             prep: *prep,
             k,
-            org: k.map(|a| f32x4::splat(prep.org[a])),
-            shear: s.map(f32x4::splat),
+            org: [
+                f32x4::splat(prep.org[k[0]]),
+                f32x4::splat(prep.org[k[1]]),
+                f32x4::splat(prep.org[k[2]]),
+            ],
+            shear: [f32x4::splat(s[0]), f32x4::splat(s[1]), f32x4::splat(s[2])],
         }
     }
 }

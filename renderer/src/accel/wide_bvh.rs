@@ -27,11 +27,11 @@ pub const WIDTH: usize = 8;
 
 /// Traversal stack entries on the call stack; a deeper stack (a degenerate tree) spills to the
 /// heap. Ordered traversal rarely holds more than a few dozen.
-const STACK: usize = 48;
+const STACK: usize = 32;
 
 /// Scale of the far distance so rounding never culls a grazing hit: 1 + 2γ(3) (Ize, "Robust BVH
 /// Ray Traversal", JCGT 2013).
-const ROBUST_FAR: f32 = 1.000_000_4;
+pub(super) const ROBUST_FAR: f32 = 1.000_000_4;
 
 /// Eight children: their boxes as lanes and what each one is.
 #[derive(Clone, Copy, Debug)]
@@ -53,6 +53,11 @@ impl WideNode {
             first: [0; WIDTH],
             count: [0; WIDTH],
         }
+    }
+
+    /// The children's box planes: lower x, y, z, then upper x, y, z, one lane per child.
+    pub(super) fn planes(&self) -> &[f32x8; 6] {
+        &self.planes
     }
 
     fn set_box(&mut self, slot: usize, b: Aabb) {
@@ -178,16 +183,25 @@ pub struct BoxRay {
 }
 
 impl BoxRay {
+    #[inline(always)]
     pub fn new(org: Vec3A, inv_dir: Vec3A) -> Self {
-        let near = [0, 1, 2].map(|a| if inv_dir[a] < 0.0 { 3 + a } else { a });
+        let side = |a: usize| if inv_dir[a] < 0.0 { 3 + a } else { a };
+        let near = [side(0), side(1), side(2)];
+        let splat = |v: Vec3A| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
         Self {
-            org: [0, 1, 2].map(|a| f32x8::splat(org[a])),
-            inv: [0, 1, 2].map(|a| f32x8::splat(inv_dir[a])),
+            org: splat(org),
+            inv: splat(inv_dir),
             near,
-            far: near.map(|p| (p + 3) % 6),
+            far: [(near[0] + 3) % 6, (near[1] + 3) % 6, (near[2] + 3) % 6],
             org_s: org,
             inv_s: inv_dir,
         }
+    }
+
+    /// The lanes of the box test: origin, reciprocal direction, and per axis the index into
+    /// [`WideNode::planes`] of the plane met first and of the plane met last.
+    pub(super) fn lanes(&self) -> (&[f32x8; 3], &[f32x8; 3], [usize; 3], [usize; 3]) {
+        (&self.org, &self.inv, self.near, self.far)
     }
 
     /// Which of `node`'s children the ray enters before `t_max` (bit `i` for child `i`), and
@@ -212,6 +226,26 @@ impl BoxRay {
         let near = t0.min(t1).max_element().max(0.0);
         let far = t0.max(t1).min_element() * ROBUST_FAR;
         near <= far && near < t_max
+    }
+}
+
+/// The box test of a node's eight children, one implementation per instruction set: the
+/// traversal is generic over it so each is inlined into its own copy of the loop.
+pub trait ChildTest: Copy {
+    /// Which children the ray enters before `t_max` (bit `i` for child `i`), and the entry
+    /// distances.
+    fn hit_children(self, ray: &BoxRay, node: &WideNode, t_max: f32) -> (u32, [f32; WIDTH]);
+}
+
+/// The portable test: `wide`'s lanes (SSE2 on x86-64, two instructions per eight lanes).
+#[derive(Clone, Copy, Debug)]
+pub struct Lanes;
+
+impl ChildTest for Lanes {
+    #[inline(always)]
+    fn hit_children(self, ray: &BoxRay, node: &WideNode, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let (mask, near) = ray.hit_children(node, t_max);
+        (mask, near.to_array())
     }
 }
 
@@ -241,15 +275,16 @@ pub fn traverse(
     t_max: &mut f32,
     leaf: impl FnMut(u32, u32, &mut f32) -> bool,
 ) {
-    traverse_prefetching(bvh, ray, t_max, |_, _| {}, leaf);
+    traverse_prefetching(bvh, ray, Lanes, t_max, |_, _| {}, leaf);
 }
 
-/// [`traverse`], calling `prefetch(first, count)` for each leaf the ray enters that waits on
-/// the stack, so its items are fetched while the nearer children are tested.
+/// [`traverse`] with the box test `test`, calling `prefetch(first, count)` for each leaf the ray
+/// enters that waits on the stack, so its items are fetched while the nearer children are tested.
 #[inline(always)]
 pub fn traverse_prefetching(
     bvh: &WideBvh,
     ray: &BoxRay,
+    test: impl ChildTest,
     t_max: &mut f32,
     prefetch_leaf: impl Fn(u32, u32),
     mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
@@ -258,6 +293,11 @@ pub fn traverse_prefetching(
         return;
     };
     if !ray.hit1(&bvh.bounds, *t_max) {
+        return;
+    }
+    if count > 0 {
+        // The root is a leaf (one instance in a top level, a few triangles in a bottom level).
+        leaf(first, count, t_max);
         return;
     }
     let mut stack = [(0u32, 0u32, 0.0f32); STACK];
@@ -270,7 +310,7 @@ pub fn traverse_prefetching(
             }
         } else {
             let node = &bvh.nodes[first as usize];
-            let (mask, near) = ray.hit_children(node, *t_max);
+            let (mask, near) = test.hit_children(ray, node, *t_max);
             if mask != 0 {
                 if mask & (mask - 1) == 0 {
                     // One child: descend.
@@ -280,7 +320,6 @@ pub fn traverse_prefetching(
                     continue;
                 }
                 // Several: sort by entry distance (farthest first), push all but the nearest.
-                let near = near.to_array();
                 let mut hits = [(0.0f32, 0u32, 0u32); WIDTH];
                 let mut n = 0;
                 let mut bits = mask;
