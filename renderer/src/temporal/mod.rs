@@ -21,6 +21,7 @@
 //! the background; paths through moving geometry or lights, or blocked in the target frame.
 
 mod reuse;
+mod topup;
 mod visibility;
 mod window;
 
@@ -120,7 +121,13 @@ pub struct Reuse {
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
+    /// Pixels whose first hit no other frame can reuse take this many times the samples
+    /// ([`topup`]); 0 or 1: none. Default [`TOPUP`].
+    pub topup: Option<u32>,
 }
+
+/// Default top-up factor: pixels that get no reused samples take 4× their own.
+pub const TOPUP: u32 = 4;
 
 /// Renders `range`, reusing each sample in the frames of its window, and hands each written
 /// frame to `on_frame` in order as soon as no later source can add to it.
@@ -160,6 +167,7 @@ pub fn render_range<E>(
     // Frame scenes by slot, built once, dropped when no window needs them.
     let per_frame = !scene.is_static_shot() && !reuse.trust_every_path;
     let mut built: HashMap<usize, FrameScene> = HashMap::new();
+    let mut samples: HashMap<usize, Vec<u32>> = HashMap::new();
     // What never changes, for the per-segment static half of the visibility queries.
     let stable = per_frame.then(|| scene.stable_frame(range.frames[0], options));
     // The MFVDS places moving instances at their frame's time code: with an open shutter they
@@ -184,6 +192,17 @@ pub fn render_range<E>(
                 .or_insert_with(|| scene.frame(range.frames[s], options));
         }
         let frame = &built[&f];
+        // Own samples per pixel of every slot the window's denominators reach, from each
+        // frame's own first hits (the static shot's geometry is every frame's).
+        let factor = reuse.topup.unwrap_or(TOPUP);
+        let (clo, chi) = (f.saturating_sub(2 * k), (f + 2 * k).min(n - 1));
+        samples.retain(|&s, _| s >= clo);
+        for s in clo..=chi {
+            samples.entry(s).or_insert_with(|| {
+                let scene_s = built.get(&s).unwrap_or(frame);
+                topup::sample_counts(scene_s, &cameras[s], settings.spp, factor)
+            });
+        }
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
         let motion = if aovs.contains(&Aov::Motion) {
             MotionVectors::new(frame, next_scene.as_ref())
@@ -217,7 +236,7 @@ pub fn render_range<E>(
             cameras: &cameras,
             source: f,
             k,
-            spp: settings.spp,
+            samples: &samples,
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
         };
@@ -334,7 +353,10 @@ impl TileInputs<'_, '_> {
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
                 let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
-                for i in 0..settings.spp {
+                let taken = win.samples.get(&win.source).map_or(settings.spp, |c| {
+                    c[(y * frame.camera.resolution()[0] + x) as usize]
+                });
+                for i in 0..taken {
                     let mut sampler = Sampler::new(x, y, i, settings.seed, key);
                     let pixel = UVec2::new(x, y);
                     if !aovs.is_empty() {

@@ -28,8 +28,8 @@ pub(crate) struct Window<'c> {
     pub source: usize,
     /// Frames each side a sample is reused in.
     pub k: usize,
-    /// Own camera samples per pixel of every frame.
-    pub spp: u32,
+    /// Own camera samples per pixel of every frame ([`super::topup`]), by slot.
+    pub samples: &'c std::collections::HashMap<usize, Vec<u32>>,
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
     pub trust_every_path: bool,
@@ -68,9 +68,23 @@ impl ReuseCounts {
 struct View {
     c: CameraConnection,
     density: f32,
+    /// The frame's own samples in the pixel where it sees x1.
+    n: f32,
 }
 
 impl Window<'_> {
+    /// Slot `h`'s own samples in the pixel at `raster`.
+    fn samples_at(&self, h: usize, raster: glam::Vec2) -> u32 {
+        let [w, hgt] = self.cameras[h].resolution();
+        let x = (raster.x.max(0.0) as u32).min(w - 1);
+        let y = (raster.y.max(0.0) as u32).min(hgt - 1);
+        self.samples
+            .get(&h)
+            .and_then(|c| c.get((y * w + x) as usize))
+            .copied()
+            .unwrap_or(1)
+    }
+
     fn range(&self, g: usize, k: usize) -> (usize, usize) {
         (g.saturating_sub(k), (g + k).min(self.cameras.len() - 1))
     }
@@ -109,10 +123,12 @@ impl Window<'_> {
                         return None;
                     }
                 }
-                Some(View { c, density })
+                let n = self.samples_at(h, c.raster) as f32;
+                Some(View { c, density, n })
             })
             .collect();
-        let q = |h: usize| views[h - lo].as_ref().map_or(0.0, |v| v.density);
+        // Each frame's density of x1, times the samples it takes where it sees x1.
+        let q = |h: usize| views[h - lo].as_ref().map_or(0.0, |v| v.n * v.density);
         // Frames (bit h − lo) in which each connection's path is blocked.
         let blocked: Vec<u64> = if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
             vec![0; rec.connections.len()]
@@ -138,7 +154,6 @@ impl Window<'_> {
                 })
                 .collect()
         };
-        let n = self.spp as f32;
         let (tlo, thi) = self.range(f, self.k);
         let own_exposure = self.cameras[f].exposure();
         for g in tlo..=thi {
@@ -153,12 +168,12 @@ impl Window<'_> {
             let denominator = |mask: u64| -> f32 {
                 (wlo..=whi)
                     .filter(|&h| mask & (1 << (h - lo)) == 0)
-                    .map(|h| n * q(h))
+                    .map(q)
                     .sum()
             };
             let all = denominator(0);
             if g == f {
-                counts.effective += (all / (n * view.density)) as f64;
+                counts.effective += (all / (view.n * view.density)) as f64;
                 counts.own_samples += 1;
             }
             let wo = view.c.wi;
@@ -179,7 +194,7 @@ impl Window<'_> {
                     }
                     if !stable {
                         // Only the frame itself produces this path.
-                        1.0 / (n * view.density)
+                        1.0 / (view.n * view.density)
                     } else {
                         let d = match cached {
                             Some((m, d)) if m == mask => d,

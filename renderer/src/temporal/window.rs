@@ -145,9 +145,12 @@ pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -
     // A light that changes takes every path it lights out of reuse: the pass would pay its
     // visibility work and its camera-independent estimator for nothing (measured at 0.4× the
     // efficiency of frame by frame on `scenes::temporal::moving_light_box`).
-    if scene.desc.lights.iter().any(|l| {
-        !(l.transform.is_static() && l.emission.is_static() && l.visible.is_static())
-    }) {
+    if scene
+        .desc
+        .lights
+        .iter()
+        .any(|l| !(l.transform.is_static() && l.emission.is_static() && l.visible.is_static()))
+    {
         return 0;
     }
     let cap = if scene.is_static_shot() { 8 } else { 4 };

@@ -284,3 +284,32 @@ fn profile_the_pass() {
         t.elapsed().as_secs_f64()
     );
 }
+
+#[test]
+#[ignore]
+fn profile_frame_overhead() {
+    let mut d = shots::dolly_box(17, 0.6);
+    d.render.resolution = [48, 48];
+    let scene = Scene::new(d.clone());
+    let o = FrameOptions {
+        resolution: [48, 48],
+    };
+    let t = std::time::Instant::now();
+    for i in 0..17 {
+        let _ = scene.frame(i, &o);
+    }
+    println!(
+        "17 frames built in {:.1} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    let s = settings(IntegratorKind::Bdpt, 1, 1);
+    let t = std::time::Instant::now();
+    for i in 0..17 {
+        let f = scene.frame(i, &o);
+        renderer::integrator::render_frame(&f, &s, &|_, _| {});
+    }
+    println!(
+        "17 frames at 1 spp in {:.1} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
+}

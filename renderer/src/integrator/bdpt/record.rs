@@ -74,7 +74,7 @@ impl Record {
 }
 
 /// True when a BSDF at the first vertex can be re-evaluated for another view direction.
-fn reusable_bsdf(b: &Bsdf) -> bool {
+pub(crate) fn reusable_bsdf(b: &Bsdf) -> bool {
     let l = &b.lobes;
     b.transmission.weight <= 0.0
         && (l.f0.max_element() <= 0.0 || l.roughness >= MIN_REUSE_ROUGHNESS)

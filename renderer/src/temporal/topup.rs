@@ -1,0 +1,73 @@
+//! Top-up samples: how many camera samples each pixel of a frame takes itself.
+//!
+//! A pixel whose first hit no other frame can reuse (something that moves, glass, a narrow
+//! specular lobe) gets only its own samples, so it gets more of them: `factor` times the frame's
+//! samples per pixel. The rule looks at the frame alone (its pixel centres' first hits, through
+//! its own camera), never at which frames the pass holds: a chunk rendered with handles counts
+//! its frames' samples exactly as the whole range does, which the bit-identical chunks need.
+//! The counts enter the balance heuristic over source frames (each source's density of x1 is
+//! weighted by the samples it takes where it sees x1).
+
+use glam::Vec2;
+
+use crate::camera::Camera;
+use crate::integrator::bdpt::record::reusable_bsdf;
+use crate::world::{FrameScene, Intersection};
+
+/// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
+/// or `spp × factor` where its first hit is not reusable.
+pub(crate) fn sample_counts(
+    frame: &FrameScene,
+    camera: &Camera,
+    spp: u32,
+    factor: u32,
+) -> Vec<u32> {
+    let [w, h] = camera.resolution();
+    let time = camera.time(0.5);
+    let mut out = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let raster = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+            let ray = camera.generate_ray(raster, Vec2::splat(0.5), time).ray;
+            let reusable = match frame.intersect(&ray) {
+                // The background is the same from every frame, and cheap: no more samples.
+                None => true,
+                Some(Intersection::Light { light, .. }) => frame.light_is_stable(light),
+                Some(Intersection::Surface(s)) => {
+                    frame.instance_is_stable(s.instance)
+                        && reusable_bsdf(&s.bsdf(-ray.dir.normalize()))
+                }
+            };
+            out.push(if reusable { spp } else { spp * factor.max(1) });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenes::temporal::{ball_box, dolly_box};
+    use crate::world::{FrameOptions, Scene};
+
+    fn counts(desc: crate::scene::SceneDesc) -> Vec<u32> {
+        let scene = Scene::new(desc);
+        let o = FrameOptions {
+            resolution: [24, 24],
+        };
+        let frame = scene.frame(2, &o);
+        let camera = Camera::new(&scene.desc, 2, o.resolution);
+        sample_counts(&frame, &camera, 3, 4)
+    }
+
+    #[test]
+    fn pixels_no_other_frame_can_reuse_take_more_samples() {
+        // The moving ball's pixels take 4 × 3; the static box's, 3.
+        let ball = counts(ball_box(5, 0.5));
+        let topped = ball.iter().filter(|&&n| n == 12).count();
+        assert!(topped > 10 && topped < ball.len() / 2, "{topped}");
+        assert!(ball.iter().all(|&n| n == 3 || n == 12));
+        // Nothing moves in the dolly shot: every pixel takes the frame's samples.
+        assert!(counts(dolly_box(5, 0.5)).iter().all(|&n| n == 3));
+    }
+}
