@@ -197,10 +197,10 @@ pub fn render_range<E>(
         let factor = reuse.topup.unwrap_or(TOPUP);
         let (clo, chi) = (f.saturating_sub(2 * k), (f + 2 * k).min(n - 1));
         samples.retain(|&s, _| s >= clo);
-        for s in clo..=chi {
+        for (s, camera) in cameras.iter().enumerate().take(chi + 1).skip(clo) {
             samples.entry(s).or_insert_with(|| {
                 let scene_s = built.get(&s).unwrap_or(frame);
-                topup::sample_counts(scene_s, &cameras[s], settings.spp, factor)
+                topup::sample_counts(scene_s, camera, settings.spp, factor)
             });
         }
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
