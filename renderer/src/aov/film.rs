@@ -57,6 +57,8 @@ pub struct AovFilm {
     pub tie_keys: Vec<Vec<u32>>,
     /// Per pixel: the light-tracing splats of the light components (whole image only).
     pub splats: Vec<LightParts>,
+    /// Per pixel: light components that arrive already normalised (the multi-frame pass's).
+    pub estimates: Vec<LightParts>,
     pub counts: Vec<u32>,
 }
 
@@ -82,6 +84,7 @@ impl AovFilm {
             names: vec![Vec::new(); aovs.len()],
             tie_keys: vec![Vec::new(); aovs.len()],
             splats: Vec::new(),
+            estimates: Vec::new(),
             counts: vec![0; pixels],
         }
     }
@@ -156,6 +159,22 @@ impl AovFilm {
         }
     }
 
+    /// Adds light components already divided by what produced them, `(pixel, parts)`.
+    pub fn add_estimates(&mut self, estimates: &[(u32, LightParts)]) {
+        if estimates.is_empty() {
+            return;
+        }
+        if self.estimates.is_empty() {
+            self.estimates = vec![LightParts::default(); self.counts.len()];
+        }
+        for (i, p) in estimates {
+            let s = &mut self.estimates[*i as usize];
+            for c in 0..4 {
+                s.0[c] += p.0[c];
+            }
+        }
+    }
+
     /// Pastes `tile`, whose pixels are the `size` block at `origin` of this `width`-wide image.
     pub fn paste(&mut self, tile: &AovFilm, origin: UVec2, size: UVec2, width: u32) {
         for ty in 0..size.y {
@@ -221,6 +240,11 @@ impl AovFilm {
             // Splats are normalised by the samples per pixel, like the beauty's.
             for (o, v) in out.iter_mut().zip(s.0[p].to_array()) {
                 *o += v / n;
+            }
+        }
+        if let (Some(p), Some(e)) = (aov.light_part(), self.estimates.get(i)) {
+            for (o, v) in out.iter_mut().zip(e.0[p].to_array()) {
+                *o += v;
             }
         }
         if matches!(aov, Aov::N | Aov::Neye) {

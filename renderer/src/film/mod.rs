@@ -1,4 +1,6 @@
-//! The film: per-pixel sums of camera samples, and a separate buffer for light-tracing splats.
+//! The film: per-pixel sums of camera samples, a buffer for light-tracing splats, and one for
+//! estimates that arrive already normalised (the multi-frame pass's contributions, divided by
+//! the densities of the samples every source frame took where it saw the point).
 //!
 //! Threads never share a buffer while rendering: each tile fills its own [`TileFilm`] and list of
 //! splats, and [`Film::merge`] adds them in tile order once the tile is done, so the image is the
@@ -23,6 +25,8 @@ pub struct Film {
     pub splats: Vec<Rgb>,
     /// Samples per pixel the splats are normalised by.
     pub spp: u32,
+    /// Per pixel, contributions already divided by what produced them (added as they are).
+    pub estimates: Vec<Rgb>,
 }
 
 /// A tile's private buffer.
@@ -70,6 +74,7 @@ impl Film {
             alphas: vec![0.0; n],
             splats: vec![Rgb::ZERO; n],
             spp,
+            estimates: vec![Rgb::ZERO; n],
         }
     }
 
@@ -92,7 +97,7 @@ impl Film {
     /// The rendered radiance of pixel `i`: the camera samples' mean plus the splats per sample.
     pub fn pixel(&self, i: usize) -> Rgb {
         let n = self.counts[i].max(1) as f32;
-        self.sums[i] / n + self.splats[i] / self.spp.max(1) as f32
+        self.sums[i] / n + self.splats[i] / self.spp.max(1) as f32 + self.estimates[i]
     }
 
     /// Coverage of pixel `i` in [0, 1].

@@ -73,25 +73,21 @@ impl Targets {
             t.aovs.paste(&r.aovs, r.origin, r.size, self.width);
             t.stats.counts.add(&r.counts);
         }
-        // The film divides splats by the samples per pixel: the splats were divided by their
-        // densities (which count the samples) already.
-        let n = self.spp as f32;
+        // Reused contributions arrive divided by the densities of the samples each source frame
+        // took where it saw the point: the films add them as they are.
         let mut parts: BTreeMap<usize, Vec<(u32, LightParts)>> = BTreeMap::new();
         for (&(slot, pixel), (v, p)) in &r.splats {
             let Some(t) = self.open.get_mut(&(slot as usize)) else {
                 continue;
             };
-            t.film.splats[pixel as usize] += *v * n;
+            t.film.estimates[pixel as usize] += *v;
             if t.aovs.wants_light_parts() {
-                parts
-                    .entry(slot as usize)
-                    .or_default()
-                    .push((pixel, p.scaled(n)));
+                parts.entry(slot as usize).or_default().push((pixel, *p));
             }
         }
         for (slot, list) in parts {
             if let Some(t) = self.open.get_mut(&slot) {
-                t.aovs.add_splats(&list);
+                t.aovs.add_estimates(&list);
             }
         }
     }

@@ -313,3 +313,56 @@ fn profile_frame_overhead() {
         t.elapsed().as_secs_f64() * 1e3
     );
 }
+
+#[test]
+fn light_components_add_up_to_the_beauty_under_reuse() {
+    use renderer::aov::Aov;
+    // The light components of every frame, reused across the window like the beauty, plus
+    // the first hit's emission, give the beauty (the ball's pixels take top-up samples).
+    let d = small(shots::ball_box(5, 0.5));
+    let scene = Scene::new(d.clone());
+    let options = FrameOptions {
+        resolution: d.render.resolution,
+    };
+    let frames = all(&d);
+    let next = vec![None; frames.len()];
+    let range = Range {
+        frames: &frames,
+        write: 0..frames.len(),
+        next: &next,
+    };
+    let parts = [
+        Aov::Emission,
+        Aov::DiffuseDirect,
+        Aov::DiffuseIndirect,
+        Aov::SpecularDirect,
+        Aov::SpecularIndirect,
+    ];
+    let mut checked = 0;
+    render_range::<()>(
+        &scene,
+        &range,
+        &options,
+        &settings(IntegratorKind::Bdpt, 16, 2),
+        &parts,
+        window(2),
+        &|_, _| {},
+        &mut |_, img, _| {
+            let n = img.film.sums.len();
+            let beauty: f64 = (0..n).map(|i| luminance(img.film.pixel(i)) as f64).sum();
+            let sum: f64 = (0..n)
+                .map(|i| {
+                    (0..parts.len())
+                        .map(|k| luminance(Rgb::from(img.aovs.pixel(k, i))) as f64)
+                        .sum::<f64>()
+                })
+                .sum();
+            let rel = (sum - beauty).abs() / beauty;
+            assert!(rel < 0.03, "components {sum:.3} vs beauty {beauty:.3}");
+            checked += 1;
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert_eq!(checked, 5);
+}
