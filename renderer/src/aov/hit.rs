@@ -71,8 +71,18 @@ impl FirstHit {
 /// The first-hit data of camera ray `cam`; `motion` carries the hit point to the film one time
 /// code later.
 pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) -> FirstHit {
+    first_hit_of(frame, motion, cam, frame.intersect(&cam.ray).as_ref())
+}
+
+/// [`first_hit`] from what the camera ray hit, when the integrator traced it already.
+pub fn first_hit_of(
+    frame: &FrameScene,
+    motion: &MotionVectors,
+    cam: &CameraRay,
+    isect: Option<&Intersection>,
+) -> FirstHit {
     let dir = cam.ray.dir.normalize();
-    let Some(isect) = frame.intersect(&cam.ray) else {
+    let Some(isect) = isect else {
         return FirstHit {
             emission: frame.escaped(dir) * frame.camera.exposure(),
             ..FirstHit::MISS
@@ -86,7 +96,7 @@ pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) ->
             .inverse()
             .transform_vector3(n)
     };
-    match isect {
+    match *isect {
         Intersection::Light { light, p, n, .. } => FirstHit {
             p,
             n,
@@ -96,7 +106,7 @@ pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) ->
                 * frame.camera.exposure(),
             ..FirstHit::MISS
         },
-        Intersection::Surface(s) => {
+        Intersection::Surface(ref s) => {
             let bsdf = s.bsdf(-dir);
             let mesh = frame.instances[s.instance as usize].mesh;
             let face = frame.scene.desc.meshes[mesh as usize].face_of(s.prim as usize);

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::Rgb;
 
 pub use film::{AovFilm, CryptoIds};
-pub use hit::{FirstHit, first_hit};
+pub use hit::{FirstHit, first_hit, first_hit_of};
 pub use motion::MotionVectors;
 
 /// An AOV Reel can render.

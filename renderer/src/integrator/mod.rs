@@ -13,7 +13,7 @@ pub mod path;
 use glam::{UVec2, Vec2};
 use rayon::prelude::*;
 
-use crate::aov::{Aov, AovFilm, CryptoIds, MotionVectors, first_hit};
+use crate::aov::{Aov, AovFilm, CryptoIds, MotionVectors, first_hit, first_hit_of};
 use crate::film::{Film, TileFilm};
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
@@ -262,6 +262,9 @@ pub fn render_frame_with_aovs(
                 .map(|&k| (k, TileFilm::new(origin, size)))
                 .collect();
             let mut bdpt = bdpt::Bdpt::new(frame, settings);
+            if !aovs.is_empty() {
+                bdpt = bdpt.keep_first_hit();
+            }
             let mut aov_tile = AovFilm::new(aovs, (size.x * size.y) as usize);
             let mut part_splats = Vec::new();
             {
@@ -281,12 +284,11 @@ pub fn render_frame_with_aovs(
                         for i in 0..settings.spp {
                             let mut sampler = Sampler::new(x, y, i, settings.seed, frame_key);
                             let pixel = UVec2::new(x, y);
-                            if !aovs.is_empty() {
-                                // The integrators draw this same camera ray from the sampler.
+                            let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
+                            if !aovs.is_empty() && settings.integrator == IntegratorKind::Pt {
+                                // The path tracer draws this same camera ray from the sampler.
                                 let (cam, _) = path::camera_ray(frame, pixel, &mut sampler.clone());
-                                let local = (y - origin.y) * size.x + (x - origin.x);
-                                let hit = first_hit(frame, &motion, &cam);
-                                aov_tile.add(local as usize, &hit, &crypto_ids);
+                                aov_tile.add(local, &first_hit(frame, &motion, &cam), &crypto_ids);
                             }
                             let out = match settings.integrator {
                                 IntegratorKind::Pt => {
@@ -296,6 +298,14 @@ pub fn render_frame_with_aovs(
                                     bdpt.sample(pixel, &mut sampler, &mut ctx, None)
                                 }
                             };
+                            // The BDPT's own camera ray and hit: no second trace for the AOVs.
+                            if let Some((cam, isect)) = bdpt.first_hit() {
+                                aov_tile.add(
+                                    local,
+                                    &first_hit_of(frame, &motion, cam, isect),
+                                    &crypto_ids,
+                                );
+                            }
                             let finite = out.radiance.is_finite();
                             let v = if finite { out.radiance } else { Rgb::ZERO };
                             ctx.film.add(x, y, v, out.alpha);

@@ -33,7 +33,7 @@ use rayon::prelude::*;
 pub use reuse::ReuseCounts;
 pub use window::default_window;
 
-use crate::aov::{Aov, AovFilm, CryptoIds, LightParts, MotionVectors, first_hit};
+use crate::aov::{Aov, AovFilm, CryptoIds, LightParts, MotionVectors, first_hit_of};
 use crate::camera::Camera;
 use crate::film::TileFilm;
 use crate::geometry::Rgb;
@@ -347,6 +347,9 @@ impl TileInputs<'_, '_> {
         let mut splats: HashMap<(u32, u32), (Rgb, LightParts)> = HashMap::new();
         let mut counts = ReuseCounts::default();
         let mut bdpt = Bdpt::for_reuse(frame, settings);
+        if !aovs.is_empty() {
+            bdpt = bdpt.keep_first_hit();
+        }
         let mut record = Record::default();
         let key = frame_key(frame, settings);
         let wants_parts = win.wants_parts;
@@ -359,12 +362,11 @@ impl TileInputs<'_, '_> {
                 for i in 0..taken {
                     let mut sampler = Sampler::new(x, y, i, settings.seed, key);
                     let pixel = UVec2::new(x, y);
-                    if !aovs.is_empty() {
-                        let (cam, _) =
-                            crate::integrator::path::camera_ray(frame, pixel, &mut sampler.clone());
-                        aov_tile.add(local, &first_hit(frame, motion, &cam), crypto);
-                    }
                     let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut record);
+                    // The AOVs' first hit is the tracer's own camera ray's.
+                    if let Some((cam, isect)) = bdpt.first_hit() {
+                        aov_tile.add(local, &first_hit_of(frame, motion, cam, isect), crypto);
+                    }
                     if record.reusable {
                         own.add(x, y, Rgb::ZERO, out.alpha);
                         win.splat(&record, vis, &mut counts, &mut |s: Splat| {

@@ -228,6 +228,7 @@ fn weight_sum(
                 camera: r.camera,
                 light: r.light,
                 reuse: false,
+                first_hit: None,
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
         })
@@ -276,6 +277,7 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 camera: r.camera,
                 light: r.light,
                 reuse: false,
+                first_hit: None,
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());
             if (w_rebuilt - w_sampled).abs() > 1e-2 {

@@ -40,6 +40,11 @@ pub struct Bdpt<'a> {
     /// Reuse mode: no light tracing onto the lens (t = 1), and weights of the estimator that
     /// starts at the first vertex (see [`record`]).
     reuse: bool,
+    /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
+    first_hit: Option<(
+        Option<crate::camera::CameraRay>,
+        Option<crate::world::Intersection>,
+    )>,
 }
 
 impl<'a> Bdpt<'a> {
@@ -51,7 +56,25 @@ impl<'a> Bdpt<'a> {
             camera: Vec::with_capacity(n),
             light: Vec::with_capacity(n),
             reuse: false,
+            first_hit: None,
         }
+    }
+
+    /// Keeps each sample's camera ray and first hit for the AOVs ([`Bdpt::first_hit`]).
+    pub fn keep_first_hit(mut self) -> Self {
+        self.first_hit = Some((None, None));
+        self
+    }
+
+    /// The last sample's camera ray and what it hit first (with [`Bdpt::keep_first_hit`]).
+    pub fn first_hit(
+        &self,
+    ) -> Option<(
+        &crate::camera::CameraRay,
+        Option<&crate::world::Intersection>,
+    )> {
+        let (cam, isect) = self.first_hit.as_ref()?;
+        Some((cam.as_ref()?, isect.as_ref()))
     }
 
     /// A tracer whose samples other frames can reuse ([`Bdpt::sample_for_reuse`]).

@@ -44,6 +44,10 @@ impl Bdpt<'_> {
         self.camera.push(v0);
         let (_, _, pdf_dir) = frame.camera.importance(cam.lens, cam.ray.dir, time);
         let mut walk = std::mem::take(&mut self.camera);
+        let mut first = self.first_hit.take();
+        if let Some(f) = first.as_mut() {
+            f.1 = None;
+        }
         self.random_walk(
             &mut walk,
             cam.ray,
@@ -52,7 +56,12 @@ impl Bdpt<'_> {
             false,
             sampler,
             CAMERA_DIMENSIONS,
+            first.as_mut().map(|f| &mut f.1),
         );
+        if let Some(f) = first.as_mut() {
+            f.0 = Some(cam);
+        }
+        self.first_hit = first;
         self.camera = walk;
         (time, u_lens)
     }
@@ -101,7 +110,7 @@ impl Bdpt<'_> {
             frame.spawn(e.origin, e.normal, e.dir, time)
         };
         let base = self.light_dimension_base() + 5;
-        self.random_walk(&mut walk, ray, beta, e.pdf_dir, true, sampler, base);
+        self.random_walk(&mut walk, ray, beta, e.pdf_dir, true, sampler, base, None);
         if infinite {
             // Lights at infinity: the first surface's density is the origin's on the disk, and
             // the origin's is the directional density of all infinite lights.
@@ -128,6 +137,7 @@ impl Bdpt<'_> {
         importance: bool,
         sampler: &mut Sampler,
         base: u32,
+        mut first: Option<&mut Option<Intersection>>,
     ) {
         let frame = self.frame;
         let max_vertices = self.settings.max_depth as usize + 1;
@@ -147,6 +157,10 @@ impl Bdpt<'_> {
             let dir = ray.dir.normalize();
             let prev_index = path.len() - 1;
             let isect = frame.intersect(&ray);
+            // The camera ray's hit, kept for the AOVs (no second trace of the same ray).
+            if let Some(slot) = first.take() {
+                slot.clone_from(&isect);
+            }
             let Some(isect) = isect else {
                 // Camera rays reach the lights at infinity.
                 if !importance && !frame.infinite_lights.is_empty() {
