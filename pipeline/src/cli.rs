@@ -244,8 +244,8 @@ pub struct JobArgs {
     #[arg(short = 'c', long, value_name = "PATH")]
     pub camera: Option<String>,
     /// The UsdRender.Settings prim to render with. Default: the stage's
-    /// renderSettingsPrimPath, else its first RenderSettings prim (the only ones Reel can use
-    /// today: another is refused, exit 2).
+    /// renderSettingsPrimPath, else its first RenderSettings prim (a path that is not one:
+    /// exit 3).
     #[arg(short = 's', long = "settings", value_name = "PRIM")]
     pub render_settings: Option<String>,
     /// Purposes to render besides `default` (repeatable). Default: the settings' includedPurposes.

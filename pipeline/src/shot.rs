@@ -59,6 +59,7 @@ pub fn flatten_options(spec: &JobSpec, require_camera: bool) -> Result<FlattenOp
         purposes: (!spec.purposes.is_empty()).then(|| spec.purposes.clone()),
         next_time_codes: false,
         handles: 0,
+        render_settings: spec.render_settings.clone(),
     })
 }
 
@@ -107,9 +108,9 @@ fn load_with(
     Ok(scene)
 }
 
-/// `-s PRIM`: the bridge renders with the stage's own RenderSettings prim (its
-/// `renderSettingsPrimPath`, else the first one); another prim cannot be chosen yet, so asking
-/// for one is refused rather than silently ignored.
+/// `-s PRIM`: a USD shot is flattened with that RenderSettings prim (the bridge refuses a path
+/// that is not one); a `.reel` file holds the settings it was flattened with, so another prim is
+/// refused rather than silently ignored.
 fn check_render_settings(scene: &SceneDesc, spec: &JobSpec) -> Result<(), ReelError> {
     let Some(wanted) = &spec.render_settings else {
         return Ok(());
@@ -117,9 +118,8 @@ fn check_render_settings(scene: &SceneDesc, spec: &JobSpec) -> Result<(), ReelEr
     match &scene.render.path {
         Some(p) if p == wanted => Ok(()),
         found => Err(ReelError::usage(format!(
-            "-s {wanted}: the shot renders with {} (its renderSettingsPrimPath, else its first \
-             RenderSettings prim); Reel cannot pick another RenderSettings prim yet: point the \
-             stage's renderSettingsPrimPath at {wanted}, or leave -s out",
+            "-s {wanted}: {} was flattened with {}; flatten the USD shot again with -s {wanted}",
+            scene.source,
             found.as_deref().unwrap_or("no RenderSettings prim")
         ))),
     }
@@ -148,6 +148,9 @@ fn flatten_in_child(
     }
     if let Some(camera) = &options.camera {
         cmd.arg("--camera").arg(camera);
+    }
+    if let Some(settings) = &options.render_settings {
+        cmd.arg("--settings").arg(settings);
     }
     for p in options.purposes.iter().flatten() {
         cmd.arg("--purpose").arg(p);

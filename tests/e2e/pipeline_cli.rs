@@ -472,6 +472,15 @@ fn sigterm_stops_cleanly_with_130_and_no_partial_frame() {
 fn settings_prim_logs_and_quiet() {
     let dir = tempfile::tempdir().unwrap();
     let shot = tiny_shot(dir.path(), "shot.usda", 1);
+    // A second RenderSettings prim at another resolution.
+    let text = std::fs::read_to_string(&shot).unwrap().replacen(
+        "def Scope \"Render\"\n{",
+        "def Scope \"Render\"\n{\n    def RenderSettings \"Small\"\n    {\n        rel camera = \
+         </World/Camera>\n        int2 resolution = (4, 2)\n        int reel:samples = 1\n    }",
+        1,
+    );
+    assert!(text.contains("\"Small\""));
+    std::fs::write(&shot, text).unwrap();
     let out = dir.path().join("o.####.exr");
     let log = dir.path().join("reel.log");
     let render = |extra: &[&str]| {
@@ -484,10 +493,19 @@ fn settings_prim_logs_and_quiet() {
         a.extend(extra.iter().map(|s| s.into()));
         reel(&a)
     };
-    // `-s` naming the stage's RenderSettings prim renders; another is refused, naming both.
+    // `-s` picks the RenderSettings prim (here a second one at another resolution); a path
+    // that is not one is refused as bad input, naming it and the stage's prims.
     render(&["-s", "/Render/Settings"]).success();
+    render(&["-s", "/Render/Small"]).success();
+    let size = std::fs::metadata(dir.path().join("o.0001.exr")).unwrap().len();
+    render(&["-s", "/Render/Settings"]).success();
+    assert_ne!(
+        size,
+        std::fs::metadata(dir.path().join("o.0001.exr")).unwrap().len(),
+        "-s /Render/Small rendered the default settings"
+    );
     let run = render(&["-s", "/Render/Other", "--log-file", log.to_str().unwrap()]);
-    assert_eq!(run.output.status.code(), Some(2), "{}", run.stderr());
+    assert_eq!(run.output.status.code(), Some(3), "{}", run.stderr());
     assert!(run.stderr().contains("/Render/Other") && run.stderr().contains("/Render/Settings"));
     // The log file gets the error line too; -v adds info lines (each frame written).
     let text = std::fs::read_to_string(&log).unwrap();

@@ -255,7 +255,17 @@ class _Flattener:
 
     def read_settings(self):
         stage = self.stage
-        rs = UsdRender.Settings.GetStageRenderSettings(stage)
+        wanted = self.options.get("render_settings")
+        if wanted:
+            prim = stage.GetPrimAtPath(wanted) if Sdf.Path.IsValidPathString(wanted) else None
+            if not prim or not prim.IsA(UsdRender.Settings):
+                listing = ", ".join(str(p.GetPath()) for p in self.settings_prims) or "none"
+                raise FlattenError(
+                    f"-s {wanted}: no UsdRender.Settings prim at that path in {self.path} "
+                    f"(RenderSettings prims in the stage: {listing})")
+            rs = UsdRender.Settings(prim)
+        else:
+            rs = UsdRender.Settings.GetStageRenderSettings(stage)
         if not rs and self.settings_prims:
             rs = UsdRender.Settings(self.settings_prims[0])
         out = {"path": None, "resolution": [640, 480], "pixel_aspect": 1.0, "camera": None,

@@ -40,6 +40,9 @@ pub struct FlattenOptions {
     /// Also sample each frame's next time code (not as a frame): what motion vectors of a
     /// closed shutter are taken from.
     pub next_time_codes: bool,
+    /// The UsdRender.Settings prim to render with; `None`: the stage's
+    /// `renderSettingsPrimPath`, else its first RenderSettings prim.
+    pub render_settings: Option<String>,
     /// Also sample `handles` frames each side of the range (not as frames; see
     /// `renderer::scene::handle_times`): what the multi-frame pass feeds its reuse with.
     pub handles: u32,
@@ -63,6 +66,8 @@ pub fn flatten(path: &std::path::Path, options: &FlattenOptions) -> Result<Scene
         opts.set_item("next_time_codes", options.next_time_codes)
             .map_err(internal)?;
         opts.set_item("handles", options.handles)
+            .map_err(internal)?;
+        opts.set_item("render_settings", options.render_settings.as_deref())
             .map_err(internal)?;
         opts.set_item("purposes", options.purposes.clone())
             .map_err(internal)?;
