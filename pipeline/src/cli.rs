@@ -52,7 +52,12 @@ pub enum Command {
         #[arg(long, hide = true)]
         next_time_codes: bool,
         /// Also sample N frames each side of the range (a render's handles, fed to reuse).
-        #[arg(long = "sample-handles", hide = true, default_value_t = 0, value_name = "N")]
+        #[arg(
+            long = "sample-handles",
+            hide = true,
+            default_value_t = 0,
+            value_name = "N"
+        )]
         sample_handles: u32,
     },
     /// Summarise a shot (USD or .reel): frames, camera, meshes, lights, materials, storage.
@@ -190,16 +195,19 @@ pub struct RenderArgs {
     #[arg(long, value_name = "N")]
     pub seed: Option<u32>,
     /// Reuse path estimates across neighbouring frames (the multi-frame pass). `off` is
-    /// frame-by-frame BDPT, the baseline. Default: `reel:reuse`, else on (renders are frame by
-    /// frame until the multi-frame pass lands).
+    /// frame-by-frame BDPT, the baseline. Default: `reel:reuse`, else on (the path tracer,
+    /// strategy images and orthographic cameras render frame by frame).
     #[arg(long, value_enum, value_name = "on|off")]
     pub reuse: Option<Switch>,
-    /// Frames per multi-frame window. Default: `reel:window`, else the renderer's choice.
+    /// Frames each side a sample is reused in (at most 15; 0: frame by frame). Default:
+    /// `reel:window`, else from the shot's screen motion (1 to 8; 4 at most with moving
+    /// geometry; 0 when a light changes). Farm chunks should give it: the default depends on
+    /// the frames a run holds.
     #[arg(long, value_name = "K")]
     pub window: Option<u32>,
-    /// Frames rendered on each side of the range to feed reuse, never written. Frame by frame
-    /// (`--reuse off`, and until the multi-frame pass lands) there is nothing to feed, so no
-    /// extra frame is rendered.
+    /// Frames rendered on each side of the range to feed reuse, never written: with K (the
+    /// window), a range rendered in chunks gives the whole range's pixels bit for bit. With
+    /// `--reuse off` there is nothing to feed, so none are rendered.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub handles: u32,
     /// Also write one image per BDPT strategy (s light vertices, t camera vertices), MIS-weighted,

@@ -144,10 +144,11 @@ impl RenderJob {
             ));
         }
         let window = o.window.or(reel.window);
-        if window == Some(0) {
-            return Err(ReelError::usage(
-                "--window 0: a window holds at least one frame",
-            ));
+        if let Some(k) = window.filter(|&k| k > renderer::temporal::MAX_WINDOW) {
+            return Err(ReelError::usage(format!(
+                "--window {k}: at most {} frames each side (0: frame by frame)",
+                renderer::temporal::MAX_WINDOW
+            )));
         }
         let (aovs, warnings) = choose_aovs(scene, &spec.aovs)?;
         Ok(Self {
