@@ -71,3 +71,26 @@ mod tests {
         assert!(counts(dolly_box(5, 0.5)).iter().all(|&n| n == 3));
     }
 }
+
+#[cfg(test)]
+mod default_window_tests {
+    use crate::scenes::temporal::{ball_box, dolly_box, glossy_pan, moving_light_box};
+    use crate::temporal::default_window;
+    use crate::world::{FrameOptions, Scene};
+
+    fn window(desc: crate::scene::SceneDesc) -> u32 {
+        let frames: Vec<usize> = (0..desc.time.frames.len()).collect();
+        let o = FrameOptions {
+            resolution: [32, 32],
+        };
+        default_window(&Scene::new(desc), &frames, &o)
+    }
+
+    #[test]
+    fn the_default_window_renders_frame_by_frame_where_reuse_only_costs() {
+        assert!(window(dolly_box(9, 0.6)) >= 1);
+        assert!(window(ball_box(9, 0.5)) >= 1);
+        assert_eq!(window(moving_light_box(9, 0.4)), 0);
+        assert_eq!(window(glossy_pan(9, 0.2)), 0);
+    }
+}

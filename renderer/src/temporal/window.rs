@@ -133,7 +133,8 @@ impl Targets {
 /// of frames over which the scene's bounding box corners move by an eighth of the image width
 /// on screen (median over the corners and the shot's frame steps), clamped to 1 ..= 8; a shot
 /// with moving geometry gets at most 4 (its per-frame visibility costs more, and
-/// disocclusions cut reuse short); one with a light that changes renders frame by frame.
+/// disocclusions cut reuse short); one with a light that changes, or whose first frame shows
+/// mostly surfaces no other frame can reuse, renders frame by frame.
 pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -> u32 {
     if frames.len() < 2 {
         return 0;
@@ -151,6 +152,20 @@ pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -
     }
     let cap = if scene.is_static_shot() { 8 } else { 4 };
     let frame = scene.frame(frames[0], options);
+    // Where a quarter of the picture or more is something no other frame can reuse (glossy or
+    // glass surfaces, moving objects), the pass pays its window for little: measured at 0.7×
+    // the efficiency of frame by frame on `scenes::temporal::glossy_pan` (a glossy block and
+    // back wall, about a third of the picture).
+    let coarse = [
+        options.resolution[0].clamp(1, 64),
+        options.resolution[1].clamp(1, 64),
+    ];
+    let probe = Camera::new(&scene.desc, frames[0], coarse);
+    let counts = super::topup::sample_counts(&frame, &probe, 1, 2);
+    let unreusable = counts.iter().filter(|&&n| n > 1).count();
+    if 4 * unreusable > counts.len() {
+        return 0;
+    }
     let b = frame.accel.bounds();
     if b.is_empty() {
         return cap;
