@@ -145,7 +145,14 @@ fn demo(dir: &Path, args: &RenderArgs) -> Result<(), ReelError> {
     let usd = dir.join("shot.usda");
     std::fs::write(&usd, DEMO_SHOT).render_err(format!("writing {}", usd.display()))?;
     let reel = dir.join("shot.reel");
-    flatten(&JobArgs::default().to_spec(usd)?, &reel, false, false, 0, true)?;
+    flatten(
+        &JobArgs::default().to_spec(usd)?,
+        &reel,
+        false,
+        false,
+        0,
+        true,
+    )?;
     let scene = shot::load(&JobArgs::default().to_spec(reel.clone())?, false)?;
     print!("{}", inspect::Report::new(&scene).to_text());
     // After the in-process flatten: these handlers chain to the interpreter's own.

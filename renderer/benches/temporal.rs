@@ -116,7 +116,10 @@ fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
         res[0],
         res[1]
     );
-    println!("reference noise (RMSE) {:.4}, taken off every error below", ref_var.sqrt());
+    println!(
+        "reference noise (RMSE) {:.4}, taken off every error below",
+        ref_var.sqrt()
+    );
     println!("| pass | spp | seconds | RMSE | efficiency 1/(RMSE²·s) | flicker − reference's |");
     println!("|---|---|---|---|---|---|");
     let ref_flicker = flicker(&reference);

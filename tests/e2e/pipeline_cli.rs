@@ -497,11 +497,15 @@ fn settings_prim_logs_and_quiet() {
     // that is not one is refused as bad input, naming it and the stage's prims.
     render(&["-s", "/Render/Settings"]).success();
     render(&["-s", "/Render/Small"]).success();
-    let size = std::fs::metadata(dir.path().join("o.0001.exr")).unwrap().len();
+    let size = std::fs::metadata(dir.path().join("o.0001.exr"))
+        .unwrap()
+        .len();
     render(&["-s", "/Render/Settings"]).success();
     assert_ne!(
         size,
-        std::fs::metadata(dir.path().join("o.0001.exr")).unwrap().len(),
+        std::fs::metadata(dir.path().join("o.0001.exr"))
+            .unwrap()
+            .len(),
         "-s /Render/Small rendered the default settings"
     );
     let run = render(&["-s", "/Render/Other", "--log-file", log.to_str().unwrap()]);

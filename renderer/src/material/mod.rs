@@ -312,6 +312,12 @@ impl Material {
         }
     }
 
+    /// True when some point of the material can blend in the smooth dielectric (opacity below
+    /// 1 without a cut-out threshold): a delta event.
+    pub fn may_transmit(&self) -> bool {
+        self.opacity_threshold <= 0.0 && !matches!(self.opacity, Param::Constant(o) if o >= 1.0)
+    }
+
     /// Weight of the smooth dielectric (transmission) at a point: `1 − opacity` when opacity is
     /// not a cut-out mask (see [`super::material::dielectric`]), else 0.
     pub fn transmission(&self, ctx: &ShadingContext) -> f32 {

@@ -103,6 +103,18 @@ impl MeshDesc {
         }
     }
 
+    /// True when the mesh looks the same in every frame: its points and every primvar that
+    /// shading reads (normals, st, displayColor) are stored once.
+    pub fn is_static(&self) -> bool {
+        self.points.is_static()
+            && self.normals.as_ref().is_none_or(|p| p.values.is_static())
+            && self.st.as_ref().is_none_or(|p| p.values.is_static())
+            && self
+                .display_color
+                .as_ref()
+                .is_none_or(|p| p.values.is_static())
+    }
+
     /// The authored face of triangle `t`.
     pub fn face_of(&self, t: usize) -> usize {
         if self.triangle_faces.is_empty() {

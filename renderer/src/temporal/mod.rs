@@ -102,6 +102,14 @@ pub fn reuse_blocker(
     if settings.strategy_images {
         return Some("strategy images are per frame".into());
     }
+    if scene.has_delta_light_through_glass() {
+        return Some(
+            "a point or sharp distant light shines through glass: the light it focuses on a \
+             surface (a caustic) is found only by tracing light onto the lens, which reuse \
+             leaves out"
+                .into(),
+        );
+    }
     let cam = Camera::new(&scene.desc, 0, options.resolution);
     if !cam.connectible() {
         return Some("an orthographic camera sees each point along one direction only".into());
@@ -368,8 +376,7 @@ impl TileInputs<'_, '_> {
                         aov_tile.add(local, &first_hit_of(frame, motion, cam, isect), crypto);
                     }
                     if record.reusable {
-                        own.add(x, y, Rgb::ZERO, out.alpha);
-                        win.splat(&record, vis, &mut counts, &mut |s: Splat| {
+                        let leftover = win.splat(&record, vis, &mut counts, &mut |s: Splat| {
                             let e = splats
                                 .entry((s.slot as u32, s.pixel))
                                 .or_insert((Rgb::ZERO, LightParts::default()));
@@ -380,6 +387,7 @@ impl TileInputs<'_, '_> {
                                 }
                             }
                         });
+                        own.add(x, y, leftover, out.alpha);
                     } else {
                         counts.own_samples += 1;
                         counts.effective += 1.0;

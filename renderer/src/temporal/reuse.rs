@@ -90,13 +90,16 @@ impl Window<'_> {
     }
 
     /// Splats `rec` (reusable) into every frame of the window through `out`.
+    /// Returns what belongs to the sample's own pixel but could not be placed through its own
+    /// view (where the visibility test fails for the source itself at a grazing point): the
+    /// paths only the source can produce, at weight 1 like an own sample's estimate.
     pub fn splat(
         &self,
         rec: &Record,
         vis: &WindowVisibility,
         counts: &mut ReuseCounts,
         out: &mut impl FnMut(Splat),
-    ) {
+    ) -> Rgb {
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
         // shape, the side toward the sample's camera (one-sided emitters emit only there).
@@ -108,8 +111,14 @@ impl Window<'_> {
             .map(|h| {
                 let cam = &self.cameras[h];
                 let c = cam.connect(rec.p, rec.u_lens, rec.time)?;
-                // Seen from the same side as the sample saw it (the BSDF reflects only there).
-                if !(c.wi.dot(front) > 0.0) {
+                // Seen from the same side as the sample saw it (the BSDF reflects only there),
+                // and above the shading normal (below it the lobes are black: such a frame's
+                // records carry nothing, so it cannot produce the path).
+                if !(c.wi.dot(front) > 0.0) || bsdf.is_some_and(|b| !(b.frame.n.dot(c.wi) > 0.0)) {
+                    return None;
+                }
+                // A frame with exposure 0 records nothing either (its image is black).
+                if !(cam.exposure() > 0.0) {
                     return None;
                 }
                 let cos = rec.ng.dot(c.wi).abs();
@@ -117,11 +126,11 @@ impl Window<'_> {
                 if !(density > 0.0) || !density.is_finite() {
                     return None;
                 }
-                if h != f {
-                    let ray = seg_to_lens(rec, &c);
-                    if !vis.unoccluded(h, &ray) {
-                        return None;
-                    }
+                // One predicate for every frame, the source's own included: the frames counted
+                // for a path must not depend on which frame produced it.
+                let ray = seg_to_lens(rec, &c);
+                if !vis.unoccluded(h, &ray) {
+                    return None;
                 }
                 let n = self.samples_at(h, c.raster) as f32;
                 Some(View { c, density, n })
@@ -129,6 +138,16 @@ impl Window<'_> {
             .collect();
         // Each frame's density of x1, times the samples it takes where it sees x1.
         let q = |h: usize| views[h - lo].as_ref().map_or(0.0, |v| v.n * v.density);
+        let leftover = match (&views[f - lo], bsdf) {
+            (None, Some(b)) => rec
+                .connections
+                .iter()
+                .filter(|c| !(c.stable || self.trust_every_path))
+                .map(|c| b.eval(rec.wo, c.wi) * c.rest)
+                .filter(|v| v.is_finite())
+                .sum(),
+            _ => Rgb::ZERO,
+        };
         // Frames (bit h − lo) in which each connection's path is blocked.
         let blocked: Vec<u64> = if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
             vec![0; rec.connections.len()]
@@ -220,6 +239,7 @@ impl Window<'_> {
             }
             push(self, g, view, value, parts, counts, out);
         }
+        leftover
     }
 }
 

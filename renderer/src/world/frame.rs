@@ -127,7 +127,11 @@ impl Scene {
         let mut instances = Vec::new();
         let mut object_to_instance = vec![None; desc.objects.len()];
         for (oi, o) in desc.objects.iter().enumerate() {
-            if !*o.visible.at(key) || stable_only && !self.in_static_world[oi] {
+            let shading_static = desc
+                .meshes
+                .get(o.mesh as usize)
+                .is_some_and(|m| m.is_static());
+            if !*o.visible.at(key) || stable_only && !(self.in_static_world[oi] && shading_static) {
                 continue;
             }
             object_to_instance[oi] = Some(instances.len() as u32);
@@ -142,7 +146,11 @@ impl Scene {
                     |k| *o.transform.at(k),
                     o.transform.is_static(),
                 ),
-                stable: self.in_static_world[oi],
+                stable: self.in_static_world[oi]
+                    && desc
+                        .meshes
+                        .get(o.mesh as usize)
+                        .is_some_and(|m| m.is_static()),
             });
         }
         for ins in &desc.instancers {
@@ -171,7 +179,7 @@ impl Scene {
                         && desc
                             .meshes
                             .get(part.mesh as usize)
-                            .is_some_and(|m| m.points.is_static());
+                            .is_some_and(|m| m.is_static());
                     if stable_only && !stable {
                         continue;
                     }

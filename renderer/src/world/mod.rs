@@ -96,6 +96,21 @@ impl Scene {
         self.build_frame(frame_index, options, true)
     }
 
+    /// True when a light with no area (a point, a `treatAsPoint` sphere, a distant light of
+    /// angle 0) and a material that may refract or reflect as glass are both in the shot: the
+    /// light such glass focuses onto a surface is found only by light tracing onto the lens.
+    pub fn has_delta_light_through_glass(&self) -> bool {
+        let delta_light = self.desc.lights.iter().any(|l| match &l.shape {
+            LightShape::Sphere {
+                radius,
+                treat_as_point,
+            } => *treat_as_point || !(*radius > 0.0),
+            LightShape::Distant { angle } => !(*angle > 0.0),
+            _ => false,
+        });
+        delta_light && self.materials.iter().any(|m| m.may_transmit())
+    }
+
     /// The material with id `id`, or the fallback for unbound surfaces.
     pub fn material(&self, id: Option<u32>) -> &Arc<Material> {
         id.and_then(|i| self.materials.get(i as usize))
@@ -148,16 +163,10 @@ fn static_world(desc: &SceneDesc) -> (Option<StaticWorld>, Vec<bool>) {
 
 /// See [`Scene::is_static_shot`].
 fn static_shot(desc: &SceneDesc, in_static_world: &[bool]) -> bool {
-    let points_static = |m: u32| {
-        desc.meshes
-            .get(m as usize)
-            .is_some_and(|m| m.points.is_static())
-    };
-    let objects = desc
-        .objects
-        .iter()
-        .zip(in_static_world)
-        .all(|(o, s)| *s || matches!(o.visible, Animated::Static(false)));
+    let points_static = |m: u32| desc.meshes.get(m as usize).is_some_and(|m| m.is_static());
+    let objects = desc.objects.iter().zip(in_static_world).all(|(o, s)| {
+        (*s && points_static(o.mesh)) || matches!(o.visible, Animated::Static(false))
+    });
     let instancers = desc.instancers.iter().all(|i| {
         i.transforms.is_static()
             && i.visible.is_static()

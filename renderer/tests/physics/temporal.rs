@@ -366,3 +366,21 @@ fn light_components_add_up_to_the_beauty_under_reuse() {
     .unwrap();
     assert_eq!(checked, 5);
 }
+
+#[test]
+fn caustics_of_delta_lights_keep_the_pass_frame_by_frame() {
+    use renderer::scenes::transport;
+    use renderer::temporal::reuse_blocker;
+    // A point light and glass: the light the glass focuses is found only by light tracing
+    // onto the lens, which reuse leaves out — the pass must refuse, and say why.
+    let s = settings(IntegratorKind::Bdpt, 1, 1);
+    let o = FrameOptions { resolution: [8, 8] };
+    let plain = transport::mixed_lights();
+    assert!(reuse_blocker(&Scene::new(plain.clone()), &s, &o).is_none());
+    let mut glass = plain;
+    glass.materials.push(transport::glass("/Looks/Glass", 1.5));
+    let id = glass.materials.len() as u32 - 1;
+    glass.objects[0].material = Some(id);
+    let why = reuse_blocker(&Scene::new(glass), &s, &o).expect("refused");
+    assert!(why.contains("caustic"), "{why}");
+}

@@ -153,11 +153,12 @@ impl Bdpt<'_> {
     ) {
         let first = &self.camera[1];
         let next = self.next_after_first(s, t, sampled);
+        // The path's own vertices: next-event estimation (s = 1) ends at the light point it
+        // sampled, not at the light subpath's origin.
+        let light_part = if s >= 2 { &self.light[..s] } else { &[][..] };
         let stable = self.camera[1..t].iter().all(|v| self.stable_vertex(v))
-            && self.light[..s.min(self.light.len())]
-                .iter()
-                .all(|v| self.stable_vertex(v))
-            && sampled.is_none_or(|v| self.stable_vertex(v));
+            && light_part.iter().all(|v| self.stable_vertex(v))
+            && (s != 1 || sampled.is_some_and(|v| self.stable_vertex(v)));
         let Some(next) = next else {
             // x1 itself is stable (or the record would not be reusable).
             r.emitted += value;
