@@ -168,57 +168,44 @@ fn main() {
     };
     let quick = has("quick") || has("medium");
     // Shot names after the mode pick a subset: dolly, ball, still, light, glossy.
-    let wanted = |name: &str| {
-        let picks: Vec<&String> = args
-            .iter()
-            .skip(1)
-            .filter(|a| ["dolly", "ball", "still", "light", "glossy"].contains(&a.as_str()))
-            .collect();
-        picks.is_empty() || picks.iter().any(|p| p.as_str() == name)
-    };
-    if wanted("dolly") {
-        shot(
+    let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
+    type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
+    let table: [Shot; 5] = [
+        (
+            "dolly",
             "camera dolly, static box",
-            shots::dolly_box(frames, 0.6),
-            res,
+            |n| shots::dolly_box(n, 0.6),
             k,
-            quick,
-        );
-    }
-    if wanted("ball") {
-        shot(
+        ),
+        (
+            "ball",
             "ball crossing the box",
-            shots::ball_box(frames, 0.6),
-            res,
+            |n| shots::ball_box(n, 0.6),
             k.min(8),
-            quick,
-        );
-    }
-    if wanted("still") {
-        shot(
+        ),
+        (
+            "still",
             "still box (flicker)",
-            shots::dolly_box(frames, 0.0),
-            res,
+            |n| shots::dolly_box(n, 0.0),
             k,
-            quick,
-        );
-    }
-    if wanted("light") {
-        shot(
+        ),
+        (
+            "light",
             "light sliding on the ceiling",
-            shots::moving_light_box(frames, 0.4),
-            res,
+            |n| shots::moving_light_box(n, 0.4),
             k.min(8),
-            quick,
-        );
-    }
-    if wanted("glossy") {
-        shot(
+        ),
+        (
+            "glossy",
             "glossy box, panning camera",
-            shots::glossy_pan(frames, 0.2),
-            res,
+            |n| shots::glossy_pan(n, 0.2),
             k,
-            quick,
-        );
+        ),
+    ];
+    let any_named = table.iter().any(|(key, ..)| picks.contains(key));
+    for (key, title, build, window) in table {
+        if !any_named || picks.contains(&key) {
+            shot(title, build(frames), res, window, quick);
+        }
     }
 }
