@@ -140,6 +140,14 @@ fn multi_frame(
     let window = pass
         .window
         .unwrap_or_else(|| temporal::default_window(scene, &slot_frames, &pass.options));
+    if pass.handles > 0 && pass.handles < window {
+        tracing::warn!(
+            "--handles {} is less than the window ±{window}: the frames within {window} of the \
+             range's ends get fewer sources than in the whole shot, so chunk borders can show \
+             (give --handles {window})",
+            pass.handles
+        );
+    }
     let next: Vec<Option<usize>> = slot_frames
         .iter()
         .map(|i| frames.iter().find(|f| f.index == *i).and_then(|f| f.next))

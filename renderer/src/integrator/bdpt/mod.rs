@@ -194,7 +194,10 @@ impl<'a> Bdpt<'a> {
         sampler: &mut Sampler,
         record: &mut Record,
     ) -> SampleOutput {
-        assert!(self.reuse, "sample_for_reuse needs a tracer made by Bdpt::for_reuse");
+        assert!(
+            self.reuse,
+            "sample_for_reuse needs a tracer made by Bdpt::for_reuse"
+        );
         let [w, h] = self.frame.camera.resolution();
         let mut film = crate::film::TileFilm::new(UVec2::ZERO, UVec2::ZERO);
         let mut parts = Vec::new();
