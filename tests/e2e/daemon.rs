@@ -432,11 +432,12 @@ fn cancel_stops_a_running_render_and_sigterm_requeues() {
     for name in ["first", "second"] {
         let d = tmp.path().join("staging").join(name);
         std::fs::create_dir_all(&d).unwrap();
-        tiny_shot(&d, "shot.usda", 40);
+        tiny_shot(&d, "shot.usda", 120);
         std::fs::write(
             d.join("shot.json"),
-            // Slow enough (a few tenths of a second a frame) that neither finishes first.
-            r#"{"settings": {"resolution": [96, 54], "samples": 8, "reuse": false}}"#,
+            // Slow and long enough (a few tenths of a second a frame, 120 frames) that neither
+            // finishes before it is cancelled or stopped, even on a fast ray kernel.
+            r#"{"settings": {"resolution": [96, 54], "samples": 16, "reuse": false}}"#,
         )
         .unwrap();
         std::fs::rename(&d, inbox.join(name)).unwrap();
@@ -468,7 +469,7 @@ fn cancel_stops_a_running_render_and_sigterm_requeues() {
     });
     std::thread::sleep(Duration::from_millis(500));
     let stopped_at = frames_of("first");
-    assert!(stopped_at < 40, "the cancelled render ran to the end");
+    assert!(stopped_at < 120, "the cancelled render ran to the end");
     std::thread::sleep(Duration::from_millis(1000));
     assert_eq!(
         frames_of("first"),
