@@ -139,7 +139,8 @@ fn multi_frame(
     let (slot_frames, write) = slots(scene, frames, pass.handles as usize);
     let window = pass
         .window
-        .unwrap_or_else(|| temporal::default_window(scene, &slot_frames, &pass.options));
+        .unwrap_or_else(|| temporal::default_window(scene, &slot_frames, &pass.options))
+        .min(slot_frames.len().saturating_sub(1) as u32);
     if pass.handles > 0 && pass.handles < window {
         tracing::warn!(
             "--handles {} is less than the window ±{window}: the frames within {window} of the \
