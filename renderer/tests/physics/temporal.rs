@@ -50,59 +50,6 @@ fn all(desc: &SceneDesc) -> Vec<usize> {
     (0..desc.time.frames.len()).collect()
 }
 
-/// RMSE over the pixels whose reference is below 1 (not the light seen directly: its edge
-/// pixels' noise is coverage, which every frame samples on its own).
-fn rmse(a: &[Rgb], b: &[Rgb]) -> f32 {
-    let (sum, n) = a
-        .iter()
-        .zip(b)
-        .filter(|(_, y)| y.max_element() < 1.0)
-        .fold((0.0, 0), |(s, n), (x, y)| {
-            (s + (*x - *y).length_squared(), n + 1)
-        });
-    (sum / n.max(1) as f32).sqrt()
-}
-
-#[test]
-#[ignore]
-fn explore() {
-    let mut d = shots::dolly_box(9, 0.6);
-    d.render.resolution = [32, 32];
-    let f = all(&d);
-    let reference = render_shot(
-        &d,
-        Reuse::default(),
-        &settings(IntegratorKind::Bdpt, 512, 7),
-        0..9,
-        &f,
-    );
-    for k in [0u32, 2, 4] {
-        let t = std::time::Instant::now();
-        let r = render_shot(
-            &d,
-            Reuse {
-                window: k,
-                ..Reuse::default()
-            },
-            &settings(IntegratorKind::Bdpt, 8, 1),
-            0..9,
-            &f,
-        );
-        let el = t.elapsed().as_secs_f64();
-        for (i, (img, st)) in r.iter().enumerate() {
-            println!(
-                "k {k} frame {i}: mean {:?} ref {:?} rmse {:.4} eff {:.1} surv {:.2}",
-                mean(img),
-                mean(&reference[i].0),
-                rmse(img, &reference[i].0),
-                st.effective_spp(),
-                st.survived()
-            );
-        }
-        println!("k {k}: {el:.2} s");
-    }
-}
-
 /// Per frame of `desc`, `runs` independent renders (luminance): through the pass with `reuse`.
 fn estimates(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32) -> Vec<Estimate> {
     let frames = all(desc);
@@ -282,35 +229,6 @@ fn profile_the_pass() {
     println!(
         "pass {reuse:.2} s, frame by frame {:.2} s",
         t.elapsed().as_secs_f64()
-    );
-}
-
-#[test]
-#[ignore]
-fn profile_frame_overhead() {
-    let mut d = shots::dolly_box(17, 0.6);
-    d.render.resolution = [48, 48];
-    let scene = Scene::new(d.clone());
-    let o = FrameOptions {
-        resolution: [48, 48],
-    };
-    let t = std::time::Instant::now();
-    for i in 0..17 {
-        let _ = scene.frame(i, &o);
-    }
-    println!(
-        "17 frames built in {:.1} ms",
-        t.elapsed().as_secs_f64() * 1e3
-    );
-    let s = settings(IntegratorKind::Bdpt, 1, 1);
-    let t = std::time::Instant::now();
-    for i in 0..17 {
-        let f = scene.frame(i, &o);
-        renderer::integrator::render_frame(&f, &s, &|_, _| {});
-    }
-    println!(
-        "17 frames at 1 spp in {:.1} ms",
-        t.elapsed().as_secs_f64() * 1e3
     );
 }
 
