@@ -359,6 +359,7 @@ impl TileInputs<'_, '_> {
             bdpt = bdpt.keep_first_hit();
         }
         let mut record = Record::default();
+        let mut scratch = reuse::Scratch::default();
         let key = frame_key(frame, settings);
         let wants_parts = win.wants_parts;
         for y in origin.y..origin.y + size.y {
@@ -376,17 +377,18 @@ impl TileInputs<'_, '_> {
                         aov_tile.add(local, &first_hit_of(frame, motion, cam, isect), crypto);
                     }
                     if record.reusable {
-                        let leftover = win.splat(&record, vis, &mut counts, &mut |s: Splat| {
-                            let e = splats
-                                .entry((s.slot as u32, s.pixel))
-                                .or_insert((Rgb::ZERO, LightParts::default()));
-                            e.0 += s.value;
-                            if wants_parts {
-                                for c in 0..4 {
-                                    e.1.0[c] += s.parts.0[c];
+                        let leftover =
+                            win.splat(&record, vis, &mut scratch, &mut counts, &mut |s: Splat| {
+                                let e = splats
+                                    .entry((s.slot as u32, s.pixel))
+                                    .or_insert((Rgb::ZERO, LightParts::default()));
+                                e.0 += s.value;
+                                if wants_parts {
+                                    for c in 0..4 {
+                                        e.1.0[c] += s.parts.0[c];
+                                    }
                                 }
-                            }
-                        });
+                            });
                         own.add(x, y, leftover, out.alpha);
                     } else {
                         counts.own_samples += 1;

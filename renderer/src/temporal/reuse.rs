@@ -64,6 +64,14 @@ impl ReuseCounts {
     }
 }
 
+/// Buffers one tile's records reuse, so a sample allocates nothing.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    views: Vec<Option<View>>,
+    chains: Vec<u64>,
+    blocked: Vec<u64>,
+}
+
 /// Camera h's view of x1: where it lands and its density; `None` where h does not see x1.
 struct View {
     c: CameraConnection,
@@ -97,9 +105,15 @@ impl Window<'_> {
         &self,
         rec: &Record,
         vis: &WindowVisibility,
+        scratch: &mut Scratch,
         counts: &mut ReuseCounts,
         out: &mut impl FnMut(Splat),
     ) -> Rgb {
+        let Scratch {
+            views,
+            chains,
+            blocked,
+        } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
         // shape, the side toward the sample's camera (one-sided emitters emit only there).
@@ -107,35 +121,34 @@ impl Window<'_> {
         let f = self.source;
         // Densities over every frame any target's window can reach: f − 2K ..= f + 2K.
         let (lo, hi) = self.range(f, 2 * self.k);
-        let views: Vec<Option<View>> = (lo..=hi)
-            .map(|h| {
-                let cam = &self.cameras[h];
-                let c = cam.connect(rec.p, rec.u_lens, rec.time)?;
-                // Seen from the same side as the sample saw it (the BSDF reflects only there),
-                // and above the shading normal (below it the lobes are black: such a frame's
-                // records carry nothing, so it cannot produce the path).
-                if !(c.wi.dot(front) > 0.0) || bsdf.is_some_and(|b| !(b.frame.n.dot(c.wi) > 0.0)) {
-                    return None;
-                }
-                // A frame with exposure 0 records nothing either (its image is black).
-                if !(cam.exposure() > 0.0) {
-                    return None;
-                }
-                let cos = rec.ng.dot(c.wi).abs();
-                let density = c.pdf_dir * cos / (c.dist * c.dist);
-                if !(density > 0.0) || !density.is_finite() {
-                    return None;
-                }
-                // One predicate for every frame, the source's own included: the frames counted
-                // for a path must not depend on which frame produced it.
-                let ray = seg_to_lens(rec, &c);
-                if !vis.unoccluded(h, &ray) {
-                    return None;
-                }
-                let n = self.samples_at(h, c.raster) as f32;
-                Some(View { c, density, n })
-            })
-            .collect();
+        views.clear();
+        views.extend((lo..=hi).map(|h| {
+            let cam = &self.cameras[h];
+            let c = cam.connect(rec.p, rec.u_lens, rec.time)?;
+            // Seen from the same side as the sample saw it (the BSDF reflects only there),
+            // and above the shading normal (below it the lobes are black: such a frame's
+            // records carry nothing, so it cannot produce the path).
+            if !(c.wi.dot(front) > 0.0) || bsdf.is_some_and(|b| !(b.frame.n.dot(c.wi) > 0.0)) {
+                return None;
+            }
+            // A frame with exposure 0 records nothing either (its image is black).
+            if !(cam.exposure() > 0.0) {
+                return None;
+            }
+            let cos = rec.ng.dot(c.wi).abs();
+            let density = c.pdf_dir * cos / (c.dist * c.dist);
+            if !(density > 0.0) || !density.is_finite() {
+                return None;
+            }
+            // One predicate for every frame, the source's own included: the frames counted
+            // for a path must not depend on which frame produced it.
+            let ray = seg_to_lens(rec, &c);
+            if !vis.unoccluded(h, &ray) {
+                return None;
+            }
+            let n = self.samples_at(h, c.raster) as f32;
+            Some(View { c, density, n })
+        }));
         // Each frame's density of x1, times the samples it takes where it sees x1.
         let q = |h: usize| views[h - lo].as_ref().map_or(0.0, |v| v.n * v.density);
         let leftover = match (&views[f - lo], bsdf) {
@@ -148,31 +161,28 @@ impl Window<'_> {
                 .sum(),
             _ => Rgb::ZERO,
         };
-        // Frames (bit h − lo) in which each connection's path is blocked.
-        let blocked: Vec<u64> = if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
-            vec![0; rec.connections.len()]
+        // Frames (bit h − lo) in which each connection's path is blocked: the chains' masks
+        // once, then each connection's own segments.
+        blocked.clear();
+        if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
+            blocked.resize(rec.connections.len(), 0);
         } else {
-            let cm: Vec<u64> = rec
-                .camera_chain
-                .iter()
-                .map(|r| vis.blocked(r, lo, hi))
-                .collect();
-            let lm: Vec<u64> = rec
-                .light_chain
-                .iter()
-                .map(|r| vis.blocked(r, lo, hi))
-                .collect();
-            rec.connections
-                .iter()
-                .map(|c| {
-                    let chain = cm[..c.camera_segments as usize]
-                        .iter()
-                        .chain(&lm[..c.light_segments as usize])
-                        .fold(0, |m, b| m | b);
-                    chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
-                })
-                .collect()
-        };
+            chains.clear();
+            chains.extend(
+                rec.camera_chain
+                    .iter()
+                    .chain(&rec.light_chain)
+                    .map(|r| vis.blocked(r, lo, hi)),
+            );
+            let (cm, lm) = chains.split_at(rec.camera_chain.len());
+            blocked.extend(rec.connections.iter().map(|c| {
+                let chain = cm[..c.camera_segments as usize]
+                    .iter()
+                    .chain(&lm[..c.light_segments as usize])
+                    .fold(0, |m, b| m | b);
+                chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
+            }));
+        }
         let (tlo, thi) = self.range(f, self.k);
         let own_exposure = self.cameras[f].exposure();
         for g in tlo..=thi {
@@ -205,7 +215,7 @@ impl Window<'_> {
                 push(self, g, view, value, parts, counts, out);
                 continue;
             };
-            for (c, &mask) in rec.connections.iter().zip(&blocked) {
+            for (c, &mask) in rec.connections.iter().zip(blocked.iter()) {
                 let stable = c.stable || self.trust_every_path;
                 let w = if !stable || mask != 0 {
                     if !stable && g != f || mask & (1 << (g - lo)) != 0 {
