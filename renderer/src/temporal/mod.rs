@@ -200,34 +200,30 @@ pub fn render_range<E>(
                 .or_insert_with(|| scene.frame(range.frames[s], options));
         }
         let frame = &built[&f];
-        // Own samples per pixel of every slot the window's denominators reach, from each
-        // frame's own first hits (the static shot's geometry is every frame's).
+        // Own samples per pixel of every slot the window's denominators reach.
+        let reach = f.saturating_sub(2 * k)..=(f + 2 * k).min(n - 1);
         let factor = reuse.topup.unwrap_or(TOPUP);
-        let (clo, chi) = (f.saturating_sub(2 * k), (f + 2 * k).min(n - 1));
-        samples.retain(|&s, _| s >= clo);
-        for (s, camera) in cameras.iter().enumerate().take(chi + 1).skip(clo) {
-            samples.entry(s).or_insert_with(|| {
-                let scene_s = built.get(&s).unwrap_or(frame);
-                topup::sample_counts(scene_s, camera, settings.spp, factor)
-            });
-        }
+        topup::keep_counts(
+            &mut samples,
+            reach,
+            &cameras,
+            &built,
+            frame,
+            settings.spp,
+            factor,
+        );
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
         let motion = if aovs.contains(&Aov::Motion) {
             MotionVectors::new(frame, next_scene.as_ref())
         } else {
             MotionVectors::zero()
         };
-        // The moving part of the window in one structure, unless something moves that it does
-        // not model (then every frame is traced on its own).
-        let moving =
-            if per_frame && !brute_force && !(lo..=hi).any(|s| built[&s].has_unmodelled_blockers())
-            {
-                let slots: Vec<_> = (lo..=hi).map(|s| built[&s].dynamic_instances()).collect();
-                let empty = std::sync::Arc::new(crate::accel::Accel::default());
-                crate::accel::mfvds::Mfvds::build(empty, &slots).ok()
-            } else {
-                None
-            };
+        // The moving part of the window in one structure, unless every frame is to be traced
+        // on its own.
+        let window_frames: Vec<&FrameScene> = (lo..=hi).map(|s| &built[&s]).collect();
+        let moving = (per_frame && !brute_force)
+            .then(|| visibility::moving_structure(&window_frames))
+            .flatten();
         let vis = match (&moving, &stable) {
             (Some(m), Some(st)) => WindowVisibility::Mfvds {
                 first: lo,
@@ -236,7 +232,7 @@ pub fn render_range<E>(
             },
             _ if per_frame => WindowVisibility::PerFrame {
                 first: lo,
-                frames: (lo..=hi).map(|s| &built[&s]).collect(),
+                frames: window_frames,
             },
             _ => WindowVisibility::Static(frame),
         };
@@ -250,29 +246,16 @@ pub fn render_range<E>(
         };
         targets.open_until((f + k).min(n - 1));
         let crypto = CryptoIds::new(frame, aovs);
-        // Tiles in batches: each batch in parallel, merged in tile order.
-        for batch in tile_list.chunks(64) {
-            let results: Vec<TileResult> = batch
-                .par_iter()
-                .map(|&(origin, size)| {
-                    let ctx = TileInputs {
-                        frame,
-                        win: &win,
-                        vis: &vis,
-                        motion: &motion,
-                        crypto: &crypto,
-                        settings,
-                        aovs,
-                    };
-                    let r = ctx.render(origin, size);
-                    tick();
-                    r
-                })
-                .collect();
-            for r in &results {
-                targets.merge(f, r);
-            }
-        }
+        let inputs = TileInputs {
+            frame,
+            win: &win,
+            vis: &vis,
+            motion: &motion,
+            crypto: &crypto,
+            settings,
+            aovs,
+        };
+        inputs.render_all(&tile_list, &mut targets, &tick);
         targets.name_ids(f, frame, &crypto);
         // Targets whose whole window is done: every source up to g + K.
         let last = if f + 1 == n {
@@ -340,6 +323,29 @@ struct TileInputs<'t, 'a> {
 }
 
 impl TileInputs<'_, '_> {
+    /// Renders the source frame's tiles in batches, each batch in parallel, merged into the
+    /// open targets in tile order (so no pixel depends on the thread count).
+    fn render_all(
+        &self,
+        tiles: &[(UVec2, UVec2)],
+        targets: &mut window::Targets,
+        tick: &(dyn Fn() + Sync),
+    ) {
+        for batch in tiles.chunks(64) {
+            let results: Vec<TileResult> = batch
+                .par_iter()
+                .map(|&(origin, size)| {
+                    let r = self.render(origin, size);
+                    tick();
+                    r
+                })
+                .collect();
+            for r in &results {
+                targets.merge(self.win.source, r);
+            }
+        }
+    }
+
     fn render(&self, origin: UVec2, size: UVec2) -> TileResult {
         let TileInputs {
             frame,

@@ -8,11 +8,34 @@
 //! The counts enter the balance heuristic over source frames (each source's density of x1 is
 //! weighted by the samples it takes where it sees x1).
 
+use std::collections::HashMap;
+
 use glam::Vec2;
 
 use crate::camera::Camera;
 use crate::integrator::bdpt::record::reusable_bsdf;
 use crate::world::{FrameScene, Intersection};
+
+/// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
+/// come from its own scene in `built`, else from `fallback` (a static shot: every frame's
+/// geometry is the same) seen through the slot's camera.
+pub(crate) fn keep_counts(
+    counts: &mut HashMap<usize, Vec<u32>>,
+    reach: std::ops::RangeInclusive<usize>,
+    cameras: &[Camera],
+    built: &HashMap<usize, FrameScene>,
+    fallback: &FrameScene,
+    spp: u32,
+    factor: u32,
+) {
+    counts.retain(|s, _| s >= reach.start());
+    for s in reach {
+        counts.entry(s).or_insert_with(|| {
+            let scene = built.get(&s).unwrap_or(fallback);
+            sample_counts(scene, &cameras[s], spp, factor)
+        });
+    }
+}
 
 /// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
 /// or `spp × factor` where its first hit is not reusable.

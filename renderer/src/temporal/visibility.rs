@@ -69,3 +69,15 @@ impl WindowVisibility<'_, '_> {
         }
     }
 }
+
+/// The moving part of a window's frames in one multi-frame visibility structure, or `None`
+/// where something moves that it does not model (moving cut-outs, moving light shapes): then
+/// every frame is traced on its own.
+pub(crate) fn moving_structure(frames: &[&FrameScene]) -> Option<Mfvds> {
+    if frames.iter().any(|f| f.has_unmodelled_blockers()) {
+        return None;
+    }
+    let slots: Vec<_> = frames.iter().map(|f| f.dynamic_instances()).collect();
+    let empty = std::sync::Arc::new(crate::accel::Accel::default());
+    Mfvds::build(empty, &slots).ok()
+}
