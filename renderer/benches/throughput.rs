@@ -1,7 +1,11 @@
 //! Camera samples per second of the path tracer and the BDPT on the Cornell box at 320×240, all
 //! cores (median of 3 renders of 16 samples per pixel).
 //!
-//!     cargo bench -p renderer --bench throughput
+//!     cargo bench -p renderer --bench throughput [-- pt|bdpt] [rect|quad]
+//!
+//! Arguments pick the integrators and boxes to run (default: all four); useful under `perf`.
+//! Each line ends with a checksum of the image's bits: an optimisation that is pure speed keeps
+//! it (compare against the checksum the previous commit prints).
 
 use std::time::Instant;
 
@@ -10,35 +14,86 @@ use renderer::scenes;
 use renderer::world::{FrameOptions, Scene};
 
 fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    let wanted = |names: &[&str], name: &str| {
+        !args.iter().any(|a| names.contains(&a.as_str())) || args.iter().any(|a| a == name)
+    };
     let spp = 16;
     let resolution = [320, 240];
-    for rect in [true, false] {
+    for (rect, name) in [(true, "rect"), (false, "quad")] {
+        if !wanted(&["rect", "quad"], name) {
+            continue;
+        }
         let mut d = scenes::cornell_box(rect);
         d.render.resolution = resolution;
         let scene = Scene::new(d);
         let frame = scene.frame(0, &FrameOptions { resolution });
-        for kind in [IntegratorKind::Pt, IntegratorKind::Bdpt] {
+        for (kind, kind_name) in [(IntegratorKind::Pt, "pt"), (IntegratorKind::Bdpt, "bdpt")] {
+            if !wanted(&["pt", "bdpt"], kind_name) {
+                continue;
+            }
             let settings = RenderSettings {
                 spp,
                 integrator: kind,
                 ..RenderSettings::default()
             };
+            let mut checksum = 0u64;
+            let mut cpu_times = Vec::new();
             let mut times: Vec<f64> = (0..3)
                 .map(|_| {
-                    let t = Instant::now();
-                    render_frame(&frame, &settings, &|_, _| {});
-                    t.elapsed().as_secs_f64()
+                    let (t, cpu) = (Instant::now(), process_cpu_seconds());
+                    let image = render_frame(&frame, &settings, &|_, _| {});
+                    let elapsed = t.elapsed().as_secs_f64();
+                    cpu_times.push(process_cpu_seconds() - cpu);
+                    checksum = image_checksum(&image.film.beauty());
+                    elapsed
                 })
                 .collect();
+            cpu_times.sort_by(f64::total_cmp);
             times.sort_by(f64::total_cmp);
             let samples = (resolution[0] * resolution[1] * spp) as f64;
             println!(
-                "cornell ({}) {kind:?}: {:.3} M camera samples/s ({:.2} s per frame, {} threads)",
+                "cornell ({}) {kind:?}: {:.3} M camera samples/s ({:.2} s per frame, {} threads; \
+                 {:.3} M samples per CPU second), image {checksum:016x}",
                 if rect { "RectLight" } else { "emissive quad" },
                 samples / times[1] / 1e6,
                 times[1],
-                rayon::current_num_threads()
+                rayon::current_num_threads(),
+                samples / cpu_times[1] / 1e6,
             );
         }
     }
+}
+
+/// User and system time of this process so far (all threads; Linux `/proc/self/stat`, in
+/// clock ticks of 1/100 s): a rate per CPU second is what a busy shared machine disturbs least.
+fn process_cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // utime and stime are fields 14 and 15 of the whole line: 12 and 13 after the name.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// FNV-1a over the bits of every pixel.
+fn image_checksum(pixels: &[renderer::geometry::Rgb]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for p in pixels {
+        for c in p.to_array() {
+            for b in c.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
 }

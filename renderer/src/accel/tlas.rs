@@ -38,6 +38,8 @@ pub struct Accel {
     top: WideBvh,
     /// Leaf order → instance index.
     order: Vec<u32>,
+    /// Per instance: true when it is placed by the identity (the world ray is its ray).
+    identity: Vec<bool>,
 }
 
 impl Accel {
@@ -52,11 +54,19 @@ impl Accel {
             .collect();
         let binary = Bvh::build(&bounds);
         let top = WideBvh::from_binary(&binary, |first, count| (first, count));
+        let identity = instances
+            .iter()
+            .map(|i| {
+                matches!(&i.motion, Motion::Static { object_from_world, .. }
+                    if *object_from_world == Affine3A::IDENTITY)
+            })
+            .collect();
         Self {
             blas,
             instances,
             top,
             order: binary.indices,
+            identity,
         }
     }
 
@@ -79,6 +89,18 @@ impl Accel {
         let world = RayPrep::new(ray.origin, ray.dir);
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
+        if let [inst] = self.instances.as_slice() {
+            // One instance (a static scene merged into one world BVH): no top level to walk.
+            let prep = self.object_ray(0, ray, &world);
+            let (h, prim) = self.blas[inst.blas as usize].intersect(&prep, &mut t_max)?;
+            return Some(Hit {
+                t: h.t,
+                b1: h.b1,
+                b2: h.b2,
+                instance: 0,
+                prim,
+            });
+        }
         traverse(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
@@ -87,7 +109,7 @@ impl Accel {
                 for k in first..first + count {
                     let id = self.order[k as usize];
                     let inst = &self.instances[id as usize];
-                    let prep = self.object_ray(inst, ray, &world);
+                    let prep = self.object_ray(id, ray, &world);
                     if let Some((h, prim)) = self.blas[inst.blas as usize].intersect(&prep, t_max) {
                         best = Some(Hit {
                             t: h.t,
@@ -108,6 +130,10 @@ impl Accel {
     pub fn occluded(&self, ray: &Ray) -> bool {
         let world = RayPrep::new(ray.origin, ray.dir);
         let mut t_max = ray.t_max;
+        if let [inst] = self.instances.as_slice() {
+            let prep = self.object_ray(0, ray, &world);
+            return self.blas[inst.blas as usize].occluded(&prep, t_max);
+        }
         let mut hit = false;
         traverse(
             &self.top,
@@ -115,8 +141,9 @@ impl Accel {
             &mut t_max,
             |first, count, t_max| {
                 hit = (first..first + count).any(|k| {
-                    let inst = &self.instances[self.order[k as usize] as usize];
-                    let prep = self.object_ray(inst, ray, &world);
+                    let id = self.order[k as usize];
+                    let inst = &self.instances[id as usize];
+                    let prep = self.object_ray(id, ray, &world);
                     self.blas[inst.blas as usize].occluded(&prep, *t_max)
                 });
                 hit
@@ -125,16 +152,12 @@ impl Accel {
         hit
     }
 
-    fn object_ray(&self, inst: &Instance, ray: &Ray, world: &RayPrep) -> RayPrep {
-        if let Motion::Static {
-            object_from_world, ..
-        } = &inst.motion
-        {
-            if *object_from_world == Affine3A::IDENTITY {
-                return *world;
-            }
+    /// `ray` (prepared as `world`) in the object space of instance `id`.
+    fn object_ray(&self, id: u32, ray: &Ray, world: &RayPrep) -> RayPrep {
+        if self.identity[id as usize] {
+            return *world;
         }
-        let m = inst.motion.inverse_at(ray.time);
+        let m = self.instances[id as usize].motion.inverse_at(ray.time);
         let o: Vec3 = m.transform_point3(ray.origin);
         let d: Vec3 = m.transform_vector3(ray.dir);
         RayPrep::new(o, d)

@@ -13,7 +13,7 @@ pub mod path;
 use glam::{UVec2, Vec2};
 use rayon::prelude::*;
 
-use crate::aov::{Aov, AovFilm, CryptoIds, MotionVectors, first_hit, first_hit_of};
+use crate::aov::{Aov, AovFilm, CryptoIds, MotionVectors, first_hit_of};
 use crate::film::{Film, TileFilm};
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
@@ -266,6 +266,7 @@ pub fn render_frame_with_aovs(
                 bdpt = bdpt.keep_first_hit();
             }
             let mut aov_tile = AovFilm::new(aovs, (size.x * size.y) as usize);
+            let mut pt_first_hit: path::FirstHitSlot = None;
             let mut part_splats = Vec::new();
             {
                 let mut ctx = TileContext {
@@ -281,25 +282,35 @@ pub fn render_frame_with_aovs(
                 };
                 for y in origin.y..origin.y + size.y {
                     for x in origin.x..origin.x + size.x {
+                        let mut sampler = Sampler::for_pixel(x, y, settings.seed, frame_key);
                         for i in 0..settings.spp {
-                            let mut sampler = Sampler::new(x, y, i, settings.seed, frame_key);
+                            sampler.set_sample(i);
                             let pixel = UVec2::new(x, y);
                             let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
-                            if !aovs.is_empty() && settings.integrator == IntegratorKind::Pt {
-                                // The path tracer draws this same camera ray from the sampler.
-                                let (cam, _) = path::camera_ray(frame, pixel, &mut sampler.clone());
-                                aov_tile.add(local, &first_hit(frame, &motion, &cam), &crypto_ids);
-                            }
                             let out = match settings.integrator {
-                                IntegratorKind::Pt => {
-                                    path::sample(frame, settings, pixel, &mut sampler)
-                                }
+                                IntegratorKind::Pt => path::sample(
+                                    frame,
+                                    settings,
+                                    pixel,
+                                    &mut sampler,
+                                    path::Extras {
+                                        first_hit: (!aovs.is_empty()).then_some(&mut pt_first_hit),
+                                        parts: wants_parts,
+                                    },
+                                ),
                                 IntegratorKind::Bdpt => {
                                     bdpt.sample(pixel, &mut sampler, &mut ctx, None)
                                 }
                             };
-                            // The BDPT's own camera ray and hit: no second trace for the AOVs.
-                            if let Some((cam, isect)) = bdpt.first_hit() {
+                            // The integrator's own camera ray and hit: no second trace for the
+                            // AOVs.
+                            let first_hit = match settings.integrator {
+                                IntegratorKind::Pt => pt_first_hit
+                                    .as_ref()
+                                    .map(|(cam, isect)| (cam, isect.as_ref())),
+                                IntegratorKind::Bdpt => bdpt.first_hit(),
+                            };
+                            if let Some((cam, isect)) = first_hit {
                                 aov_tile.add(
                                     local,
                                     &first_hit_of(frame, &motion, cam, isect),

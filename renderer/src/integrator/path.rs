@@ -5,6 +5,7 @@ use glam::{UVec2, Vec2, Vec3};
 
 use super::{CAMERA_DIMENSIONS, RenderSettings, SampleOutput};
 use crate::aov::LightParts;
+use crate::camera::CameraRay;
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
 use crate::world::{FrameScene, Intersection};
@@ -18,7 +19,7 @@ pub(crate) fn camera_ray(
     frame: &FrameScene,
     pixel: UVec2,
     sampler: &mut Sampler,
-) -> (crate::camera::CameraRay, Vec2) {
+) -> (CameraRay, Vec2) {
     sampler.start_dimension(0);
     let jitter = sampler.next_2d();
     let lens = sampler.next_2d();
@@ -49,15 +50,40 @@ fn weight(settings: &RenderSettings, a: f32, b: f32) -> f32 {
     1.0 / (1.0 + settings.mis_term(b / a))
 }
 
+/// The camera ray of the last sample and what it hit first, for the AOVs.
+pub(crate) type FirstHitSlot<'s> = Option<(CameraRay, Option<Intersection<'s>>)>;
+
+/// What a sample computes besides its radiance.
+#[derive(Default)]
+pub(crate) struct Extras<'x, 's> {
+    /// Where to keep the camera ray and its hit (the AOVs' first hit, traced once).
+    pub first_hit: Option<&'x mut FirstHitSlot<'s>>,
+    /// Split the radiance into light components ([`SampleOutput::parts`]); else they stay 0.
+    pub parts: bool,
+}
+
 /// One camera sample.
-pub(crate) fn sample(
-    frame: &FrameScene,
+pub(crate) fn sample<'s>(
+    frame: &FrameScene<'s>,
     settings: &RenderSettings,
     pixel: UVec2,
     sampler: &mut Sampler,
+    extras: Extras<'_, 's>,
 ) -> SampleOutput {
     let (cam, _) = camera_ray(frame, pixel, sampler);
-    let (radiance, hit, parts) = trace(frame, settings, cam.ray, sampler);
+    let mut first_isect = None;
+    let keep = extras.first_hit.is_some();
+    let (radiance, hit, parts) = trace(
+        frame,
+        settings,
+        cam.ray,
+        sampler,
+        keep.then_some(&mut first_isect),
+        extras.parts,
+    );
+    if let Some(slot) = extras.first_hit {
+        *slot = Some((cam, first_isect));
+    }
     let exposure = frame.camera.exposure();
     SampleOutput {
         radiance: radiance * exposure,
@@ -66,12 +92,15 @@ pub(crate) fn sample(
     }
 }
 
-/// Radiance along a camera ray, and whether the ray hit anything.
-fn trace(
-    frame: &FrameScene,
+/// Radiance along a camera ray, and whether the ray hit anything; the light components when
+/// `want_parts`, and the ray's first hit into `first` when given.
+fn trace<'s>(
+    frame: &FrameScene<'s>,
     settings: &RenderSettings,
     mut ray: crate::geometry::Ray,
     sampler: &mut Sampler,
+    mut first: Option<&mut Option<Intersection<'s>>>,
+    want_parts: bool,
 ) -> (Rgb, bool, LightParts) {
     let mut hit_anything = false;
     let mut parts = LightParts::default();
@@ -88,7 +117,11 @@ fn trace(
     for depth in 0..=settings.max_depth {
         sampler.start_dimension(CAMERA_DIMENSIONS + depth * BOUNCE_DIMENSIONS);
         let dir = ray.dir.normalize();
-        let Some(isect) = frame.intersect(&ray) else {
+        let isect = frame.intersect(&ray);
+        if let Some(slot) = first.take() {
+            slot.clone_from(&isect);
+        }
+        let Some(isect) = isect else {
             // Lights at infinity.
             for &li in &frame.infinite_lights {
                 let light = &frame.lights[li as usize];
@@ -104,7 +137,9 @@ fn trace(
                     1.0
                 };
                 l += beta * le * w;
-                parts.add(depth, share, beta * le * w);
+                if want_parts {
+                    parts.add(depth, share, beta * le * w);
+                }
             }
             break;
         };
@@ -131,7 +166,9 @@ fn trace(
                     1.0
                 };
                 l += beta * le * w;
-                parts.add(depth, share, beta * le * w);
+                if want_parts {
+                    parts.add(depth, share, beta * le * w);
+                }
             }
         }
         let Some(s) = surface else {
@@ -165,12 +202,14 @@ fn trace(
                             };
                             let v = beta * f * ls.li * (w / (pmf * ls.pdf));
                             l += v;
-                            let nee_share = if depth == 0 {
-                                bsdf.diffuse_share(wo, ls.wi)
-                            } else {
-                                share
-                            };
-                            parts.add(depth + 1, nee_share, v);
+                            if want_parts {
+                                let nee_share = if depth == 0 {
+                                    bsdf.diffuse_share(wo, ls.wi)
+                                } else {
+                                    share
+                                };
+                                parts.add(depth + 1, nee_share, v);
+                            }
                         }
                     }
                 }
@@ -183,7 +222,7 @@ fn trace(
         let Some(bs) = bsdf.sample(wo, u_lobe, u_dir) else {
             break;
         };
-        if depth == 0 {
+        if depth == 0 && want_parts {
             share = bsdf.diffuse_share(wo, bs.wi);
         }
         beta *= bs.f * (bsdf.cos(bs.wi) / bs.pdf);

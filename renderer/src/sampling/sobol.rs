@@ -22,6 +22,7 @@ const SOBOL_DIM1: [u32; 32] = {
 
 /// `SOBOL_DIM1` applied to every byte value at every byte position: the matrix-vector product
 /// over GF(2) becomes four lookups (the shuffled indices use all 32 bits).
+#[cfg(test)]
 const SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
     let mut t = [[0u32; 256]; 4];
     let mut byte = 0;
@@ -44,6 +45,32 @@ const SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
     t
 };
 
+/// `SOBOL_DIM1` in the bit-reversed domain: `REVERSED_DIM1_BYTES` applied to the bytes of `r`
+/// gives `sobol(r.reverse_bits(), 1).reverse_bits()`. The scrambles work on reversed values, so
+/// staying there saves two bit reversals per coordinate.
+const REVERSED_DIM1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut byte = 0;
+    while byte < 4 {
+        let mut v = 0;
+        while v < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if v & (1 << bit) != 0 {
+                    x ^= SOBOL_DIM1[31 - (8 * byte + bit)].reverse_bits();
+                }
+                bit += 1;
+            }
+            t[byte][v] = x;
+            v += 1;
+        }
+        byte += 1;
+    }
+    t
+};
+
+#[cfg(test)]
 fn sobol(index: u32, dim: u32) -> u32 {
     if dim == 0 {
         return index.reverse_bits();
@@ -53,6 +80,15 @@ fn sobol(index: u32, dim: u32) -> u32 {
         ^ SOBOL_DIM1_BYTES[1][b[1] as usize]
         ^ SOBOL_DIM1_BYTES[2][b[2] as usize]
         ^ SOBOL_DIM1_BYTES[3][b[3] as usize]
+}
+
+/// `sobol(r.reverse_bits(), 1).reverse_bits()`.
+fn reversed_sobol1(r: u32) -> u32 {
+    let b = r.to_le_bytes();
+    REVERSED_DIM1_BYTES[0][b[0] as usize]
+        ^ REVERSED_DIM1_BYTES[1][b[1] as usize]
+        ^ REVERSED_DIM1_BYTES[2][b[2] as usize]
+        ^ REVERSED_DIM1_BYTES[3][b[3] as usize]
 }
 
 /// Laine–Karras style permutation of the bits of `x` (applied to the reversed value it is an
@@ -96,21 +132,52 @@ fn to_unit(x: u32) -> f32 {
     (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
-/// Point `index` of the 2D Owen-scrambled Sobol sequence with scramble `seed`.
+/// The three scramble seeds of a 2D draw with seed `seed` (they depend on the pixel and the
+/// dimension only, so a pixel's samples can share them: [`super::Sampler`] keeps them).
+pub fn seeds_2d(seed: u32) -> [u32; 3] {
+    [
+        hash_combine(seed, 0xa511_e9b3),
+        hash_combine(seed, 0x63d8_3595),
+        hash_combine(seed, 0x5e0c_1a27),
+    ]
+}
+
+/// The two scramble seeds of a 1D draw with seed `seed`.
+pub fn seeds_1d(seed: u32) -> [u32; 2] {
+    [
+        hash_combine(seed, 0x1b87_3593),
+        hash_combine(seed, 0x2d35_8dcc),
+    ]
+}
+
+/// Point `index` of the 2D Owen-scrambled Sobol sequence with scramble `seed`: the index
+/// shuffled by an Owen scramble, then each coordinate Owen-scrambled. Written in the reversed
+/// domain (`owen_scramble(x) = laine_karras(x.reverse_bits()).reverse_bits()`, and dimension 0
+/// of Sobol is itself the reversal); the tests check it against the plain composition.
 pub fn sobol_2d(index: u32, seed: u32) -> [f32; 2] {
-    let shuffled = owen_scramble(index, hash_combine(seed, 0xa511_e9b3));
-    let x = owen_scramble(sobol(shuffled, 0), hash_combine(seed, 0x63d8_3595));
-    let y = owen_scramble(sobol(shuffled, 1), hash_combine(seed, 0x5e0c_1a27));
-    [to_unit(x), to_unit(y)]
+    sobol_2d_seeded(index, seeds_2d(seed))
+}
+
+/// [`sobol_2d`] with its seeds computed ([`seeds_2d`]).
+#[inline]
+pub fn sobol_2d_seeded(index: u32, [shuffle, sx, sy]: [u32; 3]) -> [f32; 2] {
+    // The shuffled index, reversed.
+    let r = laine_karras(index.reverse_bits(), shuffle);
+    let x = laine_karras(r.reverse_bits(), sx);
+    let y = laine_karras(reversed_sobol1(r), sy);
+    [to_unit(x.reverse_bits()), to_unit(y.reverse_bits())]
 }
 
 /// Point `index` of a 1D Owen-scrambled sequence with scramble `seed`.
 pub fn sobol_1d(index: u32, seed: u32) -> f32 {
-    let shuffled = owen_scramble(index, hash_combine(seed, 0x1b87_3593));
-    to_unit(owen_scramble(
-        sobol(shuffled, 0),
-        hash_combine(seed, 0x2d35_8dcc),
-    ))
+    sobol_1d_seeded(index, seeds_1d(seed))
+}
+
+/// [`sobol_1d`] with its seeds computed ([`seeds_1d`]).
+#[inline]
+pub fn sobol_1d_seeded(index: u32, [shuffle, sx]: [u32; 2]) -> f32 {
+    let r = laine_karras(index.reverse_bits(), shuffle);
+    to_unit(laine_karras(r.reverse_bits(), sx).reverse_bits())
 }
 
 #[cfg(test)]
@@ -135,6 +202,39 @@ mod tests {
                 }
                 assert!(cells.iter().all(|&c| c == 1), "seed {seed}, a {a}");
             }
+        }
+    }
+
+    /// The definitions the reversed-domain code computes.
+    fn sobol_2d_plain(index: u32, seed: u32) -> [f32; 2] {
+        let shuffled = owen_scramble(index, hash_combine(seed, 0xa511_e9b3));
+        let x = owen_scramble(sobol(shuffled, 0), hash_combine(seed, 0x63d8_3595));
+        let y = owen_scramble(sobol(shuffled, 1), hash_combine(seed, 0x5e0c_1a27));
+        [to_unit(x), to_unit(y)]
+    }
+
+    fn sobol_1d_plain(index: u32, seed: u32) -> f32 {
+        let shuffled = owen_scramble(index, hash_combine(seed, 0x1b87_3593));
+        to_unit(owen_scramble(
+            sobol(shuffled, 0),
+            hash_combine(seed, 0x2d35_8dcc),
+        ))
+    }
+
+    #[test]
+    fn the_reversed_domain_gives_the_plain_compositions_bits() {
+        for seed in [0u32, 1, 0xdead_beef, 987_654_321] {
+            for i in (0..4096).chain([0xffff, 0x1234_5678, u32::MAX]) {
+                let h = hash(i ^ seed);
+                assert_eq!(sobol_2d(i, h), sobol_2d_plain(i, h), "index {i}, seed {h}");
+                assert_eq!(sobol_1d(i, h), sobol_1d_plain(i, h), "index {i}, seed {h}");
+            }
+        }
+        for r in [0u32, 1, 0x8000_0000, 0x00ff_00ff, 0xdead_beef, u32::MAX] {
+            assert_eq!(
+                reversed_sobol1(r),
+                sobol(r.reverse_bits(), 1).reverse_bits()
+            );
         }
     }
 

@@ -374,8 +374,9 @@ impl TileInputs<'_, '_> {
                 let taken = win.samples.get(&win.source).map_or(settings.spp, |c| {
                     c[(y * frame.camera.resolution()[0] + x) as usize]
                 });
+                let mut sampler = Sampler::for_pixel(x, y, settings.seed, key);
                 for i in 0..taken {
-                    let mut sampler = Sampler::new(x, y, i, settings.seed, key);
+                    sampler.set_sample(i);
                     let pixel = UVec2::new(x, y);
                     let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut record);
                     // The AOVs' first hit is the tracer's own camera ray's.

@@ -62,6 +62,8 @@ pub struct FrameScene<'a> {
     pub(crate) infinite_lights: Vec<u32>,
     /// (instance, triangle) of an emissive triangle → its light.
     pub(crate) emissive: HashMap<(u32, u32), u32>,
+    /// Per instance: true when any of its triangles is in `emissive` (most hits skip the map).
+    pub(crate) emits: Vec<bool>,
     /// Per mesh: its points this frame (object space).
     pub(crate) points: Vec<&'a [[f32; 3]]>,
     /// Per accel instance: its entry in `instances`, or `None` for the static world.
@@ -280,6 +282,7 @@ impl Scene {
             bounds = bounds.union(l.bounds());
         }
         let mut emissive = HashMap::new();
+        let mut emits = vec![false; instances.len()];
         for (ii, inst) in instances.iter().enumerate() {
             let mesh = &desc.meshes[inst.mesh as usize];
             let m = inst.motion.at(
@@ -295,7 +298,7 @@ impl Scene {
                     .copied()
                     .flatten()
                     .or(inst.material);
-                let material = self.material(mat_id);
+                let material = self.material_arc(mat_id);
                 if !material.is_emissive() {
                     continue;
                 }
@@ -321,6 +324,7 @@ impl Scene {
                     continue;
                 }
                 emissive.insert((ii as u32, t as u32), lights.len() as u32);
+                emits[ii] = true;
                 stable_lights.push(inst.stable);
                 lights.push(Light {
                     shape: LightShapeKind::Triangle {
@@ -386,6 +390,7 @@ impl Scene {
             shape_lights,
             infinite_lights,
             emissive,
+            emits,
             points,
             accel_to_instance,
             object_to_instance,

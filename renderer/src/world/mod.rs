@@ -112,7 +112,12 @@ impl Scene {
     }
 
     /// The material with id `id`, or the fallback for unbound surfaces.
-    pub fn material(&self, id: Option<u32>) -> &Arc<Material> {
+    pub fn material(&self, id: Option<u32>) -> &Material {
+        self.material_arc(id)
+    }
+
+    /// The material `id` as shared (the fallback when `None` or out of range).
+    pub(crate) fn material_arc(&self, id: Option<u32>) -> &Arc<Material> {
         id.and_then(|i| self.materials.get(i as usize))
             .unwrap_or(&self.fallback_material)
     }

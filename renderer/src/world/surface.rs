@@ -1,7 +1,5 @@
 //! Intersection queries on a frame, and the shading data at a hit.
 
-use std::sync::Arc;
-
 use glam::{Vec2, Vec3};
 
 use super::frame::{FrameScene, primvar_corner};
@@ -12,7 +10,7 @@ use crate::material::{Bsdf, Material, ShadingContext};
 
 /// Shading data at a point on a mesh.
 #[derive(Clone, Debug)]
-pub struct SurfaceHit {
+pub struct SurfaceHit<'a> {
     pub t: f32,
     pub p: Vec3,
     /// Geometric normal as wound (unit, world).
@@ -24,7 +22,7 @@ pub struct SurfaceHit {
     pub st: Vec2,
     pub display_color: Option<Rgb>,
     pub material_id: Option<u32>,
-    pub material: Arc<Material>,
+    pub material: &'a Material,
     pub instance: u32,
     pub prim: u32,
     /// The light this triangle is, when its material emits.
@@ -33,8 +31,8 @@ pub struct SurfaceHit {
 
 /// What a ray hits first.
 #[derive(Clone, Debug)]
-pub enum Intersection {
-    Surface(SurfaceHit),
+pub enum Intersection<'a> {
+    Surface(SurfaceHit<'a>),
     /// A light's own shape (rect, disk, sphere): the point and outward normal.
     Light {
         light: u32,
@@ -48,7 +46,7 @@ pub enum Intersection {
 /// count as opaque).
 const MAX_CUTOUT_LAYERS: usize = 64;
 
-impl SurfaceHit {
+impl SurfaceHit<'_> {
     /// What the material's inputs may depend on at this point.
     pub fn shading_context(&self) -> ShadingContext {
         ShadingContext {
@@ -97,10 +95,10 @@ impl SurfaceHit {
     }
 }
 
-impl FrameScene<'_> {
+impl<'s> FrameScene<'s> {
     /// The first thing along `ray`: a mesh surface or a light's shape. Cut-out surfaces are
     /// absent where their opacity is below the threshold: the ray goes on through the hole.
-    pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
+    pub fn intersect(&self, ray: &Ray) -> Option<Intersection<'s>> {
         let mut r = *ray;
         // Distance (in `ray.dir` units) from `ray.origin` to `r.origin`.
         let mut travelled = 0.0;
@@ -173,7 +171,7 @@ impl FrameScene<'_> {
 
     /// The rest of `ray` beyond the cut-out hole it hit at `s`: from just behind the surface,
     /// with what is left of its length.
-    fn through(&self, ray: &Ray, s: &SurfaceHit) -> Ray {
+    fn through(&self, ray: &Ray, s: &SurfaceHit<'_>) -> Ray {
         let n = if s.ng.dot(ray.dir) > 0.0 { s.ng } else { -s.ng };
         Ray::new(offset_origin(s.p, n), ray.dir, ray.t_max - s.t, ray.time)
     }
@@ -223,7 +221,7 @@ impl FrameScene<'_> {
     }
 
     /// The material of the triangle an accel hit is on.
-    fn hit_material(&self, h: &Hit) -> &Arc<Material> {
+    fn hit_material(&self, h: &Hit) -> &'s Material {
         let (instance, prim) = self.resolve(h);
         let inst = &self.instances[instance as usize];
         let mesh = &self.scene.desc.meshes[inst.mesh as usize];
@@ -237,7 +235,7 @@ impl FrameScene<'_> {
     }
 
     /// Shading data for a mesh hit.
-    pub fn surface(&self, ray: &Ray, h: &Hit) -> SurfaceHit {
+    pub fn surface(&self, ray: &Ray, h: &Hit) -> SurfaceHit<'s> {
         let (instance, prim) = self.resolve(h);
         let inst = &self.instances[instance as usize];
         let desc = &self.scene.desc;
@@ -316,10 +314,14 @@ impl FrameScene<'_> {
             st,
             display_color,
             material_id,
-            material: self.scene.material(material_id).clone(),
+            material: self.scene.material(material_id),
             instance,
             prim,
-            light: self.emissive.get(&(instance, prim)).copied(),
+            light: if self.emits[instance as usize] {
+                self.emissive.get(&(instance, prim)).copied()
+            } else {
+                None
+            },
         }
     }
 

@@ -43,7 +43,7 @@ pub struct Bdpt<'a> {
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
     first_hit: Option<(
         Option<crate::camera::CameraRay>,
-        Option<crate::world::Intersection>,
+        Option<crate::world::Intersection<'a>>,
     )>,
 }
 
@@ -71,7 +71,7 @@ impl<'a> Bdpt<'a> {
         &self,
     ) -> Option<(
         &crate::camera::CameraRay,
-        Option<&crate::world::Intersection>,
+        Option<&crate::world::Intersection<'a>>,
     )> {
         let (cam, isect) = self.first_hit.as_ref()?;
         Some((cam.as_ref()?, isect.as_ref()))

@@ -12,7 +12,7 @@ use crate::world::Intersection;
 /// Dimensions one bounce of a walk consumes.
 pub(super) const BOUNCE_DIMENSIONS: u32 = 4;
 
-impl Bdpt<'_> {
+impl<'a> Bdpt<'a> {
     /// First dimension of the light subpath.
     pub(super) fn light_dimension_base(&self) -> u32 {
         CAMERA_DIMENSIONS + BOUNCE_DIMENSIONS * (self.settings.max_depth + 1)
@@ -137,7 +137,7 @@ impl Bdpt<'_> {
         importance: bool,
         sampler: &mut Sampler,
         base: u32,
-        mut first: Option<&mut Option<Intersection>>,
+        mut first: Option<&mut Option<Intersection<'a>>>,
     ) {
         let frame = self.frame;
         let max_vertices = self.settings.max_depth as usize + 1;
