@@ -1,15 +1,18 @@
 //! Camera samples per second of the path tracer and the BDPT on the Cornell box at 320×240, all
 //! cores (median of 3 renders of 16 samples per pixel).
 //!
-//!     cargo bench -p renderer --bench throughput [-- pt|bdpt] [rect|quad]
+//!     cargo bench -p renderer --bench throughput [-- pt|bdpt] [rect|quad] [aovs]
 //!
 //! Arguments pick the integrators and boxes to run (default: all four); useful under `perf`.
+//! `aovs` renders the AOVs a typical shot's RenderVars ask for too (albedo, N, Z, primId: those
+//! of `bench/cornell/cornell.usda`), as users meet them.
 //! Each line ends with a checksum of the image's bits: an optimisation that is pure speed keeps
 //! it (compare against the checksum the previous commit prints).
 
 use std::time::Instant;
 
-use renderer::integrator::{IntegratorKind, RenderSettings, render_frame};
+use renderer::aov::Aov;
+use renderer::integrator::{IntegratorKind, RenderSettings, render_frame_with_aovs};
 use renderer::scenes;
 use renderer::world::{FrameOptions, Scene};
 
@@ -20,6 +23,11 @@ fn main() {
         .collect();
     let wanted = |names: &[&str], name: &str| {
         !args.iter().any(|a| names.contains(&a.as_str())) || args.iter().any(|a| a == name)
+    };
+    let aovs: &[Aov] = if args.iter().any(|a| a == "aovs") {
+        &[Aov::Albedo, Aov::N, Aov::Z, Aov::PrimId]
+    } else {
+        &[]
     };
     let spp = 16;
     let resolution = [320, 240];
@@ -45,10 +53,16 @@ fn main() {
             let mut times: Vec<f64> = (0..3)
                 .map(|_| {
                     let (t, cpu) = (Instant::now(), process_cpu_seconds());
-                    let image = render_frame(&frame, &settings, &|_, _| {});
+                    let image = render_frame_with_aovs(&frame, None, &settings, aovs, &|_, _| {});
                     let elapsed = t.elapsed().as_secs_f64();
                     cpu_times.push(process_cpu_seconds() - cpu);
                     checksum = image_checksum(&image.film.beauty());
+                    // And every AOV's accumulated values.
+                    for values in &image.aovs.values {
+                        let v: Vec<renderer::geometry::Rgb> =
+                            values.iter().map(|&c| c.into()).collect();
+                        checksum ^= image_checksum(&v).rotate_left(1);
+                    }
                     elapsed
                 })
                 .collect();
@@ -56,9 +70,10 @@ fn main() {
             times.sort_by(f64::total_cmp);
             let samples = (resolution[0] * resolution[1] * spp) as f64;
             println!(
-                "cornell ({}) {kind:?}: {:.3} M camera samples/s ({:.2} s per frame, {} threads; \
+                "cornell ({}{}) {kind:?}: {:.3} M camera samples/s ({:.2} s per frame, {} threads; \
                  {:.3} M samples per CPU second), image {checksum:016x}",
                 if rect { "RectLight" } else { "emissive quad" },
+                if aovs.is_empty() { "" } else { ", 4 AOVs" },
                 samples / times[1] / 1e6,
                 times[1],
                 rayon::current_num_threads(),

@@ -5,6 +5,7 @@ use glam::{Vec2, Vec3};
 use super::{Aov, MotionVectors};
 use crate::camera::CameraRay;
 use crate::geometry::Rgb;
+use crate::material::Bsdf;
 use crate::world::{FrameScene, Intersection};
 
 /// What one camera sample's first hit contributes to the AOVs.
@@ -71,15 +72,17 @@ impl FirstHit {
 /// The first-hit data of camera ray `cam`; `motion` carries the hit point to the film one time
 /// code later.
 pub fn first_hit(frame: &FrameScene, motion: &MotionVectors, cam: &CameraRay) -> FirstHit {
-    first_hit_of(frame, motion, cam, frame.intersect(&cam.ray).as_ref())
+    first_hit_of(frame, motion, cam, frame.intersect(&cam.ray).as_ref(), None)
 }
 
-/// [`first_hit`] from what the camera ray hit, when the integrator traced it already.
+/// [`first_hit`] from what the camera ray hit, when the integrator traced it already, and the
+/// BSDF it built there toward the camera (`None`: built here).
 pub fn first_hit_of(
     frame: &FrameScene,
     motion: &MotionVectors,
     cam: &CameraRay,
     isect: Option<&Intersection>,
+    bsdf: Option<&Bsdf>,
 ) -> FirstHit {
     let dir = cam.ray.dir.normalize();
     let Some(isect) = isect else {
@@ -92,8 +95,7 @@ pub fn first_hit_of(
     let eye = |n: Vec3| {
         frame
             .camera
-            .world_from_camera(cam.ray.time)
-            .inverse()
+            .camera_from_world(cam.ray.time)
             .transform_vector3(n)
     };
     match *isect {
@@ -107,7 +109,14 @@ pub fn first_hit_of(
             ..FirstHit::MISS
         },
         Intersection::Surface(ref s) => {
-            let bsdf = s.bsdf(-dir);
+            let built;
+            let bsdf = match bsdf {
+                Some(b) => b,
+                None => {
+                    built = s.bsdf(-dir);
+                    &built
+                }
+            };
             let mesh = frame.instances[s.instance as usize].mesh;
             let face = frame.scene.desc.meshes[mesh as usize].face_of(s.prim as usize);
             FirstHit {

@@ -213,6 +213,13 @@ impl Camera {
         self.shutter[0] + u * (self.shutter[1] - self.shutter[0])
     }
 
+    /// Camera from world at `time` (the inverse of [`Camera::world_from_camera`], kept for a
+    /// camera that does not move).
+    pub fn camera_from_world(&self, time: f32) -> Affine3A {
+        self.fixed
+            .map_or_else(|| self.world_from_camera(time).inverse(), |(_, inv)| inv)
+    }
+
     /// World from camera at `time`.
     pub fn world_from_camera(&self, time: f32) -> Affine3A {
         if let Some((m, _)) = self.fixed {

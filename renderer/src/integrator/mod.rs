@@ -307,13 +307,13 @@ pub fn render_frame_with_aovs(
                             let first_hit = match settings.integrator {
                                 IntegratorKind::Pt => pt_first_hit
                                     .as_ref()
-                                    .map(|(cam, isect)| (cam, isect.as_ref())),
+                                    .map(|(cam, isect, bsdf)| (cam, isect.as_ref(), bsdf.as_ref())),
                                 IntegratorKind::Bdpt => bdpt.first_hit(),
                             };
-                            if let Some((cam, isect)) = first_hit {
+                            if let Some((cam, isect, bsdf)) = first_hit {
                                 aov_tile.add(
                                     local,
-                                    &first_hit_of(frame, &motion, cam, isect),
+                                    &first_hit_of(frame, &motion, cam, isect, bsdf),
                                     &crypto_ids,
                                 );
                             }

@@ -7,6 +7,7 @@ use super::{CAMERA_DIMENSIONS, RenderSettings, SampleOutput};
 use crate::aov::LightParts;
 use crate::camera::CameraRay;
 use crate::geometry::Rgb;
+use crate::material::Bsdf;
 use crate::sampling::Sampler;
 use crate::world::{FrameScene, Intersection};
 
@@ -50,8 +51,9 @@ fn weight(settings: &RenderSettings, a: f32, b: f32) -> f32 {
     1.0 / (1.0 + settings.mis_term(b / a))
 }
 
-/// The camera ray of the last sample and what it hit first, for the AOVs.
-pub(crate) type FirstHitSlot<'s> = Option<(CameraRay, Option<Intersection<'s>>)>;
+/// The camera ray of the last sample, what it hit first and the BSDF there (toward the
+/// camera), for the AOVs.
+pub(crate) type FirstHitSlot<'s> = Option<(CameraRay, Option<Intersection<'s>>, Option<Bsdf>)>;
 
 /// What a sample computes besides its radiance.
 #[derive(Default)]
@@ -72,17 +74,18 @@ pub(crate) fn sample<'s>(
 ) -> SampleOutput {
     let (cam, _) = camera_ray(frame, pixel, sampler);
     let mut first_isect = None;
+    let mut first_bsdf = None;
     let keep = extras.first_hit.is_some();
     let (radiance, hit, parts) = trace(
         frame,
         settings,
         cam.ray,
         sampler,
-        keep.then_some(&mut first_isect),
+        keep.then_some((&mut first_isect, &mut first_bsdf)),
         extras.parts,
     );
     if let Some(slot) = extras.first_hit {
-        *slot = Some((cam, first_isect));
+        *slot = Some((cam, first_isect, first_bsdf));
     }
     let exposure = frame.camera.exposure();
     SampleOutput {
@@ -99,7 +102,7 @@ fn trace<'s>(
     settings: &RenderSettings,
     mut ray: crate::geometry::Ray,
     sampler: &mut Sampler,
-    mut first: Option<&mut Option<Intersection<'s>>>,
+    mut first: Option<(&mut Option<Intersection<'s>>, &mut Option<Bsdf>)>,
     want_parts: bool,
 ) -> (Rgb, bool, LightParts) {
     let mut hit_anything = false;
@@ -118,9 +121,10 @@ fn trace<'s>(
         sampler.start_dimension(CAMERA_DIMENSIONS + depth * BOUNCE_DIMENSIONS);
         let dir = ray.dir.normalize();
         let isect = frame.intersect(&ray);
-        if let Some(slot) = first.take() {
+        let first_bsdf = first.take().map(|(slot, bsdf)| {
             slot.clone_from(&isect);
-        }
+            bsdf
+        });
         let Some(isect) = isect else {
             // Lights at infinity.
             for &li in &frame.infinite_lights {
@@ -179,15 +183,25 @@ fn trace<'s>(
         }
         let wo = -dir;
         let bsdf = s.bsdf(wo);
+        if let Some(slot) = first_bsdf {
+            *slot = Some(bsdf);
+        }
 
         // Next-event estimation: one light chosen by power.
-        let u_light = sampler.next_1d();
+        // With one light the choice is made: its number would go unused.
+        let u_light = if frame.lights.len() > 1 {
+            sampler.next_1d()
+        } else {
+            sampler.skip_1d();
+            0.0
+        };
         let u_pos = sampler.next_2d();
         if let Some((li, pmf)) = frame.selector.sample(u_light) {
             let light = &frame.lights[li];
             if let Some(ls) = light.sample_li(s.p, u_pos, &frame.sphere, ray.time) {
                 if ls.pdf > 0.0 && ls.li != Rgb::ZERO {
-                    let f = bsdf.eval(wo, ls.wi) * bsdf.cos(ls.wi);
+                    let (f, bsdf_pdf) = bsdf.eval_pdf(wo, ls.wi);
+                    let f = f * bsdf.cos(ls.wi);
                     if f != Rgb::ZERO {
                         let shadow = if ls.dist.is_infinite() {
                             frame.spawn(s.p, s.ng, ls.wi, ray.time)
@@ -198,7 +212,7 @@ fn trace<'s>(
                             let w = if ls.delta {
                                 1.0
                             } else {
-                                weight(settings, pmf * ls.pdf, bsdf.pdf(wo, ls.wi))
+                                weight(settings, pmf * ls.pdf, bsdf_pdf)
                             };
                             let v = beta * f * ls.li * (w / (pmf * ls.pdf));
                             l += v;
@@ -217,7 +231,12 @@ fn trace<'s>(
         }
 
         // Continue the path by sampling the BSDF.
-        let u_lobe = sampler.next_1d();
+        let u_lobe = if bsdf.picks_lobe() {
+            sampler.next_1d()
+        } else {
+            sampler.skip_1d();
+            0.0
+        };
         let u_dir = sampler.next_2d();
         let Some(bs) = bsdf.sample(wo, u_lobe, u_dir) else {
             break;

@@ -245,6 +245,12 @@ impl Bsdf {
         1.0 - self.transmission.weight
     }
 
+    /// False when [`Bsdf::sample`] ignores its `u_lobe` (one lobe only: plain Lambert, no
+    /// dielectric): the caller need not draw it.
+    pub fn picks_lobe(&self) -> bool {
+        self.transmission.weight > 0.0 || !self.lobes.lambert_only()
+    }
+
     /// True when some of the BSDF is not a delta (another vertex can connect to it).
     pub fn has_non_delta(&self) -> bool {
         self.lobes_weight() > 0.0
@@ -258,6 +264,20 @@ impl Bsdf {
         self.lobes
             .eval_local(self.frame.to_local(wo), self.frame.to_local(wi))
             * self.lobes_weight()
+    }
+
+    /// [`Bsdf::eval`] and [`Bsdf::pdf`] of the same pair of directions, taken to the local
+    /// frame once.
+    pub fn eval_pdf(&self, wo: Vec3, wi: Vec3) -> (Rgb, f32) {
+        if !self.same_side(wo, wi) {
+            return (Rgb::ZERO, 0.0);
+        }
+        let (wo, wi) = (self.frame.to_local(wo), self.frame.to_local(wi));
+        let w = self.lobes_weight();
+        (
+            self.lobes.eval_local(wo, wi) * w,
+            self.lobes.pdf_local(wo, wi) * w,
+        )
     }
 
     /// The diffuse share of the BSDF value for world directions, per channel (0 where the

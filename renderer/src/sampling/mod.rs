@@ -70,6 +70,12 @@ impl Sampler {
         self.dim = dim;
     }
 
+    /// Skips a 1D draw whose value nobody would look at (the next draw is the one it would
+    /// have been anyway).
+    pub fn skip_1d(&mut self) {
+        self.dim += 1;
+    }
+
     pub fn next_1d(&mut self) -> f32 {
         let d = self.dim as usize;
         self.dim += 1;

@@ -380,8 +380,9 @@ impl TileInputs<'_, '_> {
                     let pixel = UVec2::new(x, y);
                     let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut record);
                     // The AOVs' first hit is the tracer's own camera ray's.
-                    if let Some((cam, isect)) = bdpt.first_hit() {
-                        aov_tile.add(local, &first_hit_of(frame, motion, cam, isect), crypto);
+                    if let Some((cam, isect, bsdf)) = bdpt.first_hit() {
+                        let hit = first_hit_of(frame, motion, cam, isect, bsdf);
+                        aov_tile.add(local, &hit, crypto);
                     }
                     if record.reusable {
                         let leftover =

@@ -257,7 +257,6 @@ impl<'s> FrameScene<'s> {
         } else {
             ng
         };
-        let normal_xf = m.matrix3.inverse().transpose();
         let ns = mesh
             .normals
             .as_ref()
@@ -267,6 +266,7 @@ impl<'s> FrameScene<'s> {
                     return None;
                 };
                 let n = Vec3::from(n0) * b0 + Vec3::from(n1) * b1 + Vec3::from(n2) * b2;
+                let normal_xf = m.matrix3.inverse().transpose();
                 let n = normal_xf.mul_vec3(n).normalize_or_zero();
                 (n != Vec3::ZERO && n.is_finite()).then_some(n)
             })

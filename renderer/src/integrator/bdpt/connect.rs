@@ -86,7 +86,12 @@ impl Bdpt<'_> {
                 return none;
             }
             sampler.start_dimension(self.connect_dimension_base() + 3 * t as u32);
-            let u_light = sampler.next_1d();
+            let u_light = if frame.lights.len() > 1 {
+                sampler.next_1d()
+            } else {
+                sampler.skip_1d();
+                0.0
+            };
             let u = sampler.next_2d();
             let Some((li, pmf)) = frame.selector.sample(u_light) else {
                 return none;

@@ -66,15 +66,23 @@ impl<'a> Bdpt<'a> {
         self
     }
 
-    /// The last sample's camera ray and what it hit first (with [`Bdpt::keep_first_hit`]).
+    /// The last sample's camera ray, what it hit first and the BSDF there toward the camera
+    /// (with [`Bdpt::keep_first_hit`]).
     pub fn first_hit(
         &self,
     ) -> Option<(
         &crate::camera::CameraRay,
         Option<&crate::world::Intersection<'a>>,
+        Option<&crate::material::Bsdf>,
     )> {
         let (cam, isect) = self.first_hit.as_ref()?;
-        Some((cam.as_ref()?, isect.as_ref()))
+        let bsdf = match isect {
+            Some(crate::world::Intersection::Surface(_)) => {
+                self.camera.get(1).and_then(|v| v.bsdf.as_ref())
+            }
+            _ => None,
+        };
+        Some((cam.as_ref()?, isect.as_ref(), bsdf))
     }
 
     /// A tracer whose samples other frames can reuse ([`Bdpt::sample_for_reuse`]).

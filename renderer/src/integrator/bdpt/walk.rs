@@ -214,7 +214,12 @@ impl<'a> Bdpt<'a> {
                 break;
             };
             let wo = -dir;
-            let u_lobe = sampler.next_1d();
+            let u_lobe = if bsdf.picks_lobe() {
+                sampler.next_1d()
+            } else {
+                sampler.skip_1d();
+                0.0
+            };
             let u_dir = sampler.next_2d();
             let Some(bs) = bsdf.sample(wo, u_lobe, u_dir) else {
                 break;
