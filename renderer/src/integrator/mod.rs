@@ -3,20 +3,22 @@
 //! - [`path`]: the unidirectional path tracer with next-event estimation and MIS, the reference
 //!   the bidirectional one is tested against.
 //! - [`bdpt`]: the bidirectional path tracer (Veach 1997, ch. 10) with every (s, t) strategy.
-//! - [`render_frame`]: renders one [`FrameScene`] in 16×16 tiles over rayon. Each pixel sample's
-//!   random numbers come from its own [`Sampler`] keyed by (pixel, sample index, dimension), tiles
-//!   write private buffers merged in tile order: the image does not depend on the thread count.
+//! - [`render_frame`] (`frame.rs`): renders one [`FrameScene`] in 16×16 tiles over rayon. Each
+//!   pixel sample's random numbers come from its own [`crate::sampling::Sampler`] keyed by
+//!   (pixel, sample index, dimension), tiles write private buffers merged in tile order: the
+//!   image does not depend on the thread count.
 
 pub mod bdpt;
+mod frame;
 pub mod path;
 
-use glam::{UVec2, Vec2};
-use rayon::prelude::*;
+pub use frame::{render_frame, render_frame_with_aovs};
 
-use crate::aov::{Aov, AovFilm, CryptoIds, MotionVectors, first_hit_of};
+use glam::{UVec2, Vec2};
+
+use crate::aov::AovFilm;
 use crate::film::{Film, TileFilm};
 use crate::geometry::Rgb;
-use crate::sampling::Sampler;
 use crate::world::FrameScene;
 
 /// Which light transport algorithm renders.
@@ -174,9 +176,6 @@ fn pixel_index(raster: Vec2, width: u32, height: u32) -> Option<u32> {
 
 const TILE: u32 = 16;
 
-/// A tile's per-strategy buffers.
-type StrategyTiles = Vec<((u32, u32), TileFilm)>;
-
 /// Dimensions 0–2 of every sample: pixel position, lens position, shutter time.
 pub(crate) const CAMERA_DIMENSIONS: u32 = 3;
 
@@ -205,155 +204,4 @@ pub(crate) fn tiles(w: u32, h: u32) -> Vec<(UVec2, UVec2)> {
             })
         })
         .collect()
-}
-
-/// Renders one frame's beauty. `progress` is called with (tiles done, tiles total) as tiles
-/// finish.
-pub fn render_frame(
-    frame: &FrameScene,
-    settings: &RenderSettings,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> FrameImage {
-    render_frame_with_aovs(frame, None, settings, &[], progress)
-}
-
-/// Renders one frame's beauty and `aovs`. `next` is the scene at the frame's next time code, for
-/// the motion vectors of a closed shutter (see [`MotionVectors`]; an open one needs none).
-pub fn render_frame_with_aovs(
-    frame: &FrameScene,
-    next: Option<&FrameScene>,
-    settings: &RenderSettings,
-    aovs: &[Aov],
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> FrameImage {
-    let [w, h] = frame.camera.resolution();
-    let tiles = tiles(w, h);
-    let strategy_keys: Vec<(u32, u32)> =
-        if settings.strategy_images && settings.integrator == IntegratorKind::Bdpt {
-            let n = settings.max_depth + 1;
-            (0..=n + 1)
-                .flat_map(|s| (1..=n + 1).map(move |t| (s, t)))
-                .filter(|&(s, t)| s + t >= 2 && s + t <= settings.max_depth + 2)
-                .collect()
-        } else {
-            Vec::new()
-        };
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let frame_key = frame_key(frame, settings);
-    type TileResult = (
-        TileFilm,
-        StrategyTiles,
-        AovFilm,
-        Vec<(u32, crate::aov::LightParts)>,
-    );
-    let wants_parts = aovs.iter().any(|a| a.light_part().is_some());
-    let crypto_ids = CryptoIds::new(frame, aovs);
-    let motion = if aovs.contains(&Aov::Motion) {
-        MotionVectors::new(frame, next)
-    } else {
-        MotionVectors::zero()
-    };
-    let results: Vec<TileResult> = tiles
-        .par_iter()
-        .map(|&(origin, size)| {
-            let mut film = TileFilm::new(origin, size);
-            let mut strategies: Vec<((u32, u32), TileFilm)> = strategy_keys
-                .iter()
-                .map(|&k| (k, TileFilm::new(origin, size)))
-                .collect();
-            let mut bdpt = bdpt::Bdpt::new(frame, settings);
-            if !aovs.is_empty() {
-                bdpt = bdpt.keep_first_hit();
-            }
-            let mut aov_tile = AovFilm::new(aovs, (size.x * size.y) as usize);
-            let mut pt_first_hit: path::FirstHitSlot = None;
-            let mut part_splats = Vec::new();
-            {
-                let mut ctx = TileContext {
-                    film: &mut film,
-                    strategies: if strategy_keys.is_empty() {
-                        None
-                    } else {
-                        Some(&mut strategies)
-                    },
-                    width: w,
-                    height: h,
-                    part_splats: wants_parts.then_some(&mut part_splats),
-                };
-                for y in origin.y..origin.y + size.y {
-                    for x in origin.x..origin.x + size.x {
-                        let mut sampler = Sampler::for_pixel(x, y, settings.seed, frame_key);
-                        for i in 0..settings.spp {
-                            sampler.set_sample(i);
-                            let pixel = UVec2::new(x, y);
-                            let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
-                            let out = match settings.integrator {
-                                IntegratorKind::Pt => path::sample(
-                                    frame,
-                                    settings,
-                                    pixel,
-                                    &mut sampler,
-                                    path::Extras {
-                                        first_hit: (!aovs.is_empty()).then_some(&mut pt_first_hit),
-                                        parts: wants_parts,
-                                    },
-                                ),
-                                IntegratorKind::Bdpt => {
-                                    bdpt.sample(pixel, &mut sampler, &mut ctx, None)
-                                }
-                            };
-                            // The integrator's own camera ray and hit: no second trace for the
-                            // AOVs.
-                            let first_hit = match settings.integrator {
-                                IntegratorKind::Pt => pt_first_hit
-                                    .as_ref()
-                                    .map(|(cam, isect, bsdf)| (cam, isect.as_ref(), bsdf.as_ref())),
-                                IntegratorKind::Bdpt => bdpt.first_hit(),
-                            };
-                            if let Some((cam, isect, bsdf)) = first_hit {
-                                aov_tile.add(
-                                    local,
-                                    &first_hit_of(frame, &motion, cam, isect, bsdf),
-                                    &crypto_ids,
-                                );
-                            }
-                            let finite = out.radiance.is_finite();
-                            let v = if finite { out.radiance } else { Rgb::ZERO };
-                            ctx.film.add(x, y, v, out.alpha);
-                            if wants_parts && finite {
-                                let local = (y - origin.y) * size.x + (x - origin.x);
-                                aov_tile.add_parts(local as usize, &out.parts);
-                            }
-                        }
-                    }
-                }
-            }
-            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress(n, tiles.len());
-            (film, strategies, aov_tile, part_splats)
-        })
-        .collect();
-    let mut film = Film::new(w, h, settings.spp);
-    let mut strategy_films: Vec<((u32, u32), Film)> = strategy_keys
-        .iter()
-        .map(|&k| (k, Film::new(w, h, settings.spp)))
-        .collect();
-    let mut aov_film = AovFilm::new(aovs, (w * h) as usize);
-    for (tile, strategies, aov_tile, part_splats) in &results {
-        aov_film.add_splats(part_splats);
-        film.merge(tile);
-        aov_film.paste(aov_tile, tile.origin, tile.size, w);
-        for ((_, sf), (_, st)) in strategy_films.iter_mut().zip(strategies) {
-            sf.merge(st);
-        }
-    }
-    aov_film.finish(frame, &crypto_ids);
-    for (_, sf) in &mut strategy_films {
-        sf.counts.clone_from(&film.counts);
-    }
-    FrameImage {
-        film,
-        strategies: strategy_films,
-        aovs: aov_film,
-    }
 }

@@ -150,8 +150,8 @@ fn trace<'s>(
         if depth == 0 {
             hit_anything = true;
         }
-        let (surface, light_hit) = match isect {
-            Intersection::Light { light, p, n, .. } => (None, Some((light, p, n, Vec2::ZERO))),
+        let (surface, light_hit) = match &isect {
+            &Intersection::Light { light, p, n, .. } => (None, Some((light, p, n, Vec2::ZERO))),
             Intersection::Surface(s) => {
                 let lh = s.light.map(|li| (li, s.p, s.ng, s.st));
                 (Some(s), lh)

@@ -22,7 +22,8 @@ const CACHED_DIMENSIONS: usize = 128;
 #[derive(Clone, Debug)]
 pub struct Sampler {
     seed: u32,
-    index: u32,
+    /// The sample index, bits reversed (where every draw starts).
+    reversed_index: u32,
     dim: u32,
     /// Per dimension: the seeds of its 2D and of its 1D draw, valid where `known_2d` /
     /// `known_1d` has the dimension's bit.
@@ -37,7 +38,7 @@ impl Sampler {
     /// the frame number for independent noise per frame, or a constant for noise that stays put.
     pub fn new(x: u32, y: u32, index: u32, seed: u32, frame_key: u32) -> Self {
         let mut s = Self::for_pixel(x, y, seed, frame_key);
-        s.index = index;
+        s.set_sample(index);
         s
     }
 
@@ -49,7 +50,7 @@ impl Sampler {
         );
         Self {
             seed: s,
-            index: 0,
+            reversed_index: 0,
             dim: 0,
             seeds_2d: Box::new([[0; 3]; CACHED_DIMENSIONS]),
             seeds_1d: Box::new([[0; 2]; CACHED_DIMENSIONS]),
@@ -60,7 +61,7 @@ impl Sampler {
 
     /// Starts sample `index` of the same pixel (at dimension 0).
     pub fn set_sample(&mut self, index: u32) {
-        self.index = index;
+        self.reversed_index = index.reverse_bits();
         self.dim = 0;
     }
 
@@ -88,7 +89,7 @@ impl Sampler {
         } else {
             sobol::seeds_1d(sobol::hash_combine(self.seed, d as u32))
         };
-        sobol::sobol_1d_seeded(self.index, seeds)
+        sobol::sobol_1d_of_reversed(self.reversed_index, seeds)
     }
 
     pub fn next_2d(&mut self) -> Vec2 {
@@ -103,7 +104,7 @@ impl Sampler {
         } else {
             sobol::seeds_2d(sobol::hash_combine(self.seed, d as u32))
         };
-        Vec2::from(sobol::sobol_2d_seeded(self.index, seeds))
+        Vec2::from(sobol::sobol_2d_of_reversed(self.reversed_index, seeds))
     }
 }
 

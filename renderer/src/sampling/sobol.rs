@@ -160,9 +160,16 @@ pub fn sobol_2d(index: u32, seed: u32) -> [f32; 2] {
 
 /// [`sobol_2d`] with its seeds computed ([`seeds_2d`]).
 #[inline]
-pub fn sobol_2d_seeded(index: u32, [shuffle, sx, sy]: [u32; 3]) -> [f32; 2] {
+pub fn sobol_2d_seeded(index: u32, seeds: [u32; 3]) -> [f32; 2] {
+    sobol_2d_of_reversed(index.reverse_bits(), seeds)
+}
+
+/// [`sobol_2d_seeded`] of the index whose bits are `reversed_index` reversed (a sampler keeps
+/// its index reversed: every draw starts there).
+#[inline]
+pub fn sobol_2d_of_reversed(reversed_index: u32, [shuffle, sx, sy]: [u32; 3]) -> [f32; 2] {
     // The shuffled index, reversed.
-    let r = laine_karras(index.reverse_bits(), shuffle);
+    let r = laine_karras(reversed_index, shuffle);
     let x = laine_karras(r.reverse_bits(), sx);
     let y = laine_karras(reversed_sobol1(r), sy);
     [to_unit(x.reverse_bits()), to_unit(y.reverse_bits())]
@@ -175,8 +182,14 @@ pub fn sobol_1d(index: u32, seed: u32) -> f32 {
 
 /// [`sobol_1d`] with its seeds computed ([`seeds_1d`]).
 #[inline]
-pub fn sobol_1d_seeded(index: u32, [shuffle, sx]: [u32; 2]) -> f32 {
-    let r = laine_karras(index.reverse_bits(), shuffle);
+pub fn sobol_1d_seeded(index: u32, seeds: [u32; 2]) -> f32 {
+    sobol_1d_of_reversed(index.reverse_bits(), seeds)
+}
+
+/// [`sobol_1d_seeded`] of the index whose bits are `reversed_index` reversed.
+#[inline]
+pub fn sobol_1d_of_reversed(reversed_index: u32, [shuffle, sx]: [u32; 2]) -> f32 {
+    let r = laine_karras(reversed_index, shuffle);
     to_unit(laine_karras(r.reverse_bits(), sx).reverse_bits())
 }
 
