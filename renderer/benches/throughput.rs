@@ -5,7 +5,9 @@
 //!
 //! Arguments pick the integrators and boxes to run (default: all four); useful under `perf`.
 //! `aovs` renders the AOVs a typical shot's RenderVars ask for too (albedo, N, Z, primId: those
-//! of `bench/cornell/cornell.usda`), as users meet them.
+//! of `bench/cornell/cornell.usda`), as users meet them. `pass` times the multi-frame pass
+//! instead: the camera-dolly shot of `scenes::temporal` (17 frames at 64×64, window ±8, 4
+//! samples per pixel per frame), its rate in own camera samples per second.
 //! Each line ends with a checksum of the image's bits: an optimisation that is pure speed keeps
 //! it (compare against the checksum the previous commit prints).
 
@@ -29,6 +31,9 @@ fn main() {
     } else {
         &[]
     };
+    if args.iter().any(|a| a == "pass") {
+        return multi_frame_pass();
+    }
     let spp = 16;
     let resolution = [320, 240];
     for (rect, name) in [(true, "rect"), (false, "quad")] {
@@ -111,4 +116,70 @@ fn image_checksum(pixels: &[renderer::geometry::Rgb]) -> u64 {
         }
     }
     h
+}
+
+/// The multi-frame pass on the dolly shot: own camera samples per second and the checksum of
+/// every frame.
+fn multi_frame_pass() {
+    use renderer::temporal::{Range, Reuse, render_range};
+    let mut d = renderer::scenes::temporal::dolly_box(17, 0.6);
+    let resolution = [64, 64];
+    d.render.resolution = resolution;
+    let scene = Scene::new(d);
+    let frames: Vec<usize> = (0..scene.desc.time.frames.len()).collect();
+    let next = vec![None; frames.len()];
+    let range = Range {
+        frames: &frames,
+        write: 0..frames.len(),
+        next: &next,
+    };
+    let spp = 4;
+    let settings = RenderSettings {
+        spp,
+        integrator: IntegratorKind::Bdpt,
+        ..RenderSettings::default()
+    };
+    let reuse = Reuse {
+        window: 8,
+        ..Reuse::default()
+    };
+    let mut checksum = 0u64;
+    let mut cpu_times = Vec::new();
+    let mut times: Vec<f64> = (0..3)
+        .map(|_| {
+            let mut images = Vec::new();
+            let (t, cpu) = (Instant::now(), process_cpu_seconds());
+            render_range::<()>(
+                &scene,
+                &range,
+                &FrameOptions { resolution },
+                &settings,
+                &[],
+                reuse,
+                &|_, _| {},
+                &mut |_, img, _| {
+                    images.push(img.film.beauty());
+                    Ok(())
+                },
+            )
+            .expect("the pass renders");
+            let elapsed = t.elapsed().as_secs_f64();
+            cpu_times.push(process_cpu_seconds() - cpu);
+            checksum = images
+                .iter()
+                .fold(0, |h, im| h.rotate_left(5) ^ image_checksum(im));
+            elapsed
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    cpu_times.sort_by(f64::total_cmp);
+    let samples = (resolution[0] * resolution[1] * spp) as f64 * frames.len() as f64;
+    println!(
+        "cornell (dolly shot, pass ±8) Bdpt: {:.3} M camera samples/s ({:.2} s per shot, {} threads; \
+         {:.3} M samples per CPU second), image {checksum:016x}",
+        samples / times[1] / 1e6,
+        times[1],
+        rayon::current_num_threads(),
+        samples / cpu_times[1] / 1e6,
+    );
 }

@@ -256,6 +256,18 @@ impl Bsdf {
         self.lobes_weight() > 0.0
     }
 
+    /// `w` in the shading frame when it lies on the outgoing side of the geometric surface
+    /// (where the lobes can reflect), else `None`: with [`Bsdf::eval_local`], the parts of
+    /// [`Bsdf::eval`] for evaluating many pairs of few directions.
+    pub fn to_local_above(&self, w: Vec3) -> Option<Vec3> {
+        (w.dot(self.ng) > 0.0).then(|| self.frame.to_local(w))
+    }
+
+    /// [`Bsdf::eval`] of directions both [`Bsdf::to_local_above`] gave.
+    pub fn eval_local(&self, wo: Vec3, wi: Vec3) -> Rgb {
+        self.lobes.eval_local(wo, wi) * self.lobes_weight()
+    }
+
     /// BSDF value for world directions (the lobes; the dielectric's delta events have none).
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if !self.same_side(wo, wi) {

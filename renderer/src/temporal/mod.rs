@@ -241,6 +241,9 @@ pub fn render_range<E>(
             source: f,
             k,
             samples: &samples,
+            slot_samples: (0..cameras.len())
+                .map(|h| samples.get(&h).map(Vec::as_slice))
+                .collect(),
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
         };

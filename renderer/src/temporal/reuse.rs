@@ -30,6 +30,8 @@ pub(crate) struct Window<'c> {
     pub k: usize,
     /// Own camera samples per pixel of every frame ([`super::topup`]), by slot.
     pub samples: &'c std::collections::HashMap<usize, Vec<u32>>,
+    /// `samples` by slot, for the per-view lookups.
+    pub slot_samples: Vec<Option<&'c [u32]>>,
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
     pub trust_every_path: bool,
@@ -68,6 +70,10 @@ impl ReuseCounts {
 #[derive(Default)]
 pub(crate) struct Scratch {
     views: Vec<Option<View>>,
+    /// Per view: the frame's samples times its density of x1 (0 where it does not see x1).
+    q: Vec<f32>,
+    /// Per connection: its direction in the first BSDF's frame (`None` below the surface).
+    wi_local: Vec<Option<glam::Vec3>>,
     chains: Vec<u64>,
     blocked: Vec<u64>,
 }
@@ -86,8 +92,7 @@ impl Window<'_> {
         let [w, hgt] = self.cameras[h].resolution();
         let x = (raster.x.max(0.0) as u32).min(w - 1);
         let y = (raster.y.max(0.0) as u32).min(hgt - 1);
-        self.samples
-            .get(&h)
+        self.slot_samples[h]
             .and_then(|c| c.get((y * w + x) as usize))
             .copied()
             .unwrap_or(1)
@@ -111,6 +116,8 @@ impl Window<'_> {
     ) -> Rgb {
         let Scratch {
             views,
+            q,
+            wi_local,
             chains,
             blocked,
         } = scratch;
@@ -150,7 +157,12 @@ impl Window<'_> {
             Some(View { c, density, n })
         }));
         // Each frame's density of x1, times the samples it takes where it sees x1.
-        let q = |h: usize| views[h - lo].as_ref().map_or(0.0, |v| v.n * v.density);
+        q.clear();
+        q.extend(
+            views
+                .iter()
+                .map(|v| v.as_ref().map_or(0.0, |v| v.n * v.density)),
+        );
         let leftover = match (&views[f - lo], bsdf) {
             (None, Some(b)) => rec
                 .connections
@@ -183,6 +195,10 @@ impl Window<'_> {
                 chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
             }));
         }
+        wi_local.clear();
+        if let Some(b) = bsdf {
+            wi_local.extend(rec.connections.iter().map(|c| b.to_local_above(c.wi)));
+        }
         let (tlo, thi) = self.range(f, self.k);
         let own_exposure = self.cameras[f].exposure();
         for g in tlo..=thi {
@@ -194,13 +210,16 @@ impl Window<'_> {
             }
             let (wlo, whi) = self.range(g, self.k);
             // Σ over g's window of the densities of frames in which the path is clear.
+            let window_q = &q[wlo - lo..=whi - lo];
             let denominator = |mask: u64| -> f32 {
-                (wlo..=whi)
-                    .filter(|&h| mask & (1 << (h - lo)) == 0)
-                    .map(q)
+                window_q
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| mask & (1 << (i + wlo - lo)) == 0)
+                    .map(|(_, &q)| q)
                     .sum()
             };
-            let all = denominator(0);
+            let all: f32 = window_q.iter().sum();
             if g == f {
                 counts.effective += (all / (view.n * view.density)) as f64;
                 counts.own_samples += 1;
@@ -215,7 +234,13 @@ impl Window<'_> {
                 push(self, g, view, value, parts, counts, out);
                 continue;
             };
-            for (c, &mask) in rec.connections.iter().zip(blocked.iter()) {
+            let wo_local = bsdf.to_local_above(wo);
+            for ((c, &mask), &wi_l) in rec
+                .connections
+                .iter()
+                .zip(blocked.iter())
+                .zip(wi_local.iter())
+            {
                 let stable = c.stable || self.trust_every_path;
                 let w = if !stable || mask != 0 {
                     if !stable && g != f || mask & (1 << (g - lo)) != 0 {
@@ -238,7 +263,11 @@ impl Window<'_> {
                 } else {
                     1.0 / all
                 };
-                let v = bsdf.eval(wo, c.wi) * c.rest * (scale * w);
+                let f = match (wo_local, wi_l) {
+                    (Some(a), Some(b)) => bsdf.eval_local(a, b),
+                    _ => Rgb::ZERO,
+                };
+                let v = f * c.rest * (scale * w);
                 if !v.is_finite() || v == Rgb::ZERO {
                     continue;
                 }
