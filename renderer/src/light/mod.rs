@@ -11,7 +11,8 @@
 //! Every light answers the queries the integrators make: sample an incident direction from a
 //! point ([`Light::sample_li`]) and its density ([`Light::pdf_li`]), the radiance seen along a ray
 //! that hits it, and sample an emitted ray for light subpaths ([`Light::sample_emission`]) with
-//! its densities ([`Light::pdf_emission`]). [`select::LightSelector`] picks lights by power.
+//! its densities ([`Light::pdf_emission`]). [`select::LightSelector`] picks lights by power
+//! (an alias table: constant time whatever the number of lights).
 
 pub mod blackbody;
 pub mod select;

@@ -168,6 +168,7 @@ impl Light {
 
     /// Radiance leaving a point of this light's surface toward `w` (unit, away from the light);
     /// `normal` is the surface's outward (for triangles: wound) normal there.
+    #[inline]
     pub fn radiance_at(&self, normal: Vec3, w: Vec3, st: Vec2) -> Rgb {
         match &self.shape {
             LightShapeKind::Quad { normal: n, .. } | LightShapeKind::Disk { normal: n, .. } => {
@@ -193,15 +194,7 @@ impl Light {
                 if !*two_sided && normal.dot(w) <= 0.0 {
                     return Rgb::ZERO;
                 }
-                let ctx = ShadingContext {
-                    st,
-                    display_color: *display_color,
-                };
-                // A cut-out emitter emits only where it is there (rays pass its holes).
-                if !material.present(&ctx) {
-                    return Rgb::ZERO;
-                }
-                material.emission(&ctx)
+                triangle_emission(material, *display_color, st)
             }
             _ => Rgb::ZERO,
         }
@@ -223,15 +216,11 @@ impl Light {
     }
 
     /// Hit distance, point and outward normal where `ray` meets this light's surface.
+    ///
+    /// Every ray of the frame tests every shape light: rays that miss a light's plane in
+    /// front of `t_max` leave before any division.
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<(f32, Vec3, Vec3)> {
-        let plane = |origin: Vec3, n: Vec3| -> Option<(f32, Vec3)> {
-            let denom = n.dot(ray.dir);
-            if denom.abs() < 1e-12 {
-                return None;
-            }
-            let t = n.dot(origin - ray.origin) / denom;
-            (t > 0.0 && t < ray.t_max).then(|| (t, ray.at(t)))
-        };
         match &self.shape {
             LightShapeKind::Quad {
                 corner,
@@ -240,13 +229,15 @@ impl Light {
                 normal,
                 ..
             } => {
-                let (t, p) = plane(*corner, *normal)?;
+                let (t, p) = plane_hit(*corner, *normal, ray)?;
                 let d = p - *corner;
-                let (u, v) = (
-                    d.dot(*ex) / ex.length_squared(),
-                    d.dot(*ey) / ey.length_squared(),
-                );
-                ((0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v)).then_some((t, p, *normal))
+                // u = d·ex / |ex|² in [0, 1], without the divisions: for |ex|² > 0 the rounded
+                // quotient is at most 1 exactly when d·ex ≤ |ex|², and not negative exactly when
+                // d·ex ≥ 0, but for a d·ex in (−|ex|²·2⁻¹⁵⁰, 0), whose quotient rounds to −0
+                // (a hit the division accepted; no float of that size but a subnormal).
+                let (du, dv) = (d.dot(*ex), d.dot(*ey));
+                (du >= 0.0 && du <= ex.length_squared() && dv >= 0.0 && dv <= ey.length_squared())
+                    .then_some((t, p, *normal))
             }
             LightShapeKind::Disk {
                 center,
@@ -255,7 +246,7 @@ impl Light {
                 normal,
                 ..
             } => {
-                let (t, p) = plane(*center, *normal)?;
+                let (t, p) = plane_hit(*center, *normal, ray)?;
                 let d = p - *center;
                 let (u, v) = (
                     d.dot(*ex) / ex.length_squared(),
@@ -263,9 +254,7 @@ impl Light {
                 );
                 (u * u + v * v <= 1.0).then_some((t, p, *normal))
             }
-            LightShapeKind::Sphere { center, radius } => {
-                sphere_hit(*center, *radius, ray).map(|(t, p)| (t, p, (p - *center).normalize()))
-            }
+            LightShapeKind::Sphere { center, radius } => sphere_light_hit(*center, *radius, ray),
             _ => None,
         }
     }
@@ -296,49 +285,63 @@ impl Light {
 
     /// Surface area at `time` (differs from [`Light::area`] only for emissive triangles whose
     /// object scales inside the shutter).
+    #[inline]
     fn area_at(&self, time: f32) -> f32 {
-        match self.triangle_at(time) {
-            Some((_, _, a)) => a,
-            None => self.area(),
+        match &self.shape {
+            LightShapeKind::Triangle {
+                moving: Some(_), ..
+            } => self.triangle_at(time).map_or(0.0, |(_, _, a)| a),
+            _ => self.area(),
         }
     }
 
-    /// A point on the surface at `time`, uniform by area, with its normal.
-    fn sample_area(&self, u: Vec2, time: f32) -> Option<(Vec3, Vec3, Vec2)> {
+    /// A point on the surface at `time`, uniform by area, with its normal, texture coordinates
+    /// and the surface's area at `time` ([`Light::area_at`], from the same placement).
+    #[inline(always)]
+    fn sample_area(&self, u: Vec2, time: f32) -> Option<(Vec3, Vec3, Vec2, f32)> {
         match &self.shape {
             LightShapeKind::Quad {
                 corner,
                 ex,
                 ey,
                 normal,
-                ..
-            } => Some((*corner + *ex * u.x + *ey * u.y, *normal, Vec2::ZERO)),
+                area,
+            } => Some((*corner + *ex * u.x + *ey * u.y, *normal, Vec2::ZERO, *area)),
             LightShapeKind::Disk {
                 center,
                 ex,
                 ey,
                 normal,
-                ..
+                area,
             } => {
                 let d = warp::concentric_disk(u);
-                Some((*center + *ex * d.x + *ey * d.y, *normal, Vec2::ZERO))
+                Some((*center + *ex * d.x + *ey * d.y, *normal, Vec2::ZERO, *area))
             }
             LightShapeKind::Sphere { center, radius } => {
                 let n = warp::uniform_sphere(u);
-                Some((*center + n * *radius, n, Vec2::ZERO))
+                Some((*center + n * *radius, n, Vec2::ZERO, self.area()))
             }
-            LightShapeKind::Triangle { st, .. } => {
-                let (p, normal, _) = self.triangle_at(time)?;
-                let (b1, b2) = warp::uniform_triangle(u);
-                let b0 = 1.0 - b1 - b2;
-                Some((
-                    p[0] * b0 + p[1] * b1 + p[2] * b2,
-                    normal,
-                    st[0] * b0 + st[1] * b1 + st[2] * b2,
-                ))
-            }
+            LightShapeKind::Triangle { .. } => self.sample_triangle(u, time),
             _ => None,
         }
+    }
+
+    /// [`Light::sample_area`] of an emissive triangle (out of line: the other shapes' branches
+    /// inline into their callers, and hand back their sample in registers).
+    #[inline(never)]
+    fn sample_triangle(&self, u: Vec2, time: f32) -> Option<(Vec3, Vec3, Vec2, f32)> {
+        let LightShapeKind::Triangle { st, .. } = &self.shape else {
+            return None;
+        };
+        let (p, normal, area) = self.triangle_at(time)?;
+        let (b1, b2) = warp::uniform_triangle(u);
+        let b0 = 1.0 - b1 - b2;
+        Some((
+            p[0] * b0 + p[1] * b1 + p[2] * b2,
+            normal,
+            st[0] * b0 + st[1] * b1 + st[2] * b2,
+            area,
+        ))
     }
 
     /// Samples a direction from `p` toward the light as it is at `time`.
@@ -450,7 +453,7 @@ impl Light {
     }
 
     fn sample_li_area(&self, p: Vec3, u: Vec2, time: f32) -> Option<LightSample> {
-        let (q, n, st) = self.sample_area(u, time)?;
+        let (q, n, st, area) = self.sample_area(u, time)?;
         let d = q - p;
         let dist2 = d.length_squared();
         if !(dist2 > 0.0) {
@@ -462,7 +465,7 @@ impl Light {
         if !(cos > 1e-8) {
             return None;
         }
-        let pdf = dist2 / (cos * self.area_at(time));
+        let pdf = dist2 / (cos * area);
         let li = self.radiance_at(n, -wi, st);
         Some(LightSample {
             wi,
@@ -562,7 +565,7 @@ impl Light {
                 })
             }
             LightShapeKind::Triangle { two_sided, .. } => {
-                let (p, n, st) = self.sample_area(u_pos, time)?;
+                let (p, n, st, area) = self.sample_area(u_pos, time)?;
                 // Both faces emit when two-sided: the first half of u picks the front.
                 let (side, ux, faces) = if !*two_sided {
                     (n, u_dir.x, 1.0)
@@ -578,12 +581,12 @@ impl Light {
                     dir,
                     normal: side,
                     le: self.radiance_at(side, dir, st),
-                    pdf_pos: 1.0 / self.area_at(time),
+                    pdf_pos: 1.0 / area,
                     pdf_dir: warp::cosine_hemisphere_pdf(local.z) / faces,
                 })
             }
             _ => {
-                let (p, n, st) = self.sample_area(u_pos, time)?;
+                let (p, n, st, area) = self.sample_area(u_pos, time)?;
                 let local = warp::cosine_hemisphere(u_dir);
                 let dir = Frame::from_normal(n).to_world(local);
                 Some(EmissionSample {
@@ -591,7 +594,7 @@ impl Light {
                     dir,
                     normal: n,
                     le: self.radiance_at(n, dir, st),
-                    pdf_pos: 1.0 / self.area(),
+                    pdf_pos: 1.0 / area,
                     pdf_dir: warp::cosine_hemisphere_pdf(local.z),
                 })
             }
@@ -635,6 +638,48 @@ impl Light {
     }
 }
 
+/// An emissive triangle's emission at `st` (zero in a cut-out's holes: rays pass them). Out of
+/// line so that the area lights' branches of [`Light::radiance_at`] inline small.
+#[inline(never)]
+fn triangle_emission(material: &Material, display_color: Option<Rgb>, st: Vec2) -> Rgb {
+    let ctx = ShadingContext { st, display_color };
+    if !material.present(&ctx) {
+        return Rgb::ZERO;
+    }
+    material.emission(&ctx)
+}
+
+/// Where `ray` crosses the plane through `origin` with normal `n`, strictly between 0 and
+/// `ray.t_max`: the distance and the point.
+///
+/// t = num / denom is positive only when num and denom have the same sign, and below `t_max`
+/// only when |num| ≤ fl(t_max · |denom|) (rounding is monotonic, and |num| and `t_max` are
+/// floats): rays failing either leave before the division. The rays that pass get the very `t`
+/// and point the plain formula gives.
+#[inline(always)]
+fn plane_hit(origin: Vec3, n: Vec3, ray: &Ray) -> Option<(f32, Vec3)> {
+    let denom = n.dot(ray.dir);
+    let num = n.dot(origin - ray.origin);
+    // Negation is exact: num_abs / denom_abs is num / denom.
+    let (num_abs, denom_abs) = if denom < 0.0 {
+        (-num, -denom)
+    } else {
+        (num, denom)
+    };
+    if !(num_abs > 0.0 && num_abs <= ray.t_max * denom_abs) || denom_abs < 1e-12 {
+        return None;
+    }
+    let t = num / denom;
+    (t > 0.0 && t < ray.t_max).then(|| (t, ray.at(t)))
+}
+
+/// [`sphere_hit`] with the outward normal; out of line, so that [`Light::intersect`] inlines
+/// small into the loops over the frame's shape lights.
+#[inline(never)]
+fn sphere_light_hit(center: Vec3, radius: f32, ray: &Ray) -> Option<(f32, Vec3, Vec3)> {
+    sphere_hit(center, radius, ray).map(|(t, p)| (t, p, (p - center).normalize()))
+}
+
 /// The nearest hit of `ray` with a sphere beyond a small epsilon, and the point. The discriminant
 /// is formed from the ray's closest approach to the centre (Haines et al., "Precision
 /// Improvements for Ray/Sphere Intersection", Ray Tracing Gems 2019), so a small sphere far away
@@ -668,4 +713,409 @@ fn sphere_hit(center: Vec3, radius: f32, ray: &Ray) -> Option<(f32, Vec3)> {
         return None;
     }
     Some((t, ray.at(t)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The intersection as it was written before the division-free tests: the reference the
+    /// new one must match bit for bit.
+    fn reference_intersect(light: &Light, ray: &Ray) -> Option<(f32, Vec3, Vec3)> {
+        let plane = |origin: Vec3, n: Vec3| -> Option<(f32, Vec3)> {
+            let denom = n.dot(ray.dir);
+            if denom.abs() < 1e-12 {
+                return None;
+            }
+            let t = n.dot(origin - ray.origin) / denom;
+            (t > 0.0 && t < ray.t_max).then(|| (t, ray.at(t)))
+        };
+        match &light.shape {
+            LightShapeKind::Quad {
+                corner,
+                ex,
+                ey,
+                normal,
+                ..
+            } => {
+                let (t, p) = plane(*corner, *normal)?;
+                let d = p - *corner;
+                let (u, v) = (
+                    d.dot(*ex) / ex.length_squared(),
+                    d.dot(*ey) / ey.length_squared(),
+                );
+                ((0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v)).then_some((t, p, *normal))
+            }
+            LightShapeKind::Disk {
+                center,
+                ex,
+                ey,
+                normal,
+                ..
+            } => {
+                let (t, p) = plane(*center, *normal)?;
+                let d = p - *center;
+                let (u, v) = (
+                    d.dot(*ex) / ex.length_squared(),
+                    d.dot(*ey) / ey.length_squared(),
+                );
+                (u * u + v * v <= 1.0).then_some((t, p, *normal))
+            }
+            LightShapeKind::Sphere { center, radius } => {
+                sphere_hit(*center, *radius, ray).map(|(t, p)| (t, p, (p - *center).normalize()))
+            }
+            _ => None,
+        }
+    }
+
+    fn bits(h: Option<(f32, Vec3, Vec3)>) -> Option<[u32; 7]> {
+        h.map(|(t, p, n)| [t, p.x, p.y, p.z, n.x, n.y, n.z].map(f32::to_bits))
+    }
+
+    /// SplitMix64's uniform f32s in [0, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn f32(&mut self) -> f32 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+        }
+        fn vec3(&mut self) -> Vec3 {
+            Vec3::new(self.f32(), self.f32(), self.f32()) * 2.0 - 1.0
+        }
+        /// A coordinate on a light: often on or a rounding away from its edges.
+        fn edge_coordinate(&mut self) -> f32 {
+            let e = f32::EPSILON * (self.f32() * 8.0 - 4.0);
+            match (self.f32() * 4.0) as u32 {
+                0 => e,
+                1 => 1.0 + e,
+                2 => -1.0 + e,
+                _ => self.f32() * 2.4 - 1.2,
+            }
+        }
+    }
+
+    fn area_light(shape: LightShapeKind) -> Light {
+        Light {
+            shape,
+            radiance: Rgb::ONE,
+            path: String::new(),
+        }
+    }
+
+    /// A quad, a disk and a sphere, placed off the axes at a few scales.
+    fn test_lights() -> Vec<Light> {
+        let mut lights = Vec::new();
+        for (scale, offset) in [
+            (0.3, Vec3::new(0.35, 0.999, 0.35)),
+            (7.0, Vec3::new(-3.0, 20.0, 11.0)),
+            (1e-3, Vec3::new(100.0, -2.0, 0.5)),
+        ] {
+            let ex = Vec3::new(1.0, 0.1, -0.3) * scale;
+            let ey = Vec3::new(0.2, -0.4, 1.3) * scale * 0.7;
+            let normal = ex.cross(ey).normalize();
+            let area = ex.cross(ey).length();
+            lights.push(area_light(LightShapeKind::Quad {
+                corner: offset,
+                ex,
+                ey,
+                normal,
+                area,
+            }));
+            lights.push(area_light(LightShapeKind::Disk {
+                center: offset,
+                ex,
+                ey,
+                normal: -normal,
+                area: PI * area,
+            }));
+            lights.push(area_light(LightShapeKind::Sphere {
+                center: offset,
+                radius: scale,
+            }));
+        }
+        lights
+    }
+
+    #[test]
+    fn intersect_is_bit_identical_to_the_division_form() {
+        let mut rng = Rng(11);
+        let mut hits = 0;
+        let lights = test_lights();
+        for _ in 0..400_000 {
+            let light = &lights[(rng.f32() * lights.len() as f32) as usize];
+            // A point on or near the light's plane, often at its edges, and a ray toward it.
+            let (target, size) = match light.shape {
+                LightShapeKind::Quad { corner, ex, ey, .. } => {
+                    let (u, v) = (rng.edge_coordinate(), rng.edge_coordinate());
+                    (corner + ex * u + ey * v, ex.length())
+                }
+                LightShapeKind::Disk { center, ex, ey, .. } => {
+                    let (u, v) = (rng.edge_coordinate(), rng.edge_coordinate());
+                    (center + ex * u + ey * v, ex.length())
+                }
+                LightShapeKind::Sphere { center, radius } => (center + rng.vec3() * radius, radius),
+                _ => unreachable!(),
+            };
+            let dir = rng.vec3() * 10f32.powf(rng.f32() * 6.0 - 3.0);
+            let origin = target - dir * (size * 10f32.powf(rng.f32() * 4.0 - 1.0) / dir.length());
+            let mut ray = Ray::new(origin, dir, f32::INFINITY, 0.0);
+            let reference = reference_intersect(light, &ray);
+            // Bounds at, around and short of the hit distance, and none.
+            let t_hit = reference.map_or(rng.f32() * 10.0, |h| h.0);
+            let t_maxes = [
+                f32::INFINITY,
+                t_hit,
+                f32::from_bits(t_hit.to_bits() + 1),
+                f32::from_bits(t_hit.to_bits().saturating_sub(1)),
+                t_hit * (0.5 + rng.f32()),
+                0.0,
+            ];
+            for t_max in t_maxes {
+                ray.t_max = t_max;
+                let want = reference_intersect(light, &ray);
+                hits += usize::from(want.is_some());
+                assert_eq!(
+                    bits(light.intersect(&ray)),
+                    bits(want),
+                    "{:?} with {ray:?}",
+                    light.shape
+                );
+            }
+        }
+        assert!(hits > 200_000, "{hits} hits");
+        // Rays along the plane, and from on it.
+        for light in &lights[..2] {
+            let (LightShapeKind::Quad { corner, ex, .. }
+            | LightShapeKind::Disk {
+                center: corner, ex, ..
+            }) = light.shape
+            else {
+                unreachable!()
+            };
+            for ray in [
+                Ray::new(corner - ex, ex, f32::INFINITY, 0.0),
+                Ray::new(corner + ex * 0.5, Vec3::Y, f32::INFINITY, 0.0),
+                Ray::new(corner, -Vec3::Y, f32::INFINITY, 0.0),
+                Ray::new(corner + Vec3::Y, Vec3::splat(f32::NAN), f32::INFINITY, 0.0),
+            ] {
+                assert_eq!(
+                    bits(light.intersect(&ray)),
+                    bits(reference_intersect(light, &ray))
+                );
+            }
+        }
+    }
+    /// [`Light::sample_li`]'s area sampling as it was before the area came with the sample
+    /// point: the reference the new one must match bit for bit.
+    fn reference_sample_li_area(l: &Light, p: Vec3, u: Vec2, time: f32) -> Option<LightSample> {
+        let (q, n, st) = match &l.shape {
+            LightShapeKind::Quad {
+                corner,
+                ex,
+                ey,
+                normal,
+                ..
+            } => (*corner + *ex * u.x + *ey * u.y, *normal, Vec2::ZERO),
+            LightShapeKind::Disk {
+                center,
+                ex,
+                ey,
+                normal,
+                ..
+            } => {
+                let d = warp::concentric_disk(u);
+                (*center + *ex * d.x + *ey * d.y, *normal, Vec2::ZERO)
+            }
+            LightShapeKind::Sphere { center, radius } => {
+                let n = warp::uniform_sphere(u);
+                (*center + n * *radius, n, Vec2::ZERO)
+            }
+            LightShapeKind::Triangle { st, .. } => {
+                let (p, normal, _) = l.triangle_at(time)?;
+                let (b1, b2) = warp::uniform_triangle(u);
+                let b0 = 1.0 - b1 - b2;
+                (
+                    p[0] * b0 + p[1] * b1 + p[2] * b2,
+                    normal,
+                    st[0] * b0 + st[1] * b1 + st[2] * b2,
+                )
+            }
+            _ => return None,
+        };
+        let d = q - p;
+        let dist2 = d.length_squared();
+        if !(dist2 > 0.0) {
+            return None;
+        }
+        let dist = dist2.sqrt();
+        let wi = d / dist;
+        let cos = n.dot(-wi).abs();
+        if !(cos > 1e-8) {
+            return None;
+        }
+        let area = match l.triangle_at(time) {
+            Some((_, _, a)) => a,
+            None => l.area(),
+        };
+        let pdf = dist2 / (cos * area);
+        let li = l.radiance_at(n, -wi, st);
+        Some(LightSample {
+            wi,
+            dist,
+            li,
+            pdf,
+            delta: false,
+            point: q,
+            normal: n,
+        })
+    }
+
+    fn sample_bits(s: Option<LightSample>) -> Option<Vec<u32>> {
+        s.map(|s| {
+            [s.wi, s.li, s.point, s.normal]
+                .iter()
+                .flat_map(|v| v.to_array())
+                .chain([s.dist, s.pdf, f32::from(u8::from(s.delta))])
+                .map(f32::to_bits)
+                .collect()
+        })
+    }
+
+    #[test]
+    fn area_sampling_is_bit_identical_to_before() {
+        let sphere = SceneSphere {
+            center: Vec3::ZERO,
+            radius: 10.0,
+        };
+        // The test lights, and the emissive triangles of the Cornell box's panel.
+        let mut lights = test_lights();
+        let box_scene = crate::world::Scene::new(crate::scenes::cornell_box(false));
+        let box_frame = box_scene.frame(0, &crate::world::FrameOptions { resolution: [8, 8] });
+        lights.extend(box_frame.lights.iter().cloned());
+        assert!(
+            lights
+                .iter()
+                .any(|l| matches!(l.shape, LightShapeKind::Triangle { .. }))
+        );
+        let mut rng = Rng(5);
+        let mut some = 0;
+        for _ in 0..200_000 {
+            let l = &lights[(rng.f32() * lights.len() as f32) as usize];
+            let c = Vec3::from(l.bounds().center());
+            let size = l.bounds().extent().length();
+            // Spheres are area-sampled from inside.
+            let p = match l.shape {
+                LightShapeKind::Sphere { center, radius } => center + rng.vec3() * radius * 0.5,
+                _ => c + rng.vec3() * size * 3.0,
+            };
+            let u = Vec2::new(rng.f32(), rng.f32());
+            let got = l.sample_li(p, u, &sphere, 0.0);
+            let want = reference_sample_li_area(l, p, u, 0.0);
+            some += usize::from(want.is_some());
+            assert_eq!(
+                sample_bits(got),
+                sample_bits(want),
+                "{:?} from {p}",
+                l.shape
+            );
+            // The emission sample's position density is the same area's.
+            if let Some(e) = l.sample_emission(u, Vec2::new(u.y, u.x), &sphere, 0.0) {
+                assert_eq!(e.pdf_pos.to_bits(), (1.0 / l.area()).to_bits());
+            }
+        }
+        assert!(some > 150_000, "{some} samples");
+    }
+}
+
+/// Nanoseconds per [`Light::intersect`] and per [`Light::sample_li`] of the Cornell box's
+/// RectLight, on rays like the path tracer's (ignored: a measurement, run with `cargo test -p
+/// renderer --release --lib light_timing -- --ignored --nocapture`).
+#[cfg(test)]
+mod light_timing {
+    use std::hint::black_box;
+    use std::time::Instant;
+
+    use glam::{Vec2, Vec3};
+
+    use crate::geometry::Ray;
+    use crate::world::{FrameOptions, Scene};
+
+    #[test]
+    #[ignore]
+    fn light_timing() {
+        let scene = Scene::new(crate::scenes::cornell_box(true));
+        let frame = scene.frame(0, &FrameOptions { resolution: [8, 8] });
+        let light = &frame.lights[0];
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut f = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let n = 1 << 20;
+        // Half scattered rays (from a point in the box in a uniform direction, bounded by the
+        // box's walls, as `FrameScene::intersect` bounds them by the mesh hit), half shadow rays
+        // to a point on the light (`FrameScene::segment`'s: the whole vector, t_max 1 − 1e-5).
+        let rays: Vec<Ray> = (0..n)
+            .map(|k| {
+                let o = Vec3::new(f(), f() * 0.99, f());
+                if k % 2 == 0 {
+                    let z = 2.0 * f() - 1.0;
+                    let phi = std::f32::consts::TAU * f();
+                    let r = (1.0 - z * z).max(0.0).sqrt();
+                    let d = Vec3::new(r * phi.cos(), z, r * phi.sin());
+                    let exit = |o: f32, d: f32| {
+                        if d > 0.0 {
+                            (1.0 - o) / d
+                        } else if d < 0.0 {
+                            -o / d
+                        } else {
+                            f32::INFINITY
+                        }
+                    };
+                    let t = exit(o.x, d.x).min(exit(o.y, d.y)).min(exit(o.z, d.z));
+                    Ray::new(o, d, t, 0.0)
+                } else {
+                    let ls = light
+                        .sample_li(o, Vec2::new(f(), f()), &frame.sphere, 0.0)
+                        .unwrap();
+                    Ray::new(o, ls.point - o, 1.0 - 1e-5, 0.0)
+                }
+            })
+            .collect();
+        let points: Vec<(Vec3, Vec2)> = (0..n)
+            .map(|_| (Vec3::new(f(), f() * 0.99, f()), Vec2::new(f(), f())))
+            .collect();
+        let mut isect = Vec::new();
+        let mut sample = Vec::new();
+        for _ in 0..7 {
+            let t = Instant::now();
+            let mut hits = 0u32;
+            for r in &rays {
+                hits += u32::from(light.intersect(black_box(r)).is_some());
+            }
+            isect.push(t.elapsed().as_secs_f64() * 1e9 / n as f64);
+            let t = Instant::now();
+            let mut acc = 0.0f32;
+            for &(p, u) in &points {
+                let (p, u) = black_box((p, u));
+                acc += light
+                    .sample_li(p, u, &frame.sphere, 0.0)
+                    .map_or(0.0, |s| s.pdf);
+            }
+            sample.push(t.elapsed().as_secs_f64() * 1e9 / n as f64);
+            black_box((hits, acc));
+        }
+        isect.sort_by(f64::total_cmp);
+        sample.sort_by(f64::total_cmp);
+        println!(
+            "RectLight: intersect {:.2} ns per ray (min {:.2}), sample_li {:.2} ns (min {:.2}); \
+             medians of 7",
+            isect[3], isect[0], sample[3], sample[0]
+        );
+    }
 }
