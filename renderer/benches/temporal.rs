@@ -1,6 +1,7 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
 //!     cargo bench -p renderer --bench temporal [-- quick|medium] [dolly ball still light glossy]
+//!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
 //! (`--reuse off`) and the pass at several sample counts, each timed as a whole shot. Error is
@@ -9,6 +10,10 @@
 //! 1 / (error² × time); the speed-up at equal error is the ratio of efficiencies (the pass's
 //! best against frame by frame's best). Flicker: the mean absolute frame-to-frame difference
 //! minus the reference's, on the still shot (nothing moves, so every pixel counts).
+//!
+//! `bias`: the error of the pass as samples double, against a far more converged reference, on
+//! the camera-dolly shot: an unbiased pass keeps falling like 1/√samples (RMSE·√spp stays
+//! level); a bias shows as a plateau (RMSE·√spp growing).
 
 use std::time::Instant;
 
@@ -155,9 +160,55 @@ fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
     );
 }
 
+/// The error curve of the pass and of frame by frame as samples double (see the module notes).
+fn bias_curve() {
+    let (res, frames, k) = ([32, 32], 9, 4);
+    let scene = Scene::new(shots::dolly_box(frames, 0.6));
+    let ref_spp = 8192;
+    let (a, t_a) = render(&scene, res, ref_spp / 2, 4242, 0);
+    let (b, t_b) = render(&scene, res, ref_spp / 2, 4343, 0);
+    let reference: Vec<Vec<Rgb>> = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p + *q) * 0.5).collect())
+        .collect();
+    let ref_var = mse(&a, &b) / 4.0;
+    println!(
+        "\n## bias: camera dolly, {frames} frames at {}×{}, window ±{k}; reference {ref_spp} spp \
+         frame by frame ({:.0} s), its own noise (RMSE {:.5}) taken off",
+        res[0],
+        res[1],
+        t_a + t_b,
+        ref_var.sqrt()
+    );
+    println!("| spp | frame by frame RMSE | × √spp | multi-frame RMSE | × √spp | seconds (pass) |");
+    println!("|---|---|---|---|---|---|");
+    for spp in [1u32, 2, 4, 8, 16, 32, 64] {
+        // Two seeds each: the error of their mean squared errors.
+        let err = |k: u32| -> (f64, f64) {
+            let runs: Vec<(Vec<Vec<Rgb>>, f64)> = (0..2)
+                .map(|r| render(&scene, res, spp, 21 + r, k))
+                .collect();
+            let m = runs.iter().map(|r| mse(&r.0, &reference)).sum::<f64>() / 2.0;
+            ((m - ref_var).max(0.0).sqrt(), runs[0].1)
+        };
+        let (e0, _) = err(0);
+        let (e1, t1) = err(k);
+        let root = f64::from(spp).sqrt();
+        println!(
+            "| {spp} | {e0:.5} | {:.4} | {e1:.5} | {:.4} | {t1:.2} |",
+            e0 * root,
+            e1 * root
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let has = |a: &str| args.iter().any(|x| x == a);
+    if has("bias") {
+        return bias_curve();
+    }
     // quick: 32×32, 9 frames, ±4; medium: 48×48, 17 frames, ±8; else 64×64, 31 frames, ±15.
     let (res, frames, k) = if has("quick") {
         ([32, 32], 9, 4)
