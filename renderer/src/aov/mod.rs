@@ -16,7 +16,6 @@
 //! [`cryptomatte`] (ids, hashes, ranks).
 
 pub mod cryptomatte;
-mod film;
 mod hit;
 mod motion;
 
@@ -24,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::Rgb;
 
-pub use film::{AovFilm, CryptoIds};
+pub use crate::film::{AovFilm, CryptoIds};
 pub use hit::{FirstHit, first_hit, first_hit_of};
 pub use motion::MotionVectors;
 

@@ -1,14 +1,38 @@
-//! The film: per-pixel sums of camera samples, a buffer for light-tracing splats, and one for
-//! estimates that arrive already normalised (the multi-frame pass's contributions, divided by
-//! the densities of the samples every source frame took where it saw the point).
+//! Where pixels accumulate: the film of the beauty and of every AOV, from a tile's private
+//! buffers to a frame's image and the open frames of a multi-frame window.
 //!
-//! Threads never share a buffer while rendering: each tile fills its own [`TileFilm`] and list of
-//! splats, and [`Film::merge`] adds them in tile order once the tile is done, so the image is the
+//! - [`tile`]: a [`Tile`], what one tile's camera samples write while it renders (the beauty's
+//!   [`TileFilm`], the AOVs, per-strategy films, light-tracing splats) — what the integrators
+//!   write through.
+//! - [`aov`]: [`AovFilm`], per-pixel AOV accumulation of a tile or an image, and the
+//!   [`CryptoIds`] that name a frame's ids.
+//! - this module: [`Film`], the beauty of one image (per-pixel sums of camera samples, a buffer
+//!   for light-tracing splats, and one for estimates that arrive already normalised: the
+//!   multi-frame pass's contributions, divided by the densities of the samples every source
+//!   frame took where it saw the point), and [`FrameImage`], what an image of a frame is (the
+//!   beauty, the strategy images, the AOVs), with [`FrameImage::merge_tile`], the one merge of
+//!   a finished tile that the frame driver and the multi-frame pass both use.
+//! - [`window`]: [`WindowFilms`], the frames a multi-frame pass still adds to (the films a disk
+//!   cache would hold), and [`WindowSplats`], a tile's contributions to them.
+//!
+//! Threads never share a buffer while rendering: each tile fills its own [`Tile`], and
+//! [`FrameImage::merge_tile`] adds tiles in tile order once they are done, so the image is the
 //! same bit for bit whatever the thread count.
+//!
+//! Film depends on [`crate::aov`] (what the AOVs are) and [`crate::world`] (a frame's ids),
+//! never on the integrators or the multi-frame pass: they depend on it.
 
-use glam::UVec2;
+pub mod aov;
+pub mod tile;
+pub mod window;
 
+pub use aov::{AovFilm, CryptoIds};
+pub use tile::{Tile, TileFilm};
+pub use window::{WindowFilms, WindowSplats};
+
+use crate::aov::Aov;
 use crate::geometry::Rgb;
+use crate::world::FrameScene;
 
 /// One image of RGB sums.
 #[derive(Clone, Debug)]
@@ -27,40 +51,6 @@ pub struct Film {
     pub spp: u32,
     /// Per pixel, contributions already divided by what produced them (added as they are).
     pub estimates: Vec<Rgb>,
-}
-
-/// A tile's private buffer.
-#[derive(Clone, Debug)]
-pub struct TileFilm {
-    pub origin: UVec2,
-    pub size: UVec2,
-    pub sums: Vec<Rgb>,
-    pub counts: Vec<u32>,
-    pub alphas: Vec<f32>,
-    /// (pixel index in the whole image, value)
-    pub splats: Vec<(u32, Rgb)>,
-}
-
-impl TileFilm {
-    pub fn new(origin: UVec2, size: UVec2) -> Self {
-        let n = (size.x * size.y) as usize;
-        Self {
-            origin,
-            size,
-            sums: vec![Rgb::ZERO; n],
-            counts: vec![0; n],
-            alphas: vec![0.0; n],
-            splats: Vec::new(),
-        }
-    }
-
-    /// Adds a camera sample's estimate and coverage to pixel `(x, y)` (image coordinates).
-    pub fn add(&mut self, x: u32, y: u32, v: Rgb, alpha: f32) {
-        let i = ((y - self.origin.y) * self.size.x + (x - self.origin.x)) as usize;
-        self.sums[i] += v;
-        self.counts[i] += 1;
-        self.alphas[i] += alpha;
-    }
 }
 
 impl Film {
@@ -108,5 +98,65 @@ impl Film {
     /// Every pixel, row by row from the top.
     pub fn beauty(&self) -> Vec<Rgb> {
         (0..self.sums.len()).map(|i| self.pixel(i)).collect()
+    }
+}
+
+/// A rendered frame, or one still receiving tiles.
+#[derive(Clone, Debug)]
+pub struct FrameImage {
+    pub film: Film,
+    /// Per-strategy images of the BDPT when asked for: `((s, t), film)`.
+    pub strategies: Vec<((u32, u32), Film)>,
+    /// The AOVs asked for (empty when none).
+    pub aovs: AovFilm,
+}
+
+impl FrameImage {
+    /// An empty `width × height` image of `spp` samples per pixel: the beauty, `aovs` and a
+    /// film per `strategies` key.
+    pub fn new(width: u32, height: u32, spp: u32, aovs: &[Aov], strategies: &[(u32, u32)]) -> Self {
+        Self {
+            film: Film::new(width, height, spp),
+            strategies: strategies
+                .iter()
+                .map(|&k| (k, Film::new(width, height, spp)))
+                .collect(),
+            aovs: AovFilm::new(aovs, (width * height) as usize),
+        }
+    }
+
+    /// Adds a finished tile (made with this image's AOVs and strategy keys): its camera
+    /// samples, its AOVs and its light-tracing splats. Tiles go in tile order, so no pixel
+    /// depends on which thread rendered what.
+    pub fn merge_tile(&mut self, tile: &Tile) {
+        if let Some(parts) = &tile.part_splats {
+            self.aovs.add_splats(parts);
+        }
+        self.film.merge(&tile.film);
+        self.aovs.paste(
+            &tile.aovs,
+            tile.film.origin,
+            tile.film.size,
+            self.film.width,
+        );
+        for ((_, sf), (_, st)) in self.strategies.iter_mut().zip(&tile.strategies) {
+            sf.merge(st);
+        }
+    }
+
+    /// Adds `tiles`, in the order given (tile order).
+    pub fn merge_tiles<'t>(&mut self, tiles: impl IntoIterator<Item = &'t Tile>) {
+        for tile in tiles {
+            self.merge_tile(tile);
+        }
+    }
+
+    /// Finishes the image once every tile is in: names what its ids mean (`frame` is its own
+    /// scene) and gives the strategy images the beauty's sample counts.
+    pub fn finish(&mut self, frame: &FrameScene, ids: &CryptoIds) {
+        self.aovs.finish(frame, ids);
+        for (_, sf) in &mut self.strategies {
+            sf.counts.clone_from(&self.film.counts);
+        }
     }
 }

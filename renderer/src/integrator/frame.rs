@@ -2,25 +2,19 @@
 //!
 //! [`FrameJob`] holds what every tile shares (the frame, the AOVs asked for and what they need,
 //! the sampler's frame key); [`FrameJob::render_tile`] renders one tile into its own buffers
-//! ([`TileOutput`]) with a per-tile [`Tracer`]; [`FrameJob::assemble`] merges the tiles in tile
-//! order, so the image does not depend on which thread rendered what.
+//! (a [`Tile`]) with a per-tile [`Tracer`]; [`FrameJob::assemble`] merges the tiles into the
+//! [`FrameImage`] in tile order ([`FrameImage::merge_tile`], as the multi-frame pass does), so
+//! the image does not depend on which thread rendered what.
 
 use glam::UVec2;
 use rayon::prelude::*;
 
-use super::{
-    IntegratorKind, RenderSettings, SampleOutput, TileContext, bdpt, frame_key, path, tiles,
-};
-use crate::aov::{Aov, AovFilm, CryptoIds, LightParts, MotionVectors, first_hit_of};
-use crate::film::{Film, TileFilm};
+use super::{IntegratorKind, RenderSettings, SampleOutput, bdpt, frame_key, path, tiles};
+use crate::aov::{Aov, MotionVectors, first_hit_of};
+use crate::film::{CryptoIds, FrameImage, Tile};
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
 use crate::world::FrameScene;
-
-use super::FrameImage;
-
-/// A tile's per-strategy buffers.
-type StrategyTiles = Vec<((u32, u32), TileFilm)>;
 
 /// Renders one frame's beauty. `progress` is called with (tiles done, tiles total) as tiles
 /// finish.
@@ -45,7 +39,7 @@ pub fn render_frame_with_aovs(
     let [w, h] = frame.camera.resolution();
     let tiles = tiles(w, h);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<TileOutput> = tiles
+    let results: Vec<Tile> = tiles
         .par_iter()
         .map(|&(origin, size)| {
             let out = job.render_tile(origin, size);
@@ -69,15 +63,6 @@ struct FrameJob<'f> {
     crypto_ids: CryptoIds,
     motion: MotionVectors<'f>,
     frame_key: u32,
-}
-
-/// One tile's buffers, merged into the image in tile order.
-struct TileOutput {
-    film: TileFilm,
-    strategies: StrategyTiles,
-    aovs: AovFilm,
-    /// Light-tracing splats of the light components (they may land outside the tile).
-    part_splats: Vec<(u32, LightParts)>,
 }
 
 /// The integrator of one tile, with its reused buffers.
@@ -139,30 +124,16 @@ impl<'f> FrameJob<'f> {
     }
 
     /// Renders the `size` tile at `origin`.
-    fn render_tile(&self, origin: UVec2, size: UVec2) -> TileOutput {
-        let [w, h] = self.frame.camera.resolution();
-        let mut out = TileOutput {
-            film: TileFilm::new(origin, size),
-            strategies: self
-                .strategy_keys
-                .iter()
-                .map(|&k| (k, TileFilm::new(origin, size)))
-                .collect(),
-            aovs: AovFilm::new(self.aovs, (size.x * size.y) as usize),
-            part_splats: Vec::new(),
-        };
+    fn render_tile(&self, origin: UVec2, size: UVec2) -> Tile {
+        let mut tile = Tile::new(
+            origin,
+            size,
+            self.frame.camera.resolution(),
+            self.aovs,
+            &self.strategy_keys,
+            self.wants_parts,
+        );
         let mut tracer = self.tracer();
-        let mut ctx = TileContext {
-            film: &mut out.film,
-            strategies: if self.strategy_keys.is_empty() {
-                None
-            } else {
-                Some(&mut out.strategies)
-            },
-            width: w,
-            height: h,
-            part_splats: self.wants_parts.then_some(&mut out.part_splats),
-        };
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
                 let pixel = UVec2::new(x, y);
@@ -170,22 +141,22 @@ impl<'f> FrameJob<'f> {
                 let mut sampler = Sampler::for_pixel(x, y, self.settings.seed, self.frame_key);
                 for i in 0..self.settings.spp {
                     sampler.set_sample(i);
-                    let sample = self.sample(&mut tracer, pixel, &mut sampler, &mut ctx);
+                    let sample = self.sample(&mut tracer, pixel, &mut sampler, &mut tile);
                     // The integrator's own camera ray and hit: no second trace for the AOVs.
                     if let Some((cam, isect, bsdf)) = tracer.first_hit() {
                         let hit = first_hit_of(self.frame, &self.motion, cam, isect, bsdf);
-                        out.aovs.add(local, &hit, &self.crypto_ids);
+                        tile.aovs.add(local, &hit, &self.crypto_ids);
                     }
                     let finite = sample.radiance.is_finite();
                     let v = if finite { sample.radiance } else { Rgb::ZERO };
-                    ctx.film.add(x, y, v, sample.alpha);
+                    tile.film.add(x, y, v, sample.alpha);
                     if self.wants_parts && finite {
-                        out.aovs.add_parts(local, &sample.parts);
+                        tile.aovs.add_parts(local, &sample.parts);
                     }
                 }
             }
         }
-        out
+        tile
     }
 
     /// One camera sample of `pixel` by `tracer`.
@@ -194,7 +165,7 @@ impl<'f> FrameJob<'f> {
         tracer: &mut Tracer<'f>,
         pixel: UVec2,
         sampler: &mut Sampler,
-        ctx: &mut TileContext,
+        tile: &mut Tile,
     ) -> SampleOutput {
         match tracer {
             Tracer::Pt { first_hit } => path::sample(
@@ -207,38 +178,17 @@ impl<'f> FrameJob<'f> {
                     parts: self.wants_parts,
                 },
             ),
-            Tracer::Bdpt(b) => b.sample(pixel, sampler, ctx, None),
+            Tracer::Bdpt(b) => b.sample(pixel, sampler, tile, None),
         }
     }
 
     /// The image from its tiles, merged in tile order.
-    fn assemble(&self, tiles: &[TileOutput]) -> FrameImage {
+    fn assemble(&self, tiles: &[Tile]) -> FrameImage {
         let [w, h] = self.frame.camera.resolution();
-        let spp = self.settings.spp;
-        let mut film = Film::new(w, h, spp);
-        let mut strategy_films: Vec<((u32, u32), Film)> = self
-            .strategy_keys
-            .iter()
-            .map(|&k| (k, Film::new(w, h, spp)))
-            .collect();
-        let mut aov_film = AovFilm::new(self.aovs, (w * h) as usize);
-        for tile in tiles {
-            aov_film.add_splats(&tile.part_splats);
-            film.merge(&tile.film);
-            aov_film.paste(&tile.aovs, tile.film.origin, tile.film.size, w);
-            for ((_, sf), (_, st)) in strategy_films.iter_mut().zip(&tile.strategies) {
-                sf.merge(st);
-            }
-        }
-        aov_film.finish(self.frame, &self.crypto_ids);
-        for (_, sf) in &mut strategy_films {
-            sf.counts.clone_from(&film.counts);
-        }
-        FrameImage {
-            film,
-            strategies: strategy_films,
-            aovs: aov_film,
-        }
+        let mut image = FrameImage::new(w, h, self.settings.spp, self.aovs, &self.strategy_keys);
+        image.merge_tiles(tiles);
+        image.finish(self.frame, &self.crypto_ids);
+        image
     }
 }
 

@@ -5,19 +5,19 @@
 //! - [`bdpt`]: the bidirectional path tracer (Veach 1997, ch. 10) with every (s, t) strategy.
 //! - [`render_frame`] (`frame.rs`): renders one [`FrameScene`] in 16×16 tiles over rayon. Each
 //!   pixel sample's random numbers come from its own [`crate::sampling::Sampler`] keyed by
-//!   (pixel, sample index, dimension), tiles write private buffers merged in tile order: the
-//!   image does not depend on the thread count.
+//!   (pixel, sample index, dimension); the integrators write through a tile's private buffers
+//!   ([`crate::film::Tile`]), merged into the frame's [`FrameImage`] in tile order: the image
+//!   does not depend on the thread count. Where pixels accumulate is [`crate::film`]'s.
 
 pub mod bdpt;
 mod frame;
 pub mod path;
 
+pub use crate::film::FrameImage;
 pub use frame::{render_frame, render_frame_with_aovs};
 
-use glam::{UVec2, Vec2};
+use glam::UVec2;
 
-use crate::aov::AovFilm;
-use crate::film::{Film, TileFilm};
 use crate::geometry::Rgb;
 use crate::world::FrameScene;
 
@@ -94,15 +94,6 @@ impl RenderSettings {
     }
 }
 
-/// A rendered frame.
-pub struct FrameImage {
-    pub film: Film,
-    /// Per-strategy images of the BDPT when asked for: `((s, t), film)`.
-    pub strategies: Vec<((u32, u32), Film)>,
-    /// The AOVs asked for (empty when none).
-    pub aovs: AovFilm,
-}
-
 /// What one camera sample produced.
 pub struct SampleOutput {
     /// Estimate for the sample's own pixel.
@@ -111,67 +102,6 @@ pub struct SampleOutput {
     pub alpha: f32,
     /// `radiance` by first lobe and bounce count (without the first hit's own emission).
     pub parts: crate::aov::LightParts,
-}
-
-/// Per-tile context the integrators write through.
-pub(crate) struct TileContext<'a> {
-    pub film: &'a mut TileFilm,
-    /// One tile film per strategy when strategy images are on.
-    pub strategies: Option<&'a mut Vec<((u32, u32), TileFilm)>>,
-    pub width: u32,
-    pub height: u32,
-    /// Light-tracing splats of the light components, when asked for.
-    pub part_splats: Option<&'a mut Vec<(u32, crate::aov::LightParts)>>,
-}
-
-impl TileContext<'_> {
-    /// Adds a light-tracing contribution at `raster`.
-    pub fn splat(&mut self, raster: Vec2, v: Rgb) {
-        if let Some(i) = pixel_index(raster, self.width, self.height) {
-            if v.is_finite() {
-                self.film.splats.push((i, v));
-            }
-        }
-    }
-
-    /// Adds a light-tracing contribution's light components at `raster`.
-    pub fn splat_parts(&mut self, raster: Vec2, parts: crate::aov::LightParts) {
-        let (w, h) = (self.width, self.height);
-        if let Some(list) = self.part_splats.as_deref_mut() {
-            if let Some(i) = pixel_index(raster, w, h) {
-                list.push((i, parts));
-            }
-        }
-    }
-
-    /// Records a strategy's weighted contribution for the debug images.
-    pub fn strategy(&mut self, s: u32, t: u32, pixel: UVec2, raster: Option<Vec2>, v: Rgb) {
-        let Some(list) = self.strategies.as_deref_mut() else {
-            return;
-        };
-        let Some((_, film)) = list.iter_mut().find(|(k, _)| *k == (s, t)) else {
-            return;
-        };
-        match raster {
-            Some(r) => {
-                if let Some(i) = pixel_index(r, self.width, self.height) {
-                    film.splats.push((i, v));
-                }
-            }
-            None => {
-                film.sums[((pixel.y - film.origin.y) * film.size.x + pixel.x - film.origin.x)
-                    as usize] += v
-            }
-        }
-    }
-}
-
-fn pixel_index(raster: Vec2, width: u32, height: u32) -> Option<u32> {
-    let (x, y) = (raster.x.floor(), raster.y.floor());
-    if !(x >= 0.0 && y >= 0.0 && x < width as f32 && y < height as f32) {
-        return None;
-    }
-    Some(y as u32 * width + x as u32)
 }
 
 const TILE: u32 = 16;

@@ -13,8 +13,8 @@
 //! Sources are processed in time order; target g's film receives sources g − K ..= g + K in
 //! that order, each source's tiles in tile order: a frame's pixels do not depend on the thread
 //! count, and a chunk rendered with K frames of handles each side is bit-identical to the same
-//! frames of the whole range. The films alive are the 2K + 1 targets of the current source
-//! ([`window`]).
+//! frames of the whole range. The films alive are the 2K + 1 targets of the current source,
+//! held by a [`WindowFilms`] ([`crate::film::window`]); [`window`] picks the default K.
 //!
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
 //! anything that changes over the shot, on glass or narrow specular lobes, on lights' shapes or
@@ -33,9 +33,9 @@ use rayon::prelude::*;
 pub use reuse::ReuseCounts;
 pub use window::default_window;
 
-use crate::aov::{Aov, AovFilm, CryptoIds, LightParts, MotionVectors, first_hit_of};
+use crate::aov::{Aov, MotionVectors, first_hit_of};
 use crate::camera::Camera;
-use crate::film::TileFilm;
+use crate::film::{CryptoIds, Tile, WindowFilms, WindowSplats};
 use crate::geometry::Rgb;
 use crate::integrator::bdpt::{Bdpt, Record};
 use crate::integrator::{FrameImage, IntegratorKind, RenderSettings, frame_key, tiles};
@@ -186,7 +186,17 @@ pub fn render_range<E>(
         .as_ref()
         .is_some_and(|c| c.shutter[0] != c.shutter[1]);
     let brute_force = reuse.per_frame_visibility || open_shutter;
-    let mut targets = window::Targets::new(aovs, w, h, settings.spp, k as u32);
+    let mut targets = WindowFilms::new(
+        aovs,
+        w,
+        h,
+        settings.spp,
+        FrameStats {
+            window: k as u32,
+            spp: settings.spp,
+            ..FrameStats::default()
+        },
+    );
     for f in 0..n {
         let (lo, hi) = if per_frame {
             (f.saturating_sub(2 * k), (f + 2 * k).min(n - 1))
@@ -259,14 +269,14 @@ pub fn render_range<E>(
             aovs,
         };
         inputs.render_all(&tile_list, &mut targets, &tick);
-        targets.name_ids(f, frame, &crypto);
+        targets.finish(f, frame, &crypto);
         // Targets whose whole window is done: every source up to g + K.
         let last = if f + 1 == n {
             n
         } else {
             (f + 1).saturating_sub(k)
         };
-        targets.emit_before(last, range, on_frame)?;
+        targets.emit_before(last, &range.write, on_frame)?;
     }
     Ok(())
 }
@@ -302,16 +312,13 @@ fn frame_by_frame<E>(
 }
 
 /// What one tile of a source frame produced.
-pub(crate) struct TileResult {
-    pub origin: UVec2,
-    pub size: UVec2,
+struct TileResult {
     /// The source frame's own samples: coverage, the estimates of samples no other frame
     /// reuses, and the first-hit AOVs.
-    pub own: TileFilm,
-    pub aovs: AovFilm,
+    own: Tile,
     /// Reused contributions by (slot, pixel), pre-divided by their densities.
-    pub splats: HashMap<(u32, u32), (Rgb, LightParts)>,
-    pub counts: ReuseCounts,
+    splats: WindowSplats,
+    counts: ReuseCounts,
 }
 
 /// What every tile of a source frame shares.
@@ -331,7 +338,7 @@ impl TileInputs<'_, '_> {
     fn render_all(
         &self,
         tiles: &[(UVec2, UVec2)],
-        targets: &mut window::Targets,
+        targets: &mut WindowFilms<FrameStats>,
         tick: &(dyn Fn() + Sync),
     ) {
         for batch in tiles.chunks(64) {
@@ -344,7 +351,9 @@ impl TileInputs<'_, '_> {
                 })
                 .collect();
             for r in &results {
-                targets.merge(self.win.source, r);
+                if let Some(stats) = targets.merge(self.win.source, &r.own, &r.splats) {
+                    stats.counts.add(&r.counts);
+                }
             }
         }
     }
@@ -359,9 +368,8 @@ impl TileInputs<'_, '_> {
             settings,
             aovs,
         } = *self;
-        let mut own = TileFilm::new(origin, size);
-        let mut aov_tile = AovFilm::new(aovs, (size.x * size.y) as usize);
-        let mut splats: HashMap<(u32, u32), (Rgb, LightParts)> = HashMap::new();
+        let mut own = Tile::new(origin, size, frame.camera.resolution(), aovs, &[], false);
+        let mut splats = WindowSplats::default();
         let mut counts = ReuseCounts::default();
         let mut bdpt = Bdpt::for_reuse(frame, settings);
         if !aovs.is_empty() {
@@ -385,44 +393,34 @@ impl TileInputs<'_, '_> {
                     // The AOVs' first hit is the tracer's own camera ray's.
                     if let Some((cam, isect, bsdf)) = bdpt.first_hit() {
                         let hit = first_hit_of(frame, motion, cam, isect, bsdf);
-                        aov_tile.add(local, &hit, crypto);
+                        own.aovs.add(local, &hit, crypto);
                     }
                     if record.reusable {
                         let leftover =
                             win.splat(&record, vis, &mut scratch, &mut counts, &mut |s: Splat| {
-                                let e = splats
-                                    .entry((s.slot as u32, s.pixel))
-                                    .or_insert((Rgb::ZERO, LightParts::default()));
-                                e.0 += s.value;
-                                if wants_parts {
-                                    for c in 0..4 {
-                                        e.1.0[c] += s.parts.0[c];
-                                    }
-                                }
+                                let parts = wants_parts.then_some(&s.parts);
+                                splats.add(s.slot as u32, s.pixel, s.value, parts);
                             });
-                        own.add(x, y, leftover, out.alpha);
+                        own.film.add(x, y, leftover, out.alpha);
                     } else {
                         counts.own_samples += 1;
                         counts.effective += 1.0;
                         let finite = out.radiance.is_finite();
-                        own.add(
+                        own.film.add(
                             x,
                             y,
                             if finite { out.radiance } else { Rgb::ZERO },
                             out.alpha,
                         );
                         if wants_parts && finite {
-                            aov_tile.add_parts(local, &out.parts);
+                            own.aovs.add_parts(local, &out.parts);
                         }
                     }
                 }
             }
         }
         TileResult {
-            origin,
-            size,
             own,
-            aovs: aov_tile,
             splats,
             counts,
         }

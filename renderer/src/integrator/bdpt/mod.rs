@@ -26,7 +26,8 @@ use glam::UVec2;
 pub use record::{Connection, Record};
 pub use vertex::{Vertex, VertexKind};
 
-use super::{RenderSettings, SampleOutput, TileContext};
+use super::{RenderSettings, SampleOutput};
+use crate::film::Tile;
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
 use crate::world::FrameScene;
@@ -94,12 +95,12 @@ impl<'a> Bdpt<'a> {
     }
 
     /// One camera sample of `pixel`: its estimate for the pixel; light-tracing splats go to
-    /// `ctx`. With `record`, the first eye vertex's data is written there too.
+    /// `tile`. With `record`, the first eye vertex's data is written there too.
     pub(crate) fn sample(
         &mut self,
         pixel: UVec2,
         sampler: &mut Sampler,
-        ctx: &mut TileContext,
+        tile: &mut Tile,
         mut record: Option<&mut Record>,
     ) -> SampleOutput {
         let (time, u_lens) = self.camera_subpath(pixel, sampler);
@@ -109,16 +110,16 @@ impl<'a> Bdpt<'a> {
         }
         let mut l = Rgb::ZERO;
         let mut parts = crate::aov::LightParts::default();
-        let wants_parts = ctx.part_splats.is_some();
+        let wants_parts = tile.wants_parts();
         for (s, t) in self.strategies() {
             let c = self.connect(s, t, time, sampler);
             if c.value == Rgb::ZERO {
                 continue;
             }
-            ctx.strategy(s as u32, t as u32, pixel, c.raster, c.value);
+            tile.strategy(s as u32, t as u32, pixel, c.raster, c.value);
             if t == 1 {
                 if let Some(r) = c.raster {
-                    ctx.splat(r, c.value);
+                    tile.splat(r, c.value);
                     if wants_parts {
                         // The light vertex the lens sees is the first surface.
                         let qs = &self.light[s - 1];
@@ -130,7 +131,7 @@ impl<'a> Bdpt<'a> {
                         };
                         let mut p = crate::aov::LightParts::default();
                         p.add(s as u32 - 1, share, c.value);
-                        ctx.splat_parts(r, p);
+                        tile.splat_parts(r, p);
                     }
                 }
                 continue;
@@ -206,16 +207,15 @@ impl<'a> Bdpt<'a> {
             self.reuse,
             "sample_for_reuse needs a tracer made by Bdpt::for_reuse"
         );
-        let [w, h] = self.frame.camera.resolution();
-        let mut film = crate::film::TileFilm::new(UVec2::ZERO, UVec2::ZERO);
-        let mut parts = Vec::new();
-        let mut ctx = TileContext {
-            film: &mut film,
-            strategies: None,
-            width: w,
-            height: h,
-            part_splats: Some(&mut parts),
-        };
-        self.sample(pixel, sampler, &mut ctx, Some(record))
+        // Reuse mode traces nothing onto the lens: the scratch tile receives no splats.
+        let mut tile = Tile::new(
+            UVec2::ZERO,
+            UVec2::ZERO,
+            self.frame.camera.resolution(),
+            &[],
+            &[],
+            true,
+        );
+        self.sample(pixel, sampler, &mut tile, Some(record))
     }
 }

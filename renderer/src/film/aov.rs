@@ -1,10 +1,13 @@
-//! Per-pixel AOV accumulation: tiles fill their own [`AovFilm`], pasted into the image's in a
-//! fixed order.
+//! Where the AOVs accumulate: an [`AovFilm`] per tile (filled by its camera samples' first
+//! hits and light components) and one per image (tiles pasted in tile order, light-tracing
+//! splats and the multi-frame pass's estimates of the light components added), with the
+//! [`CryptoIds`] that name a frame's ids. What each AOV means and how its samples combine is
+//! [`crate::aov`]'s.
 
 use glam::{UVec2, Vec3};
 
-use super::cryptomatte::{self, Coverage};
-use super::{Aov, AovKind, FirstHit, LightParts, Reduce};
+use crate::aov::cryptomatte::{self, Coverage};
+use crate::aov::{Aov, AovKind, FirstHit, LightParts, Reduce};
 use crate::world::FrameScene;
 
 /// Cryptomatte ids of a frame's instances and materials, hashed once per frame (not per
