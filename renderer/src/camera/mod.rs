@@ -102,16 +102,9 @@ impl Camera {
             cam.shutter[0].max(cam.shutter[1]),
         );
         let shutter = [open as f32, close as f32];
-        // Keys: every sample time inside the shutter, else the frame's own sample.
-        let mut keys = desc.time.samples_in(frame + open, frame + close);
-        let frame_key = desc
-            .time
-            .frame_sample_index(frame_index)
-            .or_else(|| keys.first().copied())
-            .unwrap_or(0);
-        if keys.len() < 2 {
-            keys = vec![frame_key];
-        }
+        // Keys: every sample time inside the shutter, else the frame's own sample (the same
+        // keys as the geometry's motion).
+        let (frame_key, keys) = desc.time.shutter_keys(frame_index, cam.shutter);
         let poses = keys
             .iter()
             .map(|&i| {

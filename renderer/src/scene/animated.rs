@@ -51,6 +51,26 @@ impl TimeDesc {
             .collect()
     }
 
+    /// The samples that key frame `frame_index`'s motion under a shutter of `shutter` (offsets
+    /// from the frame's time code, either order): every sample inside the shutter, or only the
+    /// frame's own when fewer than two lie inside (a closed shutter). Returns the frame's own
+    /// sample (the first key where the frame's time is not a sample) and the keys. The
+    /// geometry's motion and the camera's poses both take their keys from here.
+    pub fn shutter_keys(&self, frame_index: usize, shutter: [f64; 2]) -> (usize, Vec<usize>) {
+        let frame = self.frames.get(frame_index).copied().unwrap_or(0.0);
+        let (open, close) = (shutter[0].min(shutter[1]), shutter[0].max(shutter[1]));
+        let keys = self.samples_in(frame + open, frame + close);
+        let own = self
+            .frame_sample_index(frame_index)
+            .or_else(|| keys.first().copied())
+            .unwrap_or(0);
+        if keys.len() < 2 {
+            (own, vec![own])
+        } else {
+            (own, keys)
+        }
+    }
+
     /// The index in `samples` of frame `frame_index` (an index into `frames`).
     pub fn frame_sample_index(&self, frame_index: usize) -> Option<usize> {
         self.frames
@@ -108,6 +128,28 @@ impl<T: PartialEq> Animated<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shutter_keys_are_the_samples_inside_or_the_frames_own() {
+        let t = TimeDesc {
+            frames: vec![1.0, 2.0],
+            samples: vec![0.75, 1.0, 1.25, 2.0],
+            time_codes_per_second: 24.0,
+            frames_per_second: 24.0,
+        };
+        // Open around frame 1: its three samples; frame 2 has only its own inside.
+        assert_eq!(t.shutter_keys(0, [-0.25, 0.25]), (1, vec![0, 1, 2]));
+        assert_eq!(t.shutter_keys(0, [0.25, -0.25]), (1, vec![0, 1, 2]));
+        assert_eq!(t.shutter_keys(1, [-0.1, 0.1]), (3, vec![3]));
+        // Closed: the frame's own sample only.
+        assert_eq!(t.shutter_keys(0, [0.0, 0.0]), (1, vec![1]));
+        // A frame whose time is no sample keys on the first sample inside the shutter.
+        let off = TimeDesc {
+            frames: vec![1.1],
+            ..t
+        };
+        assert_eq!(off.shutter_keys(0, [-0.2, 0.2]), (1, vec![1, 2]));
+    }
 
     #[test]
     fn collapses_equal_samples() {

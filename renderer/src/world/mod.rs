@@ -11,6 +11,7 @@
 //! - [`frame`]: building a [`FrameScene`].
 //! - [`surface`]: intersection queries and the shading data at a hit ([`SurfaceHit`]).
 
+mod build;
 mod frame;
 mod surface;
 

@@ -1,0 +1,542 @@
+//! Building the scene of one frame from the shot: its instances placed at the frame's motion
+//! keys, the frame's acceleration structure (the static world built once per shot, the rest
+//! placed one by one), its camera and its lights (UsdLux lights, then emissive triangles).
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use glam::{Affine3A, DAffine3, Vec2, Vec3};
+use rayon::prelude::*;
+
+use super::Scene;
+use super::frame::{FrameOptions, FrameScene, InstanceData, primvar_corner};
+use crate::accel::{Accel, Blas, Instance, Motion};
+use crate::camera::Camera;
+use crate::geometry::{Aabb, Rgb};
+use crate::light::select::LightSelector;
+use crate::light::{Light, LightShapeKind, MovingTriangle, SceneSphere, usdlux_radiance};
+use crate::scene::LightShape;
+
+/// Sample indices (into `time.samples`) that key a frame's motion: the samples inside the
+/// shutter, or the frame's own sample when the shutter is closed.
+fn motion_keys(scene: &Scene, frame_index: usize) -> (usize, Vec<usize>) {
+    let shutter = scene.desc.camera.as_ref().map_or([0.0; 2], |c| c.shutter);
+    scene.desc.time.shutter_keys(frame_index, shutter)
+}
+
+/// The motion of something placed by `at` over `keys`, with key times relative to the frame's
+/// time code `frame` (see [`FrameScene`]).
+fn motion(
+    scene: &Scene,
+    frame: f64,
+    keys: &[usize],
+    at: impl Fn(usize) -> DAffine3,
+    is_static: bool,
+) -> Motion {
+    let keys = if is_static { &keys[..1] } else { keys };
+    let times = keys
+        .iter()
+        .map(|&k| (scene.desc.time.samples.get(k).copied().unwrap_or(frame) - frame) as f32)
+        .collect();
+    Motion::new(times, keys.iter().map(|&k| at(k).as_affine3a()).collect())
+}
+
+/// A frame's instances: what renders, and per object its entry (when visible this frame).
+struct Placed {
+    instances: Vec<InstanceData>,
+    object_to_instance: Vec<Option<u32>>,
+}
+
+/// A frame's lights with their stability, and which triangles emit as which light.
+struct FrameLights {
+    lights: Vec<Light>,
+    stable: Vec<bool>,
+    /// (instance, triangle) of an emissive triangle → its light.
+    emissive: HashMap<(u32, u32), u32>,
+    /// Per instance: true when any of its triangles emits.
+    emits: Vec<bool>,
+}
+
+impl Scene {
+    /// Builds frame `frame_index` (an index into `desc.time.frames`).
+    pub fn frame(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {
+        self.build_frame(frame_index, options, false)
+    }
+
+    /// Builds a frame, with only its stable instances and lights when `stable_only`.
+    pub(super) fn build_frame(
+        &self,
+        frame_index: usize,
+        options: &FrameOptions,
+        stable_only: bool,
+    ) -> FrameScene<'_> {
+        let desc = &self.desc;
+        let (key, keys) = motion_keys(self, frame_index);
+        let frame_time = desc.time.frames.get(frame_index).copied().unwrap_or(0.0);
+        let Placed {
+            instances,
+            object_to_instance,
+        } = self.place_instances(key, &keys, frame_time, stable_only);
+        let points: Vec<&[[f32; 3]]> = desc
+            .meshes
+            .iter()
+            .map(|m| m.points.at(key).as_slice())
+            .collect();
+        let (accel, accel_to_instance) = self.frame_accel(&instances, &object_to_instance, &points);
+        let camera = Camera::new(desc, frame_index, options.resolution);
+        let mut lights = self.usdlux_lights(key, stable_only);
+        // The sphere lights at infinity start their rays from: the geometry and every light
+        // with a shape, not the camera (infinite lights' power grows with its area, and a far
+        // camera would starve the local lights of samples).
+        let bounds = lights
+            .lights
+            .iter()
+            .fold(accel.bounds(), |b, l| b.union(l.bounds()));
+        self.add_emissive_triangles(key, frame_time, &instances, &points, &mut lights);
+        let FrameLights {
+            lights,
+            stable: stable_lights,
+            emissive,
+            emits,
+        } = lights;
+        let sphere = scene_sphere(bounds);
+        let selector = LightSelector::new(&lights, &sphere);
+        let shape_lights = lights
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| {
+                matches!(
+                    l.shape,
+                    LightShapeKind::Quad { .. }
+                        | LightShapeKind::Disk { .. }
+                        | LightShapeKind::Sphere { .. }
+                )
+            })
+            .map(|(i, _)| i as u32)
+            .collect();
+        let infinite_lights = lights
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.is_infinite())
+            .map(|(i, _)| i as u32)
+            .collect();
+        FrameScene {
+            scene: self,
+            frame_index,
+            time: frame_time,
+            accel,
+            instances,
+            lights,
+            selector,
+            sphere,
+            camera,
+            stable_lights,
+            shape_lights,
+            infinite_lights,
+            emissive,
+            emits,
+            points,
+            accel_to_instance,
+            object_to_instance,
+        }
+    }
+
+    /// The instances of the frame at sample `key` (motion over `keys`): objects, then every
+    /// visible part of every visible instancer instance; only the stable ones when
+    /// `stable_only`.
+    fn place_instances(
+        &self,
+        key: usize,
+        keys: &[usize],
+        frame_time: f64,
+        stable_only: bool,
+    ) -> Placed {
+        let desc = &self.desc;
+        let mut instances = Vec::new();
+        let mut object_to_instance = vec![None; desc.objects.len()];
+        for (oi, o) in desc.objects.iter().enumerate() {
+            let shading_static = desc
+                .meshes
+                .get(o.mesh as usize)
+                .is_some_and(|m| m.is_static());
+            if !*o.visible.at(key) || stable_only && !(self.in_static_world[oi] && shading_static) {
+                continue;
+            }
+            object_to_instance[oi] = Some(instances.len() as u32);
+            instances.push(InstanceData {
+                mesh: o.mesh,
+                material: o.material,
+                path: o.path.clone(),
+                motion: motion(
+                    self,
+                    frame_time,
+                    keys,
+                    |k| *o.transform.at(k),
+                    o.transform.is_static(),
+                ),
+                stable: self.in_static_world[oi]
+                    && desc
+                        .meshes
+                        .get(o.mesh as usize)
+                        .is_some_and(|m| m.is_static()),
+            });
+        }
+        for ins in &desc.instancers {
+            let visible = ins.visible.at(key);
+            for (i, &p) in ins.proto_indices.iter().enumerate() {
+                if !visible.get(i).copied().unwrap_or(true) {
+                    continue;
+                }
+                let Some(proto) = ins.prototypes.get(p as usize) else {
+                    continue;
+                };
+                let path = ins
+                    .instance_paths
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(|| format!("{}[{i}]", ins.path));
+                let inst_material = ins.instance_materials.get(i).copied().flatten();
+                for part in &proto.parts {
+                    if !*part.visible.at(key) {
+                        continue;
+                    }
+                    let is_static = ins.transforms.is_static() && part.transform.is_static();
+                    let stable = is_static
+                        && ins.visible.is_static()
+                        && part.visible.is_static()
+                        && desc
+                            .meshes
+                            .get(part.mesh as usize)
+                            .is_some_and(|m| m.is_static());
+                    if stable_only && !stable {
+                        continue;
+                    }
+                    instances.push(InstanceData {
+                        mesh: part.mesh,
+                        material: part.material.or(inst_material),
+                        path: path.clone(),
+                        motion: motion(
+                            self,
+                            frame_time,
+                            keys,
+                            |k| ins.transforms.at(k)[i] * *part.transform.at(k),
+                            is_static,
+                        ),
+                        stable,
+                    });
+                }
+            }
+        }
+
+        Placed {
+            instances,
+            object_to_instance,
+        }
+    }
+
+    /// The frame's two-level structure over `instances` (with `points`, the meshes' points
+    /// this frame), and per accel instance its entry in `instances` (`None`: the static world).
+    fn frame_accel(
+        &self,
+        instances: &[InstanceData],
+        object_to_instance: &[Option<u32>],
+        points: &[&[[f32; 3]]],
+    ) -> (Accel, Vec<Option<u32>>) {
+        let desc = &self.desc;
+        // Bottom levels: static ones were built with the scene; deforming ones now.
+        let mut used = vec![false; desc.meshes.len()];
+        for i in instances {
+            if let Some(u) = used.get_mut(i.mesh as usize) {
+                *u = true;
+            }
+        }
+        let mut blas: Vec<Arc<Blas>> = desc
+            .meshes
+            .par_iter()
+            .enumerate()
+            .map(|(m, mesh)| match &self.static_blas[m] {
+                Some(b) => b.clone(),
+                None if used[m] => Arc::new(Blas::build(points[m], &mesh.triangles)),
+                None => Arc::new(Blas::default()),
+            })
+            .collect();
+        // The static world is one instance; everything else is placed one by one.
+        let static_objects: Vec<bool> = object_to_instance
+            .iter()
+            .zip(&self.in_static_world)
+            .map(|(i, s)| i.is_some() && *s)
+            .collect();
+        let mut accel_instances = Vec::new();
+        let mut accel_to_instance = Vec::new();
+        if let Some((world, _)) = &self.static_world {
+            accel_instances.push(Instance {
+                blas: blas.len() as u32,
+                motion: Motion::new(vec![0.0], vec![Affine3A::IDENTITY]),
+            });
+            accel_to_instance.push(None);
+            blas.push(world.clone());
+        }
+        let merged: std::collections::HashSet<u32> = object_to_instance
+            .iter()
+            .zip(&static_objects)
+            .filter_map(|(i, s)| if *s { *i } else { None })
+            .collect();
+        for (ii, i) in instances.iter().enumerate() {
+            if merged.contains(&(ii as u32)) {
+                continue;
+            }
+            accel_instances.push(Instance {
+                blas: i.mesh,
+                motion: i.motion.clone(),
+            });
+            accel_to_instance.push(Some(ii as u32));
+        }
+        let accel = Accel::build(blas, accel_instances);
+
+        (accel, accel_to_instance)
+    }
+
+    /// The UsdLux lights visible at sample `key` (only the stable ones when `stable_only`),
+    /// first in the frame's light list so their indices are stable.
+    fn usdlux_lights(&self, key: usize, stable_only: bool) -> FrameLights {
+        let desc = &self.desc;
+        let mut lights = Vec::new();
+        let mut stable_lights = Vec::new();
+        for l in &desc.lights {
+            if !*l.visible.at(key) {
+                continue;
+            }
+            let stable = l.transform.is_static() && l.emission.is_static() && l.visible.is_static();
+            if stable_only && !stable {
+                continue;
+            }
+            if let Some(light) = build_light(l, key) {
+                lights.push(light);
+                stable_lights.push(stable);
+            }
+        }
+        FrameLights {
+            lights,
+            stable: stable_lights,
+            emissive: HashMap::new(),
+            emits: Vec::new(),
+        }
+    }
+
+    /// Appends every emissive triangle of `instances` to `lights`, placed at sample `key`.
+    fn add_emissive_triangles(
+        &self,
+        key: usize,
+        frame_time: f64,
+        instances: &[InstanceData],
+        points: &[&[[f32; 3]]],
+        frame_lights: &mut FrameLights,
+    ) {
+        let desc = &self.desc;
+        let FrameLights {
+            lights,
+            stable: stable_lights,
+            emissive,
+            emits,
+        } = frame_lights;
+        emits.resize(instances.len(), false);
+        for (ii, inst) in instances.iter().enumerate() {
+            let mesh = &desc.meshes[inst.mesh as usize];
+            let m = inst.motion.at(
+                (desc.time.samples.get(key).copied().unwrap_or(frame_time) - frame_time) as f32
+            );
+            // Emitters of an instance moving inside the shutter are placed at each sample's time.
+            let motion =
+                matches!(inst.motion, Motion::Keys { .. }).then(|| Arc::new(inst.motion.clone()));
+            for (t, tri) in mesh.triangles.iter().enumerate() {
+                let mat_id = mesh
+                    .triangle_materials
+                    .get(t)
+                    .copied()
+                    .flatten()
+                    .or(inst.material);
+                let material = self.material_arc(mat_id);
+                if !material.is_emissive() {
+                    continue;
+                }
+                let pts = points[inst.mesh as usize];
+                let object = tri.map(|i| Vec3::from(pts[i as usize]));
+                let p = object.map(|c| m.transform_point3(c));
+                // A mirroring transform keeps the authored front (see `surface`).
+                let cross = (p[1] - p[0]).cross(p[2] - p[0]) * m.matrix3.determinant().signum();
+                let area = 0.5 * cross.length();
+                if !(area > 0.0) || !area.is_finite() {
+                    continue;
+                }
+                let st = mesh.st.as_ref().map_or([Vec2::ZERO; 3], |s| {
+                    [0, 1, 2]
+                        .map(|k| primvar_corner(s, mesh, t, k, key).map_or(Vec2::ZERO, Vec2::from))
+                });
+                let display_color = mesh
+                    .display_color
+                    .as_ref()
+                    .and_then(|d| primvar_corner(d, mesh, t, 0, key).map(Rgb::from));
+                let radiance = material.mean_emission(display_color);
+                if radiance.max_element() <= 0.0 {
+                    continue;
+                }
+                emissive.insert((ii as u32, t as u32), lights.len() as u32);
+                emits[ii] = true;
+                stable_lights.push(inst.stable);
+                lights.push(Light {
+                    shape: LightShapeKind::Triangle {
+                        p,
+                        normal: cross / (2.0 * area),
+                        area,
+                        two_sided: mesh.double_sided,
+                        moving: motion.as_ref().map(|motion| MovingTriangle {
+                            motion: motion.clone(),
+                            object,
+                        }),
+                        st,
+                        display_color,
+                        material: material.clone(),
+                    },
+                    radiance,
+                    path: inst.path.clone(),
+                });
+            }
+        }
+    }
+}
+
+/// The sphere around everything that the lights at infinity start their rays from.
+fn scene_sphere(bounds: Aabb) -> SceneSphere {
+    if bounds.is_empty() {
+        SceneSphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+        }
+    } else {
+        SceneSphere {
+            center: bounds.center().into(),
+            radius: (0.5 * bounds.extent().length()).max(1e-3),
+        }
+    }
+}
+
+/// A UsdLux light placed at sample `key`.
+fn build_light(l: &crate::scene::LightDesc, key: usize) -> Option<Light> {
+    let m: Affine3A = l.transform.at(key).as_affine3a();
+    let emission = l.emission.at(key);
+    let base = usdlux_radiance(emission);
+    // Emission along local −Z: the normal transforms by the inverse transpose.
+    let normal_of = |m: &Affine3A| {
+        m.matrix3
+            .inverse()
+            .transpose()
+            .mul_vec3(-Vec3::Z)
+            .normalize_or_zero()
+    };
+    let path = l.path.clone();
+    let (shape, radiance) = match &l.shape {
+        LightShape::Rect { width, height, .. } => {
+            let ex = m.transform_vector3(Vec3::X * *width);
+            let ey = m.transform_vector3(Vec3::Y * *height);
+            let corner = m.transform_point3(Vec3::new(-width / 2.0, -height / 2.0, 0.0));
+            let area = ex.cross(ey).length();
+            if !(area > 0.0) {
+                return None;
+            }
+            let r = if l.normalize { base / area } else { base };
+            (
+                LightShapeKind::Quad {
+                    corner,
+                    ex,
+                    ey,
+                    normal: normal_of(&m),
+                    area,
+                },
+                r,
+            )
+        }
+        LightShape::Disk { radius } => {
+            let ex = m.transform_vector3(Vec3::X * *radius);
+            let ey = m.transform_vector3(Vec3::Y * *radius);
+            let area = std::f32::consts::PI * ex.cross(ey).length();
+            if !(area > 0.0) {
+                return None;
+            }
+            let r = if l.normalize { base / area } else { base };
+            (
+                LightShapeKind::Disk {
+                    center: m.translation.into(),
+                    ex,
+                    ey,
+                    normal: normal_of(&m),
+                    area,
+                },
+                r,
+            )
+        }
+        LightShape::Sphere {
+            radius,
+            treat_as_point,
+        } => {
+            let scale = m.matrix3.determinant().abs().cbrt();
+            let r = radius * scale;
+            let area = 4.0 * std::f32::consts::PI * r * r;
+            let radiance = if l.normalize && area > 0.0 {
+                base / area
+            } else {
+                base
+            };
+            if *treat_as_point || !(r > 0.0) {
+                // A point of the sphere's power: intensity = π r² L.
+                let i = radiance * std::f32::consts::PI * r * r;
+                let i = if r > 0.0 { i } else { base };
+                (
+                    LightShapeKind::Point {
+                        position: m.translation.into(),
+                    },
+                    i,
+                )
+            } else {
+                (
+                    LightShapeKind::Sphere {
+                        center: m.translation.into(),
+                        radius: r,
+                    },
+                    radiance,
+                )
+            }
+        }
+        LightShape::Distant { angle } => {
+            let toward = normal_of(&m) * -1.0;
+            let half = (angle.max(0.0) * 0.5)
+                .to_radians()
+                .min(std::f32::consts::FRAC_PI_2);
+            // 1 − cos θ = 2 sin²(θ/2): exact for the half-degree cones of real suns.
+            let versine = 2.0 * (0.5 * half).sin().powi(2);
+            if !(versine > 0.0) {
+                (
+                    LightShapeKind::Distant {
+                        toward,
+                        versine: 0.0,
+                    },
+                    base,
+                )
+            } else {
+                let sin2 = versine * (2.0 - versine);
+                let r = if l.normalize {
+                    base / (std::f32::consts::PI * sin2)
+                } else {
+                    base
+                };
+                (LightShapeKind::Distant { toward, versine }, r)
+            }
+        }
+        LightShape::Dome { .. } => (LightShapeKind::Dome, base),
+        LightShape::Cylinder { .. } => return None,
+    };
+    Some(Light {
+        shape,
+        radiance,
+        path,
+    })
+}
