@@ -183,7 +183,7 @@ fn bias_curve() {
     );
     println!("| spp | frame by frame RMSE | × √spp | multi-frame RMSE | × √spp | seconds (pass) |");
     println!("|---|---|---|---|---|---|");
-    for spp in [1u32, 2, 4, 8, 16, 32, 64] {
+    for spp in [1u32, 2, 4, 8, 16, 32, 64, 128, 256] {
         // Two seeds each: the error of their mean squared errors.
         let err = |k: u32| -> (f64, f64) {
             let runs: Vec<(Vec<Vec<Rgb>>, f64)> = (0..2)
