@@ -2,8 +2,8 @@
 //!
 //! [`Aov`] is the closed set Reel renders; [`RenderVarSource`] maps a RenderVar's `sourceName`
 //! (Reel's names and Hydra's AOV tokens) onto it. Each camera sample's first hit is examined
-//! once ([`first_hit`], with [`MotionVectors`] for the motion) and accumulates in an
-//! [`AovFilm`]. How a pixel's samples combine depends on what the AOV is ([`Reduce`]):
+//! once ([`first_hit`], with [`MotionVectors`] for the motion) and accumulates in a
+//! [`crate::film::AovFilm`]. How a pixel's samples combine depends on what the AOV is ([`Reduce`]):
 //!
 //! - albedo, normals, position, motion, emission and the light components are averaged over the
 //!   pixel's samples (background samples count as zero, like the beauty's alpha);
@@ -12,8 +12,8 @@
 //! - the ids are the one covering most samples, ties broken the way Cryptomatte ranks them,
 //!   never blended (−1 only where nothing was hit).
 //!
-//! Files: [`hit`] (a sample's first hit), [`motion`] (motion vectors), [`film`] (accumulation),
-//! [`cryptomatte`] (ids, hashes, ranks).
+//! Files: [`hit`] (a sample's first hit), [`motion`] (motion vectors), [`cryptomatte`] (ids,
+//! hashes, ranks). Accumulation is the film's ([`crate::film::aov`]).
 
 pub mod cryptomatte;
 mod hit;
@@ -23,7 +23,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::Rgb;
 
-pub use crate::film::{AovFilm, CryptoIds};
 pub use hit::{FirstHit, first_hit, first_hit_of};
 pub use motion::MotionVectors;
 

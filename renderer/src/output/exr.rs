@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 
 use exr::prelude::*;
 
-use crate::aov::{AovFilm, AovKind, CRYPTOMATTE_RANKS, cryptomatte};
+use crate::aov::{AovKind, CRYPTOMATTE_RANKS, cryptomatte};
+use crate::film::AovFilm;
 use crate::film::Film;
 
 /// Why a frame could not be written.
