@@ -268,6 +268,11 @@ impl Bsdf {
         self.lobes.eval_local(wo, wi) * self.lobes_weight()
     }
 
+    /// [`Bsdf::pdf`] of directions both [`Bsdf::to_local_above`] gave.
+    pub fn pdf_local(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.lobes.pdf_local(wo, wi) * self.lobes_weight()
+    }
+
     /// BSDF value for world directions (the lobes; the dielectric's delta events have none).
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if !self.same_side(wo, wi) {

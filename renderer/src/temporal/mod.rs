@@ -126,6 +126,11 @@ pub struct Reuse {
     /// unchanged in every frame (moving lights and blockers ignored). Never set it otherwise.
     #[doc(hidden)]
     pub trust_every_path: bool,
+    /// A deliberately wrong variant for the tests' negative controls: reused samples keep the
+    /// light-tracing weight of the camera that took them instead of the target's. Never set
+    /// it otherwise.
+    #[doc(hidden)]
+    pub source_camera_weights: bool,
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
@@ -251,11 +256,21 @@ pub fn render_range<E>(
             source: f,
             k,
             samples: &samples,
+            light_tracing_scale: samples.get(&f).map_or(1.0, |c| {
+                let mean = c.iter().map(|&n| f64::from(n)).sum::<f64>() / c.len().max(1) as f64;
+                if mean > 0.0 {
+                    (f64::from(settings.spp) / mean) as f32
+                } else {
+                    1.0
+                }
+            }),
             slot_samples: (0..cameras.len())
                 .map(|h| samples.get(&h).map(Vec::as_slice))
                 .collect(),
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
+            source_camera_weights: reuse.source_camera_weights,
+            power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
         };
         targets.open_until((f + k).min(n - 1));
         let crypto = CryptoIds::new(frame, aovs);
@@ -368,10 +383,18 @@ impl TileInputs<'_, '_> {
             settings,
             aovs,
         } = *self;
-        let mut own = Tile::new(origin, size, frame.camera.resolution(), aovs, &[], false);
+        let mut own = Tile::new(
+            origin,
+            size,
+            frame.camera.resolution(),
+            aovs,
+            &[],
+            win.wants_parts,
+        );
         let mut splats = WindowSplats::default();
         let mut counts = ReuseCounts::default();
-        let mut bdpt = Bdpt::for_reuse(frame, settings);
+        let mut bdpt =
+            Bdpt::for_reuse(frame, settings).with_multiplicity(win.window_frames(win.source));
         if !aovs.is_empty() {
             bdpt = bdpt.keep_first_hit();
         }
@@ -389,7 +412,7 @@ impl TileInputs<'_, '_> {
                 for i in 0..taken {
                     sampler.set_sample(i);
                     let pixel = UVec2::new(x, y);
-                    let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut record);
+                    let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut own, &mut record);
                     // The AOVs' first hit is the tracer's own camera ray's.
                     if let Some((cam, isect, bsdf)) = bdpt.first_hit() {
                         let hit = first_hit_of(frame, motion, cam, isect, bsdf);
@@ -417,6 +440,17 @@ impl TileInputs<'_, '_> {
                         }
                     }
                 }
+            }
+        }
+        // Light tracing onto the source's lens: one light subpath per camera sample, so the
+        // splats count against the frame's mean samples per pixel, not its nominal ones.
+        let scale = win.light_tracing_scale;
+        if scale != 1.0 {
+            for (_, v) in &mut own.film.splats {
+                *v *= scale;
+            }
+            for (_, p) in own.part_splats.iter_mut().flatten() {
+                *p = p.scaled(scale);
             }
         }
         TileResult {

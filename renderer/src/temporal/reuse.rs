@@ -30,11 +30,19 @@ pub(crate) struct Window<'c> {
     pub k: usize,
     /// Own camera samples per pixel of every frame ([`super::topup`]), by slot.
     pub samples: &'c std::collections::HashMap<usize, Vec<u32>>,
+    /// The source's light-tracing splats are divided by the nominal samples per pixel; this
+    /// takes them to the frame's mean samples per pixel (one light subpath per sample).
+    pub light_tracing_scale: f32,
     /// `samples` by slot, for the per-view lookups.
     pub slot_samples: Vec<Option<&'c [u32]>>,
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
     pub trust_every_path: bool,
+    /// The other negative control (see `Reuse::source_camera_weights`).
+    pub source_camera_weights: bool,
+    /// MIS by the power heuristic (else balance): how a record's weight is taken to another
+    /// camera (`LightTracing::factor`).
+    pub power_heuristic: bool,
 }
 
 /// What one record contributes to one target frame.
@@ -96,6 +104,12 @@ impl Window<'_> {
             .and_then(|c| c.get((y * w + x) as usize))
             .copied()
             .unwrap_or(1)
+    }
+
+    /// How many frames' samples reach a reusable point in frame `g`: its window's.
+    pub fn window_frames(&self, g: usize) -> f32 {
+        let (lo, hi) = self.range(g, self.k);
+        (hi - lo + 1) as f32
     }
 
     fn range(&self, g: usize, k: usize) -> (usize, usize) {
@@ -163,12 +177,21 @@ impl Window<'_> {
                 .iter()
                 .map(|v| v.as_ref().map_or(0.0, |v| v.n * v.density)),
         );
+        // The frames whose samples reach x1 in the source's window (light tracing's weight
+        // counts them: see `Bdpt::with_multiplicity`).
+        let own_frames = self.window_frames(f);
         let leftover = match (&views[f - lo], bsdf) {
             (None, Some(b)) => rec
                 .connections
                 .iter()
                 .filter(|c| !(c.stable || self.trust_every_path))
-                .map(|c| b.eval(rec.wo, c.wi) * c.rest)
+                .map(|c| {
+                    let pdf = b.pdf(rec.wo, c.wi);
+                    b.eval(rec.wo, c.wi)
+                        * c.rest
+                        * c.tracing
+                            .factor(rec.p_own, pdf, own_frames, self.power_heuristic)
+                })
                 .filter(|v| v.is_finite())
                 .sum(),
             _ => Rgb::ZERO,
@@ -209,6 +232,7 @@ impl Window<'_> {
                 counts.offered += 1;
             }
             let (wlo, whi) = self.range(g, self.k);
+            let g_frames = (whi - wlo + 1) as f32;
             // Σ over g's window of the densities of frames in which the path is clear.
             let window_q = &q[wlo - lo..=whi - lo];
             let denominator = |mask: u64| -> f32 {
@@ -267,7 +291,24 @@ impl Window<'_> {
                     (Some(a), Some(b)) => bsdf.eval_local(a, b),
                     _ => Rgb::ZERO,
                 };
-                let v = f * c.rest * (scale * w);
+                // The light-tracing strategy of g's own camera competes for this path too.
+                // g's own light tracing competes for this path too: its weight there, from g's
+                // density of x1 and x1's density toward the next vertex seen from g.
+                let to_g = if !c.tracing.competes() {
+                    1.0
+                } else if self.source_camera_weights {
+                    let pdf = bsdf.pdf(rec.wo, c.wi);
+                    c.tracing
+                        .factor(rec.p_own, pdf, g_frames, self.power_heuristic)
+                } else {
+                    let pdf = match (wo_local, wi_l) {
+                        (Some(a), Some(b)) if c.tracing.beyond > 0.0 => bsdf.pdf_local(a, b),
+                        _ => 0.0,
+                    };
+                    c.tracing
+                        .factor(view.density, pdf, g_frames, self.power_heuristic)
+                };
+                let v = f * c.rest * (scale * w * to_g);
                 if !v.is_finite() || v == Rgb::ZERO {
                     continue;
                 }

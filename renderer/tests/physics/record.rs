@@ -1,9 +1,10 @@
 //! The per-sample data the multi-frame pass reuses, and the per-strategy images.
 
 use glam::UVec2;
+use renderer::film::Tile;
 use renderer::geometry::Rgb;
 use renderer::integrator::bdpt::{Bdpt, Record};
-use renderer::integrator::{IntegratorKind, RenderSettings, render_frame};
+use renderer::integrator::{Heuristic, IntegratorKind, RenderSettings, render_frame};
 use renderer::sampling::Sampler;
 use renderer::scenes;
 use renderer::world::{FrameOptions, Scene};
@@ -23,12 +24,14 @@ fn first_vertex_record_reassembles_the_sample() {
     let s = settings(IntegratorKind::Bdpt, 1, 5);
     let mut bdpt = Bdpt::for_reuse(&frame, &s);
     let mut checked = 0;
+    let mut with_light_tracing = 0;
     let mut rec = Record::default();
     for y in 0..32 {
         for x in 0..32 {
             let mut sampler = Sampler::new(x, y, 0, 5, 0);
+            let mut tile = Tile::new(UVec2::ZERO, UVec2::ONE, [32, 32], &[], &[], false);
             let l = bdpt
-                .sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut rec)
+                .sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut tile, &mut rec)
                 .radiance;
             if !rec.reusable {
                 continue;
@@ -38,8 +41,16 @@ fn first_vertex_record_reassembles_the_sample() {
                 + rec
                     .connections
                     .iter()
-                    .map(|c| bsdf.eval(rec.wo, c.wi) * c.rest)
+                    .map(|c| {
+                        // Taken back to the own camera's weight (light tracing included).
+                        let power = s.heuristic == Heuristic::Power;
+                        let pdf = bsdf.pdf(rec.wo, c.wi);
+                        bsdf.eval(rec.wo, c.wi)
+                            * c.rest
+                            * c.tracing.factor(rec.p_own, pdf, 1.0, power)
+                    })
                     .sum::<Rgb>();
+            with_light_tracing += usize::from(rec.connections.iter().any(|c| c.tracing.competes()));
             assert!(
                 (sum - l).abs().max_element() <= 1e-4 * l.max_element().max(1e-3),
                 "pixel {x},{y}: {sum} vs {l}"
@@ -50,6 +61,8 @@ fn first_vertex_record_reassembles_the_sample() {
         }
     }
     assert!(checked > 500, "{checked}");
+    // Light tracing competes for the records' paths (the lens can be connected to).
+    assert!(with_light_tracing > 500, "{with_light_tracing}");
 }
 
 #[test]

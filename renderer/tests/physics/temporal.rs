@@ -109,6 +109,33 @@ fn check(name: &str, results: &[Agreement]) -> bool {
 fn a_camera_move_converges_to_every_frames_own_answer() {
     let d = small(shots::dolly_box(5, 0.6));
     assert!(check("dolly", &converges(&d, window(2))));
+    // Negative control: reused samples that keep the light-tracing weight of the camera that
+    // took them (not the target's) are off by a few percent where light tracing competes.
+    let source_weights = Reuse {
+        source_camera_weights: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "dolly, source camera's weights",
+        &converges(&d, source_weights)
+    ));
+}
+
+#[test]
+fn a_pan_over_glossy_walls_converges_to_every_frames_own_answer() {
+    // GGX walls rough enough to reuse: each frame's light tracing competes for paths whose
+    // first vertex reflects differently toward every camera (its weight there depends on the
+    // view through x1's BSDF density), so this checks that part of the weights too.
+    let d = small(shots::glossy_pan(5, 0.4));
+    assert!(check("glossy", &converges(&d, window(2))));
+    let source_weights = Reuse {
+        source_camera_weights: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "glossy, source camera's weights",
+        &converges(&d, source_weights)
+    ));
 }
 
 #[test]

@@ -4,6 +4,7 @@
 use glam::{Vec2, Vec3};
 
 use super::Bdpt;
+use super::mis::MisParts;
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
@@ -12,6 +13,10 @@ use crate::sampling::Sampler;
 /// pixel (t = 1: light tracing onto the film).
 pub(super) struct Contribution {
     pub value: Rgb,
+    /// In reuse mode: the contribution weighted without the light-tracing term, and the parts
+    /// of its weight (see [`super::mis::MisParts`]); a record stores these.
+    pub inner: Rgb,
+    pub mis: MisParts,
     pub raster: Option<Vec2>,
     /// The connected vertex of an s = 1 or t = 1 strategy.
     pub sampled: Option<Vertex>,
@@ -28,6 +33,8 @@ impl Bdpt<'_> {
         let frame = self.frame;
         let none = Contribution {
             value: Rgb::ZERO,
+            inner: Rgb::ZERO,
+            mis: MisParts::default(),
             raster: None,
             sampled: None,
         };
@@ -162,9 +169,16 @@ impl Bdpt<'_> {
         if l == Rgb::ZERO || !l.is_finite() {
             return none;
         }
-        let w = self.mis_weight(s, t, sampled.as_ref());
+        let mis = self.mis_parts(s, t, sampled.as_ref());
+        let w = mis.own_weight();
         Contribution {
             value: l * w,
+            inner: if self.reuse {
+                l * mis.inner_weight()
+            } else {
+                l * w
+            },
+            mis,
             raster,
             sampled,
         }

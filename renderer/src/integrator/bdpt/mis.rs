@@ -5,6 +5,12 @@
 //! and multiplying ratios of reverse to forward densities (Veach 1997 §10.2; pbrt-v3
 //! `MISWeight`). The four densities next to the connection change with it; they are computed
 //! here and passed along, leaving the subpaths untouched.
+//!
+//! In reuse mode (`Bdpt::for_reuse`) the light-tracing strategy's term is kept apart
+//! ([`MisParts::t1`]) with what takes it to any other camera ([`LightTracing`]): a sample
+//! reused by another frame keeps its weight without light tracing times 1 − that frame's own
+//! light-tracing weight for the path, which the frame's light tracing uses: the weights of
+//! every frame still add up to one on every path.
 
 use super::Bdpt;
 use super::vertex::Vertex;
@@ -14,12 +20,91 @@ fn remap0(x: f32) -> f32 {
     if x != 0.0 { x } else { 1.0 }
 }
 
+/// The parts of a strategy's MIS weight. Terms are `mis_term`ed density ratios (squares for
+/// the power heuristic).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MisParts {
+    /// 1 + the terms of every other strategy except (in reuse mode) light tracing (t = 1).
+    pub sum1: f32,
+    /// In reuse mode: the light-tracing strategy's term at the own camera (0 where light
+    /// tracing does not compete: a delta vertex, a lens nothing connects to).
+    pub t1: f32,
+    /// In reuse mode, where `t1` is set: the other strategies' terms relative to light tracing's
+    /// with the camera's part taken out — those whose camera subpath ends at x1 (t = 2) divided
+    /// by the term of the camera's area density of x1, those that go on from x1 (t ≥ 3) by the
+    /// term of that density times x1's BSDF density toward the next vertex. Neither depends on
+    /// the camera, so any camera's light-tracing weight follows ([`LightTracing::factor`]).
+    pub tracing: LightTracing,
+    /// `tracing`'s factor at the own camera.
+    pub own_factor: f32,
+}
+
+/// What takes a reused strategy's weight to another camera's, where light tracing competes:
+/// the camera-free sums of [`MisParts::tracing`]. For a camera with area density `p` of x1 and
+/// x1's BSDF density `pdf` (toward the path's next vertex, seen from that camera), light
+/// tracing's weight is 1 / (1 + term(m · p) · (`at_x1` + `beyond` · term(pdf))) with the
+/// camera-side strategies counted m times (the frames whose samples reach x1), and every other
+/// strategy's is its weight without light tracing times 1 − that.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightTracing {
+    pub at_x1: f32,
+    pub beyond: f32,
+}
+
+impl LightTracing {
+    /// True when light tracing competes (else the factor is 1).
+    pub fn competes(&self) -> bool {
+        self.at_x1 > 0.0 || self.beyond > 0.0
+    }
+
+    /// The factor 1 − w_t1 for a camera with area density `p` of x1 and x1's BSDF density `pdf`
+    /// toward the next vertex, the camera-side strategies counted `multiplicity` times (the
+    /// frames whose samples reach x1 there); `power`: the power heuristic (else balance).
+    pub fn factor(&self, p: f32, pdf: f32, multiplicity: f32, power: bool) -> f32 {
+        if !self.competes() {
+            return 1.0;
+        }
+        let term = |x: f32| if power { x * x } else { x };
+        let a = term(multiplicity * p) * (self.at_x1 + self.beyond * term(pdf));
+        let f = a / (1.0 + a);
+        if f.is_finite() { f } else { 1.0 }
+    }
+}
+
+impl MisParts {
+    /// The weight at the sample's own camera (light tracing counted where it competes).
+    pub fn own_weight(&self) -> f32 {
+        if self.tracing.competes() {
+            return self.inner_weight() * self.own_factor;
+        }
+        let w = 1.0 / (self.sum1 + self.t1);
+        if w.is_finite() { w } else { 0.0 }
+    }
+
+    /// The weight without the light-tracing term (what a reuse record stores).
+    pub fn inner_weight(&self) -> f32 {
+        let w = 1.0 / self.sum1;
+        if w.is_finite() { w } else { 0.0 }
+    }
+}
+
 impl Bdpt<'_> {
     /// MIS weight of strategy (s, t); `sampled` is the vertex the connection sampled (the light
-    /// point for s = 1, the lens point for t = 1).
+    /// point for s = 1, the lens point for t = 1). In reuse mode, the weight for the sample's
+    /// own camera (light tracing counted where [`MisParts::t1`] says it competes).
+    #[cfg(test)]
     pub(super) fn mis_weight(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
+        self.mis_parts(s, t, sampled).own_weight()
+    }
+
+    /// The parts of strategy (s, t)'s MIS weight ([`MisParts`]).
+    pub(super) fn mis_parts(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> MisParts {
+        let none = MisParts {
+            sum1: 1.0,
+            ..MisParts::default()
+        };
         if s + t == 2 {
-            return 1.0;
+            return none;
         }
         let frame = self.frame;
         let cam = &self.camera;
@@ -30,7 +115,10 @@ impl Bdpt<'_> {
             _ => Some(&light[s - 1]),
         };
         let Some(pt) = (if t == 1 { sampled } else { Some(&cam[t - 1]) }) else {
-            return 0.0;
+            return MisParts {
+                sum1: f32::INFINITY,
+                ..none
+            };
         };
         let qs_minus = (s > 1).then(|| &light[s - 2]);
         let pt_minus = (t > 1).then(|| &cam[t - 2]);
@@ -50,13 +138,16 @@ impl Bdpt<'_> {
             _ => None,
         };
 
+        let term = |x: f32| self.settings.mis_term(x);
         let mut sum = 0.0f32;
-        // Camera side: the strategies that sample more of the path from the light. In reuse
-        // mode the lens is not part of the estimator (x1 is its start), so the light-tracing
-        // strategy t = 1 is not among them.
+        // In reuse mode: light tracing's ratio, and the other terms by where the strategy's
+        // camera subpath ends (at x1, or beyond it). This strategy's own term is 1.
+        let mut r_t1 = 0.0f32;
+        let (mut at_x1, mut beyond) = if t == 2 { (1.0f32, 0.0f32) } else { (0.0, 1.0) };
+        // Camera side: the strategies that sample more of the path from the light (the one at
+        // index i keeps i camera vertices).
         let mut ri = 1.0f32;
-        let first = if self.reuse { 2 } else { 1 };
-        for i in (first..t).rev() {
+        for i in (1..t).rev() {
             let rev = if i == t - 1 {
                 pt_rev
             } else if i + 2 == t {
@@ -72,11 +163,22 @@ impl Bdpt<'_> {
             let delta_i = i != t - 1 && cam[i].delta;
             let delta_prev = cam[i - 1].delta;
             ri *= remap0(rev) / remap0(fwd);
-            if !delta_i && !delta_prev {
-                sum += self.settings.mis_term(ri);
+            if delta_i || delta_prev {
+                continue;
+            }
+            if self.reuse && i == 1 {
+                r_t1 = ri;
+            } else {
+                sum += term(ri);
+                if i == 2 {
+                    at_x1 += term(ri);
+                } else {
+                    beyond += term(ri);
+                }
             }
         }
-        // Light side: the strategies that sample more of the path from the camera.
+        // Light side: the strategies that sample more of the path from the camera (all go on
+        // beyond x1).
         let mut ri = 1.0f32;
         for i in (0..s).rev() {
             let v = match qs {
@@ -98,10 +200,65 @@ impl Bdpt<'_> {
             };
             ri *= remap0(rev) / remap0(v.pdf_fwd);
             if !delta_i && !delta_light {
-                sum += self.settings.mis_term(ri);
+                sum += term(ri);
+                beyond += term(ri);
             }
         }
-        let w = 1.0 / (1.0 + sum);
-        if w.is_finite() { w } else { 0.0 }
+        let mut parts = MisParts {
+            sum1: 1.0 + sum,
+            ..MisParts::default()
+        };
+        if self.reuse && t == 1 {
+            // Light tracing onto the lens against camera-side strategies that every frame of
+            // the window samples where the vertex is reused (see `multiplicity`).
+            let m = if self.reused_first_vertex(pt_light_vertex(qs, pt)) {
+                self.multiplicity
+            } else {
+                1.0
+            };
+            parts.sum1 = 1.0 + term(m) * sum;
+            return parts;
+        }
+        // x1 is cam[1]; light tracing competes where the lens can be connected to.
+        if r_t1 > 0.0 && self.frame.camera.connectible() {
+            let p_own = cam[1].pdf_fwd;
+            let pdf_own = self.first_vertex_density(s, t, sampled);
+            let t1 = term(r_t1);
+            parts.t1 = t1;
+            parts.tracing = LightTracing {
+                at_x1: at_x1 / (t1 * term(p_own)),
+                beyond: if beyond > 0.0 {
+                    beyond / (t1 * term(p_own * pdf_own))
+                } else {
+                    0.0
+                },
+            };
+            if !(parts.tracing.at_x1.is_finite() && parts.tracing.beyond.is_finite()) {
+                parts.tracing = LightTracing::default();
+            }
+            let m = if self.first_reusable {
+                self.multiplicity
+            } else {
+                1.0
+            };
+            let power = self.settings.heuristic == crate::integrator::Heuristic::Power;
+            parts.own_factor = parts.tracing.factor(p_own, pdf_own, m, power);
+        }
+        parts
     }
+
+    /// x1's BSDF density (solid angle) of the direction toward the vertex after it on strategy
+    /// (s, t)'s path, seen from the own camera; 0 where there is none.
+    fn first_vertex_density(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
+        let first = &self.camera[1];
+        match (self.next_after_first(s, t, sampled), &first.bsdf) {
+            (Some(next), Some(b)) => b.pdf(first.wo, (next.p - first.p).normalize_or_zero()),
+            _ => 0.0,
+        }
+    }
+}
+
+/// For a light-tracing strategy (t = 1): the light subpath's vertex the lens is connected to.
+fn pt_light_vertex<'v>(qs: Option<&'v Vertex>, pt: &'v Vertex) -> &'v Vertex {
+    qs.unwrap_or(pt)
 }

@@ -228,6 +228,8 @@ fn weight_sum(
                 camera: r.camera,
                 light: r.light,
                 reuse: false,
+                multiplicity: 1.0,
+                first_reusable: false,
                 first_hit: None,
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
@@ -277,6 +279,8 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 camera: r.camera,
                 light: r.light,
                 reuse: false,
+                multiplicity: 1.0,
+                first_reusable: false,
                 first_hit: None,
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());

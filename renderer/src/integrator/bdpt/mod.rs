@@ -23,6 +23,7 @@ mod walk;
 
 use glam::UVec2;
 
+pub use mis::{LightTracing, MisParts};
 pub use record::{Connection, Record};
 pub use vertex::{Vertex, VertexKind};
 
@@ -41,6 +42,13 @@ pub struct Bdpt<'a> {
     /// Reuse mode: no light tracing onto the lens (t = 1), and weights of the estimator that
     /// starts at the first vertex (see [`record`]).
     reuse: bool,
+    /// Reuse mode: how many frames' samples a reusable first vertex gets in this frame (its
+    /// window). Light tracing's MIS weight counts the camera-side strategies that many times
+    /// over (Veach's heuristics with sample counts), so it takes over only where it is far
+    /// better (caustics). 1 for vertices no other frame reuses.
+    multiplicity: f32,
+    /// Reuse mode: whether the current sample's first vertex is one other frames reuse.
+    first_reusable: bool,
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
     first_hit: Option<(
         Option<crate::camera::CameraRay>,
@@ -57,6 +65,8 @@ impl<'a> Bdpt<'a> {
             camera: Vec::with_capacity(n),
             light: Vec::with_capacity(n),
             reuse: false,
+            multiplicity: 1.0,
+            first_reusable: false,
             first_hit: None,
         }
     }
@@ -94,6 +104,12 @@ impl<'a> Bdpt<'a> {
         }
     }
 
+    /// Reuse mode: the frames (the window's) whose samples a reusable first vertex gets here.
+    pub fn with_multiplicity(mut self, frames: f32) -> Self {
+        self.multiplicity = frames.max(1.0);
+        self
+    }
+
     /// One camera sample of `pixel`: its estimate for the pixel; light-tracing splats go to
     /// `tile`. With `record`, the first eye vertex's data is written there too.
     pub(crate) fn sample(
@@ -108,6 +124,11 @@ impl<'a> Bdpt<'a> {
         if let Some(r) = record.as_deref_mut() {
             self.begin_record(r, u_lens);
         }
+        self.first_reusable = self.reuse
+            && self
+                .camera
+                .get(1)
+                .is_some_and(|v| self.reused_first_vertex(v));
         let mut l = Rgb::ZERO;
         let mut parts = crate::aov::LightParts::default();
         let wants_parts = tile.wants_parts();
@@ -150,7 +171,7 @@ impl<'a> Bdpt<'a> {
                 parts.add((s + t - 2) as u32, share, c.value);
             }
             if let Some(r) = record.as_deref_mut().filter(|r| r.reusable) {
-                self.record_strategy(r, s, t, c.sampled.as_ref(), c.value);
+                self.record_strategy(r, s, t, c.sampled.as_ref(), c.inner, &c.mis);
             }
         }
         let hit = self
@@ -171,8 +192,7 @@ impl<'a> Bdpt<'a> {
     fn strategies(&self) -> impl Iterator<Item = (usize, usize)> + use<> {
         let max = self.settings.max_depth as usize;
         let (lights, cameras) = (self.light.len().max(1), self.camera.len());
-        let first = if self.reuse { 2 } else { 1 };
-        (first..=cameras)
+        (1..=cameras)
             .flat_map(move |t| (0..=lights).map(move |s| (s, t)))
             .filter(move |&(s, t)| !(s == 1 && t == 1) && s + t >= 2 && s + t - 2 <= max)
     }
@@ -196,26 +216,19 @@ impl<'a> Bdpt<'a> {
     }
 
     /// One camera sample in reuse mode: its estimate for its own pixel (the whole estimate, for
-    /// a frame that reuses nothing) and, in `record`, what other frames may reuse.
+    /// a frame that reuses nothing) and, in `record`, what other frames may reuse. Light traced
+    /// onto the own lens (t = 1, where the reuse mode has it) is splatted into `tile`.
     pub fn sample_for_reuse(
         &mut self,
         pixel: UVec2,
         sampler: &mut Sampler,
+        tile: &mut Tile,
         record: &mut Record,
     ) -> SampleOutput {
         assert!(
             self.reuse,
             "sample_for_reuse needs a tracer made by Bdpt::for_reuse"
         );
-        // Reuse mode traces nothing onto the lens: the scratch tile receives no splats.
-        let mut tile = Tile::new(
-            UVec2::ZERO,
-            UVec2::ZERO,
-            self.frame.camera.resolution(),
-            &[],
-            &[],
-            true,
-        );
-        self.sample(pixel, sampler, &mut tile, Some(record))
+        self.sample(pixel, sampler, tile, Some(record))
     }
 }

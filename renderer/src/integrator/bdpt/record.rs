@@ -1,15 +1,18 @@
 //! What a camera sample leaves for other frames to reuse: its first eye vertex and, for every
 //! strategy through it, the contribution with the first BSDF factored out.
 //!
-//! A record is made by a tracer in *reuse mode* ([`Bdpt::for_reuse`]): the light-tracing
-//! strategies (t = 1) are left out and the MIS weights of the others are those of the
-//! estimator of the radiance leaving the first vertex x1, which does not depend on the camera
-//! (see `temporal` for why that makes the reuse consistent). Another frame's camera re-evaluates
+//! A record is made by a tracer in *reuse mode* ([`Bdpt::for_reuse`]): each strategy's
+//! contribution is stored weighted by the MIS weight of the estimator of the radiance leaving
+//! the first vertex x1, which does not depend on the camera (see `temporal` for why that makes
+//! the reuse consistent), with what takes it to the full weight for any camera: the
+//! light-tracing strategy (t = 1) of the frame that reuses a record competes for its paths
+//! through [`LightTracing`]. Another frame's camera re-evaluates
 //! only the view-dependent part: `f(wo', x1, wi) · rest` for each connection, and the emission.
 
 use glam::{Vec2, Vec3};
 
 use super::Bdpt;
+use super::mis::{LightTracing, MisParts};
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::{Ray, Rgb};
 use crate::material::Bsdf;
@@ -37,6 +40,9 @@ pub struct Connection {
     /// True when every vertex of the path (and its light) is the same in every frame: only
     /// then may other frames reuse it.
     pub stable: bool,
+    /// `rest` is weighted without the light-tracing strategy (t = 1): the frame that reuses it
+    /// multiplies in [`LightTracing::factor`] for its own camera.
+    pub tracing: LightTracing,
 }
 
 /// A sample's first eye vertex and what reached the camera through it.
@@ -52,6 +58,8 @@ pub struct Record {
     pub bsdf: Option<Bsdf>,
     /// The sample's lens and time: another frame's camera is evaluated at the same ones.
     pub u_lens: Vec2,
+    /// The sample's own camera's area density of x1 (for [`LightTracing::factor`]).
+    pub p_own: f32,
     pub time: f32,
     /// Emission of x1 toward the camera (strategy s = 0, t = 2; its weight is 1). Emitters are
     /// Lambertian, so another camera on the same side sees the same.
@@ -89,23 +97,17 @@ impl Bdpt<'_> {
         let Some(v) = self.camera.get(1) else {
             return;
         };
-        if v.kind != VertexKind::Surface || !self.stable_vertex(v) {
+        if !self.reused_first_vertex(v) {
             return;
         }
-        // A surface with a BSDF another view can re-evaluate, or a light's shape (its
-        // emission is all the record holds).
-        let bsdf = match v.bsdf {
-            Some(b) if reusable_bsdf(&b) => Some(b),
-            Some(_) => return,
-            None if v.light.is_some() => None,
-            None => return,
-        };
+        let bsdf = v.bsdf;
         r.reusable = true;
         r.p = v.p;
         r.ng = v.ng;
         r.wo = v.wo;
         r.bsdf = bsdf;
         r.u_lens = u_lens;
+        r.p_own = v.pdf_fwd;
         r.time = v.time;
         if frame.scene_is_static() {
             return;
@@ -115,6 +117,20 @@ impl Bdpt<'_> {
         }
         for w in self.light.windows(2) {
             r.light_chain.push(self.chain_segment(&w[0], &w[1]));
+        }
+    }
+
+    /// True when other frames reuse samples whose first vertex is `v`: a surface that is the
+    /// same in every frame with a BSDF another view can re-evaluate, or a light's shape (its
+    /// emission is all a record holds). Light tracing asks the same of the vertex it connects
+    /// to the lens (its MIS weight counts the frames that reuse such a vertex).
+    pub(super) fn reused_first_vertex(&self, v: &Vertex) -> bool {
+        if v.kind != VertexKind::Surface || !self.stable_vertex(v) {
+            return false;
+        }
+        match v.bsdf {
+            Some(b) => reusable_bsdf(&b),
+            None => v.light.is_some(),
         }
     }
 
@@ -150,6 +166,7 @@ impl Bdpt<'_> {
         t: usize,
         sampled: Option<&Vertex>,
         value: Rgb,
+        mis: &MisParts,
     ) {
         let first = &self.camera[1];
         let next = self.next_after_first(s, t, sampled);
@@ -187,6 +204,7 @@ impl Bdpt<'_> {
             light_segments: s.saturating_sub(1) as u8,
             link,
             stable,
+            tracing: mis.tracing,
         });
     }
 }
