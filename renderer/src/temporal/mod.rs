@@ -1,14 +1,18 @@
 //! The multi-frame pass: a shot range rendered in one pass, each camera sample reused by the
 //! frames around it (Havran et al. 2003; Méndez-Feliu, Sbert and Szirmay-Kalos 2006).
 //!
-//! Every frame traces its own BDPT samples, in reuse mode: the estimate of the radiance leaving
-//! the first vertex x1 does not depend on the camera (no light tracing onto the lens; the MIS
-//! weights are those of the strategies that start at x1). Each sample of source frame f is then
-//! splatted into every frame g of its window f − K ..= f + K where the path exists unchanged
+//! Every frame traces its own BDPT samples, in reuse mode: each strategy through the first
+//! vertex x1 carries the MIS weight of the estimator that starts at x1 (which does not depend
+//! on the camera) and what takes it to any camera's weight against light tracing
+//! ([`crate::integrator::bdpt::LightTracing`]). Each sample of source frame f is then splatted
+//! into every frame g of its window f − K ..= f + K where the path exists unchanged
 //! ([`reuse`]): x1 seen from g's camera at the sample's lens position and time, the first BSDF
 //! re-evaluated for g's view direction, weighted by the balance heuristic over the source
-//! frames' densities of x1. The weights over source frames times the per-source strategy
-//! weights sum to one for every path, so each frame converges to its own frame-by-frame answer.
+//! frames' densities of x1 and by 1 − g's own light-tracing weight for the path. Light tracing
+//! onto the lens (t = 1) serves each frame's own camera, its weight counting the camera-side
+//! strategies as often as the window's frames sample them. The weights over source frames,
+//! strategies and light tracing sum to one for every path, so each frame converges to its own
+//! frame-by-frame answer.
 //!
 //! Sources are processed in time order; target g's film receives sources g − K ..= g + K in
 //! that order, each source's tiles in tile order: a frame's pixels do not depend on the thread

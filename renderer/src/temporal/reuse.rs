@@ -291,7 +291,6 @@ impl Window<'_> {
                     (Some(a), Some(b)) => bsdf.eval_local(a, b),
                     _ => Rgb::ZERO,
                 };
-                // The light-tracing strategy of g's own camera competes for this path too.
                 // g's own light tracing competes for this path too: its weight there, from g's
                 // density of x1 and x1's density toward the next vertex seen from g.
                 let to_g = if !c.tracing.competes() {

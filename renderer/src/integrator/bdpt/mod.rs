@@ -39,8 +39,8 @@ pub struct Bdpt<'a> {
     settings: &'a RenderSettings,
     camera: Vec<Vertex>,
     light: Vec<Vertex>,
-    /// Reuse mode: no light tracing onto the lens (t = 1), and weights of the estimator that
-    /// starts at the first vertex (see [`record`]).
+    /// Reuse mode: strategies through the first vertex keep the weights of the estimator that
+    /// starts there apart from light tracing's (see [`record`] and `mis`).
     reuse: bool,
     /// Reuse mode: how many frames' samples a reusable first vertex gets in this frame (its
     /// window). Light tracing's MIS weight counts the camera-side strategies that many times
