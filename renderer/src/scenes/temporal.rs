@@ -112,3 +112,24 @@ pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
     let _ = camera;
     s
 }
+
+/// Glass ball, point light and sharp sun over a plane ([`super::transport::mixed_lights`] with
+/// the ball made glass), seen by a camera dollying `travel` metres sideways: caustics of delta
+/// lights, which only light tracing onto the lens finds.
+pub fn caustic_dolly(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = super::transport::mixed_lights();
+    s.materials
+        .push(super::transport::glass("/Looks/Glass", 1.5));
+    let glass = s.materials.len() as u32 - 1;
+    if let Some(ball) = s.objects.iter_mut().find(|o| o.path == "/Ball") {
+        ball.material = Some(glass);
+    }
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        (
+            DVec3::new(travel * (u - 0.5), 1.5, 3.0),
+            DVec3::new(0.0, 0.3, 0.0),
+        )
+    });
+    s
+}

@@ -106,14 +106,6 @@ pub fn reuse_blocker(
     if settings.strategy_images {
         return Some("strategy images are per frame".into());
     }
-    if scene.has_delta_light_through_glass() {
-        return Some(
-            "a point or sharp distant light shines through glass: the light it focuses on a \
-             surface (a caustic) is found only by tracing light onto the lens, which reuse \
-             leaves out"
-                .into(),
-        );
-    }
     let cam = Camera::new(&scene.desc, 0, options.resolution);
     if !cam.connectible() {
         return Some("an orthographic camera sees each point along one direction only".into());
@@ -135,6 +127,11 @@ pub struct Reuse {
     /// it otherwise.
     #[doc(hidden)]
     pub source_camera_weights: bool,
+    /// A deliberately wrong variant for the tests' negative controls: no light tracing onto
+    /// the lens (what only it finds, caustics of point lights through glass, goes missing).
+    /// Never set it otherwise.
+    #[doc(hidden)]
+    pub no_light_tracing: bool,
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
@@ -274,6 +271,7 @@ pub fn render_range<E>(
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
             source_camera_weights: reuse.source_camera_weights,
+            no_light_tracing: reuse.no_light_tracing,
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
         };
         targets.open_until((f + k).min(n - 1));
@@ -399,6 +397,9 @@ impl TileInputs<'_, '_> {
         let mut counts = ReuseCounts::default();
         let mut bdpt =
             Bdpt::for_reuse(frame, settings).with_multiplicity(win.window_frames(win.source));
+        if win.no_light_tracing {
+            bdpt = bdpt.without_light_tracing();
+        }
         if !aovs.is_empty() {
             bdpt = bdpt.keep_first_hit();
         }

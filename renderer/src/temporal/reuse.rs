@@ -38,8 +38,9 @@ pub(crate) struct Window<'c> {
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
     pub trust_every_path: bool,
-    /// The other negative control (see `Reuse::source_camera_weights`).
+    /// The other negative controls (see `Reuse::source_camera_weights`, `no_light_tracing`).
     pub source_camera_weights: bool,
+    pub no_light_tracing: bool,
     /// MIS by the power heuristic (else balance): how a record's weight is taken to another
     /// camera (`LightTracing::factor`).
     pub power_heuristic: bool,

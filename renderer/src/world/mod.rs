@@ -97,21 +97,6 @@ impl Scene {
         self.build_frame(frame_index, options, true)
     }
 
-    /// True when a light with no area (a point, a `treatAsPoint` sphere, a distant light of
-    /// angle 0) and a material that may refract or reflect as glass are both in the shot: the
-    /// light such glass focuses onto a surface is found only by light tracing onto the lens.
-    pub fn has_delta_light_through_glass(&self) -> bool {
-        let delta_light = self.desc.lights.iter().any(|l| match &l.shape {
-            LightShape::Sphere {
-                radius,
-                treat_as_point,
-            } => *treat_as_point || !(*radius > 0.0),
-            LightShape::Distant { angle } => !(*angle > 0.0),
-            _ => false,
-        });
-        delta_light && self.materials.iter().any(|m| m.may_transmit())
-    }
-
     /// The material with id `id`, or the fallback for unbound surfaces.
     pub fn material(&self, id: Option<u32>) -> &Material {
         self.material_arc(id)

@@ -313,19 +313,22 @@ fn light_components_add_up_to_the_beauty_under_reuse() {
 }
 
 #[test]
-fn caustics_of_delta_lights_keep_the_pass_frame_by_frame() {
-    use renderer::scenes::transport;
+fn caustics_of_delta_lights_converge_in_the_pass() {
     use renderer::temporal::reuse_blocker;
-    // A point light and glass: the light the glass focuses is found only by light tracing
-    // onto the lens, which reuse leaves out — the pass must refuse, and say why.
+    // A point light and a sharp sun through a glass ball: the light the glass focuses onto the
+    // ground is found only by light tracing onto the lens, which each frame of the pass does
+    // for its own camera. The pass takes the shot and gives every frame its own answer...
+    let d = small(shots::caustic_dolly(5, 0.4));
     let s = settings(IntegratorKind::Bdpt, 1, 1);
-    let o = FrameOptions { resolution: [8, 8] };
-    let plain = transport::mixed_lights();
-    assert!(reuse_blocker(&Scene::new(plain.clone()), &s, &o).is_none());
-    let mut glass = plain;
-    glass.materials.push(transport::glass("/Looks/Glass", 1.5));
-    let id = glass.materials.len() as u32 - 1;
-    glass.objects[0].material = Some(id);
-    let why = reuse_blocker(&Scene::new(glass), &s, &o).expect("refused");
-    assert!(why.contains("caustic"), "{why}");
+    let o = FrameOptions {
+        resolution: [24, 24],
+    };
+    assert!(reuse_blocker(&Scene::new(d.clone()), &s, &o).is_none());
+    assert!(check("caustic", &converges(&d, window(2))));
+    // ...and the same test catches a pass without light tracing (negative control).
+    let without = Reuse {
+        no_light_tracing: true,
+        ..window(2)
+    };
+    assert!(!check("caustic, no light tracing", &converges(&d, without)));
 }

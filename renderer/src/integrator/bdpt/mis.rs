@@ -167,7 +167,9 @@ impl Bdpt<'_> {
                 continue;
             }
             if self.reuse && i == 1 {
-                r_t1 = ri;
+                if self.light_tracing {
+                    r_t1 = ri;
+                }
             } else {
                 sum += term(ri);
                 if i == 2 {

@@ -230,6 +230,7 @@ fn weight_sum(
                 reuse: false,
                 multiplicity: 1.0,
                 first_reusable: false,
+                light_tracing: true,
                 first_hit: None,
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
@@ -281,6 +282,7 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 reuse: false,
                 multiplicity: 1.0,
                 first_reusable: false,
+                light_tracing: true,
                 first_hit: None,
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());

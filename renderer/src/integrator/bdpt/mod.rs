@@ -49,6 +49,8 @@ pub struct Bdpt<'a> {
     multiplicity: f32,
     /// Reuse mode: whether the current sample's first vertex is one other frames reuse.
     first_reusable: bool,
+    /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
+    light_tracing: bool,
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
     first_hit: Option<(
         Option<crate::camera::CameraRay>,
@@ -67,6 +69,7 @@ impl<'a> Bdpt<'a> {
             reuse: false,
             multiplicity: 1.0,
             first_reusable: false,
+            light_tracing: true,
             first_hit: None,
         }
     }
@@ -102,6 +105,14 @@ impl<'a> Bdpt<'a> {
             reuse: true,
             ..Self::new(frame, settings)
         }
+    }
+
+    /// Reuse mode without light tracing onto the lens: the pass as it was before it had it,
+    /// which misses what only light tracing finds (a negative control of the tests).
+    #[doc(hidden)]
+    pub fn without_light_tracing(mut self) -> Self {
+        self.light_tracing = false;
+        self
     }
 
     /// Reuse mode: the frames (the window's) whose samples a reusable first vertex gets here.
@@ -192,7 +203,12 @@ impl<'a> Bdpt<'a> {
     fn strategies(&self) -> impl Iterator<Item = (usize, usize)> + use<> {
         let max = self.settings.max_depth as usize;
         let (lights, cameras) = (self.light.len().max(1), self.camera.len());
-        (1..=cameras)
+        let first = if self.reuse && !self.light_tracing {
+            2
+        } else {
+            1
+        };
+        (first..=cameras)
             .flat_map(move |t| (0..=lights).map(move |s| (s, t)))
             .filter(move |&(s, t)| !(s == 1 && t == 1) && s + t >= 2 && s + t - 2 <= max)
     }
