@@ -178,9 +178,8 @@ impl Window<'_> {
                 .iter()
                 .map(|v| v.as_ref().map_or(0.0, |v| v.n * v.density)),
         );
-        // The frames whose samples reach x1 in the source's window (light tracing's weight
-        // counts them: see `Bdpt::with_multiplicity`).
-        let own_frames = self.window_frames(f);
+        // What is left over is unstable: its own frame alone samples it (light tracing's
+        // weight counts it once, see `Bdpt::with_multiplicity`).
         let leftover = match (&views[f - lo], bsdf) {
             (None, Some(b)) => rec
                 .connections
@@ -190,8 +189,7 @@ impl Window<'_> {
                     let pdf = b.pdf(rec.wo, c.wi);
                     b.eval(rec.wo, c.wi)
                         * c.rest
-                        * c.tracing
-                            .factor(rec.p_own, pdf, own_frames, self.power_heuristic)
+                        * c.tracing.factor(rec.p_own, pdf, 1.0, self.power_heuristic)
                 })
                 .filter(|v| v.is_finite())
                 .sum(),
@@ -233,7 +231,11 @@ impl Window<'_> {
                 counts.offered += 1;
             }
             let (wlo, whi) = self.range(g, self.k);
-            let g_frames = (whi - wlo + 1) as f32;
+            let frames_g = (whi - wlo + 1) as f32;
+            // Light tracing counts the frames that sample a path other frames reuse.
+            let g_frames = |c: &crate::integrator::bdpt::Connection| {
+                if c.stable { frames_g } else { 1.0 }
+            };
             // Σ over g's window of the densities of frames in which the path is clear.
             let window_q = &q[wlo - lo..=whi - lo];
             let denominator = |mask: u64| -> f32 {
@@ -299,14 +301,14 @@ impl Window<'_> {
                 } else if self.source_camera_weights {
                     let pdf = bsdf.pdf(rec.wo, c.wi);
                     c.tracing
-                        .factor(rec.p_own, pdf, g_frames, self.power_heuristic)
+                        .factor(rec.p_own, pdf, g_frames(c), self.power_heuristic)
                 } else {
                     let pdf = match (wo_local, wi_l) {
                         (Some(a), Some(b)) if c.tracing.beyond > 0.0 => bsdf.pdf_local(a, b),
                         _ => 0.0,
                     };
                     c.tracing
-                        .factor(view.density, pdf, g_frames, self.power_heuristic)
+                        .factor(view.density, pdf, g_frames(c), self.power_heuristic)
                 };
                 let v = f * c.rest * (scale * w * to_g);
                 if !v.is_finite() || v == Rgb::ZERO {

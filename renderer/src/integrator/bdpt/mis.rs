@@ -213,7 +213,9 @@ impl Bdpt<'_> {
         if self.reuse && t == 1 {
             // Light tracing onto the lens against camera-side strategies that every frame of
             // the window samples where the vertex is reused (see `multiplicity`).
-            let m = if self.reused_first_vertex(pt_light_vertex(qs, pt)) {
+            let m = if self.reused_first_vertex(pt_light_vertex(qs, pt))
+                && self.path_is_stable(s, t, sampled)
+            {
                 self.multiplicity
             } else {
                 1.0
@@ -238,7 +240,7 @@ impl Bdpt<'_> {
             if !(parts.tracing.at_x1.is_finite() && parts.tracing.beyond.is_finite()) {
                 parts.tracing = LightTracing::default();
             }
-            let m = if self.first_reusable {
+            let m = if self.first_reusable && self.path_is_stable(s, t, sampled) {
                 self.multiplicity
             } else {
                 1.0

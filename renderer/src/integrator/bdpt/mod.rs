@@ -44,8 +44,9 @@ pub struct Bdpt<'a> {
     reuse: bool,
     /// Reuse mode: how many frames' samples a reusable first vertex gets in this frame (its
     /// window). Light tracing's MIS weight counts the camera-side strategies that many times
-    /// over (Veach's heuristics with sample counts), so it takes over only where it is far
-    /// better (caustics). 1 for vertices no other frame reuses.
+    /// over (Veach's heuristics with sample counts) on paths other frames reuse (a reusable
+    /// first vertex, every vertex unchanged over the shot), so it takes over only where it is
+    /// far better (caustics); once on the others.
     multiplicity: f32,
     /// Reuse mode: whether the current sample's first vertex is one other frames reuse.
     first_reusable: bool,

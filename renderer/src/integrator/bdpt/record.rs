@@ -134,6 +134,22 @@ impl Bdpt<'_> {
         }
     }
 
+    /// True when every vertex of strategy (s, t)'s path (and its light) is the same in every
+    /// frame. Next-event estimation (s = 1, t ≥ 2) ends at the light point it sampled, not at
+    /// the light subpath's origin; light tracing (t = 1) is the light subpath's first s
+    /// vertices and the lens.
+    pub(super) fn path_is_stable(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> bool {
+        let light_part = if s >= 2 || t == 1 {
+            &self.light[..s.min(self.light.len())]
+        } else {
+            &[][..]
+        };
+        let camera_part = if t >= 2 { &self.camera[1..t] } else { &[][..] };
+        camera_part.iter().all(|v| self.stable_vertex(v))
+            && light_part.iter().all(|v| self.stable_vertex(v))
+            && (s != 1 || t == 1 || sampled.is_some_and(|v| self.stable_vertex(v)))
+    }
+
     /// The ray along a subpath's edge from `a` to `b`.
     fn chain_segment(&self, a: &Vertex, b: &Vertex) -> Ray {
         let frame = self.frame;
@@ -170,12 +186,7 @@ impl Bdpt<'_> {
     ) {
         let first = &self.camera[1];
         let next = self.next_after_first(s, t, sampled);
-        // The path's own vertices: next-event estimation (s = 1) ends at the light point it
-        // sampled, not at the light subpath's origin.
-        let light_part = if s >= 2 { &self.light[..s] } else { &[][..] };
-        let stable = self.camera[1..t].iter().all(|v| self.stable_vertex(v))
-            && light_part.iter().all(|v| self.stable_vertex(v))
-            && (s != 1 || sampled.is_some_and(|v| self.stable_vertex(v)));
+        let stable = self.path_is_stable(s, t, sampled);
         let Some(next) = next else {
             // x1 itself is stable (or the record would not be reusable).
             r.emitted += value;
