@@ -271,7 +271,10 @@ pub fn render_range<E>(
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
             source_camera_weights: reuse.source_camera_weights,
-            no_light_tracing: reuse.no_light_tracing,
+            // Light tracing's weights travel between frames only where light sampling is the
+            // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
+            // caustics then come from the camera side only).
+            no_light_tracing: reuse.no_light_tracing || !scene.light_sampling_is_stable(),
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
         };
         targets.open_until((f + k).min(n - 1));
@@ -454,8 +457,14 @@ impl TileInputs<'_, '_> {
             for (_, v) in &mut own.film.splats {
                 *v *= scale;
             }
-            for (_, p) in own.part_splats.iter_mut().flatten() {
-                *p = p.scaled(scale);
+            // The light components' splats are divided by each pixel's own samples (not the
+            // nominal ones): scale them by that count over the mean instead.
+            let counts = win.slot_samples[win.source];
+            for (i, p) in own.part_splats.iter_mut().flatten() {
+                let n = counts
+                    .and_then(|c| c.get(*i as usize))
+                    .map_or(settings.spp, |&n| n);
+                *p = p.scaled(scale * n as f32 / settings.spp as f32);
             }
         }
         TileResult {

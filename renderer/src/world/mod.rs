@@ -91,6 +91,30 @@ impl Scene {
         self.static_shot
     }
 
+    /// True when which light a sample picks, and with what probability, is the same in every
+    /// frame (and so is the sphere lights at infinity start from): every UsdLux light placed,
+    /// lit and shown the same, and unless nothing but the camera changes, no emissive surface
+    /// and no light at infinity (its power grows with the sphere around moving geometry). The
+    /// multi-frame pass takes light tracing's MIS weights from one frame's camera to another's
+    /// only then.
+    pub fn light_sampling_is_stable(&self) -> bool {
+        if self.static_shot {
+            return true;
+        }
+        let usdlux_static =
+            self.desc.lights.iter().all(|l| {
+                l.transform.is_static() && l.emission.is_static() && l.visible.is_static()
+            });
+        let at_infinity = self.desc.lights.iter().any(|l| {
+            matches!(
+                l.shape,
+                crate::scene::LightShape::Dome { .. } | crate::scene::LightShape::Distant { .. }
+            )
+        });
+        let emissive = self.materials.iter().any(|m| m.is_emissive());
+        usdlux_static && !at_infinity && !emissive
+    }
+
     /// Frame `frame_index` with only what is the same in every frame of the shot (stable
     /// instances and lights): what blocks a ray in any frame, for the multi-frame pass.
     pub fn stable_frame(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {

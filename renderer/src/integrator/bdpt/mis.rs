@@ -49,12 +49,15 @@ pub struct MisParts {
 pub struct LightTracing {
     pub at_x1: f32,
     pub beyond: f32,
+    /// True when light tracing competes (else the factor is 1; with both sums 0 it takes the
+    /// whole path: the factor is 0).
+    pub competes: bool,
 }
 
 impl LightTracing {
     /// True when light tracing competes (else the factor is 1).
     pub fn competes(&self) -> bool {
-        self.at_x1 > 0.0 || self.beyond > 0.0
+        self.competes
     }
 
     /// The factor 1 − w_t1 for a camera with area density `p` of x1 and x1's BSDF density `pdf`
@@ -236,9 +239,13 @@ impl Bdpt<'_> {
                 } else {
                     0.0
                 },
+                competes: true,
             };
             if !(parts.tracing.at_x1.is_finite() && parts.tracing.beyond.is_finite()) {
+                // A density of x1 (or toward the next vertex) too small to divide by: the other
+                // strategies take the whole path, light tracing nothing (both sides agree).
                 parts.tracing = LightTracing::default();
+                parts.t1 = 0.0;
             }
             let m = if self.first_reusable && self.path_is_stable(s, t, sampled) {
                 self.multiplicity

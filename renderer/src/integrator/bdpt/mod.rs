@@ -146,7 +146,9 @@ impl<'a> Bdpt<'a> {
         let wants_parts = tile.wants_parts();
         for (s, t) in self.strategies() {
             let c = self.connect(s, t, time, sampler);
-            if c.value == Rgb::ZERO {
+            // A record keeps the weight without light tracing: a strategy light tracing takes
+            // over here may still count for another frame's camera.
+            if c.value == Rgb::ZERO && c.inner == Rgb::ZERO {
                 continue;
             }
             tile.strategy(s as u32, t as u32, pixel, c.raster, c.value);
