@@ -312,6 +312,20 @@ impl Material {
         }
     }
 
+    /// True when every point of the material is plain Lambert: no specular reflectance (a black
+    /// specularColor, or a metallic of 0 with an ior of 1), no clearcoat, no transmission. Such
+    /// surfaces focus no light (no caustics start from them).
+    pub fn is_lambertian(&self) -> bool {
+        let black_rgb = |p: &Param<Rgb>| matches!(p, Param::Constant(c) if *c == Rgb::ZERO);
+        let zero = |p: &Param<f32>| matches!(p, Param::Constant(c) if *c <= 0.0);
+        let no_specular = if self.use_specular_workflow {
+            black_rgb(&self.specular)
+        } else {
+            zero(&self.metallic) && microfacet::dielectric_f0(self.ior) <= 0.0
+        };
+        no_specular && zero(&self.clearcoat) && !self.may_transmit()
+    }
+
     /// True when some point of the material can blend in the smooth dielectric (opacity below
     /// 1 without a cut-out threshold): a delta event.
     pub fn may_transmit(&self) -> bool {

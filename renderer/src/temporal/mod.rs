@@ -273,8 +273,11 @@ pub fn render_range<E>(
             source_camera_weights: reuse.source_camera_weights,
             // Light tracing's weights travel between frames only where light sampling is the
             // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
-            // caustics then come from the camera side only).
-            no_light_tracing: reuse.no_light_tracing || !scene.light_sampling_is_stable(),
+            // caustics then come from the camera side only). A shot of plain Lambert surfaces
+            // has no caustics: light tracing would cost without finding anything new.
+            no_light_tracing: reuse.no_light_tracing
+                || !scene.light_sampling_is_stable()
+                || !scene.has_non_lambertian_material(),
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
         };
         targets.open_until((f + k).min(n - 1));

@@ -115,6 +115,13 @@ impl Scene {
         usdlux_static && !at_infinity && !emissive
     }
 
+    /// True when some bound material is not plain Lambert ([`Material::is_lambertian`]):
+    /// something can focus light, so light tracing onto the lens can find what nothing else
+    /// does. (Unbound surfaces' grey fallback, a 4 % dielectric, is not counted.)
+    pub fn has_non_lambertian_material(&self) -> bool {
+        self.materials.iter().any(|m| !m.is_lambertian())
+    }
+
     /// Frame `frame_index` with only what is the same in every frame of the shot (stable
     /// instances and lights): what blocks a ray in any frame, for the multi-frame pass.
     pub fn stable_frame(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {

@@ -107,18 +107,10 @@ fn check(name: &str, results: &[Agreement]) -> bool {
 
 #[test]
 fn a_camera_move_converges_to_every_frames_own_answer() {
+    // Plain Lambert walls: no light tracing in the pass (nothing can focus light). The camera
+    // pans over glossy walls, with light tracing and its negative control, below.
     let d = small(shots::dolly_box(5, 0.6));
     assert!(check("dolly", &converges(&d, window(2))));
-    // Negative control: reused samples that keep the light-tracing weight of the camera that
-    // took them (not the target's) are off by a few percent where light tracing competes.
-    let source_weights = Reuse {
-        source_camera_weights: true,
-        ..window(2)
-    };
-    assert!(!check(
-        "dolly, source camera's weights",
-        &converges(&d, source_weights)
-    ));
 }
 
 #[test]
