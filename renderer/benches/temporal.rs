@@ -98,20 +98,24 @@ fn flicker(frames: &[Vec<Rgb>]) -> f64 {
     sum / n.max(1) as f64
 }
 
-fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
-    let scene = Scene::new(d);
-    let ref_spp = if quick { 256 } else { 1024 };
-    // The reference in two independent halves: their difference measures its own noise, which
-    // is taken off every error (against a noisy reference, MSE = true MSE + its variance).
-    let (a, t_a) = render(&scene, res, ref_spp / 2, 4242, 0);
-    let (b, t_b) = render(&scene, res, ref_spp / 2, 4343, 0);
-    let t_ref = t_a + t_b;
-    let reference: Vec<Vec<Rgb>> = a
+/// A frame-by-frame reference at `spp`, in two independent halves: their mean, the variance of
+/// that mean (from their difference: against a noisy reference, MSE = true MSE + its
+/// variance, so it is taken off every error) and the seconds it took.
+fn reference(scene: &Scene, res: [u32; 2], spp: u32) -> (Vec<Vec<Rgb>>, f64, f64) {
+    let (a, t_a) = render(scene, res, spp / 2, 4242, 0);
+    let (b, t_b) = render(scene, res, spp / 2, 4343, 0);
+    let mean = a
         .iter()
         .zip(&b)
         .map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p + *q) * 0.5).collect())
         .collect();
-    let ref_var = mse(&a, &b) / 4.0;
+    (mean, mse(&a, &b) / 4.0, t_a + t_b)
+}
+
+fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
+    let scene = Scene::new(d);
+    let ref_spp = if quick { 256 } else { 1024 };
+    let (reference, ref_var, t_ref) = reference(&scene, res, ref_spp);
     let rmse = |frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]| {
         (mse(frames, reference) - ref_var).max(0.0).sqrt()
     };
@@ -165,20 +169,13 @@ fn bias_curve() {
     let (res, frames, k) = ([32, 32], 9, 4);
     let scene = Scene::new(shots::dolly_box(frames, 0.6));
     let ref_spp = 8192;
-    let (a, t_a) = render(&scene, res, ref_spp / 2, 4242, 0);
-    let (b, t_b) = render(&scene, res, ref_spp / 2, 4343, 0);
-    let reference: Vec<Vec<Rgb>> = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p + *q) * 0.5).collect())
-        .collect();
-    let ref_var = mse(&a, &b) / 4.0;
+    let (reference, ref_var, t_ref) = reference(&scene, res, ref_spp);
     println!(
         "\n## bias: camera dolly, {frames} frames at {}×{}, window ±{k}; reference {ref_spp} spp \
          frame by frame ({:.0} s), its own noise (RMSE {:.5}) taken off",
         res[0],
         res[1],
-        t_a + t_b,
+        t_ref,
         ref_var.sqrt()
     );
     println!("| spp | frame by frame RMSE | × √spp | multi-frame RMSE | × √spp | seconds (pass) |");
