@@ -133,3 +133,27 @@ pub fn caustic_dolly(frames: usize, travel: f64) -> SceneDesc {
     });
     s
 }
+
+/// [`ball_box`] with a glossy ball (GGX, roughness 0.4) and a dome shining in through the open
+/// side: moving geometry under a light at infinity, with something that focuses light.
+pub fn glossy_ball_under_dome(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = ball_box(frames, travel);
+    s.materials.push(super::transport::ggx(
+        "/Looks/Gloss",
+        [0.8, 0.3, 0.2],
+        0.4,
+        0.0,
+    ));
+    let gloss = s.materials.len() as u32 - 1;
+    if let Some(ball) = s.objects.iter_mut().find(|o| o.path == "/Ball") {
+        ball.material = Some(gloss);
+    }
+    s.lights.push(super::light(
+        "/Sky",
+        crate::scene::LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.5,
+        false,
+    ));
+    s
+}

@@ -213,7 +213,7 @@ pub fn render_range<E>(
         for s in lo..=hi {
             built
                 .entry(s)
-                .or_insert_with(|| scene.frame(range.frames[s], options));
+                .or_insert_with(|| scene.frame_for_reuse(range.frames[s], options));
         }
         let frame = &built[&f];
         // Own samples per pixel of every slot the window's denominators reach.

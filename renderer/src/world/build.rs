@@ -63,12 +63,33 @@ impl Scene {
         self.build_frame(frame_index, options, false)
     }
 
+    /// Builds frame `frame_index` for the multi-frame pass: as [`Scene::frame`], but the sphere
+    /// lights at infinity start from (and so their power, and every light's selection
+    /// probability) bounds only what is the same in every frame — the static world and the
+    /// UsdLux lights — so it does not change from frame to frame while geometry moves. Light
+    /// paths from infinity then cover the static world's sphere; what moves outside it is lit
+    /// through the other strategies (unbiased either way).
+    pub fn frame_for_reuse(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {
+        self.build_frame_with(frame_index, options, false, true)
+    }
+
     /// Builds a frame, with only its stable instances and lights when `stable_only`.
     pub(super) fn build_frame(
         &self,
         frame_index: usize,
         options: &FrameOptions,
         stable_only: bool,
+    ) -> FrameScene<'_> {
+        self.build_frame_with(frame_index, options, stable_only, false)
+    }
+
+    /// [`Scene::build_frame`]; with `stable_sphere`, the sphere of [`Scene::frame_for_reuse`].
+    fn build_frame_with(
+        &self,
+        frame_index: usize,
+        options: &FrameOptions,
+        stable_only: bool,
+        stable_sphere: bool,
     ) -> FrameScene<'_> {
         let desc = &self.desc;
         let (key, keys) = motion_keys(self, frame_index);
@@ -88,10 +109,14 @@ impl Scene {
         // The sphere lights at infinity start their rays from: the geometry and every light
         // with a shape, not the camera (infinite lights' power grows with its area, and a far
         // camera would starve the local lights of samples).
+        let geometry = match (&self.static_world, stable_sphere) {
+            (Some((world, _)), true) if !self.static_shot => world.bounds(),
+            _ => accel.bounds(),
+        };
         let bounds = lights
             .lights
             .iter()
-            .fold(accel.bounds(), |b, l| b.union(l.bounds()));
+            .fold(geometry, |b, l| b.union(l.bounds()));
         self.add_emissive_triangles(key, frame_time, &instances, &points, &mut lights);
         let FrameLights {
             lights,

@@ -94,9 +94,9 @@ impl Scene {
     /// True when which light a sample picks, and with what probability, is the same in every
     /// frame (and so is the sphere lights at infinity start from): every UsdLux light placed,
     /// lit and shown the same, and unless nothing but the camera changes, no emissive surface
-    /// and no light at infinity (its power grows with the sphere around moving geometry). The
-    /// multi-frame pass takes light tracing's MIS weights from one frame's camera to another's
-    /// only then.
+    /// and, for a light at infinity (its power grows with the sphere it starts from), a static
+    /// world to bound that sphere in every frame ([`Scene::frame_for_reuse`]). The multi-frame
+    /// pass takes light tracing's MIS weights from one frame's camera to another's only then.
     pub fn light_sampling_is_stable(&self) -> bool {
         if self.static_shot {
             return true;
@@ -112,7 +112,9 @@ impl Scene {
             )
         });
         let emissive = self.materials.iter().any(|m| m.is_emissive());
-        usdlux_static && !at_infinity && !emissive
+        // Lights at infinity: the pass's frames bound their sphere by the static world
+        // (`Scene::frame_for_reuse`), the same in every frame.
+        usdlux_static && !emissive && (!at_infinity || self.static_world.is_some())
     }
 
     /// True when some bound material is not plain Lambert ([`Material::is_lambertian`]):

@@ -131,6 +131,23 @@ fn a_pan_over_glossy_walls_converges_to_every_frames_own_answer() {
 }
 
 #[test]
+fn a_glossy_ball_moving_under_a_dome_converges_with_light_tracing() {
+    // Moving geometry and a light at infinity: the pass bounds the dome's sphere by the static
+    // world so light sampling is the same in every frame, and traces light onto the lens (the
+    // ball is glossy). Every frame still gets its own answer...
+    let d = small(shots::glossy_ball_under_dome(5, 0.5));
+    let scene = Scene::new(d.clone());
+    assert!(scene.light_sampling_is_stable() && scene.has_non_lambertian_material());
+    assert!(check("dome", &converges(&d, window(2))));
+    // ...and a pass that trusts every path (the ball's included) fails the same test.
+    let trusting = Reuse {
+        trust_every_path: true,
+        ..window(2)
+    };
+    assert!(!check("dome, trusting", &converges(&d, trusting)));
+}
+
+#[test]
 fn moving_geometry_and_lights_are_never_reused_stale() {
     // A ball crossing the box (its shadow and the walls it uncovers change) and a light sliding
     // along the ceiling: the pass must still give each frame its own answer...
