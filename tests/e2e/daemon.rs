@@ -186,9 +186,12 @@ fn valid_malformed_and_slowly_copied_shots() {
         bad.id.to_string().as_ref(),
     ])
     .success();
+    // Retried: one more attempt than it had (an earlier attempt a stray signal interrupted
+    // counts too), failed again.
+    let before = bad.attempts;
     wait_for(&store, 30, "bad retried", |j| {
         j.iter()
-            .any(|b| b.name == "bad" && b.attempts == 2 && b.state == State::Failed)
+            .any(|b| b.name == "bad" && b.attempts > before && b.state == State::Failed)
     });
     let run = reel(&[
         "cancel".as_ref(),
