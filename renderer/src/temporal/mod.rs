@@ -256,7 +256,6 @@ pub fn render_range<E>(
             cameras: &cameras,
             source: f,
             k,
-            samples: &samples,
             light_tracing_scale: samples.get(&f).map_or(1.0, |c| {
                 let mean = c.iter().map(|&n| f64::from(n)).sum::<f64>() / c.len().max(1) as f64;
                 if mean > 0.0 {
@@ -416,7 +415,7 @@ impl TileInputs<'_, '_> {
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
                 let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
-                let taken = win.samples.get(&win.source).map_or(settings.spp, |c| {
+                let taken = win.slot_samples[win.source].map_or(settings.spp, |c| {
                     c[(y * frame.camera.resolution()[0] + x) as usize]
                 });
                 let mut sampler = Sampler::for_pixel(x, y, settings.seed, key);

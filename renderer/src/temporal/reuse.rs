@@ -28,12 +28,11 @@ pub(crate) struct Window<'c> {
     pub source: usize,
     /// Frames each side a sample is reused in.
     pub k: usize,
-    /// Own camera samples per pixel of every frame ([`super::topup`]), by slot.
-    pub samples: &'c std::collections::HashMap<usize, Vec<u32>>,
     /// The source's light-tracing splats are divided by the nominal samples per pixel; this
     /// takes them to the frame's mean samples per pixel (one light subpath per sample).
     pub light_tracing_scale: f32,
-    /// `samples` by slot, for the per-view lookups.
+    /// Own camera samples per pixel of every frame ([`super::topup`]), by slot (`None`: the
+    /// nominal samples everywhere).
     pub slot_samples: Vec<Option<&'c [u32]>>,
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).

@@ -6,8 +6,8 @@
 //! `MISWeight`). The four densities next to the connection change with it; they are computed
 //! here and passed along, leaving the subpaths untouched.
 //!
-//! In reuse mode (`Bdpt::for_reuse`) the light-tracing strategy's term is kept apart
-//! ([`MisParts::t1`]) with what takes it to any other camera ([`LightTracing`]): a sample
+//! In reuse mode (`Bdpt::for_reuse`) the light-tracing strategy's term is kept apart, with
+//! what takes it to any other camera ([`LightTracing`]): a sample
 //! reused by another frame keeps its weight without light tracing times 1 − that frame's own
 //! light-tracing weight for the path, which the frame's light tracing uses: the weights of
 //! every frame still add up to one on every path.
@@ -26,10 +26,8 @@ fn remap0(x: f32) -> f32 {
 pub struct MisParts {
     /// 1 + the terms of every other strategy except (in reuse mode) light tracing (t = 1).
     pub sum1: f32,
-    /// In reuse mode: the light-tracing strategy's term at the own camera (0 where light
-    /// tracing does not compete: a delta vertex, a lens nothing connects to).
-    pub t1: f32,
-    /// In reuse mode, where `t1` is set: the other strategies' terms relative to light tracing's
+    /// In reuse mode, where light tracing competes (not at a delta vertex, nor for a lens
+    /// nothing connects to): the other strategies' terms relative to light tracing's
     /// with the camera's part taken out — those whose camera subpath ends at x1 (t = 2) divided
     /// by the term of the camera's area density of x1, those that go on from x1 (t ≥ 3) by the
     /// term of that density times x1's BSDF density toward the next vertex. Neither depends on
@@ -51,7 +49,7 @@ pub struct LightTracing {
     pub beyond: f32,
     /// True when light tracing competes (else the factor is 1; with both sums 0 it takes the
     /// whole path: the factor is 0).
-    pub competes: bool,
+    competes: bool,
 }
 
 impl LightTracing {
@@ -78,10 +76,10 @@ impl MisParts {
     /// The weight at the sample's own camera (light tracing counted where it competes).
     pub fn own_weight(&self) -> f32 {
         if self.tracing.competes() {
-            return self.inner_weight() * self.own_factor;
+            self.inner_weight() * self.own_factor
+        } else {
+            self.inner_weight()
         }
-        let w = 1.0 / (self.sum1 + self.t1);
-        if w.is_finite() { w } else { 0.0 }
     }
 
     /// The weight without the light-tracing term (what a reuse record stores).
@@ -94,7 +92,7 @@ impl MisParts {
 impl Bdpt<'_> {
     /// MIS weight of strategy (s, t); `sampled` is the vertex the connection sampled (the light
     /// point for s = 1, the lens point for t = 1). In reuse mode, the weight for the sample's
-    /// own camera (light tracing counted where [`MisParts::t1`] says it competes).
+    /// own camera (light tracing counted where it competes).
     #[cfg(test)]
     pub(super) fn mis_weight(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
         self.mis_parts(s, t, sampled).own_weight()
@@ -216,7 +214,8 @@ impl Bdpt<'_> {
         if self.reuse && t == 1 {
             // Light tracing onto the lens against camera-side strategies that every frame of
             // the window samples where the vertex is reused (see `multiplicity`).
-            let m = if self.reused_first_vertex(pt_light_vertex(qs, pt))
+            // The vertex the lens is connected to.
+            let m = if self.reused_first_vertex(qs.unwrap_or(pt))
                 && self.path_is_stable(s, t, sampled)
             {
                 self.multiplicity
@@ -231,7 +230,6 @@ impl Bdpt<'_> {
             let p_own = cam[1].pdf_fwd;
             let pdf_own = self.first_vertex_density(s, t, sampled);
             let t1 = term(r_t1);
-            parts.t1 = t1;
             parts.tracing = LightTracing {
                 at_x1: at_x1 / (t1 * term(p_own)),
                 beyond: if beyond > 0.0 {
@@ -245,7 +243,6 @@ impl Bdpt<'_> {
                 // A density of x1 (or toward the next vertex) too small to divide by: the other
                 // strategies take the whole path, light tracing nothing (both sides agree).
                 parts.tracing = LightTracing::default();
-                parts.t1 = 0.0;
             }
             let m = if self.first_reusable && self.path_is_stable(s, t, sampled) {
                 self.multiplicity
@@ -267,9 +264,4 @@ impl Bdpt<'_> {
             _ => 0.0,
         }
     }
-}
-
-/// For a light-tracing strategy (t = 1): the light subpath's vertex the lens is connected to.
-fn pt_light_vertex<'v>(qs: Option<&'v Vertex>, pt: &'v Vertex) -> &'v Vertex {
-    qs.unwrap_or(pt)
 }

@@ -136,11 +136,8 @@ impl<'a> Bdpt<'a> {
         if let Some(r) = record.as_deref_mut() {
             self.begin_record(r, u_lens);
         }
-        self.first_reusable = self.reuse
-            && self
-                .camera
-                .get(1)
-                .is_some_and(|v| self.reused_first_vertex(v));
+        // The record says whether other frames reuse this sample's first vertex.
+        self.first_reusable = record.as_deref().is_some_and(|r| r.reusable);
         let mut l = Rgb::ZERO;
         let mut parts = crate::aov::LightParts::default();
         let wants_parts = tile.wants_parts();
