@@ -84,6 +84,21 @@ pub struct CameraConnection {
     pub pdf_dir: f32,
 }
 
+/// Camera's view of a world point for the multi-frame pass ([`Camera::view`]): the parts of a
+/// [`CameraConnection`] that reuse needs.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraView {
+    /// Film position in pixels.
+    pub raster: Vec2,
+    /// Direction from the world point to the lens point, and the distance.
+    pub wi: Vec3,
+    pub dist: f32,
+    /// Where the segment to the lens point crosses the near clipping plane.
+    pub near_point: Vec3,
+    /// Solid-angle density of the direction `-wi` among the camera's rays from the lens point.
+    pub pdf_dir: f32,
+}
+
 impl Camera {
     /// The camera of frame `frame_index` (index into `desc.time.frames`), rendering at
     /// `resolution`. Without a camera in the shot, a default one looks down −Z from the origin.
@@ -431,6 +446,48 @@ impl Camera {
             pdf,
             forward,
             pdf_dir,
+        })
+    }
+
+    /// What [`Camera::connect`] answers that the multi-frame pass needs, for the many cameras
+    /// of a window that look at each reused point: the same lens point, raster position and
+    /// direction density (to rounding), without the importance, taking the point to camera
+    /// space once and the lens direction's cosine from there.
+    pub fn view(&self, p: Vec3, u_lens: Vec2, time: f32) -> Option<CameraView> {
+        if self.projection != Projection::Perspective {
+            return None;
+        }
+        let (m, inv) = self.fixed.unwrap_or_else(|| {
+            let m = self.world_from_camera(time);
+            (m, m.inverse())
+        });
+        let lens_cam = if self.lens_radius > 0.0 {
+            let l = concentric_disk(u_lens) * self.lens_radius;
+            Vec3::new(l.x, l.y, 0.0)
+        } else {
+            Vec3::ZERO
+        };
+        let p_cam = inv.transform_point3(p);
+        let depth = -p_cam.z;
+        if depth < self.near || depth > self.far {
+            return None;
+        }
+        let raster = self.film_position(lens_cam, p_cam)?;
+        // Camera poses are rigid: distances are the same in camera and world space.
+        let to_p = p_cam - lens_cam;
+        let dist = to_p.length();
+        if !(dist > 0.0) {
+            return None;
+        }
+        let cos = depth / dist;
+        let near_point = m.transform_point3(lens_cam + to_p * (self.near / depth));
+        let wi = (m.transform_point3(lens_cam) - p) / dist;
+        Some(CameraView {
+            raster,
+            wi,
+            dist,
+            near_point,
+            pdf_dir: 1.0 / (self.film_area() * cos * cos * cos),
         })
     }
 }

@@ -8,7 +8,9 @@
 //! frame driver does) and its reused contributions, a [`WindowSplats`], to every frame of the
 //! window they reach.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
+
+use rustc_hash::FxHashMap;
 use std::ops::Range;
 
 use super::{CryptoIds, FrameImage, Tile};
@@ -18,23 +20,85 @@ use crate::world::FrameScene;
 
 /// A source tile's reused contributions to the frames of its window, by (slot, pixel), each
 /// already divided by the densities of the samples every source frame took where it saw the
-/// point (the films add them as they are).
+/// point (the films add them as they are). Keys are `slot << 32 | pixel`, hashed by FxHash (a
+/// multiply and a rotate: the pass adds every reused sample here, 2K + 1 times); the light
+/// components are kept apart, and only where a shot asks for them. Consecutive samples of a
+/// pixel mostly land in the same pixel of each other frame: each slot keeps its latest pixel's
+/// sum aside and enters it in the map only when the slot's pixel changes
+/// ([`WindowSplats::flush`]).
 #[derive(Clone, Debug, Default)]
-pub struct WindowSplats(pub HashMap<(u32, u32), (Rgb, LightParts)>);
+pub struct WindowSplats {
+    beauty: FxHashMap<u64, Rgb>,
+    parts: FxHashMap<u64, LightParts>,
+    /// Per slot modulo [`PENDING`] (a window spans fewer slots): the latest key and its sums.
+    pending: Vec<Option<(u64, Rgb, Option<LightParts>)>>,
+}
+
+/// Slots kept aside at once: more than any window spans (2 · 15 + 1).
+const PENDING: usize = 64;
 
 impl WindowSplats {
     /// Adds `value` (and, when given, its light components) to `pixel` of frame `slot`.
+    #[inline]
     pub fn add(&mut self, slot: u32, pixel: u32, value: Rgb, parts: Option<&LightParts>) {
-        let e = self
-            .0
-            .entry((slot, pixel))
-            .or_insert((Rgb::ZERO, LightParts::default()));
-        e.0 += value;
-        if let Some(p) = parts {
-            for c in 0..4 {
-                e.1.0[c] += p.0[c];
+        let key = u64::from(slot) << 32 | u64::from(pixel);
+        if self.pending.is_empty() {
+            self.pending = vec![None; PENDING];
+        }
+        let i = slot as usize % PENDING;
+        match &mut self.pending[i] {
+            Some((k, v, p)) if *k == key => {
+                *v += value;
+                if let (Some(p), Some(add)) = (p, parts) {
+                    for c in 0..4 {
+                        p.0[c] += add.0[c];
+                    }
+                }
+            }
+            entry => {
+                if let Some(old) = entry.replace((key, value, parts.copied())) {
+                    Self::enter(&mut self.beauty, &mut self.parts, old);
+                }
             }
         }
+    }
+
+    /// Enters every sum kept aside; call once the tile's samples are all added.
+    pub fn flush(&mut self) {
+        for p in &mut self.pending {
+            if let Some(old) = p.take() {
+                Self::enter(&mut self.beauty, &mut self.parts, old);
+            }
+        }
+    }
+
+    fn enter(
+        beauty: &mut FxHashMap<u64, Rgb>,
+        all_parts: &mut FxHashMap<u64, LightParts>,
+        (key, value, parts): (u64, Rgb, Option<LightParts>),
+    ) {
+        *beauty.entry(key).or_insert(Rgb::ZERO) += value;
+        if let Some(p) = parts {
+            let e = all_parts.entry(key).or_default();
+            for c in 0..4 {
+                e.0[c] += p.0[c];
+            }
+        }
+    }
+
+    /// The beauty contributions: (slot, pixel, value), in no particular order (each key once).
+    /// Sums still kept aside are not among them: [`WindowSplats::flush`] first.
+    pub fn beauty(&self) -> impl Iterator<Item = (usize, usize, Rgb)> + '_ {
+        self.beauty
+            .iter()
+            .map(|(&k, &v)| ((k >> 32) as usize, (k & 0xffff_ffff) as usize, v))
+    }
+
+    /// The light components' contributions: (slot, pixel, parts), each key once.
+    pub fn parts(&self) -> impl Iterator<Item = (usize, u32, LightParts)> + '_ {
+        self.parts
+            .iter()
+            .map(|(&k, &v)| ((k >> 32) as usize, (k & 0xffff_ffff) as u32, v))
     }
 }
 
@@ -93,18 +157,19 @@ impl<M: Clone> WindowFilms<M> {
         if let Some(t) = self.open.get_mut(&source) {
             t.image.merge_tile(tile);
         }
-        let mut parts: BTreeMap<usize, Vec<(u32, LightParts)>> = BTreeMap::new();
-        for (&(slot, pixel), (v, p)) in &splats.0 {
-            let Some(t) = self.open.get_mut(&(slot as usize)) else {
-                continue;
-            };
-            t.image.film.estimates[pixel as usize] += *v;
-            if t.image.aovs.wants_light_parts() {
-                parts.entry(slot as usize).or_default().push((pixel, *p));
+        for (slot, pixel, v) in splats.beauty() {
+            if let Some(t) = self.open.get_mut(&slot) {
+                t.image.film.estimates[pixel] += v;
             }
         }
+        let mut parts: BTreeMap<usize, Vec<(u32, LightParts)>> = BTreeMap::new();
+        for (slot, pixel, p) in splats.parts() {
+            parts.entry(slot).or_default().push((pixel, p));
+        }
         for (slot, list) in parts {
-            if let Some(t) = self.open.get_mut(&slot) {
+            if let Some(t) = self.open.get_mut(&slot)
+                && t.image.aovs.wants_light_parts()
+            {
                 t.image.aovs.add_estimates(&list);
             }
         }
@@ -139,5 +204,46 @@ impl<M: Clone> WindowFilms<M> {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splats_kept_aside_add_up_like_a_plain_sum() {
+        // Runs of one pixel, slots interleaved, slots that share a place modulo the pending
+        // table, with and without light components: after the flush every (slot, pixel) holds
+        // the sum of what was added to it.
+        let mut splats = WindowSplats::default();
+        let mut want: BTreeMap<(usize, usize), (f32, f32)> = BTreeMap::new();
+        let mut s = 7u32;
+        for i in 0..5000 {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            let slot = [3u32, 4, 3 + PENDING as u32, 9][(s % 4) as usize];
+            let pixel = if i % 3 == 0 { s % 50 } else { (i / 7) % 50 };
+            let v = (s % 1000) as f32 / 1000.0;
+            let parts = LightParts([Rgb::splat(2.0 * v), Rgb::ZERO, Rgb::ZERO, Rgb::ZERO]);
+            splats.add(slot, pixel, Rgb::splat(v), Some(&parts));
+            let e = want.entry((slot as usize, pixel as usize)).or_default();
+            e.0 += v;
+            e.1 += 2.0 * v;
+        }
+        splats.flush();
+        let got: BTreeMap<(usize, usize), f32> =
+            splats.beauty().map(|(s, p, v)| ((s, p), v.x)).collect();
+        let got_parts: BTreeMap<(usize, usize), f32> = splats
+            .parts()
+            .map(|(s, p, v)| ((s, p as usize), v.0[0].x))
+            .collect();
+        assert_eq!(got.len(), want.len());
+        assert_eq!(got_parts.len(), want.len());
+        for (k, (v, p)) in &want {
+            assert!((got[k] - v).abs() < 1e-3 * v.max(1.0), "{k:?}");
+            assert!((got_parts[k] - p).abs() < 1e-3 * p.max(1.0), "{k:?}");
+        }
     }
 }

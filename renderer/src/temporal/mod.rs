@@ -452,6 +452,7 @@ impl TileInputs<'_, '_> {
                 }
             }
         }
+        splats.flush();
         // Light tracing onto the source's lens: one light subpath per camera sample, so the
         // splats count against the frame's mean samples per pixel, not its nominal ones.
         let scale = win.light_tracing_scale;

@@ -16,7 +16,7 @@
 
 use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
-use crate::camera::{Camera, CameraConnection};
+use crate::camera::{Camera, CameraView};
 use crate::geometry::{Ray, Rgb, offset_origin};
 use crate::integrator::bdpt::Record;
 
@@ -88,7 +88,7 @@ pub(crate) struct Scratch {
 
 /// Camera h's view of x1: where it lands and its density; `None` where h does not see x1.
 struct View {
-    c: CameraConnection,
+    c: CameraView,
     density: f32,
     /// The frame's own samples in the pixel where it sees x1.
     n: f32,
@@ -145,7 +145,7 @@ impl Window<'_> {
         views.clear();
         views.extend((lo..=hi).map(|h| {
             let cam = &self.cameras[h];
-            let c = cam.connect(rec.p, rec.u_lens, rec.time)?;
+            let c = cam.view(rec.p, rec.u_lens, rec.time)?;
             // Seen from the same side as the sample saw it (the BSDF reflects only there),
             // and above the shading normal (below it the lobes are black: such a frame's
             // records carry nothing, so it cannot produce the path).
@@ -220,6 +220,12 @@ impl Window<'_> {
         if let Some(b) = bsdf {
             wi_local.extend(rec.connections.iter().map(|c| b.to_local_above(c.wi)));
         }
+        // A plain Lambert BSDF reflects the same toward every camera above it: the connections
+        // a target weights by its whole window (stable, clear in its frames, light tracing not
+        // competing) are summed once per such set and scaled per target. The set is a function
+        // of the target's window alone (as is the order of the sum), so chunks stay bit-identical.
+        let view_independent = bsdf.is_some_and(|b| !b.picks_lobe()) && rec.connections.len() <= 64;
+        let mut plain_cache: Option<(u64, Rgb, LightParts)> = None;
         let (tlo, thi) = self.range(f, self.k);
         let own_exposure = self.cameras[f].exposure();
         for g in tlo..=thi {
@@ -237,15 +243,8 @@ impl Window<'_> {
             };
             // Σ over g's window of the densities of frames in which the path is clear.
             let window_q = &q[wlo - lo..=whi - lo];
-            let denominator = |mask: u64| -> f32 {
-                window_q
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, _)| mask & (1 << (i + wlo - lo)) == 0)
-                    .map(|(_, &q)| q)
-                    .sum()
-            };
-            let all: f32 = window_q.iter().sum();
+            let denominator = |mask: u64| window_sum(window_q, mask >> (wlo - lo));
+            let all = denominator(0);
             if g == f {
                 counts.effective += (all / (view.n * view.density)) as f64;
                 counts.own_samples += 1;
@@ -261,12 +260,48 @@ impl Window<'_> {
                 continue;
             };
             let wo_local = bsdf.to_local_above(wo);
-            for ((c, &mask), &wi_l) in rec
+            let window_bits = window_mask(wlo - lo, whi - lo);
+            let plain_set = if view_independent && wo_local.is_some() {
+                rec.connections
+                    .iter()
+                    .zip(blocked.iter())
+                    .enumerate()
+                    .filter(|(_, (c, mask))| {
+                        (c.stable || self.trust_every_path)
+                            && *mask & window_bits == 0
+                            && !c.tracing.competes()
+                    })
+                    .fold(0u64, |set, (i, _)| set | 1 << i)
+            } else {
+                0
+            };
+            if plain_set != 0 {
+                let (sum, sum_parts) = match plain_cache {
+                    Some((set, v, p)) if set == plain_set => (v, p),
+                    _ => {
+                        let (v, p) = self.plain_sum(rec, &bsdf, wi_local, plain_set);
+                        plain_cache = Some((plain_set, v, p));
+                        (v, p)
+                    }
+                };
+                let k = scale / all;
+                value += sum * k;
+                if self.wants_parts {
+                    for (p, q) in parts.0.iter_mut().zip(sum_parts.0) {
+                        *p += q * k;
+                    }
+                }
+            }
+            for (i, ((c, &mask), &wi_l)) in rec
                 .connections
                 .iter()
                 .zip(blocked.iter())
                 .zip(wi_local.iter())
+                .enumerate()
             {
+                if plain_set & (1 << i) != 0 {
+                    continue;
+                }
                 let stable = c.stable || self.trust_every_path;
                 let w = if !stable || mask != 0 {
                     if !stable && g != f || mask & (1 << (g - lo)) != 0 {
@@ -324,6 +359,61 @@ impl Window<'_> {
     }
 }
 
+impl Window<'_> {
+    /// Σ f(x1 → any view, wi) · rest over the connections in `set` (bit i: connection i) of a
+    /// record whose first BSDF is plain Lambert, and their light components: what every target
+    /// scales by its own density over its window's.
+    fn plain_sum(
+        &self,
+        rec: &Record,
+        bsdf: &crate::material::Bsdf,
+        wi_local: &[Option<glam::Vec3>],
+        set: u64,
+    ) -> (Rgb, LightParts) {
+        let mut sum = Rgb::ZERO;
+        let mut parts = LightParts::default();
+        for (i, (c, wi_l)) in rec.connections.iter().zip(wi_local).enumerate() {
+            let Some(wi_l) = wi_l else { continue };
+            if set & (1 << i) == 0 {
+                continue;
+            }
+            let v = bsdf.eval_local(glam::Vec3::Z, *wi_l) * c.rest;
+            if !v.is_finite() || v == Rgb::ZERO {
+                continue;
+            }
+            sum += v;
+            if self.wants_parts {
+                parts.add(c.bounces, bsdf.diffuse_share(rec.wo, c.wi), v);
+            }
+        }
+        (sum, parts)
+    }
+}
+
+/// The sum of a target window's densities `q`, those whose bit is set in `blocked` (bit i for
+/// `q[i]`) taken as 0, in four running sums (a chain of dependent adds per target was a visible
+/// share of the pass), in an order that depends only on the window: the same frames give the
+/// same bits whichever slots the pass holds around them, and whichever of a path's blocked
+/// frames lie outside the window, as chunks need.
+fn window_sum(q: &[f32], blocked: u64) -> f32 {
+    let mut acc = [0.0f32; 4];
+    for (i, &v) in q.iter().enumerate() {
+        acc[i % 4] += if blocked & (1 << i) == 0 { v } else { 0.0 };
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// Bits `a ..= b` set.
+fn window_mask(a: usize, b: usize) -> u64 {
+    let span = b - a + 1;
+    let ones = if span >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << span) - 1
+    };
+    ones << a
+}
+
 /// Hands target `g` its contribution at the pixel where x1 lands.
 fn push(
     win: &Window,
@@ -353,8 +443,35 @@ fn push(
 /// The segment from x1 to camera h's lens, ending at the near plane like a light-tracing
 /// connection (what clipping removes from the camera's view blocks nothing); as
 /// `FrameScene::segment` builds it.
-fn seg_to_lens(rec: &Record, c: &CameraConnection) -> Ray {
+fn seg_to_lens(rec: &Record, c: &CameraView) -> Ray {
     let d = c.near_point - rec.p;
     let o = offset_origin(rec.p, if rec.ng.dot(d) > 0.0 { rec.ng } else { -rec.ng });
     Ray::new(o, c.near_point - o, 1.0 - 1e-5, rec.time)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_window_sum_does_not_depend_on_blocked_frames_outside_it() {
+        // A path blocked only in frames outside a target's window weights that target as a
+        // clear path does, to the bit (chunks rendered with handles depend on it), and a
+        // blocked frame inside the window counts as zero.
+        let q: Vec<f32> = (0..31)
+            .map(|i| 0.1 + (i as f32 * 0.37).sin().abs())
+            .collect();
+        for (a, b) in [(0, 30), (3, 17), (10, 12), (29, 30)] {
+            let window = &q[a..=b];
+            let clear = window_sum(window, 0);
+            let outside = !window_mask(0, b - a);
+            assert_eq!(clear.to_bits(), window_sum(window, outside).to_bits());
+            let plain: f32 = window.iter().sum();
+            assert!((clear - plain).abs() < 1e-5 * plain);
+            let inside = window_sum(window, 1);
+            assert!((clear - inside - window[0]).abs() < 1e-5 * clear);
+        }
+        assert_eq!(window_mask(2, 4), 0b11100);
+        assert_eq!(window_mask(0, 63), u64::MAX);
+    }
 }

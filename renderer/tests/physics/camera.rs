@@ -78,3 +78,29 @@ fn importance_integrates_to_one_over_the_film() {
     let total = sum / n as f32;
     assert!((total - 1.0).abs() < 0.02, "{total}");
 }
+
+#[test]
+fn the_pass_sees_points_as_connecting_to_the_lens_does() {
+    // `Camera::view` (what the multi-frame pass asks of every camera of a window) answers as
+    // `Camera::connect` does, to rounding, pinhole and thin lens, in front of and behind the
+    // camera, on and off the film.
+    let mut rng = Pcg::new(9);
+    let mut seen = 0;
+    for f_stop in [0.0, 2.0] {
+        let cam = camera(35.0, f_stop, [64, 48]);
+        for _ in 0..2000 {
+            let p = Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 8.0 - Vec3::splat(4.0);
+            let u = rng.vec2();
+            let (c, v) = (cam.connect(p, u, 1.0), cam.view(p, u, 1.0));
+            assert_eq!(c.is_some(), v.is_some(), "{p}");
+            let (Some(c), Some(v)) = (c, v) else { continue };
+            seen += 1;
+            assert!((c.raster - v.raster).length() < 1e-3, "{p}");
+            assert!((c.wi - v.wi).length() < 1e-5, "{p}");
+            assert!((c.dist - v.dist).abs() < 1e-5 * c.dist, "{p}");
+            assert!((c.near_point - v.near_point).length() < 1e-5, "{p}");
+            assert!((c.pdf_dir - v.pdf_dir).abs() < 1e-4 * c.pdf_dir, "{p}");
+        }
+    }
+    assert!(seen > 200, "{seen} points seen");
+}

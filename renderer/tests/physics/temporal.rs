@@ -238,34 +238,26 @@ fn a_pass_does_not_depend_on_the_thread_count() {
     assert_eq!(run(1), run(3));
 }
 
-/// For profiling (`perf record`): the dolly shot through the pass, nothing checked.
+/// For profiling (`perf record`): the camera-dolly shot of `cargo bench --bench temporal`
+/// (31 frames at 64×64, ±15, 4 samples) through the pass, then frame by frame; nothing checked.
 #[test]
 #[ignore]
 fn profile_the_pass() {
-    let mut d = shots::dolly_box(17, 0.6);
-    d.render.resolution = [48, 48];
+    let mut d = shots::dolly_box(31, 0.6);
+    d.render.resolution = [64, 64];
     let f = all(&d);
-    let t = std::time::Instant::now();
-    render_shot(
-        &d,
-        window(8),
-        &settings(IntegratorKind::Bdpt, 4, 1),
-        0..17,
-        &f,
-    );
-    let reuse = t.elapsed().as_secs_f64();
-    let t = std::time::Instant::now();
-    render_shot(
-        &d,
-        Reuse::default(),
-        &settings(IntegratorKind::Bdpt, 4, 1),
-        0..17,
-        &f,
-    );
-    println!(
-        "pass {reuse:.2} s, frame by frame {:.2} s",
+    let time = |reuse: Reuse| {
+        let t = std::time::Instant::now();
+        render_shot(&d, reuse, &settings(IntegratorKind::Bdpt, 4, 1), 0..31, &f);
         t.elapsed().as_secs_f64()
-    );
+    };
+    let pass = time(window(15));
+    let fbf = if std::env::var_os("REEL_PROFILE_PASS_ONLY").is_some() {
+        0.0
+    } else {
+        time(Reuse::default())
+    };
+    println!("pass {pass:.2} s, frame by frame {fbf:.2} s");
 }
 
 #[test]
