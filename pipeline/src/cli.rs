@@ -200,14 +200,15 @@ pub struct RenderArgs {
     #[arg(long, value_enum, value_name = "on|off")]
     pub reuse: Option<Switch>,
     /// Frames each side a sample is reused in (at most 15; 0: frame by frame). Default:
-    /// `reel:window`, else from the shot's screen motion (1 to 8; 4 at most with moving
-    /// geometry; 0 when a light changes). Farm chunks should give it: the default depends on
-    /// the frames a run holds.
+    /// `reel:window`, else `--handles` where given (0 when a light changes), else from the
+    /// screen motion of the frames the run holds (1 to 8; 4 at most with moving geometry; 0
+    /// when a light changes).
     #[arg(long, value_name = "K")]
     pub window: Option<u32>,
-    /// Frames rendered on each side of the range to feed reuse, never written: with K (the
-    /// window), a range rendered in chunks gives the whole range's pixels bit for bit. With
-    /// `--reuse off` there is nothing to feed, so none are rendered.
+    /// Frames rendered on each side of the range to feed reuse, never written; without
+    /// `--window` the window is N. Chunks of a range rendered with the same handles give the
+    /// whole range's pixels bit for bit. With `--reuse off` there is nothing to feed, so none
+    /// are rendered.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub handles: u32,
     /// Also write one image per BDPT strategy (s light vertices, t camera vertices), MIS-weighted,

@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium] [dolly ball still light glossy]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball still light glossy]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -17,6 +17,8 @@
 
 use std::time::Instant;
 
+use cpu_time::ProcessTime;
+
 use renderer::geometry::Rgb;
 use renderer::integrator::{IntegratorKind, RenderSettings};
 use renderer::scene::SceneDesc;
@@ -24,7 +26,13 @@ use renderer::scenes::temporal as shots;
 use renderer::temporal::{Range, Reuse, render_range};
 use renderer::world::{FrameOptions, Scene};
 
-fn render(scene: &Scene, res: [u32; 2], spp: u32, seed: u32, window: u32) -> (Vec<Vec<Rgb>>, f64) {
+fn render(
+    scene: &Scene,
+    res: [u32; 2],
+    spp: u32,
+    seed: u32,
+    window: u32,
+) -> (Vec<Vec<Rgb>>, Seconds) {
     let frames: Vec<usize> = (0..scene.desc.time.frames.len()).collect();
     let next = vec![None; frames.len()];
     let range = Range {
@@ -44,6 +52,7 @@ fn render(scene: &Scene, res: [u32; 2], spp: u32, seed: u32, window: u32) -> (Ve
     };
     let mut out = Vec::new();
     let t = Instant::now();
+    let cpu = ProcessTime::now();
     render_range::<()>(
         scene,
         &range,
@@ -58,7 +67,19 @@ fn render(scene: &Scene, res: [u32; 2], spp: u32, seed: u32, window: u32) -> (Ve
         },
     )
     .unwrap();
-    (out, t.elapsed().as_secs_f64())
+    let seconds = Seconds {
+        wall: t.elapsed().as_secs_f64(),
+        cpu: cpu.elapsed().as_secs_f64(),
+    };
+    (out, seconds)
+}
+
+/// A render's wall-clock and process CPU seconds (all threads): the machine is shared, and CPU
+/// seconds are what another process's load disturbs least.
+#[derive(Clone, Copy, Debug)]
+struct Seconds {
+    wall: f64,
+    cpu: f64,
 }
 
 /// Mean squared error per frame (per channel) over the pixels below 1, averaged over frames.
@@ -100,21 +121,67 @@ fn flicker(frames: &[Vec<Rgb>]) -> f64 {
 
 /// A frame-by-frame reference at `spp`, in two independent halves: their mean, the variance of
 /// that mean (from their difference: against a noisy reference, MSE = true MSE + its
-/// variance, so it is taken off every error) and the seconds it took.
+/// variance, so it is taken off every error) and the seconds it took. Kept in the system's
+/// temporary folder under a hash of the shot, resolution and samples (it is the slow part of a
+/// run; `REEL_BENCH_FRESH=1` renders it again).
 fn reference(scene: &Scene, res: [u32; 2], spp: u32) -> (Vec<Vec<Rgb>>, f64, f64) {
+    let key = {
+        let mut h = crc32fast::Hasher::new();
+        h.update(&scene.desc.to_bytes());
+        h.update(
+            &[
+                res[0].to_le_bytes(),
+                res[1].to_le_bytes(),
+                spp.to_le_bytes(),
+            ]
+            .concat(),
+        );
+        h.finalize()
+    };
+    let path = std::env::temp_dir().join(format!("reel-temporal-reference-{key:08x}.bin"));
+    let pixels = (res[0] * res[1]) as usize;
+    if std::env::var_os("REEL_BENCH_FRESH").is_none()
+        && let Ok(bytes) = std::fs::read(&path)
+    {
+        let floats: Vec<f32> = bytes
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let frames = scene.desc.time.frames.len();
+        if floats.len() == 2 + frames * pixels * 3 {
+            let images = floats[2..]
+                .chunks_exact(pixels * 3)
+                .map(|f| {
+                    f.chunks_exact(3)
+                        .map(|c| Rgb::new(c[0], c[1], c[2]))
+                        .collect()
+                })
+                .collect();
+            println!("(reference from {})", path.display());
+            return (images, f64::from(floats[0]), f64::from(floats[1]));
+        }
+    }
     let (a, t_a) = render(scene, res, spp / 2, 4242, 0);
     let (b, t_b) = render(scene, res, spp / 2, 4343, 0);
-    let mean = a
+    let mean: Vec<Vec<Rgb>> = a
         .iter()
         .zip(&b)
         .map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p + *q) * 0.5).collect())
         .collect();
-    (mean, mse(&a, &b) / 4.0, t_a + t_b)
+    let (var, seconds) = (mse(&a, &b) / 4.0, t_a.wall + t_b.wall);
+    let mut bytes = Vec::new();
+    for v in [var as f32, seconds as f32]
+        .into_iter()
+        .chain(mean.iter().flatten().flat_map(|p| p.to_array()))
+    {
+        bytes.extend(v.to_le_bytes());
+    }
+    let _ = std::fs::write(&path, bytes);
+    (mean, var, seconds)
 }
 
-fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
+fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, ref_spp: u32) {
     let scene = Scene::new(d);
-    let ref_spp = if quick { 256 } else { 1024 };
     let (reference, ref_var, t_ref) = reference(&scene, res, ref_spp);
     let rmse = |frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]| {
         (mse(frames, reference) - ref_var).max(0.0).sqrt()
@@ -129,38 +196,56 @@ fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, quick: bool) {
         "reference noise (RMSE) {:.4}, taken off every error below",
         ref_var.sqrt()
     );
-    println!("| pass | spp | seconds | RMSE | efficiency 1/(RMSE²·s) | flicker − reference's |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| pass | spp | seconds | CPU s | RMSE | efficiency 1/(RMSE²·s) | per CPU s | flicker − reference's |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     let ref_flicker = flicker(&reference);
-    let mut best = [0.0f64; 2];
-    for (label, k, spps) in [
-        ("frame by frame", 0, [4u32, 8, 16, 32]),
-        ("multi-frame", window, [1, 2, 4, 8]),
-    ] {
-        for spp in spps {
-            // Median time of three runs (different seeds); error of the first.
-            let runs: Vec<(Vec<Vec<Rgb>>, f64)> = (0..3)
-                .map(|r| render(&scene, res, spp, 11 + r, k))
-                .collect();
-            let mut times: Vec<f64> = runs.iter().map(|r| r.1).collect();
-            times.sort_by(f64::total_cmp);
-            let t = times[1];
-            let e = runs.iter().map(|r| rmse(&r.0, &reference)).sum::<f64>() / 3.0;
-            let eff = 1.0 / (e * e * t);
-            let fl = runs.iter().map(|r| flicker(&r.0)).sum::<f64>() / 3.0 - ref_flicker;
-            let i = usize::from(k > 0);
-            best[i] = best[i].max(eff);
-            let pass = if k > 0 {
-                format!("{label} ±{k}")
-            } else {
-                label.to_string()
-            };
-            println!("| {pass} | {spp} | {t:.2} | {e:.4} | {eff:.0} | {fl:.4} |");
+    // Frame by frame at 4 … 32 samples, the pass at 1 … 8; three rounds, each running every
+    // configuration once, alternating the two, so a change in the machine's load falls on both
+    // alike. Times are medians of the three, errors and flicker their means.
+    let configs: Vec<(u32, u32)> = [4u32, 8, 16, 32]
+        .into_iter()
+        .map(|spp| (0, spp))
+        .chain([1u32, 2, 4, 8].into_iter().map(|spp| (window, spp)))
+        .collect();
+    let order: Vec<usize> = (0..4).flat_map(|i| [i, i + 4]).collect();
+    let mut runs: Vec<Vec<(f64, f64, Seconds)>> = vec![Vec::new(); configs.len()];
+    for round in 0..3 {
+        for &c in &order {
+            let (k, spp) = configs[c];
+            let (frames, t) = render(&scene, res, spp, 11 + round, k);
+            runs[c].push((rmse(&frames, &reference), flicker(&frames) - ref_flicker, t));
         }
     }
+    let mut best = [[0.0f64; 2]; 2];
+    for (c, &(k, spp)) in configs.iter().enumerate() {
+        let r = &runs[c];
+        let median = |f: fn(&Seconds) -> f64| {
+            let mut v: Vec<f64> = r.iter().map(|x| f(&x.2)).collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (wall, cpu) = (median(|t| t.wall), median(|t| t.cpu));
+        let e = r.iter().map(|x| x.0).sum::<f64>() / r.len() as f64;
+        let fl = r.iter().map(|x| x.1).sum::<f64>() / r.len() as f64;
+        let (eff, eff_cpu) = (1.0 / (e * e * wall), 1.0 / (e * e * cpu));
+        let i = usize::from(k > 0);
+        best[i][0] = best[i][0].max(eff);
+        best[i][1] = best[i][1].max(eff_cpu);
+        let pass = if k > 0 {
+            format!("multi-frame ±{k}")
+        } else {
+            "frame by frame".to_string()
+        };
+        println!(
+            "| {pass} | {spp} | {wall:.2} | {cpu:.2} | {e:.4} | {eff:.0} | {eff_cpu:.0} | {fl:.4} |"
+        );
+    }
     println!(
-        "equal-error speed-up (best efficiency ratio): {:.1}×",
-        best[1] / best[0]
+        "equal-error speed-up (best efficiency ratio): {:.1}× by wall-clock seconds, {:.1}× by CPU seconds",
+        best[1][0] / best[0][0],
+        best[1][1] / best[0][1]
     );
 }
 
@@ -183,11 +268,11 @@ fn bias_curve() {
     for spp in [1u32, 2, 4, 8, 16, 32, 64, 128, 256] {
         // Two seeds each: the error of their mean squared errors.
         let err = |k: u32| -> (f64, f64) {
-            let runs: Vec<(Vec<Vec<Rgb>>, f64)> = (0..2)
+            let runs: Vec<(Vec<Vec<Rgb>>, Seconds)> = (0..2)
                 .map(|r| render(&scene, res, spp, 21 + r, k))
                 .collect();
             let m = runs.iter().map(|r| mse(&r.0, &reference)).sum::<f64>() / 2.0;
-            ((m - ref_var).max(0.0).sqrt(), runs[0].1)
+            ((m - ref_var).max(0.0).sqrt(), runs[0].1.wall)
         };
         let (e0, _) = err(0);
         let (e1, t1) = err(k);
@@ -206,15 +291,18 @@ fn main() {
     if has("bias") {
         return bias_curve();
     }
-    // quick: 32×32, 9 frames, ±4; medium: 48×48, 17 frames, ±8; else 64×64, 31 frames, ±15.
-    let (res, frames, k) = if has("quick") {
-        ([32, 32], 9, 4)
+    // quick: 32×32, 9 frames, ±4; medium: 48×48, 17 frames, ±8; long: 64×64, 61 frames, ±15
+    // (most frames with a whole window, as in a shot of a few seconds); else 64×64, 31 frames,
+    // ±15 (one frame with a whole window).
+    let (res, frames, k, ref_spp) = if has("quick") {
+        ([32, 32], 9, 4, 256)
     } else if has("medium") {
-        ([48, 48], 17, 8)
+        ([48, 48], 17, 8, 256)
+    } else if has("long") {
+        ([64, 64], 61, 15, 512)
     } else {
-        ([64, 64], 31, 15)
+        ([64, 64], 31, 15, 1024)
     };
-    let quick = has("quick") || has("medium");
     // Shot names after the mode pick a subset: dolly, ball, still, light, glossy.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
@@ -222,7 +310,8 @@ fn main() {
         (
             "dolly",
             "camera dolly, static box",
-            |n| shots::dolly_box(n, 0.6),
+            // 0.6 m over 31 frames; a longer shot keeps the speed (2 cm a frame).
+            |n| shots::dolly_box(n, 0.02 * (n.max(31) - 1) as f64),
             k,
         ),
         (
@@ -253,7 +342,7 @@ fn main() {
     let any_named = table.iter().any(|(key, ..)| picks.contains(key));
     for (key, title, build, window) in table {
         if !any_named || picks.contains(&key) {
-            shot(title, build(frames), res, window, quick);
+            shot(title, build(frames), res, window, ref_spp);
         }
     }
 }

@@ -5,9 +5,20 @@ use std::path::Path;
 
 use crate::util::*;
 
-/// `reel render` of the demo shot at a tiny size with `extra` flags.
+/// `reel render` of the demo shot at a tiny size, window ±2, with `extra` flags.
 fn render(out: &Path, frames: &str, extra: &[&str]) -> String {
-    let shot = root().join("pipeline/demo/shot.usda");
+    let mut with_window = vec!["--window", "2"];
+    with_window.extend(extra);
+    render_with(out, frames, &with_window)
+}
+
+/// `reel render` of the demo shot at a tiny size with `extra` flags.
+fn render_with(out: &Path, frames: &str, extra: &[&str]) -> String {
+    render_shot(&root().join("pipeline/demo/shot.usda"), out, frames, extra)
+}
+
+/// `reel render` of `shot` at a tiny size with `extra` flags.
+fn render_shot(shot: &Path, out: &Path, frames: &str, extra: &[&str]) -> String {
     let pattern = out.join("f.$F4.exr");
     let mut args: Vec<&std::ffi::OsStr> = vec![
         "render".as_ref(),
@@ -20,8 +31,6 @@ fn render(out: &Path, frames: &str, extra: &[&str]) -> String {
         "24".as_ref(),
         "14".as_ref(),
         "--samples".as_ref(),
-        "2".as_ref(),
-        "--window".as_ref(),
         "2".as_ref(),
         "-v".as_ref(),
     ];
@@ -83,6 +92,40 @@ fn chunks_with_handles_give_the_whole_ranges_frames() {
     let bare = dir.path().join("bare");
     render(&bare, "7:10", &[]);
     assert!(read(&bare.join("f.0007.exr"))["pixels"] != read(&whole.join("f.0007.exr"))["pixels"]);
+}
+
+#[test]
+fn chunks_given_only_handles_agree_without_a_window() {
+    // A farm that gives each chunk the same --handles and no --window: every chunk reuses
+    // across its handles, so the chunks agree with the whole range bit for bit (the
+    // motion-based default depends on the frames a run holds and would differ between them).
+    let dir = tempfile::tempdir().unwrap();
+    // The demo shot as a farm without `reel:window` meets it: an override layer blocks it.
+    let shot = dir.path().join("no_window.usda");
+    std::fs::write(
+        &shot,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\nover \"Render\"\n{{\n    over \"Settings\"\n    {{\n        int reel:window = None\n    }}\n}}\n",
+            root().join("pipeline/demo/shot.usda").display()
+        ),
+    )
+    .unwrap();
+    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
+    let log = render_shot(&shot, &whole, "3:8", &["--handles", "3"]);
+    assert!(log.contains("window ±3"), "{log}");
+    assert!(!log.contains("less than the window"), "{log}");
+    render_shot(&shot, &chunks, "3:5", &["--handles", "3"]);
+    render_shot(&shot, &chunks, "6:8", &["--handles", "3"]);
+    for f in [5, 6] {
+        let name = format!("f.{f:04}.exr");
+        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
+        assert_eq!(a["window"], "3");
+        assert_eq!(b["window"], "3");
+        assert!(
+            a["pixels"] == b["pixels"],
+            "frame {f}: a chunk's pixels differ from the whole range's"
+        );
+    }
 }
 
 #[test]

@@ -324,6 +324,10 @@ class _Flattener:
                     f"(known: {', '.join(sorted(_KNOWN_REEL))})")
                 continue
             value = attr.Get()
+            if value is None:
+                # Declared without a value, or blocked (`= None`) by a stronger layer: unset,
+                # so the renderer's default applies.
+                continue
             kind = _KNOWN_REEL[name]
             ok = (isinstance(value, bool) if kind is bool else
                   isinstance(value, int) and not isinstance(value, bool) if kind is int else

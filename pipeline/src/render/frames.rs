@@ -137,10 +137,22 @@ fn multi_frame(
     on_frame: &mut dyn FnMut(usize, FrameImage, CameraHeader) -> Result<(), ReelError>,
 ) -> Result<(), ReelError> {
     let (slot_frames, write) = slots(scene, frames, pass.handles as usize);
-    let window = pass
-        .window
-        .unwrap_or_else(|| temporal::default_window(scene, &slot_frames, &pass.options))
-        .min(slot_frames.len().saturating_sub(1) as u32);
+    let window = match pass.window {
+        Some(k) => k,
+        // Handles exist to feed reuse: a run given handles reuses exactly across them. Every
+        // chunk of a shot rendered with the same handles then picks the same window (the
+        // motion-based default depends on the frames a run holds), so chunks agree bit for
+        // bit with each other and with the whole range rendered with those handles.
+        None if pass.handles > 0 => {
+            if temporal::a_light_changes(scene) {
+                0
+            } else {
+                pass.handles.min(temporal::MAX_WINDOW)
+            }
+        }
+        None => temporal::default_window(scene, &slot_frames, &pass.options),
+    }
+    .min(slot_frames.len().saturating_sub(1) as u32);
     if pass.handles > 0 && pass.handles < window {
         tracing::warn!(
             "--handles {} is less than the window ±{window}: the frames within {window} of the \

@@ -35,7 +35,7 @@ use glam::UVec2;
 use rayon::prelude::*;
 
 pub use reuse::ReuseCounts;
-pub use window::default_window;
+pub use window::{a_light_changes, default_window};
 
 use crate::aov::{Aov, MotionVectors, first_hit_of};
 use crate::camera::Camera;

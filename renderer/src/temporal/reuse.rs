@@ -226,6 +226,18 @@ impl Window<'_> {
         // of the target's window alone (as is the order of the sum), so chunks stay bit-identical.
         let view_independent = bsdf.is_some_and(|b| !b.picks_lobe()) && rec.connections.len() <= 64;
         let mut plain_cache: Option<(u64, Rgb, LightParts)> = None;
+        // The connections that qualify wherever their path is clear, and the frames any
+        // connection is blocked in.
+        let candidates = if view_independent {
+            rec.connections
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| (c.stable || self.trust_every_path) && !c.tracing.competes())
+                .fold(0u64, |set, (i, _)| set | 1 << i)
+        } else {
+            0
+        };
+        let any_blocked = blocked.iter().fold(0u64, |m, b| m | b);
         let (tlo, thi) = self.range(f, self.k);
         let own_exposure = self.cameras[f].exposure();
         for g in tlo..=thi {
@@ -261,19 +273,16 @@ impl Window<'_> {
             };
             let wo_local = bsdf.to_local_above(wo);
             let window_bits = window_mask(wlo - lo, whi - lo);
-            let plain_set = if view_independent && wo_local.is_some() {
-                rec.connections
-                    .iter()
-                    .zip(blocked.iter())
-                    .enumerate()
-                    .filter(|(_, (c, mask))| {
-                        (c.stable || self.trust_every_path)
-                            && *mask & window_bits == 0
-                            && !c.tracing.competes()
-                    })
-                    .fold(0u64, |set, (i, _)| set | 1 << i)
-            } else {
+            let plain_set = if !view_independent || wo_local.is_none() {
                 0
+            } else if any_blocked & window_bits == 0 {
+                candidates
+            } else {
+                blocked
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, mask)| candidates & (1 << i) != 0 && mask & window_bits == 0)
+                    .fold(0u64, |set, (i, _)| set | 1 << i)
             };
             if plain_set != 0 {
                 let (sum, sum_parts) = match plain_cache {

@@ -17,15 +17,7 @@ pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -
     if frames.len() < 2 {
         return 0;
     }
-    // A light that changes takes every path it lights out of reuse: the pass would pay its
-    // visibility work and its camera-independent estimator for nothing (measured at 0.4× the
-    // efficiency of frame by frame on `scenes::temporal::moving_light_box`).
-    if scene
-        .desc
-        .lights
-        .iter()
-        .any(|l| !(l.transform.is_static() && l.emission.is_static() && l.visible.is_static()))
-    {
+    if a_light_changes(scene) {
         return 0;
     }
     let cap = if scene.is_static_shot() { 8 } else { 4 };
@@ -83,4 +75,16 @@ pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -
         cap as f32
     };
     (k.floor() as u32).clamp(1, cap)
+}
+
+/// True when a light moves, changes its emission or its visibility over the shot. Such a light
+/// takes every path it lights out of reuse: the pass would pay its visibility work and its
+/// camera-independent estimator for nothing (measured at 0.4× the efficiency of frame by frame
+/// on `scenes::temporal::moving_light_box`), so the default window is 0 there.
+pub fn a_light_changes(scene: &Scene) -> bool {
+    scene
+        .desc
+        .lights
+        .iter()
+        .any(|l| !(l.transform.is_static() && l.emission.is_static() && l.visible.is_static()))
 }
