@@ -159,6 +159,11 @@ impl Accel {
         }
         let m = self.instances[id as usize].motion.inverse_at(ray.time);
         let o: Vec3 = m.transform_point3(ray.origin);
+        if m.matrix3 == glam::Mat3A::IDENTITY {
+            // A translation: the world ray's direction and all it determines (the multi-frame
+            // visibility structure takes a translated placement's ray the same way).
+            return world.with_origin(o);
+        }
         let d: Vec3 = m.transform_vector3(ray.dir);
         RayPrep::new(o, d)
     }

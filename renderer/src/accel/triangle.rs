@@ -53,6 +53,15 @@ impl RayPrep {
         }
     }
 
+    /// The same direction from another origin.
+    #[inline]
+    pub fn with_origin(&self, org: Vec3) -> Self {
+        Self {
+            org: org.into(),
+            ..*self
+        }
+    }
+
     /// The axes `kx, ky, kz` of the shear: `kz` the direction's largest component.
     #[inline(always)]
     pub(crate) fn axes(&self) -> [usize; 3] {

@@ -200,15 +200,28 @@ impl Window<'_> {
         if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
             blocked.resize(rec.connections.len(), 0);
         } else {
+            // Only the segments some stable connection uses: a path through something that
+            // changes serves its own frame alone, where it is clear by construction, so its
+            // masks are never read.
+            let trusted =
+                |c: &&crate::integrator::bdpt::Connection| c.stable || self.trust_every_path;
+            let (mut used_camera, mut used_light) = (0, 0);
+            for c in rec.connections.iter().filter(trusted) {
+                used_camera = used_camera.max(c.camera_segments as usize);
+                used_light = used_light.max(c.light_segments as usize);
+            }
             chains.clear();
             chains.extend(
-                rec.camera_chain
+                rec.camera_chain[..used_camera.min(rec.camera_chain.len())]
                     .iter()
-                    .chain(&rec.light_chain)
+                    .chain(&rec.light_chain[..used_light.min(rec.light_chain.len())])
                     .map(|r| vis.blocked(r, lo, hi)),
             );
-            let (cm, lm) = chains.split_at(rec.camera_chain.len());
+            let (cm, lm) = chains.split_at(used_camera.min(rec.camera_chain.len()));
             blocked.extend(rec.connections.iter().map(|c| {
+                if !trusted(&c) {
+                    return 0;
+                }
                 let chain = cm[..c.camera_segments as usize]
                     .iter()
                     .chain(&lm[..c.light_segments as usize])

@@ -239,11 +239,18 @@ fn a_pass_does_not_depend_on_the_thread_count() {
 }
 
 /// For profiling (`perf record`): the camera-dolly shot of `cargo bench --bench temporal`
-/// (31 frames at 64×64, ±15, 4 samples) through the pass, then frame by frame; nothing checked.
+/// (31 frames at 64×64, ±15, 4 samples) through the pass, then frame by frame (not with
+/// `REEL_PROFILE_PASS_ONLY`); nothing checked.
 #[test]
 #[ignore]
 fn profile_the_pass() {
-    let mut d = shots::dolly_box(31, 0.6);
+    // REEL_PROFILE_SHOT=ball: the bench's moving-ball shot (±8) instead.
+    let ball = std::env::var("REEL_PROFILE_SHOT").is_ok_and(|s| s == "ball");
+    let (mut d, k) = if ball {
+        (shots::ball_box(31, 0.6), 8)
+    } else {
+        (shots::dolly_box(31, 0.6), 15)
+    };
     d.render.resolution = [64, 64];
     let f = all(&d);
     let time = |reuse: Reuse| {
@@ -251,7 +258,7 @@ fn profile_the_pass() {
         render_shot(&d, reuse, &settings(IntegratorKind::Bdpt, 4, 1), 0..31, &f);
         t.elapsed().as_secs_f64()
     };
-    let pass = time(window(15));
+    let pass = time(window(k));
     let fbf = if std::env::var_os("REEL_PROFILE_PASS_ONLY").is_some() {
         0.0
     } else {

@@ -372,6 +372,10 @@ impl ObjectRay {
             let m = p.object_from_world;
             self.prep = if m == Affine3A::IDENTITY {
                 self.world
+            } else if m.matrix3 == glam::Mat3A::IDENTITY {
+                // A translation leaves the direction, so everything derived from it, as it is
+                // (what `RayPrep::new` would compute from the same direction, bit for bit).
+                self.world.with_origin(m.transform_point3(ray.origin))
             } else {
                 RayPrep::new(m.transform_point3(ray.origin), m.transform_vector3(ray.dir))
             };
