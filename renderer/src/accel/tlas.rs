@@ -153,6 +153,7 @@ impl Accel {
     }
 
     /// `ray` (prepared as `world`) in the object space of instance `id`.
+    #[inline]
     fn object_ray(&self, id: u32, ray: &Ray, world: &RayPrep) -> RayPrep {
         if self.identity[id as usize] {
             return *world;
