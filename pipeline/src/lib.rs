@@ -39,8 +39,8 @@ pub fn main() -> std::process::ExitCode {
         eprintln!("reel: error: {e}");
         return std::process::ExitCode::from(ErrorKind::Usage.exit_code());
     }
-    match run(cli) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+    let code = match run(cli) {
+        Ok(()) => 0,
         Err(e) => {
             let line = format!("reel: error: {e}");
             eprintln!("{line}");
@@ -50,9 +50,12 @@ pub fn main() -> std::process::ExitCode {
                     let _ = writeln!(f, "{line}");
                 }
             }
-            std::process::ExitCode::from(e.exit_code())
+            e.exit_code()
         }
-    }
+    };
+    // A process that ran usd-core (`reel flatten`, `reel inspect`) leaves without tearing it
+    // down: see `usd_bridge::exit_process`.
+    usd_bridge::exit_process(code)
 }
 
 /// `e` and its causes, joined by `: `, leaving out a cause the message already says: many

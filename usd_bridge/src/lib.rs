@@ -18,7 +18,7 @@ mod error;
 mod python;
 
 pub use error::BridgeError;
-pub use python::venv_path;
+pub use python::{exit_process, venv_path};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

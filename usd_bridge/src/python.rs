@@ -133,6 +133,34 @@ fn load_modules(py: Python<'_>) -> Result<(), BridgeError> {
     Ok(())
 }
 
+/// Whether (and how) the interpreter was started and the bridge's modules loaded.
+static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
+
+/// Ends the process with `code`. Where this process started the interpreter, through
+/// `os._exit` after flushing the standard streams: neither Python's finalisation nor usd-core's
+/// C++ static destructors run, since tearing those down while usd-core's worker threads still
+/// run could abort the process ("pure virtual method called") after it had reported its
+/// result, and a parent would then read a crash instead of the exit code. Everything the
+/// process writes is written and synced before it returns here.
+pub fn exit_process(code: u8) -> ! {
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    let _ = std::io::stderr().flush();
+    if matches!(LOADED.get(), Some(Ok(()))) {
+        Python::attach(|py| {
+            let _ = py.run(
+                c"import sys\nfor s in (sys.stdout, sys.stderr):\n    s and s.flush()",
+                None,
+                None,
+            );
+            if let Ok(os) = py.import("os") {
+                let _ = os.call_method1("_exit", (i32::from(code),));
+            }
+        });
+    }
+    std::process::exit(i32::from(code))
+}
+
 /// Runs `f` with the GIL held and the bridge's `reel_flatten` module loaded.
 pub fn with_flatten_module<R>(
     f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
@@ -140,7 +168,6 @@ pub fn with_flatten_module<R>(
     // Starting and loading run once per process (a CPython extension such as numpy cannot be
     // imported again after a failed first import); a failure is remembered and returned to every
     // later call.
-    static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
     let loaded = LOADED.get_or_init(|| {
         initialize()
             .and_then(|()| Python::attach(load_modules))
