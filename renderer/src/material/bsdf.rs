@@ -234,6 +234,128 @@ impl Lobes {
     }
 }
 
+/// What the lobes' value and density need of one direction alone: its cosine's table lookups
+/// (directional albedo, the specular lobes' albedo, the clearcoat's) and the lobe-choice
+/// probabilities seen from it. See [`Paired`].
+#[derive(Clone, Copy, Debug)]
+pub struct Side {
+    e: (f32, f32),
+    specular: Rgb,
+    coat: f32,
+    weights: [f32; 3],
+}
+
+/// [`Lobes::eval_local`] and [`Lobes::pdf_local`] for many pairs of few directions (the
+/// multi-frame pass pairs every camera's view of a point with every connection through it):
+/// what depends on the lobes alone is computed once, what depends on one direction once per
+/// direction ([`Paired::side`]), and each pair then costs its microfacet terms. Every value is
+/// computed by the same operations in the same order as the one-pair methods, so the answers
+/// are theirs bit for bit (tested).
+#[derive(Clone, Copy, Debug)]
+pub struct Paired {
+    lobes: Lobes,
+    f90: f32,
+    ms: MultipleScattering,
+    /// The specular lobes' average albedo.
+    average: Rgb,
+}
+
+impl Lobes {
+    /// The lobes prepared for [`Paired`] evaluation.
+    pub fn paired(&self) -> Paired {
+        let (f90, ms) = self.specular();
+        Paired {
+            lobes: *self,
+            f90,
+            ms,
+            average: self.specular_albedo(f90, &ms, average(self.roughness)),
+        }
+    }
+}
+
+impl Paired {
+    /// The terms of local direction `w` (either side of a pair).
+    pub fn side(&self, w: Vec3) -> Side {
+        let l = &self.lobes;
+        if l.lambert_only() {
+            return Side {
+                e: (0.0, 0.0),
+                specular: Rgb::ZERO,
+                coat: 0.0,
+                weights: l.lobe_weights(w),
+            };
+        }
+        let e = directional(w.z, l.roughness);
+        let specular = l.specular_albedo(self.f90, &self.ms, e);
+        let coat = l.coat_albedo(w.z);
+        // As `Lobes::lobe_weights`.
+        let single = luminance(schlick_albedo(l.f0, self.f90, e));
+        let multiple = luminance(self.ms.albedo(e.0));
+        let base = luminance(l.diffuse * (Rgb::ONE - specular));
+        let spec = single * (1.0 - coat);
+        let cosine = (multiple + base) * (1.0 - coat);
+        let sum = coat + spec + cosine;
+        let weights = if sum > 0.0 {
+            [coat / sum, spec / sum, cosine / sum]
+        } else {
+            [0.0; 3]
+        };
+        Side {
+            e,
+            specular,
+            coat,
+            weights,
+        }
+    }
+
+    /// [`Lobes::eval_local`]`(wo, wi)`, with `o` and `i` their [`Paired::side`]s.
+    pub fn eval(&self, wo: Vec3, o: &Side, wi: Vec3, i: &Side) -> Rgb {
+        let (d, s) = self.eval_split(wo, o, wi, i);
+        d + s
+    }
+
+    /// [`Lobes::eval_split_local`]`(wo, wi)`, with `o` and `i` their [`Paired::side`]s.
+    pub fn eval_split(&self, wo: Vec3, o: &Side, wi: Vec3, i: &Side) -> (Rgb, Rgb) {
+        let l = &self.lobes;
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return (Rgb::ZERO, Rgb::ZERO);
+        }
+        if l.lambert_only() {
+            return (l.diffuse * FRAC_1_PI, Rgb::ZERO);
+        }
+        let f_spec = l.spec().reflect(l.f0, self.f90, wo, wi) + self.ms.eval(o.e.0, i.e.0);
+        let f_diff = if l.diffuse.max_element() > 0.0 {
+            l.diffuse * FRAC_1_PI * (Rgb::ONE - o.specular) * (Rgb::ONE - i.specular)
+                / (Rgb::ONE - self.average).max(Vec3::splat(1e-4))
+        } else {
+            Rgb::ZERO
+        };
+        if l.clearcoat <= 0.0 {
+            return (f_diff, f_spec);
+        }
+        let f_coat = l.clearcoat * l.coat().reflect(Vec3::splat(CLEARCOAT_F0), 1.0, wo, wi).x;
+        let under = (1.0 - o.coat) * (1.0 - i.coat);
+        (f_diff * under, Rgb::splat(f_coat) + f_spec * under)
+    }
+
+    /// [`Lobes::pdf_local`]`(wo, wi)`, with `o` the [`Paired::side`] of `wo`.
+    pub fn pdf(&self, wo: Vec3, o: &Side, wi: Vec3) -> f32 {
+        let l = &self.lobes;
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        let [pc, ps, pcos] = o.weights;
+        let mut pdf = pcos * cosine_hemisphere_pdf(wi.z);
+        if ps > 0.0 {
+            pdf += ps * l.spec().pdf_reflect(wo, wi);
+        }
+        if pc > 0.0 {
+            pdf += pc * l.coat().pdf_reflect(wo, wi);
+        }
+        pdf
+    }
+}
+
 impl Bsdf {
     /// True when both directions are on the outgoing side of the geometric surface.
     fn same_side(&self, wo: Vec3, wi: Vec3) -> bool {
@@ -261,6 +383,12 @@ impl Bsdf {
     /// [`Bsdf::eval`] for evaluating many pairs of few directions.
     pub fn to_local_above(&self, w: Vec3) -> Option<Vec3> {
         (w.dot(self.ng) > 0.0).then(|| self.frame.to_local(w))
+    }
+
+    /// [`Paired`] evaluation of the lobes, and the weight [`Bsdf::eval_local`] and
+    /// [`Bsdf::pdf_local`] scale the lobes' answers by.
+    pub fn paired(&self) -> (Paired, f32) {
+        (self.lobes.paired(), self.lobes_weight())
     }
 
     /// [`Bsdf::eval`] of directions both [`Bsdf::to_local_above`] gave.
@@ -306,15 +434,7 @@ impl Bsdf {
         let (d, s) = self
             .lobes
             .eval_split_local(self.frame.to_local(wo), self.frame.to_local(wi));
-        let t = d + s;
-        let share = |a: f32, b: f32| {
-            if b > 0.0 {
-                (a / b).clamp(0.0, 1.0)
-            } else {
-                0.0
-            }
-        };
-        Rgb::new(share(d.x, t.x), share(d.y, t.y), share(d.z, t.z))
+        diffuse_share_of(d, s)
     }
 
     /// Density of sampling world direction `wi` from `wo` (by the lobes).
@@ -383,5 +503,85 @@ impl Bsdf {
     /// |cos| of `w` with the shading normal.
     pub fn cos(&self, w: Vec3) -> f32 {
         w.dot(self.frame.n).abs()
+    }
+}
+
+/// The diffuse share, per channel, of a BSDF value split into its diffuse part `d` and its
+/// specular part `s` (0 where the value is black).
+pub fn diffuse_share_of(d: Rgb, s: Rgb) -> Rgb {
+    let t = d + s;
+    let share = |a: f32, b: f32| {
+        if b > 0.0 {
+            (a / b).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    };
+    Rgb::new(share(d.x, t.x), share(d.y, t.y), share(d.z, t.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paired_evaluation_answers_as_one_pair_at_a_time_to_the_bit() {
+        // Plain Lambert, GGX over a base, clearcoat, black base, rough and smooth; directions
+        // above, grazing and below the surface.
+        let mut s = 3u32;
+        let mut r = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32
+        };
+        let mut compared = 0;
+        for m in 0..60 {
+            let lobes = Lobes {
+                diffuse: if m % 5 == 0 {
+                    Rgb::ZERO
+                } else {
+                    Rgb::new(r(), r(), r())
+                },
+                f0: if m % 4 == 0 {
+                    Rgb::ZERO
+                } else {
+                    Rgb::splat(0.04 + 0.9 * r())
+                },
+                roughness: r(),
+                clearcoat: if m % 3 == 0 { r() } else { 0.0 },
+                clearcoat_roughness: r(),
+            };
+            let paired = lobes.paired();
+            for _ in 0..50 {
+                let mut dir = || {
+                    let (x, y, z) = (r() - 0.5, r() - 0.5, r() * 1.2 - 0.1);
+                    Vec3::new(x, y, z).normalize()
+                };
+                let (wo, wi) = (dir(), dir());
+                let (o, i) = (paired.side(wo), paired.side(wi));
+                let (d, sp) = lobes.eval_split_local(wo, wi);
+                let (pd, ps) = paired.eval_split(wo, &o, wi, &i);
+                assert_eq!(
+                    d.to_array().map(f32::to_bits),
+                    pd.to_array().map(f32::to_bits)
+                );
+                assert_eq!(
+                    sp.to_array().map(f32::to_bits),
+                    ps.to_array().map(f32::to_bits)
+                );
+                let (e, pe) = (lobes.eval_local(wo, wi), paired.eval(wo, &o, wi, &i));
+                assert_eq!(
+                    e.to_array().map(f32::to_bits),
+                    pe.to_array().map(f32::to_bits)
+                );
+                assert_eq!(
+                    lobes.pdf_local(wo, wi).to_bits(),
+                    paired.pdf(wo, &o, wi).to_bits()
+                );
+                compared += (e != Rgb::ZERO) as u32;
+            }
+        }
+        assert!(compared > 1000, "{compared} non-black pairs");
     }
 }

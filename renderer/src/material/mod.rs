@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 use glam::{Vec2, Vec3, Vec4};
 
-pub use bsdf::{Bsdf, BsdfSample, Lobes};
+pub use bsdf::{Bsdf, BsdfSample, Lobes, Paired, Side};
 use texture::Texture;
 
 use crate::geometry::Rgb;

@@ -84,6 +84,8 @@ pub(crate) struct Scratch {
     wi_local: Vec<Option<glam::Vec3>>,
     chains: Vec<u64>,
     blocked: Vec<u64>,
+    /// Per connection: its direction's terms for the first BSDF's paired evaluation.
+    sides: Vec<Option<crate::material::Side>>,
 }
 
 /// Camera h's view of x1: where it lands and its density; `None` where h does not see x1.
@@ -134,6 +136,7 @@ impl Window<'_> {
             wi_local,
             chains,
             blocked,
+            sides,
         } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
@@ -230,8 +233,12 @@ impl Window<'_> {
             }));
         }
         wi_local.clear();
-        if let Some(b) = bsdf {
+        sides.clear();
+        // The first BSDF's lobes, prepared to pair each target's view with every connection.
+        let paired = bsdf.map(|b| b.paired());
+        if let (Some(b), Some((p, _))) = (bsdf, &paired) {
             wi_local.extend(rec.connections.iter().map(|c| b.to_local_above(c.wi)));
+            sides.extend(wi_local.iter().map(|w| w.map(|w| p.side(w))));
         }
         // A plain Lambert BSDF reflects the same toward every camera above it: the connections
         // a target weights by its whole window (stable, clear in its frames, light tracing not
@@ -285,6 +292,8 @@ impl Window<'_> {
                 continue;
             };
             let wo_local = bsdf.to_local_above(wo);
+            let (pair, lobes_weight) = paired.expect("a BSDF's paired lobes");
+            let side_o = wo_local.map(|w| pair.side(w));
             let window_bits = window_mask(wlo - lo, whi - lo);
             let plain_set = if !view_independent || wo_local.is_none() {
                 0
@@ -346,10 +355,11 @@ impl Window<'_> {
                 } else {
                     1.0 / all
                 };
-                let f = match (wo_local, wi_l) {
-                    (Some(a), Some(b)) => bsdf.eval_local(a, b),
-                    _ => Rgb::ZERO,
+                let (d, s) = match (wo_local, wi_l, &side_o, &sides[i]) {
+                    (Some(a), Some(b), Some(o), Some(s)) => pair.eval_split(a, o, b, s),
+                    _ => (Rgb::ZERO, Rgb::ZERO),
                 };
+                let f = (d + s) * lobes_weight;
                 // g's own light tracing competes for this path too: its weight there, from g's
                 // density of x1 and x1's density toward the next vertex seen from g.
                 let to_g = if !c.tracing.competes() {
@@ -359,8 +369,10 @@ impl Window<'_> {
                     c.tracing
                         .factor(rec.p_own, pdf, g_frames(c), self.power_heuristic)
                 } else {
-                    let pdf = match (wo_local, wi_l) {
-                        (Some(a), Some(b)) if c.tracing.beyond > 0.0 => bsdf.pdf_local(a, b),
+                    let pdf = match (wo_local, wi_l, &side_o) {
+                        (Some(a), Some(b), Some(o)) if c.tracing.beyond > 0.0 => {
+                            pair.pdf(a, o, b) * lobes_weight
+                        }
                         _ => 0.0,
                     };
                     c.tracing
@@ -372,7 +384,7 @@ impl Window<'_> {
                 }
                 value += v;
                 if self.wants_parts {
-                    parts.add(c.bounces, bsdf.diffuse_share(wo, c.wi), v);
+                    parts.add(c.bounces, crate::material::bsdf::diffuse_share_of(d, s), v);
                 }
             }
             push(self, g, view, value, parts, counts, out);
