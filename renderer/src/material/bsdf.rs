@@ -125,18 +125,50 @@ impl Lobes {
         if self.lambert_only() {
             return (self.diffuse * FRAC_1_PI, Rgb::ZERO);
         }
-        // Specular: single and multiple scattering
         let (f90, ms) = self.specular();
         let (eo, ei) = (
             directional(wo.z, self.roughness),
             directional(wi.z, self.roughness),
         );
-        let f_spec = self.spec().reflect(self.f0, f90, wo, wi) + ms.eval(eo.0, ei.0);
+        self.split_value(
+            f90,
+            &ms,
+            wo,
+            wi,
+            (eo.0, ei.0),
+            || {
+                (
+                    self.specular_albedo(f90, &ms, eo),
+                    self.specular_albedo(f90, &ms, ei),
+                    self.specular_albedo(f90, &ms, average(self.roughness)),
+                )
+            },
+            || (self.coat_albedo(wo.z), self.coat_albedo(wi.z)),
+        )
+    }
+
+    /// The split value of two directions above the surface (not plain Lambert), from their
+    /// directional albedos `e`, the specular lobes' albedos (seen from `wo`, from `wi`, on
+    /// average) and the clearcoat's albedos (from `wo`, from `wi`), the last two asked for only
+    /// where a diffuse base or a clearcoat needs them: [`Lobes::eval_split_local`] computes
+    /// them here, [`Paired`] has them at hand.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn split_value(
+        &self,
+        f90: f32,
+        ms: &MultipleScattering,
+        wo: Vec3,
+        wi: Vec3,
+        e: (f32, f32),
+        specular_albedos: impl FnOnce() -> (Rgb, Rgb, Rgb),
+        coat_albedos: impl FnOnce() -> (f32, f32),
+    ) -> (Rgb, Rgb) {
+        // Specular: single and multiple scattering
+        let f_spec = self.spec().reflect(self.f0, f90, wo, wi) + ms.eval(e.0, e.1);
         // Diffuse, coupled to what the specular lobes reflect
         let f_diff = if self.diffuse.max_element() > 0.0 {
-            let so = self.specular_albedo(f90, &ms, eo);
-            let si = self.specular_albedo(f90, &ms, ei);
-            let sa = self.specular_albedo(f90, &ms, average(self.roughness));
+            let (so, si, sa) = specular_albedos();
             self.diffuse * FRAC_1_PI * (Rgb::ONE - so) * (Rgb::ONE - si)
                 / (Rgb::ONE - sa).max(Vec3::splat(1e-4))
         } else {
@@ -150,7 +182,8 @@ impl Lobes {
                 .coat()
                 .reflect(Vec3::splat(CLEARCOAT_F0), 1.0, wo, wi)
                 .x;
-        let under = (1.0 - self.coat_albedo(wo.z)) * (1.0 - self.coat_albedo(wi.z));
+        let (co, ci) = coat_albedos();
+        let under = (1.0 - co) * (1.0 - ci);
         (f_diff * under, Rgb::splat(f_coat) + f_spec * under)
     }
 
@@ -169,12 +202,26 @@ impl Lobes {
                 },
             ];
         }
-        let coat = self.coat_albedo(wo.z);
         let (f90, ms) = self.specular();
         let e = directional(wo.z, self.roughness);
+        let specular = self.specular_albedo(f90, &ms, e);
+        self.weights_from(f90, &ms, e, specular, self.coat_albedo(wo.z))
+    }
+
+    /// [`Lobes::lobe_weights`] from `wo`'s directional albedo `e`, the specular lobes' albedo
+    /// and the clearcoat's seen from it.
+    #[inline(always)]
+    fn weights_from(
+        &self,
+        f90: f32,
+        ms: &MultipleScattering,
+        e: (f32, f32),
+        specular: Rgb,
+        coat: f32,
+    ) -> [f32; 3] {
         let single = luminance(schlick_albedo(self.f0, f90, e));
         let multiple = luminance(ms.albedo(e.0));
-        let base = luminance(self.diffuse * (Rgb::ONE - self.specular_albedo(f90, &ms, e)));
+        let base = luminance(self.diffuse * (Rgb::ONE - specular));
         let spec = single * (1.0 - coat);
         let cosine = (multiple + base) * (1.0 - coat);
         let sum = coat + spec + cosine;
@@ -189,7 +236,12 @@ impl Lobes {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
-        let [pc, ps, pcos] = self.lobe_weights(wo);
+        self.pdf_with(self.lobe_weights(wo), wo, wi)
+    }
+
+    /// The mixture density of `wi` with `wo`'s lobe weights (both above the surface).
+    #[inline(always)]
+    fn pdf_with(&self, [pc, ps, pcos]: [f32; 3], wo: Vec3, wi: Vec3) -> f32 {
         let mut pdf = pcos * cosine_hemisphere_pdf(wi.z);
         if ps > 0.0 {
             pdf += ps * self.spec().pdf_reflect(wo, wi);
@@ -288,18 +340,7 @@ impl Paired {
         let e = directional(w.z, l.roughness);
         let specular = l.specular_albedo(self.f90, &self.ms, e);
         let coat = l.coat_albedo(w.z);
-        // As `Lobes::lobe_weights`.
-        let single = luminance(schlick_albedo(l.f0, self.f90, e));
-        let multiple = luminance(self.ms.albedo(e.0));
-        let base = luminance(l.diffuse * (Rgb::ONE - specular));
-        let spec = single * (1.0 - coat);
-        let cosine = (multiple + base) * (1.0 - coat);
-        let sum = coat + spec + cosine;
-        let weights = if sum > 0.0 {
-            [coat / sum, spec / sum, cosine / sum]
-        } else {
-            [0.0; 3]
-        };
+        let weights = l.weights_from(self.f90, &self.ms, e, specular, coat);
         Side {
             e,
             specular,
@@ -323,36 +364,23 @@ impl Paired {
         if l.lambert_only() {
             return (l.diffuse * FRAC_1_PI, Rgb::ZERO);
         }
-        let f_spec = l.spec().reflect(l.f0, self.f90, wo, wi) + self.ms.eval(o.e.0, i.e.0);
-        let f_diff = if l.diffuse.max_element() > 0.0 {
-            l.diffuse * FRAC_1_PI * (Rgb::ONE - o.specular) * (Rgb::ONE - i.specular)
-                / (Rgb::ONE - self.average).max(Vec3::splat(1e-4))
-        } else {
-            Rgb::ZERO
-        };
-        if l.clearcoat <= 0.0 {
-            return (f_diff, f_spec);
-        }
-        let f_coat = l.clearcoat * l.coat().reflect(Vec3::splat(CLEARCOAT_F0), 1.0, wo, wi).x;
-        let under = (1.0 - o.coat) * (1.0 - i.coat);
-        (f_diff * under, Rgb::splat(f_coat) + f_spec * under)
+        l.split_value(
+            self.f90,
+            &self.ms,
+            wo,
+            wi,
+            (o.e.0, i.e.0),
+            || (o.specular, i.specular, self.average),
+            || (o.coat, i.coat),
+        )
     }
 
     /// [`Lobes::pdf_local`]`(wo, wi)`, with `o` the [`Paired::side`] of `wo`.
     pub fn pdf(&self, wo: Vec3, o: &Side, wi: Vec3) -> f32 {
-        let l = &self.lobes;
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
-        let [pc, ps, pcos] = o.weights;
-        let mut pdf = pcos * cosine_hemisphere_pdf(wi.z);
-        if ps > 0.0 {
-            pdf += ps * l.spec().pdf_reflect(wo, wi);
-        }
-        if pc > 0.0 {
-            pdf += pc * l.coat().pdf_reflect(wo, wi);
-        }
-        pdf
+        self.lobes.pdf_with(o.weights, wo, wi)
     }
 }
 
