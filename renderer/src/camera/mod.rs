@@ -84,6 +84,16 @@ pub struct CameraConnection {
     pub pdf_dir: f32,
 }
 
+/// A world point as a camera at one time and lens point sees it ([`Camera::sight`]).
+struct Sight {
+    m: Affine3A,
+    inv: Affine3A,
+    lens_cam: Vec3,
+    p_cam: Vec3,
+    depth: f32,
+    raster: Vec2,
+}
+
 /// Camera's view of a world point for the multi-frame pass ([`Camera::view`]): the parts of a
 /// [`CameraConnection`] that reuse needs.
 #[derive(Clone, Copy, Debug)]
@@ -401,11 +411,10 @@ impl Camera {
         ))
     }
 
-    /// Chooses a lens point seen from world point `p` and says where it lands on the film.
-    pub fn connect(&self, p: Vec3, u_lens: Vec2, time: f32) -> Option<CameraConnection> {
-        if self.projection != Projection::Perspective {
-            return None;
-        }
+    /// What [`Camera::connect`] and [`Camera::view`] share: the camera's pose at `time`, the
+    /// lens point for `u_lens` and `p` in camera space, `p`'s depth (`None` outside the
+    /// clipping range) and where it lands on the film (`None` off the film). Perspective only.
+    fn sight(&self, p: Vec3, u_lens: Vec2, time: f32) -> Option<Sight> {
         let m = self.world_from_camera(time);
         let lens_cam = if self.lens_radius > 0.0 {
             let l = concentric_disk(u_lens) * self.lens_radius;
@@ -420,6 +429,29 @@ impl Camera {
             return None;
         }
         let raster = self.film_position(lens_cam, p_cam)?;
+        Some(Sight {
+            m,
+            inv,
+            lens_cam,
+            p_cam,
+            depth,
+            raster,
+        })
+    }
+
+    /// Chooses a lens point seen from world point `p` and says where it lands on the film.
+    pub fn connect(&self, p: Vec3, u_lens: Vec2, time: f32) -> Option<CameraConnection> {
+        if self.projection != Projection::Perspective {
+            return None;
+        }
+        let Sight {
+            m,
+            inv,
+            lens_cam,
+            p_cam,
+            depth,
+            raster,
+        } = self.sight(p, u_lens, time)?;
         let lens_point = m.transform_point3(lens_cam);
         let near_point = m.transform_point3(lens_cam + (p_cam - lens_cam) * (self.near / depth));
         let to_lens = lens_point - p;
@@ -457,22 +489,14 @@ impl Camera {
         if self.projection != Projection::Perspective {
             return None;
         }
-        let (m, inv) = self.fixed.unwrap_or_else(|| {
-            let m = self.world_from_camera(time);
-            (m, m.inverse())
-        });
-        let lens_cam = if self.lens_radius > 0.0 {
-            let l = concentric_disk(u_lens) * self.lens_radius;
-            Vec3::new(l.x, l.y, 0.0)
-        } else {
-            Vec3::ZERO
-        };
-        let p_cam = inv.transform_point3(p);
-        let depth = -p_cam.z;
-        if depth < self.near || depth > self.far {
-            return None;
-        }
-        let raster = self.film_position(lens_cam, p_cam)?;
+        let Sight {
+            m,
+            lens_cam,
+            p_cam,
+            depth,
+            raster,
+            ..
+        } = self.sight(p, u_lens, time)?;
         // Camera poses are rigid: distances are the same in camera and world space.
         let to_p = p_cam - lens_cam;
         let dist = to_p.length();
