@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball still light glossy] [k=N]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball deform still light glossy] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -8,8 +8,10 @@
 //! the RMSE against the reference over the frames' pixels below 1 (the light seen directly is
 //! coverage noise every frame samples on its own), mean over the frames. Efficiency is
 //! 1 / (error² × time). The speed-up at equal error: frame by frame's seconds to reach each of
-//! the pass's errors (a power-law fit of its error against time, extrapolated below its lowest
-//! error and marked so) over the pass's seconds; the ratio of best efficiencies is printed too
+//! the pass's errors over the pass's seconds, read between the two of its runs whose errors
+//! bracket it (in the full-size modes frame by frame runs to 128 samples, past the pass's
+//! lowest error); outside its runs, along a power-law fit of its error against time, marked
+//! as extrapolated. The ratio of best efficiencies is printed too
 //! (it compares different errors, and since both converge faster than 1/√t at these counts it
 //! flatters whichever reaches the lower error). Flicker: the mean absolute frame-to-frame difference
 //! minus the reference's, on the still shot (nothing moves, so every pixel counts).
@@ -183,7 +185,7 @@ fn reference(scene: &Scene, res: [u32; 2], spp: u32) -> (Vec<Vec<Rgb>>, f64, f64
     (mean, var, seconds)
 }
 
-fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, ref_spp: u32) {
+fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, ref_spp: u32, fbf_spp: &[u32]) {
     let scene = Scene::new(d);
     let (reference, ref_var, t_ref) = reference(&scene, res, ref_spp);
     let rmse = |frames: &[Vec<Rgb>], reference: &[Vec<Rgb>]| {
@@ -204,15 +206,27 @@ fn shot(name: &str, d: SceneDesc, res: [u32; 2], window: u32, ref_spp: u32) {
     );
     println!("|---|---|---|---|---|---|---|---|");
     let ref_flicker = flicker(&reference);
-    // Frame by frame at 4 … 32 samples, the pass at 1 … 8; three rounds, each running every
-    // configuration once, alternating the two, so a change in the machine's load falls on both
-    // alike. Times are medians of the three, errors and flicker their means.
-    let configs: Vec<(u32, u32)> = [4u32, 8, 16, 32]
-        .into_iter()
-        .map(|spp| (0, spp))
-        .chain([1u32, 2, 4, 8].into_iter().map(|spp| (window, spp)))
+    // Frame by frame at `fbf_spp` samples (up to where its error is below the pass's lowest,
+    // so equal error is read between two of its own runs, not extrapolated), the pass at 1 … 8;
+    // three rounds, each running every configuration once, alternating the two, so a change in
+    // the machine's load falls on both alike. Times are medians of the three, errors and
+    // flicker their means.
+    let pass_spp = [1u32, 2, 4, 8];
+    let configs: Vec<(u32, u32)> = fbf_spp
+        .iter()
+        .map(|&spp| (0, spp))
+        .chain(pass_spp.iter().map(|&spp| (window, spp)))
         .collect();
-    let order: Vec<usize> = (0..4).flat_map(|i| [i, i + 4]).collect();
+    let nf = fbf_spp.len();
+    let order: Vec<usize> = (0..nf.max(pass_spp.len()))
+        .flat_map(|i| {
+            [
+                (i < nf).then_some(i),
+                (i < pass_spp.len()).then_some(nf + i),
+            ]
+        })
+        .flatten()
+        .collect();
     let mut runs: Vec<Vec<(f64, f64, Seconds)>> = vec![Vec::new(); configs.len()];
     for round in 0..3 {
         for &c in &order {
@@ -276,24 +290,35 @@ fn equal_error(runs: &[(u32, f64, f64, f64)]) {
             / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
         move |e: f64| ((e.ln() - (my - slope * mx)) / slope).exp()
     };
-    let (at_wall, at_cpu) = (fit(|r| r.2), fit(|r| r.3));
-    let lowest = runs
-        .iter()
-        .filter(|r| r.0 == 0)
-        .map(|r| r.1)
-        .fold(f64::INFINITY, f64::min);
+    let (fit_wall, fit_cpu) = (fit(|r| r.2), fit(|r| r.3));
+    // Frame by frame's runs by falling error: an error between two of them is read between
+    // those two (log error against log seconds, a straight line between them); outside them,
+    // along the fit over all of them, and marked.
+    let mut own: Vec<&(u32, f64, f64, f64)> =
+        runs.iter().filter(|r| r.0 == 0 && r.1 > 0.0).collect();
+    own.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let between = |e: f64, seconds: fn(&(u32, f64, f64, f64)) -> f64| {
+        own.windows(2)
+            .find(|w| w[0].1 >= e && e >= w[1].1)
+            .map(|w| {
+                let u = (e.ln() - w[0].1.ln()) / (w[1].1.ln() - w[0].1.ln());
+                (seconds(w[0]).ln() * (1.0 - u) + seconds(w[1]).ln() * u).exp()
+            })
+    };
     println!(
-        "| pass's RMSE | frame by frame's seconds there (fit) | speed-up at equal error (wall) | (CPU) |"
+        "| pass's RMSE | frame by frame's seconds there | speed-up at equal error (wall) | (CPU) |"
     );
     println!("|---|---|---|---|");
     for r in runs.iter().filter(|r| r.0 > 0 && r.1 > 0.0) {
-        let note = if r.1 < lowest { " (extrapolated)" } else { "" };
+        let (wall, cpu, note) = match (between(r.1, |r| r.2), between(r.1, |r| r.3)) {
+            (Some(w), Some(c)) => (w, c, " (between its runs)"),
+            _ => (fit_wall(r.1), fit_cpu(r.1), " (extrapolated along the fit)"),
+        };
         println!(
-            "| {:.4} | {:.2}{note} | {:.1}× | {:.1}× |",
+            "| {:.4} | {wall:.2}{note} | {:.1}× | {:.1}× |",
             r.1,
-            at_wall(r.1),
-            at_wall(r.1) / r.2,
-            at_cpu(r.1) / r.3
+            wall / r.2,
+            cpu / r.3
         );
     }
 }
@@ -352,14 +377,21 @@ fn main() {
     } else {
         ([64, 64], 31, 15, 1024)
     };
+    // Frame by frame's sample counts: past the pass's lowest error in the full-size modes
+    // (`short-fbf`: 4 … 32 only, extrapolating there, as before 2026-12-21).
+    let fbf_spp: &[u32] = if has("quick") || has("medium") || has("short-fbf") {
+        &[4, 8, 16, 32]
+    } else {
+        &[4, 8, 16, 32, 64, 128]
+    };
     // `k=N` overrides the window of every shot picked (at most `temporal::MAX_WINDOW`).
     let k_override = args
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
-    // Shot names after the mode pick a subset: dolly, ball, still, light, glossy.
+    // Shot names after the mode pick a subset: dolly, ball, deform, still, light, glossy.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 5] = [
+    let table: [Shot; 6] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -372,6 +404,12 @@ fn main() {
             "ball crossing the box",
             |n| shots::ball_box(n, 0.6),
             k.min(8),
+        ),
+        (
+            "deform",
+            "deforming blob in the box",
+            |n| shots::deforming_box(n, 0.15),
+            k,
         ),
         (
             "still",
@@ -401,6 +439,7 @@ fn main() {
                 res,
                 k_override.unwrap_or(window),
                 ref_spp,
+                fbf_spp,
             );
         }
     }

@@ -10,7 +10,11 @@
 //! (BDPT strategies with t = 1): where a world point lands on the film, the importance a
 //! direction carries, and the density of sampling it.
 
+mod lanes;
+
 use glam::{Affine3A, Quat, Vec2, Vec3};
+
+pub use lanes::ViewLanes;
 
 use crate::geometry::Ray;
 use crate::sampling::warp::concentric_disk;

@@ -10,7 +10,6 @@
 
 use std::collections::BTreeMap;
 
-use rustc_hash::FxHashMap;
 use std::ops::Range;
 
 use super::{CryptoIds, FrameImage, Tile};
@@ -18,20 +17,29 @@ use crate::aov::{Aov, LightParts};
 use crate::geometry::Rgb;
 use crate::world::FrameScene;
 
-/// A source tile's reused contributions to the frames of its window, by (slot, pixel), each
-/// already divided by the densities of the samples every source frame took where it saw the
-/// point (the films add them as they are). Keys are `slot << 32 | pixel`, hashed by FxHash (a
-/// multiply and a rotate: the pass adds every reused sample here, 2K + 1 times); the light
+/// A source tile's reused contributions to the frames of its window, as (slot, pixel, value)
+/// in the order they were made, each already divided by the densities of the samples every
+/// source frame took where it saw the point (the films add them as they are, in this order:
+/// a pixel's sum depends on the tile's samples alone, never on the thread count). The pass
+/// adds every reused sample here, 2K + 1 times, so an entry is a push, not a lookup; the light
 /// components are kept apart, and only where a shot asks for them. Consecutive samples of a
 /// pixel mostly land in the same pixel of each other frame: each slot keeps its latest pixel's
-/// sum aside and enters it in the map only when the slot's pixel changes
-/// ([`WindowSplats::flush`]).
+/// sum aside and enters it only when the slot's pixel changes ([`WindowSplats::flush`]).
 #[derive(Clone, Debug, Default)]
 pub struct WindowSplats {
-    beauty: FxHashMap<u64, Rgb>,
-    parts: FxHashMap<u64, LightParts>,
-    /// Per slot modulo [`PENDING`] (a window spans fewer slots): the latest key and its sums.
-    pending: Vec<Option<(u64, Rgb, Option<LightParts>)>>,
+    beauty: Vec<(u32, u32, Rgb)>,
+    parts: Vec<(u32, u32, LightParts)>,
+    /// Per slot modulo [`PENDING`] (a window spans fewer slots): the latest pixel and its sums.
+    pending: Vec<Option<Pending>>,
+}
+
+/// A slot's latest pixel and what it has received so far.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    slot: u32,
+    pixel: u32,
+    value: Rgb,
+    parts: Option<LightParts>,
 }
 
 /// Slots kept aside at once: more than any window spans (2 · 15 + 1).
@@ -41,64 +49,62 @@ impl WindowSplats {
     /// Adds `value` (and, when given, its light components) to `pixel` of frame `slot`.
     #[inline]
     pub fn add(&mut self, slot: u32, pixel: u32, value: Rgb, parts: Option<&LightParts>) {
-        let key = u64::from(slot) << 32 | u64::from(pixel);
         if self.pending.is_empty() {
             self.pending = vec![None; PENDING];
         }
         let i = slot as usize % PENDING;
         match &mut self.pending[i] {
-            Some((k, v, p)) if *k == key => {
-                *v += value;
-                if let (Some(p), Some(add)) = (p, parts) {
+            Some(p) if p.slot == slot && p.pixel == pixel => {
+                p.value += value;
+                if let (Some(p), Some(add)) = (&mut p.parts, parts) {
                     for c in 0..4 {
                         p.0[c] += add.0[c];
                     }
                 }
             }
             entry => {
-                if let Some(old) = entry.replace((key, value, parts.copied())) {
-                    Self::enter(&mut self.beauty, &mut self.parts, old);
+                let new = Pending {
+                    slot,
+                    pixel,
+                    value,
+                    parts: parts.copied(),
+                };
+                if let Some(old) = entry.replace(new) {
+                    self.enter(old);
                 }
             }
         }
     }
 
-    /// Enters every sum kept aside; call once the tile's samples are all added.
+    /// Enters every sum kept aside, in slot order; call once the tile's samples are all added.
     pub fn flush(&mut self) {
-        for p in &mut self.pending {
-            if let Some(old) = p.take() {
-                Self::enter(&mut self.beauty, &mut self.parts, old);
+        for i in 0..self.pending.len() {
+            if let Some(old) = self.pending[i].take() {
+                self.enter(old);
             }
         }
     }
 
-    fn enter(
-        beauty: &mut FxHashMap<u64, Rgb>,
-        all_parts: &mut FxHashMap<u64, LightParts>,
-        (key, value, parts): (u64, Rgb, Option<LightParts>),
-    ) {
-        *beauty.entry(key).or_insert(Rgb::ZERO) += value;
-        if let Some(p) = parts {
-            let e = all_parts.entry(key).or_default();
-            for c in 0..4 {
-                e.0[c] += p.0[c];
-            }
+    fn enter(&mut self, p: Pending) {
+        self.beauty.push((p.slot, p.pixel, p.value));
+        if let Some(parts) = p.parts {
+            self.parts.push((p.slot, p.pixel, parts));
         }
     }
 
-    /// The beauty contributions: (slot, pixel, value), in no particular order (each key once).
-    /// Sums still kept aside are not among them: [`WindowSplats::flush`] first.
+    /// The beauty contributions: (slot, pixel, value), in the order they are to be added (a
+    /// pixel may appear more than once). Sums still kept aside are not among them:
+    /// [`WindowSplats::flush`] first.
     pub fn beauty(&self) -> impl Iterator<Item = (usize, usize, Rgb)> + '_ {
         self.beauty
             .iter()
-            .map(|(&k, &v)| ((k >> 32) as usize, (k & 0xffff_ffff) as usize, v))
+            .map(|&(s, p, v)| (s as usize, p as usize, v))
     }
 
-    /// The light components' contributions: (slot, pixel, parts), each key once.
+    /// The light components' contributions: (slot, pixel, parts), in order, as
+    /// [`WindowSplats::beauty`].
     pub fn parts(&self) -> impl Iterator<Item = (usize, u32, LightParts)> + '_ {
-        self.parts
-            .iter()
-            .map(|(&k, &v)| ((k >> 32) as usize, (k & 0xffff_ffff) as u32, v))
+        self.parts.iter().map(|&(s, p, v)| (s as usize, p, v))
     }
 }
 
@@ -233,12 +239,14 @@ mod tests {
             e.1 += 2.0 * v;
         }
         splats.flush();
-        let got: BTreeMap<(usize, usize), f32> =
-            splats.beauty().map(|(s, p, v)| ((s, p), v.x)).collect();
-        let got_parts: BTreeMap<(usize, usize), f32> = splats
-            .parts()
-            .map(|(s, p, v)| ((s, p as usize), v.0[0].x))
-            .collect();
+        let mut got: BTreeMap<(usize, usize), f32> = BTreeMap::new();
+        for (s, p, v) in splats.beauty() {
+            *got.entry((s, p)).or_default() += v.x;
+        }
+        let mut got_parts: BTreeMap<(usize, usize), f32> = BTreeMap::new();
+        for (s, p, v) in splats.parts() {
+            *got_parts.entry((s, p as usize)).or_default() += v.0[0].x;
+        }
         assert_eq!(got.len(), want.len());
         assert_eq!(got_parts.len(), want.len());
         for (k, (v, p)) in &want {

@@ -315,6 +315,16 @@ pub struct Paired {
 impl Lobes {
     /// The lobes prepared for [`Paired`] evaluation.
     pub fn paired(&self) -> Paired {
+        if self.lambert_only() {
+            // Neither [`Paired::side`] nor [`Paired::eval_split`] reads the specular terms of a
+            // Lambert base: no table lookups for them.
+            return Paired {
+                lobes: *self,
+                f90: 0.0,
+                ms: MultipleScattering::NONE,
+                average: Rgb::ZERO,
+            };
+        }
         let (f90, ms) = self.specular();
         Paired {
             lobes: *self,

@@ -52,6 +52,13 @@ pub struct MultipleScattering {
 }
 
 impl MultipleScattering {
+    /// No lobe: what a BSDF without specular lobes carries where one is expected (it is never
+    /// evaluated).
+    pub const NONE: Self = Self {
+        colour: Rgb::ZERO,
+        missing_avg: 1.0,
+    };
+
     /// The lobe for a GGX lobe of perceptual `roughness`.
     pub fn new(f0: Rgb, f90: f32, roughness: f32) -> Self {
         let e_avg = albedo::average(roughness).0.clamp(0.0, 1.0);

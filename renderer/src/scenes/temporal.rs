@@ -74,6 +74,41 @@ pub fn ball_box(frames: usize, travel: f64) -> SceneDesc {
     s
 }
 
+/// [`dolly_box`] with a blob (a sphere of radius 0.18 on the floor's middle) whose surface
+/// ripples over the shot: points moved along their radius by `amplitude` × a wave that travels
+/// round it once over the shot. A deforming mesh: the blob's points differ every frame, so
+/// nothing seen on it is reused, while what it shadows and uncovers changes a little each frame.
+pub fn deforming_box(frames: usize, amplitude: f32) -> SceneDesc {
+    let mut s = dolly_box(frames, 0.1);
+    let mut blob = sphere("/Blob", 0.18, 12, 24);
+    let rest = blob.points.at(0).clone();
+    blob.points = Animated::Sampled(
+        (0..frames)
+            .map(|i| {
+                let phase = std::f32::consts::TAU * i as f32 / frames.max(1) as f32;
+                rest.iter()
+                    .map(|&[x, y, z]| {
+                        let p = glam::Vec3::new(x, y, z);
+                        let phi = z.atan2(x);
+                        let k = 1.0
+                            + amplitude * (3.0 * phi + phase).sin() * (1.0 - (y / 0.18).powi(2));
+                        (p * k).to_array()
+                    })
+                    .collect()
+            })
+            .collect(),
+    );
+    let id = s.meshes.len() as u32;
+    add(&mut s, blob, Some(0));
+    let o = s
+        .objects
+        .iter_mut()
+        .find(|o| o.mesh == id)
+        .expect("the blob");
+    o.transform = Animated::Static(DAffine3::from_translation(DVec3::new(0.5, 0.2, 0.5)));
+    s
+}
+
 /// [`dolly_box`] whose rect light slides `travel` metres along the ceiling over the shot.
 pub fn moving_light_box(frames: usize, travel: f64) -> SceneDesc {
     let mut s = dolly_box(frames, 0.2);

@@ -279,6 +279,7 @@ pub fn render_range<E>(
                 || !scene.light_sampling_is_stable()
                 || !scene.has_non_lambertian_material(),
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
+            lanes: Window::lanes_of(&cameras, f, k),
         };
         targets.open_until((f + k).min(n - 1));
         let crypto = CryptoIds::new(frame, aovs);

@@ -30,7 +30,7 @@
 
 use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
-use crate::camera::{Camera, CameraView};
+use crate::camera::{Camera, CameraView, ViewLanes};
 use crate::geometry::{Ray, Rgb, offset_origin};
 use crate::integrator::bdpt::Record;
 
@@ -57,6 +57,9 @@ pub(crate) struct Window<'c> {
     /// MIS by the power heuristic (else balance): how a record's weight is taken to another
     /// camera (`LightTracing::factor`).
     pub power_heuristic: bool,
+    /// The cameras of the source's window (slots `source − k ..= source + k`, clipped) in
+    /// lanes, where all of them are still pinholes ([`Window::lanes_of`]).
+    pub lanes: Option<ViewLanes>,
 }
 
 /// What one record contributes to one target frame.
@@ -123,6 +126,13 @@ impl Window<'_> {
             .unwrap_or(1)
     }
 
+    /// The lanes of `cameras`' slots `source − k ..= source + k` (clipped to the pass), where
+    /// every camera there is a still pinhole; `None` otherwise (views are then each camera's).
+    pub fn lanes_of(cameras: &[Camera], source: usize, k: usize) -> Option<ViewLanes> {
+        let (lo, hi) = window_range(source, k, cameras.len());
+        ViewLanes::new(&cameras[lo..=hi])
+    }
+
     /// How many frames' samples reach a reusable point in frame `g`: its window's.
     pub fn window_frames(&self, g: usize) -> f32 {
         let (lo, hi) = self.range(g, self.k);
@@ -162,10 +172,12 @@ impl Window<'_> {
         // The frames of the source's window: its targets, whose densities its own frame's
         // weights need (the pairwise weights need no others).
         let (lo, hi) = self.range(f, self.k);
-        views.clear();
-        views.extend((lo..=hi).map(|h| {
+        // The segments to the lenses leave x1 from one of its two sides.
+        let origins = [offset_origin(rec.p, rec.ng), offset_origin(rec.p, -rec.ng)];
+        // Slot h's view of x1, `c` its camera's (`Camera::view`).
+        let see = |h: usize, c: Option<crate::camera::CameraView>| {
             let cam = &self.cameras[h];
-            let c = cam.view(rec.p, rec.u_lens, rec.time)?;
+            let c = c?;
             // Seen from the same side as the sample saw it (the BSDF reflects only there),
             // and above the shading normal (below it the lobes are black: such a frame's
             // records carry nothing, so it cannot produce the path).
@@ -183,13 +195,20 @@ impl Window<'_> {
             }
             // One predicate for every frame, the source's own included: the frames counted
             // for a path must not depend on which frame produced it.
-            let ray = seg_to_lens(rec, &c);
+            let ray = seg_to_lens(rec, &origins, &c);
             if !vis.unoccluded(h, &ray) {
                 return None;
             }
             let n = self.samples_at(h, c.raster) as f32;
             Some(View { c, density, n })
-        }));
+        };
+        views.clear();
+        match &self.lanes {
+            Some(lanes) => lanes.views(rec.p, |i, c| views.push(see(lo + i, c))),
+            None => views.extend(
+                (lo..=hi).map(|h| see(h, self.cameras[h].view(rec.p, rec.u_lens, rec.time))),
+            ),
+        }
         // Each frame's density of x1, times the samples it takes where it sees x1.
         q.clear();
         q.extend(
@@ -236,10 +255,13 @@ impl Window<'_> {
         sides.clear();
         // The first BSDF's lobes, prepared to pair each target's view with every connection.
         let paired = bsdf.map(|b| b.paired());
-        if let (Some(b), Some((p, _))) = (bsdf, &paired) {
+        if let Some(b) = bsdf {
             wi_local.extend(rec.connections.iter().map(|c| b.to_local_above(c.wi)));
-            sides.extend(wi_local.iter().map(|w| w.map(|w| p.side(w))));
         }
+        // The connections' terms for the paired evaluation, made when the first connection
+        // outside a plain set is evaluated (a Lambert record whose connections every target
+        // takes in its plain set needs none).
+        let mut sides_ready = false;
         // A plain Lambert BSDF reflects the same toward every camera above it: the connections
         // a target weights by its whole window (stable, clear in its frames, light tracing not
         // competing) are summed once per such set and scaled per target. The set is a function
@@ -314,7 +336,8 @@ impl Window<'_> {
             };
             let wo_local = bsdf.to_local_above(wo);
             let (pair, lobes_weight) = paired.expect("a BSDF's paired lobes");
-            let side_o = wo_local.map(|w| pair.side(w));
+            // The view's terms, made with the connections' (see `sides_ready`).
+            let mut side_o = None;
             // The frames a path must be clear in to take the clear weight: both ends of a reuse;
             // for the source's own frame, every frame of its window.
             let window_bits = if g == f {
@@ -383,7 +406,12 @@ impl Window<'_> {
                 } else {
                     clear
                 };
-                let (d, s) = match (wo_local, wi_l, &side_o, &sides[i]) {
+                if !sides_ready {
+                    sides.extend(wi_local.iter().map(|w| w.map(|w| pair.side(w))));
+                    sides_ready = true;
+                }
+                let side_o = side_o.get_or_insert_with(|| wo_local.map(|w| pair.side(w)));
+                let (d, s) = match (wo_local, wi_l, &*side_o, &sides[i]) {
                     (Some(a), Some(b), Some(o), Some(s)) => pair.eval_split(a, o, b, s),
                     _ => (Rgb::ZERO, Rgb::ZERO),
                 };
@@ -397,7 +425,7 @@ impl Window<'_> {
                     c.tracing
                         .factor(rec.p_own, pdf, g_frames(c), self.power_heuristic)
                 } else {
-                    let pdf = match (wo_local, wi_l, &side_o) {
+                    let pdf = match (wo_local, wi_l, &*side_o) {
                         (Some(a), Some(b), Some(o)) if c.tracing.beyond > 0.0 => {
                             pair.pdf(a, o, b) * lobes_weight
                         }
@@ -559,10 +587,11 @@ fn push(
 
 /// The segment from x1 to camera h's lens, ending at the near plane like a light-tracing
 /// connection (what clipping removes from the camera's view blocks nothing); as
-/// `FrameScene::segment` builds it.
-fn seg_to_lens(rec: &Record, c: &CameraView) -> Ray {
+/// `FrameScene::segment` builds it. `origins`: x1 moved off its surface along its geometric
+/// normal and against it.
+fn seg_to_lens(rec: &Record, origins: &[glam::Vec3; 2], c: &CameraView) -> Ray {
     let d = c.near_point - rec.p;
-    let o = offset_origin(rec.p, if rec.ng.dot(d) > 0.0 { rec.ng } else { -rec.ng });
+    let o = origins[usize::from(!(rec.ng.dot(d) > 0.0))];
     Ray::new(o, c.near_point - o, 1.0 - 1e-5, rec.time)
 }
 

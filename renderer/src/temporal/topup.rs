@@ -70,7 +70,7 @@ pub(crate) fn sample_counts(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenes::temporal::{ball_box, dolly_box};
+    use crate::scenes::temporal::{ball_box, deforming_box, dolly_box};
     use crate::world::{FrameOptions, Scene};
 
     fn counts(desc: crate::scene::SceneDesc) -> Vec<u32> {
@@ -92,6 +92,15 @@ mod tests {
         assert!(ball.iter().all(|&n| n == 3 || n == 12));
         // Nothing moves in the dolly shot: every pixel takes the frame's samples.
         assert!(counts(dolly_box(5, 0.5)).iter().all(|&n| n == 3));
+        // A deforming mesh (its points differ per frame, its transform does not) is not
+        // reusable either: the blob's pixels take more; the same blob held still does not.
+        let blob = counts(deforming_box(5, 0.15));
+        let topped = blob.iter().filter(|&&n| n == 12).count();
+        assert!(topped > 10 && topped < blob.len() / 2, "{topped}");
+        let mut still = deforming_box(5, 0.15);
+        let m = still.meshes.last_mut().expect("the blob");
+        m.points = crate::scene::Animated::Static(m.points.at(0).clone());
+        assert!(counts(still).iter().all(|&n| n == 3));
     }
 }
 

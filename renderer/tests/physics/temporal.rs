@@ -153,8 +153,11 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
     // along the ceiling: the pass must still give each frame its own answer...
     let ball = small(shots::ball_box(5, 0.5));
     let light = small(shots::moving_light_box(5, 0.4));
+    // A deforming mesh too: its points change per frame, its transform does not.
+    let blob = small(shots::deforming_box(5, 0.6));
     assert!(check("ball", &converges(&ball, window(2))));
     assert!(check("light", &converges(&light, window(2))));
+    assert!(check("blob", &converges(&blob, window(2))));
     // ...and the same test must catch a pass that trusts every path (negative control).
     let trusting = Reuse {
         window: 2,
@@ -163,6 +166,7 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
     };
     assert!(!check("ball, trusting", &converges(&ball, trusting)));
     assert!(!check("light, trusting", &converges(&light, trusting)));
+    assert!(!check("blob, trusting", &converges(&blob, trusting)));
 }
 
 fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
