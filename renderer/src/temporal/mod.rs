@@ -136,6 +136,9 @@ pub struct Reuse {
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
+    /// Every camera's view of a first vertex on its own instead of eight at a time in lanes
+    /// (`camera::ViewLanes`): the reference the lanes are tested against (same answers).
+    pub scalar_views: bool,
     /// Pixels whose first hit no other frame can reuse take this many times the samples
     /// ([`topup`]); 0 or 1: none. Default [`TOPUP`].
     pub topup: Option<u32>,
@@ -279,7 +282,11 @@ pub fn render_range<E>(
                 || !scene.light_sampling_is_stable()
                 || !scene.has_non_lambertian_material(),
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
-            lanes: Window::lanes_of(&cameras, f, k),
+            lanes: if reuse.scalar_views {
+                None
+            } else {
+                Window::lanes_of(&cameras, f, k)
+            },
         };
         targets.open_until((f + k).min(n - 1));
         let crypto = CryptoIds::new(frame, aovs);

@@ -224,6 +224,16 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
     };
     let reference = render_shot(&d, per_frame, &s, 0..5, &frames);
     assert_eq!(bits(&mfvds), bits(&reference));
+    // The cameras' views of x1 eight at a time in lanes (these still pinholes) and one by
+    // one: the same bits.
+    let scalar_views = Reuse {
+        scalar_views: true,
+        ..window(2)
+    };
+    assert_eq!(
+        bits(&mfvds),
+        bits(&render_shot(&d, scalar_views, &s, 0..5, &frames))
+    );
     // Most reuses survive; those of floor points the ball hides in the target frame (or
     // that leave its picture) do not.
     let survived = mfvds[2].1.survived();
