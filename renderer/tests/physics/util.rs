@@ -97,20 +97,24 @@ pub fn chi2_p_value(x: f64, dof: f64) -> f64 {
 }
 
 fn erfc(x: f64) -> f64 {
-    // Numerical Recipes' erfcc (Chebyshev fit, |error| < 1.2e-7).
+    // Numerical Recipes' erfcc (Chebyshev fit, |error| < 1.2e-7). Its polynomial in t by
+    // Horner's rule, innermost coefficient first: the same operations as the nested form
+    // (written as a loop, since rustfmt takes half a minute over the nested expression).
+    const C: [f64; 9] = [
+        1.000_023_68,
+        0.374_091_96,
+        0.096_784_18,
+        -0.186_288_06,
+        0.278_868_07,
+        -1.135_203_98,
+        1.488_515_87,
+        -0.822_152_23,
+        0.170_872_77,
+    ];
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t
-        * (-z * z - 1.265_512_23
-            + t * (1.000_023_68
-                + t * (0.374_091_96
-                    + t * (0.096_784_18
-                        + t * (-0.186_288_06
-                            + t * (0.278_868_07
-                                + t * (-1.135_203_98
-                                    + t * (1.488_515_87
-                                        + t * (-0.822_152_23 + t * 0.170_872_77)))))))))
-            .exp();
+    let inner = C[..8].iter().rev().fold(C[8], |acc, &c| c + t * acc);
+    let r = t * (-z * z - 1.265_512_23 + t * inner).exp();
     if x >= 0.0 { r } else { 2.0 - r }
 }
 
