@@ -6,6 +6,7 @@ use glam::Vec3;
 
 use super::avx2::Avx2;
 use super::bvh::Bvh;
+use super::fan::Fan;
 use super::triangle::{RayPrep, TriHit};
 use super::triangle_packet::{PacketRay, Triangle4, intersect4, occluded4};
 use super::wide_bvh::{BoxRay, ChildTest, Lanes, WideBvh, traverse_prefetching};
@@ -90,6 +91,20 @@ impl Blas {
             Some(avx2) => avx2.run(|| self.occluded_with(avx2, prep, t_max)),
             None => self.occluded_with(Lanes, prep, t_max),
         }
+    }
+
+    /// True when no triangle may touch any segment of `fan` (object space); `false` where one
+    /// may (the segments then need their own tests). See [`super::fan`].
+    pub fn fan_clear(&self, fan: &Fan) -> bool {
+        self.bvh.visit(
+            |b| fan.touches_box(b),
+            |planes| fan.touches_boxes(planes),
+            |first, count| {
+                self.packets[first as usize..(first + count) as usize]
+                    .iter()
+                    .any(|p| (0..4).any(|lane| fan.touches_triangle(&p.lane(lane))))
+            },
+        )
     }
 
     /// [`Self::intersect`] with the box test `test`.

@@ -13,11 +13,14 @@
 //!   built once per shot, deforming ones per frame.
 //! - [`tlas`]: the top level over instances with their transforms (and motion keys), and the
 //!   world-space `intersect` / `occluded` queries.
+//! - [`fan`]: shaft culling for a fan of segments from one point: one traversal answers that
+//!   none of them is blocked (the multi-frame pass's views of a first vertex from every camera).
 //! - [`mfvds`]: multi-frame visibility: one query answers for every frame of a window of frames.
 
 mod avx2;
 pub mod blas;
 pub mod bvh;
+pub mod fan;
 pub mod mfvds;
 pub mod tlas;
 mod traverse;
@@ -30,4 +33,5 @@ mod tests;
 
 pub use crate::geometry::Motion;
 pub use blas::Blas;
+pub use fan::Fan;
 pub use tlas::{Accel, Hit, Instance};

@@ -394,3 +394,124 @@ fn a_closed_room_around_small_triangles_leaks_nothing_and_matches_brute_force() 
         );
     }
 }
+
+/// Fans of segments as the multi-frame pass tests them: from a point on a surface moved off it
+/// (`offset_origin`, to either side; on edges and corners too) or from a point in space, to a row
+/// of ends along a path (cameras along their track) or to a cloud of them, the last stretch left
+/// out as the pass leaves it. Returns the fans said clear, those with a blocked segment, and
+/// those said clear with a blocked segment (each segment's own any-hit test is the truth); with
+/// `wrong`, the fan is built over the first and last ends only (a hull that misses the others).
+fn fans(accel: &Accel, placed: &[(&Mesh, Affine3A)], rng: &mut Rng, wrong: bool) -> [u32; 3] {
+    const FANS: usize = 12_000;
+    use super::Fan;
+    use crate::geometry::offset_origin;
+    let mut counts = [0u32; 3];
+    for k in 0..FANS {
+        let apex = if k % 10 == 0 {
+            rng.vec() * 1.5
+        } else {
+            let (mesh, m) = placed[k % placed.len()];
+            let c = mesh.corners((rng.f() * mesh.tris.len() as f32) as usize % mesh.tris.len());
+            let c = c.map(|p| m.transform_point3(p));
+            let (mut b1, mut b2) = (rng.f(), rng.f());
+            if b1 + b2 > 1.0 {
+                (b1, b2) = (1.0 - b1, 1.0 - b2);
+            }
+            match k % 7 {
+                0 => b1 = 0.0,
+                1 => (b1, b2) = (0.0, 0.0),
+                _ => {}
+            }
+            let p = c[0] + (c[1] - c[0]) * b1 + (c[2] - c[0]) * b2;
+            let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
+            offset_origin(p, if k % 2 == 0 { n } else { -n })
+        };
+        let centre = apex + rng.dir() * (0.2 + 2.5 * rng.f());
+        let count = 4 + (rng.f() * 28.0) as usize;
+        let spread = [0.01, 0.1, 0.6][k % 3];
+        let along = rng.dir();
+        let ends: Vec<Vec3> = (0..count)
+            .map(|i| {
+                if k % 4 == 3 {
+                    centre + rng.vec() * spread
+                } else {
+                    let t = i as f32 / (count - 1) as f32 * 2.0 - 1.0;
+                    centre + along * (t * spread) + rng.vec() * (0.02 * spread)
+                }
+            })
+            .collect();
+        let rays: Vec<Ray> = ends
+            .iter()
+            .map(|e| Ray::new(apex, *e - apex, 1.0 - 1e-5, 0.0))
+            .collect();
+        let tips: Vec<Vec3> = rays.iter().map(|r| r.at(r.t_max)).collect();
+        let blocked = rays.iter().any(|r| accel.occluded(r));
+        let hull = if wrong {
+            vec![tips[0], tips[count - 1]]
+        } else {
+            tips
+        };
+        let clear = Fan::new(apex, &hull).is_some_and(|f| accel.fan_clear(&f, 0.0));
+        counts[0] += clear as u32;
+        counts[1] += blocked as u32;
+        counts[2] += (clear && blocked) as u32;
+    }
+    counts
+}
+
+#[test]
+fn a_fan_said_clear_has_no_blocked_segment() {
+    let mut rng = Rng(4242);
+    let soup = Mesh::soup(&mut rng, 600);
+    let closed = Mesh::closed(6);
+    // One mesh (its bottom level traced straight), and instances with rotations, scales and
+    // translations (the fan taken into each one's object space).
+    let single = one(&closed);
+    let placements = [
+        (&closed, Affine3A::IDENTITY),
+        (
+            &soup,
+            Affine3A::from_scale_rotation_translation(
+                Vec3::splat(0.7),
+                Quat::from_rotation_y(0.6) * Quat::from_rotation_x(0.3),
+                Vec3::new(1.4, 0.2, -0.3),
+            ),
+        ),
+        (
+            &closed,
+            Affine3A::from_scale_rotation_translation(
+                Vec3::new(0.3, 0.5, 0.4),
+                Quat::from_rotation_z(1.1),
+                Vec3::new(-1.2, 0.9, 0.4),
+            ),
+        ),
+    ];
+    let instanced = Accel::build(
+        vec![
+            Arc::new(Blas::build(&closed.points, &closed.tris)),
+            Arc::new(Blas::build(&soup.points, &soup.tris)),
+        ],
+        [0, 1, 0]
+            .iter()
+            .zip(&placements)
+            .map(|(&blas, (_, m))| Instance {
+                blas,
+                motion: Motion::new(vec![0.0], vec![*m]),
+            })
+            .collect(),
+    );
+    for (accel, placed) in [(&single, &placements[..1]), (&instanced, &placements[..])] {
+        let [clear, blocked, wrong] = fans(accel, placed, &mut rng, false);
+        println!("{clear} of 12000 fans clear, {blocked} blocked");
+        assert_eq!(wrong, 0, "fans said clear with a segment blocked");
+        // Both answers are common, so the check means something.
+        assert!(
+            clear > 1200 && blocked > 2400,
+            "clear {clear}, blocked {blocked}"
+        );
+        // Negative control: a hull over the first and last ends only misses segments between.
+        let [_, _, wrong] = fans(accel, placed, &mut rng, true);
+        println!("the wrong hull: {wrong} fans said clear with a segment blocked");
+        assert!(wrong > 0, "the wrong hull was never caught");
+    }
+}

@@ -8,6 +8,7 @@ use glam::{Affine3A, Vec3};
 
 use super::blas::Blas;
 use super::bvh::Bvh;
+use super::fan::Fan;
 use super::triangle::RayPrep;
 use super::wide_bvh::{BoxRay, WideBvh, traverse};
 use crate::geometry::{Aabb, Motion, Ray};
@@ -150,6 +151,29 @@ impl Accel {
             },
         );
         hit
+    }
+
+    /// True when nothing may touch any segment of `fan` (world space) at `time`; `false` where
+    /// something may (see [`super::fan`]). Each instance the hull reaches is tested with the fan
+    /// taken into its object space.
+    pub fn fan_clear(&self, fan: &Fan, time: f32) -> bool {
+        let instance_clear = |id: u32| {
+            let blas = &self.blas[self.instances[id as usize].blas as usize];
+            if self.identity[id as usize] {
+                return blas.fan_clear(fan);
+            }
+            let m = self.instances[id as usize].motion.inverse_at(time);
+            fan.mapped(|p| m.transform_point3(p))
+                .is_some_and(|f| blas.fan_clear(&f))
+        };
+        if let [_] = self.instances.as_slice() {
+            return instance_clear(0);
+        }
+        self.top.visit(
+            |b| fan.touches_box(b),
+            |planes| fan.touches_boxes(planes),
+            |first, count| (first..first + count).any(|k| !instance_clear(self.order[k as usize])),
+        )
     }
 
     /// `ray` (prepared as `world`) in the object space of instance `id`.

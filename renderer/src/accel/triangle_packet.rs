@@ -41,7 +41,7 @@ impl Triangle4 {
     }
 
     /// The triangle in lane `i`.
-    fn lane(&self, i: usize) -> [Vec3; 3] {
+    pub(super) fn lane(&self, i: usize) -> [Vec3; 3] {
         self.v
             .map(|c| Vec3::new(c[0].to_array()[i], c[1].to_array()[i], c[2].to_array()[i]))
     }

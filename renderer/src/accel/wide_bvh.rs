@@ -370,6 +370,58 @@ pub fn traverse_prefetching(
     }
 }
 
+impl WideBvh {
+    /// Visits, in no particular order, the leaves whose boxes `enter` admits: `enter(bounds)`
+    /// for the root's box and `enter_children(planes)` for a node's eight (bit `i` for child
+    /// `i`, as [`WideNode::planes`] lays them out); `leaf(first, count)` returns `true` to stop.
+    /// Returns `false` where `leaf` stopped the visit.
+    pub fn visit(
+        &self,
+        enter: impl Fn(&Aabb) -> bool,
+        mut enter_children: impl FnMut(&[f32x8; 6]) -> u32,
+        mut leaf: impl FnMut(u32, u32) -> bool,
+    ) -> bool {
+        let Some(root) = self.root else {
+            return true;
+        };
+        if !enter(&self.bounds) {
+            return true;
+        }
+        let mut stack = [(0u32, 0u32); STACK * 4];
+        let mut spill: Vec<(u32, u32)> = Vec::new();
+        let mut sp = 0usize;
+        let mut next = Some(root);
+        while let Some((first, count)) = next {
+            if count > 0 {
+                if leaf(first, count) {
+                    return false;
+                }
+            } else {
+                let node = &self.nodes[first as usize];
+                let mut bits = enter_children(&node.planes);
+                while bits != 0 {
+                    let i = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let e = (node.first[i], node.count[i]);
+                    if sp < stack.len() {
+                        stack[sp] = e;
+                        sp += 1;
+                    } else {
+                        spill.push(e);
+                    }
+                }
+            }
+            next = spill.pop().or_else(|| {
+                (sp > 0).then(|| {
+                    sp -= 1;
+                    stack[sp]
+                })
+            });
+        }
+        true
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

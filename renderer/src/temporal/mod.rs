@@ -139,6 +139,10 @@ pub struct Reuse {
     /// Every camera's view of a first vertex on its own instead of eight at a time in lanes
     /// (`camera::ViewLanes`): the reference the lanes are tested against (same answers).
     pub scalar_views: bool,
+    /// Every camera's segment to a first vertex tested on its own instead of the window's
+    /// segments as fans (`accel::fan`): the reference the fans are tested against (same
+    /// answers).
+    pub segment_visibility: bool,
     /// Pixels whose first hit no other frame can reuse take this many times the samples
     /// ([`topup`]); 0 or 1: none. Default [`TOPUP`].
     pub topup: Option<u32>,
@@ -282,6 +286,7 @@ pub fn render_range<E>(
                 || !scene.light_sampling_is_stable()
                 || !scene.has_non_lambertian_material(),
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
+            fans: !reuse.segment_visibility,
             lanes: if reuse.scalar_views {
                 None
             } else {

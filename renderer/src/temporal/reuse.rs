@@ -60,6 +60,9 @@ pub(crate) struct Window<'c> {
     /// The cameras of the source's window (slots `source − k ..= source + k`, clipped) in
     /// lanes, where all of them are still pinholes ([`Window::lanes_of`]).
     pub lanes: Option<ViewLanes>,
+    /// Test the segments from x1 to the window's lenses as fans where they can be (else each
+    /// on its own: the reference, `Reuse::segment_visibility`).
+    pub fans: bool,
 }
 
 /// What one record contributes to one target frame.
@@ -96,6 +99,9 @@ impl ReuseCounts {
 #[derive(Default)]
 pub(crate) struct Scratch {
     views: Vec<Option<View>>,
+    /// The views whose segment to the lens is still to be tested: slot and segment.
+    pending: Vec<(usize, Ray)>,
+    fan: FanScratch,
     /// Per view: the frame's samples times its density of x1 (0 where it does not see x1).
     q: Vec<f32>,
     /// Per connection: its direction in the first BSDF's frame (`None` below the surface).
@@ -104,6 +110,50 @@ pub(crate) struct Scratch {
     blocked: Vec<u64>,
     /// Per connection: its direction's terms for the first BSDF's paired evaluation.
     sides: Vec<Option<crate::material::Side>>,
+}
+
+/// One fan's slots and segments, for [`WindowVisibility::unoccluded_fan`].
+#[derive(Default)]
+struct FanScratch {
+    slots: Vec<usize>,
+    rays: Vec<Ray>,
+}
+
+/// The fewest segments tested as one fan: below, each on its own.
+const FAN_MIN: usize = 4;
+
+/// Takes the view of each `(h, segment)` of `items` (segments from one origin) out of `views`
+/// (indexed `h − lo`) where the segment is blocked in slot h: the whole fan at once where
+/// nothing may block it, else each half as a fan, and each segment on its own where a fan of
+/// [`FAN_MIN`] or more does not settle it. The answers are each segment's own test's.
+fn settle(
+    vis: &WindowVisibility,
+    lo: usize,
+    items: &[(usize, Ray)],
+    fans: bool,
+    fan: &mut FanScratch,
+    views: &mut [Option<View>],
+) {
+    if fans && items.len() >= FAN_MIN {
+        fan.slots.clear();
+        fan.rays.clear();
+        fan.slots.extend(items.iter().map(|i| i.0));
+        fan.rays.extend(items.iter().map(|i| i.1));
+        if vis.unoccluded_fan(&fan.slots, &fan.rays) {
+            return;
+        }
+        if items.len() >= 2 * FAN_MIN {
+            let (a, b) = items.split_at(items.len() / 2);
+            settle(vis, lo, a, fans, fan, views);
+            settle(vis, lo, b, fans, fan, views);
+            return;
+        }
+    }
+    for (h, ray) in items {
+        if !vis.unoccluded(*h, ray) {
+            views[h - lo] = None;
+        }
+    }
 }
 
 /// Camera h's view of x1: where it lands and its density; `None` where h does not see x1.
@@ -158,6 +208,8 @@ impl Window<'_> {
     ) -> (Rgb, LightParts) {
         let Scratch {
             views,
+            pending,
+            fan,
             q,
             wi_local,
             chains,
@@ -193,21 +245,36 @@ impl Window<'_> {
             if !(density > 0.0) || !density.is_finite() {
                 return None;
             }
-            // One predicate for every frame, the source's own included: the frames counted
-            // for a path must not depend on which frame produced it.
-            let ray = seg_to_lens(rec, &origins, &c);
-            if !vis.unoccluded(h, &ray) {
-                return None;
-            }
             let n = self.samples_at(h, c.raster) as f32;
-            Some(View { c, density, n })
+            Some((View { c, density, n }, seg_to_lens(rec, &origins, &c)))
         };
         views.clear();
+        pending.clear();
+        let mut put = |h: usize, c| {
+            views.push(see(h, c).map(|(view, ray)| {
+                pending.push((h, ray));
+                view
+            }))
+        };
         match &self.lanes {
-            Some(lanes) => lanes.views(rec.p, |i, c| views.push(see(lo + i, c))),
-            None => views.extend(
-                (lo..=hi).map(|h| see(h, self.cameras[h].view(rec.p, rec.u_lens, rec.time))),
-            ),
+            Some(lanes) => lanes.views(rec.p, |i, c| put(lo + i, c)),
+            None => {
+                (lo..=hi).for_each(|h| put(h, self.cameras[h].view(rec.p, rec.u_lens, rec.time)))
+            }
+        }
+        // Whether each frame sees x1: one predicate for every frame, the source's own
+        // included (the frames counted for a path must not depend on which frame produced
+        // it), the segments from each side of x1 tested as fans first.
+        let mut front_side = 0;
+        for j in 0..pending.len() {
+            if pending[j].1.origin == origins[0] {
+                pending.swap(front_side, j);
+                front_side += 1;
+            }
+        }
+        let (a, b) = pending.split_at(front_side);
+        for side in [a, b] {
+            settle(vis, lo, side, self.fans, fan, views);
         }
         // Each frame's density of x1, times the samples it takes where it sees x1.
         q.clear();

@@ -48,6 +48,26 @@ impl WindowVisibility<'_, '_> {
         }
     }
 
+    /// True when every `rays[i]` (one origin, one time) is unblocked in slot `slots[i]`, as
+    /// [`Self::unoccluded`] answers each; `false` where one may be blocked (test each then).
+    /// What never moves is tested once for the whole fan ([`FrameScene::unoccluded_fan`]).
+    pub fn unoccluded_fan(&self, slots: &[usize], rays: &[Ray]) -> bool {
+        match self {
+            Self::Static(f) => f.unoccluded_fan(rays),
+            Self::PerFrame { .. } => false,
+            Self::Mfvds {
+                first,
+                stable,
+                moving,
+            } => {
+                slots.iter().zip(rays).all(|(&h, ray)| {
+                    let bit = 1u64 << (h - first);
+                    moving.dynamic_occluded_mask_in(ray, bit) & bit == 0
+                }) && stable.unoccluded_fan(rays)
+            }
+        }
+    }
+
     /// Bit `h − lo` set for each slot `h` in `lo ..= hi` where something that moves blocks
     /// `ray` (a segment of a path traced in the source frame: what never moves does not block
     /// it in any frame).

@@ -238,6 +238,26 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
     // that leave its picture) do not.
     let survived = mfvds[2].1.survived();
     assert!(survived > 0.5 && survived < 0.999, "{:?}", mfvds[2].1);
+    // The segments from x1 to the window's lenses as fans and one by one: the same bits, on
+    // the moving ball (fans over what never moves, each segment through the MFVDS) and on
+    // the dolly (everything still, the box's block hiding some of its floor from some
+    // cameras).
+    let segments = Reuse {
+        segment_visibility: true,
+        ..window(2)
+    };
+    assert_eq!(
+        bits(&mfvds),
+        bits(&render_shot(&d, segments, &s, 0..5, &frames))
+    );
+    let dolly = small(shots::dolly_box(5, 0.6));
+    let frames = all(&dolly);
+    let fans = render_shot(&dolly, window(2), &s, 0..5, &frames);
+    assert_eq!(
+        bits(&fans),
+        bits(&render_shot(&dolly, segments, &s, 0..5, &frames))
+    );
+    assert!(fans[2].1.survived() < 0.999, "{:?}", fans[2].1);
 }
 
 #[test]
