@@ -19,7 +19,7 @@
 
 use glam::{DVec3, Vec3};
 
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, Ray};
 use wide::{CmpGe, CmpLe, f32x8};
 
 /// The most segments in one fan (a window of ±15 frames has 31 cameras).
@@ -128,6 +128,23 @@ impl Fan {
             hi: hi + Vec3::splat(margin),
         };
         fan.is_finite().then_some(fan)
+    }
+
+    /// The fan of `rays`' segments (`origin` to `at(t_max)`), rays from one origin at one time;
+    /// `None` where they are not, or spread too wide.
+    pub fn of_segments(rays: &[Ray]) -> Option<Self> {
+        let first = rays.first()?;
+        if rays.len() > MAX_FAN {
+            return None;
+        }
+        let mut ends = [Vec3::ZERO; MAX_FAN];
+        for (e, r) in ends.iter_mut().zip(rays) {
+            if r.origin != first.origin || r.time != first.time {
+                return None;
+            }
+            *e = r.at(r.t_max);
+        }
+        Self::new(first.origin, &ends[..rays.len()])
     }
 
     fn is_finite(&self) -> bool {

@@ -5,6 +5,7 @@
 //! vertices is blocked by something that moves (one segment, every frame). Frames are *slots*:
 //! positions in the pass's list of frames.
 
+use crate::accel::Fan;
 use crate::accel::mfvds::Mfvds;
 use crate::geometry::Ray;
 use crate::world::FrameScene;
@@ -50,20 +51,30 @@ impl WindowVisibility<'_, '_> {
 
     /// True when every `rays[i]` (one origin, one time) is unblocked in slot `slots[i]`, as
     /// [`Self::unoccluded`] answers each; `false` where one may be blocked (test each then).
-    /// What never moves is tested once for the whole fan ([`FrameScene::unoccluded_fan`]).
+    /// What never moves is tested once for the whole fan ([`FrameScene::unoccluded_fan`]), what
+    /// moves segment by segment only where the fan reaches a moving cluster's swept box.
     pub fn unoccluded_fan(&self, slots: &[usize], rays: &[Ray]) -> bool {
+        let Some(fan) = Fan::of_segments(rays) else {
+            return false;
+        };
         match self {
-            Self::Static(f) => f.unoccluded_fan(rays),
+            Self::Static(f) => f.unoccluded_fan(&fan, rays),
             Self::PerFrame { .. } => false,
             Self::Mfvds {
                 first,
                 stable,
                 moving,
             } => {
-                slots.iter().zip(rays).all(|(&h, ray)| {
-                    let bit = 1u64 << (h - first);
-                    moving.dynamic_occluded_mask_in(ray, bit) & bit == 0
-                }) && stable.unoccluded_fan(rays)
+                let bits = slots.iter().fold(0u64, |m, &h| m | 1 << (h - first));
+                let reaches_a_mover = moving
+                    .cluster_bounds()
+                    .any(|(b, frames)| frames & bits != 0 && fan.touches_box(&b));
+                (!reaches_a_mover
+                    || slots.iter().zip(rays).all(|(&h, ray)| {
+                        let bit = 1u64 << (h - first);
+                        moving.dynamic_occluded_mask_in(ray, bit) & bit == 0
+                    }))
+                    && stable.unoccluded_fan(&fan, rays)
             }
         }
     }

@@ -169,26 +169,17 @@ impl<'s> FrameScene<'s> {
         false
     }
 
-    /// True when nothing blocks any of `rays`' segments, rays from one origin at one time, as
-    /// [`Self::unoccluded`] answers each of them; `false` where one may be blocked (then each
-    /// needs its own test). One traversal for the whole fan ([`crate::accel::fan`]).
-    pub fn unoccluded_fan(&self, rays: &[Ray]) -> bool {
+    /// True when nothing blocks any of `rays`' segments, the segments of `fan`
+    /// ([`crate::accel::Fan::of_segments`]), as [`Self::unoccluded`] answers each of them;
+    /// `false` where one may be blocked (then each needs its own test). One traversal for the
+    /// whole fan ([`crate::accel::fan`]).
+    pub fn unoccluded_fan(&self, fan: &crate::accel::Fan, rays: &[Ray]) -> bool {
         let Some(first) = rays.first() else {
             return true;
         };
-        if self.scene.has_cutouts || rays.len() > crate::accel::fan::MAX_FAN {
+        if self.scene.has_cutouts {
             return false;
         }
-        let mut ends = [glam::Vec3::ZERO; crate::accel::fan::MAX_FAN];
-        for (e, r) in ends.iter_mut().zip(rays) {
-            if r.origin != first.origin || r.time != first.time {
-                return false;
-            }
-            *e = r.at(r.t_max);
-        }
-        let Some(fan) = crate::accel::Fan::new(first.origin, &ends[..rays.len()]) else {
-            return false;
-        };
         // A light's shape blocks too: each segment tested where the fan reaches its box.
         let lights_clear = self.shape_lights.iter().all(|&li| {
             let light = &self.lights[li as usize];
@@ -196,7 +187,7 @@ impl<'s> FrameScene<'s> {
             (!b.is_empty() && !fan.touches_box(&b))
                 || rays.iter().all(|r| light.intersect(r).is_none())
         });
-        lights_clear && self.accel.fan_clear(&fan, first.time)
+        lights_clear && self.accel.fan_clear(fan, first.time)
     }
 
     /// The rest of `ray` beyond the cut-out hole it hit at `s`: from just behind the surface,
