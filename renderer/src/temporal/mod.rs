@@ -53,6 +53,52 @@ use visibility::WindowVisibility;
 /// are one 64-bit mask.
 pub const MAX_WINDOW: u32 = 15;
 
+/// Which numbers a pass frame's samples draw. A frame's own samples of a pixel (the first
+/// `spp`) are samples `n · spp ..` of one Owen-scrambled Sobol sequence per pixel that every
+/// frame of the shot shares, `n` the frame's index in the shot: where a point holds still on
+/// the screen, what its pixel receives from the window's frames is consecutive blocks of one
+/// sequence, stratified together, instead of independently scrambled sets (the dolly's error
+/// at 8 spp 0.0087 → 0.0082, at 1 spp 0.0344 → 0.0298; `bench/README.md`). Top-up samples
+/// (those past `spp`, only where nothing is reused) come from the frame's own sequence. Both
+/// depend on the frame, pixel and sample alone, never on the chunk or thread. Without
+/// `seed_per_frame` every frame draws the same numbers, as frame by frame does.
+#[derive(Clone, Copy, Debug)]
+struct Sequence {
+    shared_key: u32,
+    offset: u32,
+    own_key: u32,
+}
+
+impl Sequence {
+    /// The frame's key of the shot-wide sequence (any constant other frames' keys are not).
+    const SHARED: u32 = 0x5eed_0f5e;
+
+    /// Frame `shot_frame` of the shot, `own_key` its [`frame_key`].
+    fn of(shot_frame: usize, own_key: u32, settings: &RenderSettings) -> Self {
+        if !settings.seed_per_frame {
+            return Self {
+                shared_key: own_key,
+                offset: 0,
+                own_key,
+            };
+        }
+        Self {
+            shared_key: Self::SHARED,
+            offset: (shot_frame as u32).wrapping_mul(settings.spp),
+            own_key,
+        }
+    }
+
+    /// The sequence (its key) and the index in it of a pixel's sample `i`, of `spp` own.
+    fn draw(&self, i: u32, spp: u32) -> (u32, u32) {
+        if i < spp {
+            (self.shared_key, self.offset + i)
+        } else {
+            (self.own_key, i)
+        }
+    }
+}
+
 /// What the pass did for one frame, for the log and the EXR header.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FrameStats {
@@ -297,6 +343,7 @@ pub fn render_range<E>(
         let crypto = CryptoIds::new(frame, aovs);
         let inputs = TileInputs {
             frame,
+            sequence: Sequence::of(range.frames[f], frame_key(frame, settings), settings),
             win: &win,
             vis: &vis,
             motion: &motion,
@@ -360,6 +407,7 @@ struct TileResult {
 /// What every tile of a source frame shares.
 struct TileInputs<'t, 'a> {
     frame: &'t FrameScene<'a>,
+    sequence: Sequence,
     win: &'t Window<'t>,
     vis: &'t WindowVisibility<'t, 'a>,
     motion: &'t MotionVectors<'t>,
@@ -397,6 +445,7 @@ impl TileInputs<'_, '_> {
     fn render(&self, origin: UVec2, size: UVec2) -> TileResult {
         let TileInputs {
             frame,
+            sequence,
             win,
             vis,
             motion,
@@ -424,7 +473,6 @@ impl TileInputs<'_, '_> {
         }
         let mut record = Record::default();
         let mut scratch = reuse::Scratch::default();
-        let key = frame_key(frame, settings);
         let wants_parts = win.wants_parts;
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
@@ -432,11 +480,18 @@ impl TileInputs<'_, '_> {
                 let taken = win.slot_samples[win.source].map_or(settings.spp, |c| {
                     c[(y * frame.camera.resolution()[0] + x) as usize]
                 });
-                let mut sampler = Sampler::for_pixel(x, y, settings.seed, key);
+                let mut shared = Sampler::for_pixel(x, y, settings.seed, sequence.shared_key);
+                let mut top_up = None;
                 for i in 0..taken {
-                    sampler.set_sample(i);
+                    let (key, index) = sequence.draw(i, settings.spp);
+                    let sampler = if key == sequence.shared_key {
+                        &mut shared
+                    } else {
+                        top_up.get_or_insert_with(|| Sampler::for_pixel(x, y, settings.seed, key))
+                    };
+                    sampler.set_sample(index);
                     let pixel = UVec2::new(x, y);
-                    let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut own, &mut record);
+                    let out = bdpt.sample_for_reuse(pixel, sampler, &mut own, &mut record);
                     // The AOVs' first hit is the tracer's own camera ray's.
                     if let Some((cam, isect, bsdf)) = bdpt.first_hit() {
                         let hit = first_hit_of(frame, motion, cam, isect, bsdf);
@@ -492,5 +547,46 @@ impl TileInputs<'_, '_> {
             splats,
             counts,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The (key, index) each sample of one pixel draws, frame by frame of a shot.
+    fn draws(settings: &RenderSettings, taken: u32) -> Vec<Vec<(u32, u32)>> {
+        (0..6)
+            .map(|n| {
+                let s = Sequence::of(n, 1000 + n as u32, settings);
+                (0..taken).map(|i| s.draw(i, settings.spp)).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn frames_own_samples_are_consecutive_blocks_of_one_sequence() {
+        let settings = RenderSettings {
+            spp: 4,
+            ..RenderSettings::default()
+        };
+        let d = draws(&settings, 12);
+        // The frames' own samples, in frame order, are samples 0, 1, 2, … of one sequence.
+        let own: Vec<(u32, u32)> = d.iter().flat_map(|f| f[..4].to_vec()).collect();
+        assert!(own.iter().all(|&(k, _)| k == Sequence::SHARED));
+        assert!(own.iter().map(|&(_, i)| i).eq(0..24));
+        // Top-up samples come from each frame's own sequence, never from the shared one.
+        for (n, f) in d.iter().enumerate() {
+            assert!(f[4..].iter().all(|&(k, _)| k == 1000 + n as u32));
+        }
+        // Without a seed per frame every frame draws the same numbers (as frame by frame).
+        let still = draws(
+            &RenderSettings {
+                seed_per_frame: false,
+                ..settings
+            },
+            4,
+        );
+        assert!(still.iter().all(|f| f.iter().map(|&(_, i)| i).eq(0..4)));
     }
 }
