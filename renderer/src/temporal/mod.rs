@@ -24,6 +24,11 @@
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
 //! anything that changes over the shot, on glass or narrow specular lobes, on lights' shapes or
 //! the background; paths through moving geometry or lights, or blocked in the target frame.
+//!
+//! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
+//! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
+//! hull). A frame's own samples draw consecutive blocks of one sequence that every frame of the
+//! shot shares (`Sequence`), so reused samples stratify together.
 
 mod reuse;
 mod topup;
