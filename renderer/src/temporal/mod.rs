@@ -60,7 +60,9 @@ pub const MAX_WINDOW: u32 = 15;
 
 /// Which numbers a pass frame's samples draw. A frame's own samples of a pixel (the first
 /// `spp`) are samples `n · spp ..` of one Owen-scrambled Sobol sequence per pixel that every
-/// frame of the shot shares, `n` the frame's index in the shot: where a point holds still on
+/// frame of the shot shares, `n` the frame's time code rounded down (frames between whole time
+/// codes share another sequence per fraction, so no two frames draw the same numbers; the time
+/// code, not the frame's place in the job, so every chunk agrees): where a point holds still on
 /// the screen, what its pixel receives from the window's frames is consecutive blocks of one
 /// sequence, stratified together, instead of independently scrambled sets (the dolly's error
 /// at 8 spp 0.0087 → 0.0082, at 1 spp 0.0344 → 0.0298; `bench/README.md`). Top-up samples
@@ -75,11 +77,11 @@ struct Sequence {
 }
 
 impl Sequence {
-    /// The frame's key of the shot-wide sequence (any constant other frames' keys are not).
+    /// Seeds the shot-wide sequences (with the fraction of a frame's time code).
     const SHARED: u32 = 0x5eed_0f5e;
 
-    /// Frame `shot_frame` of the shot, `own_key` its [`frame_key`].
-    fn of(shot_frame: usize, own_key: u32, settings: &RenderSettings) -> Self {
+    /// The frame at time code `time`, `own_key` its [`frame_key`].
+    fn of(time: f64, own_key: u32, settings: &RenderSettings) -> Self {
         if !settings.seed_per_frame {
             return Self {
                 shared_key: own_key,
@@ -87,9 +89,11 @@ impl Sequence {
                 own_key,
             };
         }
+        let whole = time.floor();
+        let fraction = (time - whole) as f32;
         Self {
-            shared_key: Self::SHARED,
-            offset: (shot_frame as u32).wrapping_mul(settings.spp),
+            shared_key: crate::sampling::sobol::hash_combine(Self::SHARED, fraction.to_bits()),
+            offset: (whole as i64 as u32).wrapping_mul(settings.spp),
             own_key,
         }
     }
@@ -348,7 +352,7 @@ pub fn render_range<E>(
         let crypto = CryptoIds::new(frame, aovs);
         let inputs = TileInputs {
             frame,
-            sequence: Sequence::of(range.frames[f], frame_key(frame, settings), settings),
+            sequence: Sequence::of(frame.time, frame_key(frame, settings), settings),
             win: &win,
             vis: &vis,
             motion: &motion,
@@ -563,7 +567,7 @@ mod tests {
     fn draws(settings: &RenderSettings, taken: u32) -> Vec<Vec<(u32, u32)>> {
         (0..6)
             .map(|n| {
-                let s = Sequence::of(n, 1000 + n as u32, settings);
+                let s = Sequence::of(n as f64, 1000 + n as u32, settings);
                 (0..taken).map(|i| s.draw(i, settings.spp)).collect()
             })
             .collect()
@@ -578,11 +582,21 @@ mod tests {
         let d = draws(&settings, 12);
         // The frames' own samples, in frame order, are samples 0, 1, 2, … of one sequence.
         let own: Vec<(u32, u32)> = d.iter().flat_map(|f| f[..4].to_vec()).collect();
-        assert!(own.iter().all(|&(k, _)| k == Sequence::SHARED));
+        let shared = own[0].0;
+        assert!(own.iter().all(|&(k, _)| k == shared));
         assert!(own.iter().map(|&(_, i)| i).eq(0..24));
+        // By time code, not by place in the job: frame 3 draws the same alone as in a range.
+        let alone = Sequence::of(3.0, 7, &settings);
+        assert_eq!((alone.shared_key, alone.offset), (shared, 12));
+        // A frame between whole time codes draws from another sequence (frame 2.5 and frame 2
+        // share their block's indices, never their numbers); frames before 0 too.
+        assert_ne!(Sequence::of(2.5, 7, &settings).shared_key, shared);
+        assert_eq!(Sequence::of(2.5, 7, &settings).offset, 8);
+        assert_eq!(Sequence::of(-1.0, 7, &settings).offset, 4u32.wrapping_neg());
         // Top-up samples come from each frame's own sequence, never from the shared one.
         for (n, f) in d.iter().enumerate() {
             assert!(f[4..].iter().all(|&(k, _)| k == 1000 + n as u32));
+            assert!(f[4..].iter().map(|&(_, i)| i).eq(4..12));
         }
         // Without a seed per frame every frame draws the same numbers (as frame by frame).
         let still = draws(

@@ -396,7 +396,7 @@ impl Window<'_> {
             let mut value = rec.emitted * (scale * clear);
             let mut parts = LightParts::default();
             let mut cached: Option<(u64, f32)> = None;
-            let Some(bsdf) = bsdf else {
+            let Some(bsdf) = bsdf.as_ref() else {
                 // A light's shape: its emission is the whole estimate.
                 push(self, g, view, value, parts, counts, out);
                 continue;
@@ -427,7 +427,7 @@ impl Window<'_> {
                 let (sum, sum_parts) = match plain_cache {
                     Some((set, v, p)) if set == plain_set => (v, p),
                     _ => {
-                        let (v, p) = self.plain_sum(rec, &bsdf, wi_local, plain_set);
+                        let (v, p) = self.plain_sum(rec, bsdf, wi_local, plain_set);
                         plain_cache = Some((plain_set, v, p));
                         (v, p)
                     }
