@@ -4,12 +4,12 @@
 //!
 //! The multi-frame pass asks whether each reused first vertex is seen from each camera of its
 //! window: up to 31 segments that share their origin and, along a camera path, spread over a
-//! narrow angle. A [`Fan`] bounds their convex hull (the origin and the segments' ends) by a few
-//! half-spaces: a pyramid from the origin around the fan's mean direction (four sides, a near
-//! and a far cap) and the hull's bounding box. A traversal ([`super::Accel::fan_clear`]) enters only the
-//! boxes no half-space rules out and tests each triangle there against the hull: outside one of
-//! the half-spaces, or the hull's corners all on one side of the triangle's plane. Where no
-//! triangle may touch the hull, no segment is blocked.
+//! narrow angle. A [`Fan`] bounds their convex hull (the origin and the segments' ends) by a
+//! pyramid from the origin around the fan's mean direction (four sides, a near and a far cap)
+//! and the hull's bounding box. A traversal ([`super::Accel::fan_clear`]) enters only the boxes
+//! the pyramid and the box may touch, and tests each triangle there: outside one of the
+//! half-spaces, or the apex and the pyramid's far corners all on one side of the triangle's
+//! plane. Where no triangle may touch the pyramid, no segment is blocked.
 //!
 //! The answer is conservative: `true` only where every segment's own ray test would find
 //! nothing (the half-spaces are padded by more than that test's rounding, the triangle planes
@@ -18,9 +18,9 @@
 //! tracing every segment (tested against it).
 
 use glam::{DVec3, Vec3};
+use wide::{CmpGe, CmpLe, f32x8};
 
 use crate::geometry::{Aabb, Ray};
-use wide::{CmpGe, CmpLe, f32x8};
 
 /// The most segments in one fan (a window of ±15 frames has 31 cameras).
 pub const MAX_FAN: usize = 32;

@@ -65,7 +65,7 @@ pub const MAX_WINDOW: u32 = 15;
 /// code, not the frame's place in the job, so every chunk agrees): where a point holds still on
 /// the screen, what its pixel receives from the window's frames is consecutive blocks of one
 /// sequence, stratified together, instead of independently scrambled sets (the dolly's error
-/// at 8 spp 0.0087 → 0.0082, at 1 spp 0.0344 → 0.0298; `bench/README.md`). Top-up samples
+/// at 8 spp 0.0087 → 0.0083, at 1 spp 0.0344 → 0.0303; `bench/README.md`). Top-up samples
 /// (those past `spp`, only where nothing is reused) come from the frame's own sequence. Both
 /// depend on the frame, pixel and sample alone, never on the chunk or thread. Without
 /// `seed_per_frame` every frame draws the same numbers, as frame by frame does.
