@@ -401,14 +401,22 @@ fn a_closed_room_around_small_triangles_leaks_nothing_and_matches_brute_force() 
 /// out as the pass leaves it. Returns the fans said clear, those with a blocked segment, and
 /// those said clear with a blocked segment (each segment's own any-hit test is the truth); with
 /// `wrong`, the fan is built over the first and last ends only (a hull that misses the others).
-fn fans(accel: &Accel, placed: &[(&Mesh, Affine3A)], rng: &mut Rng, wrong: bool) -> [u32; 3] {
+/// Distances are in units of `scale`; a third of the fans from surfaces leave them grazing.
+fn fans(
+    accel: &Accel,
+    placed: &[(&Mesh, Affine3A)],
+    rng: &mut Rng,
+    wrong: bool,
+    scale: f32,
+) -> [u32; 3] {
     const FANS: usize = 12_000;
     use super::Fan;
     use crate::geometry::offset_origin;
     let mut counts = [0u32; 3];
     for k in 0..FANS {
+        let mut dir = rng.dir();
         let apex = if k % 10 == 0 {
-            rng.vec() * 1.5
+            placed[0].1.transform_point3(rng.vec() * 1.5)
         } else {
             let (mesh, m) = placed[k % placed.len()];
             let c = mesh.corners((rng.f() * mesh.tris.len() as f32) as usize % mesh.tris.len());
@@ -424,11 +432,19 @@ fn fans(accel: &Accel, placed: &[(&Mesh, Affine3A)], rng: &mut Rng, wrong: bool)
             }
             let p = c[0] + (c[1] - c[0]) * b1 + (c[2] - c[0]) * b2;
             let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
-            offset_origin(p, if k % 2 == 0 { n } else { -n })
+            let n = if k % 2 == 0 { n } else { -n };
+            if k % 3 == 1 {
+                // Nearly along the surface, on the side the point was moved to.
+                dir = (dir - n * (0.999 * dir.dot(n))).normalize();
+                if dir.dot(n) < 0.0 {
+                    dir -= n * (2.0 * dir.dot(n));
+                }
+            }
+            offset_origin(p, n)
         };
-        let centre = apex + rng.dir() * (0.2 + 2.5 * rng.f());
+        let centre = apex + dir * (scale * (0.2 + 2.5 * rng.f()));
         let count = 4 + (rng.f() * 28.0) as usize;
-        let spread = [0.01, 0.1, 0.6][k % 3];
+        let spread = [0.01, 0.1, 0.6][k % 3] * scale;
         let along = rng.dir();
         let ends: Vec<Vec3> = (0..count)
             .map(|i| {
@@ -501,7 +517,7 @@ fn a_fan_said_clear_has_no_blocked_segment() {
             .collect(),
     );
     for (accel, placed) in [(&single, &placements[..1]), (&instanced, &placements[..])] {
-        let [clear, blocked, wrong] = fans(accel, placed, &mut rng, false);
+        let [clear, blocked, wrong] = fans(accel, placed, &mut rng, false, 1.0);
         println!("{clear} of 12000 fans clear, {blocked} blocked");
         assert_eq!(wrong, 0, "fans said clear with a segment blocked");
         // Both answers are common, so the check means something.
@@ -510,8 +526,70 @@ fn a_fan_said_clear_has_no_blocked_segment() {
             "clear {clear}, blocked {blocked}"
         );
         // Negative control: a hull over the first and last ends only misses segments between.
-        let [_, _, wrong] = fans(accel, placed, &mut rng, true);
+        let [_, _, wrong] = fans(accel, placed, &mut rng, true, 1.0);
         println!("the wrong hull: {wrong} fans said clear with a segment blocked");
         assert!(wrong > 0, "the wrong hull was never caught");
+    }
+}
+
+#[test]
+fn fans_stay_exact_at_any_scale_and_far_from_the_origin() {
+    // The margins are relative to the coordinates' magnitude: a mesh in world space a hundred
+    // times smaller, five hundred times larger, and far from the origin (a ulp of 0.002 there),
+    // instanced the same way.
+    let closed = Mesh::closed(8);
+    let mut rng = Rng(777);
+    for (scale, shift) in [(0.01, 50.0), (500.0, 0.0), (200.0, 20_000.0)] {
+        let m = Affine3A::from_scale_rotation_translation(
+            Vec3::splat(scale),
+            Quat::from_rotation_y(0.3),
+            Vec3::splat(shift),
+        );
+        let world = Mesh {
+            points: closed
+                .points
+                .iter()
+                .map(|p| m.transform_point3(Vec3::from(*p)).to_array())
+                .collect(),
+            tris: closed.tris.clone(),
+        };
+        let baked = one(&world);
+        let instanced = Accel::build(
+            vec![Arc::new(Blas::build(&closed.points, &closed.tris))],
+            vec![
+                Instance {
+                    blas: 0,
+                    motion: Motion::new(vec![0.0], vec![m]),
+                },
+                Instance {
+                    blas: 0,
+                    motion: Motion::new(
+                        vec![0.0],
+                        vec![Affine3A::from_translation(Vec3::X * (2.5 * scale)) * m],
+                    ),
+                },
+            ],
+        );
+        let [clear, blocked, wrong] = fans(
+            &baked,
+            &[(&world, Affine3A::IDENTITY)],
+            &mut rng,
+            false,
+            scale,
+        );
+        assert_eq!(
+            wrong, 0,
+            "scale {scale}, shift {shift}: said clear with a segment blocked"
+        );
+        assert!(
+            clear > 600 && blocked > 1200,
+            "clear {clear}, blocked {blocked}"
+        );
+        let [clear, _, wrong] = fans(&instanced, &[(&closed, m)], &mut rng, false, scale);
+        assert_eq!(
+            wrong, 0,
+            "scale {scale}, shift {shift}: said clear with a segment blocked"
+        );
+        assert!(clear > 600, "clear {clear}");
     }
 }
