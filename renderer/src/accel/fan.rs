@@ -44,10 +44,10 @@ pub struct Fan {
 }
 
 impl Fan {
-    /// The fan from `apex` to each of `ends` (at most [`MAX_FAN`]); `None` where it spreads
-    /// over a half-space or more (no mean direction has every end in front of it).
+    /// The fan from `apex` to each of `ends`; `None` where it spreads over a half-space or
+    /// more (no mean direction has every end in front of it).
     pub fn new(apex: Vec3, ends: &[Vec3]) -> Option<Self> {
-        if ends.is_empty() || ends.len() > MAX_FAN || !apex.is_finite() {
+        if ends.is_empty() || !apex.is_finite() {
             return None;
         }
         // The mean direction: toward the ends' centroid.
@@ -130,21 +130,21 @@ impl Fan {
         fan.is_finite().then_some(fan)
     }
 
-    /// The fan of `rays`' segments (`origin` to `at(t_max)`), rays from one origin at one time;
-    /// `None` where they are not, or spread too wide.
-    pub fn of_segments(rays: &[Ray]) -> Option<Self> {
-        let first = rays.first()?;
-        if rays.len() > MAX_FAN {
-            return None;
-        }
-        let mut ends = [Vec3::ZERO; MAX_FAN];
-        for (e, r) in ends.iter_mut().zip(rays) {
-            if r.origin != first.origin || r.time != first.time {
+    /// The fan of `rays`' segments (`origin` to `at(t_max)`), at most [`MAX_FAN`] rays from
+    /// one origin at one time; `None` where they are not, or spread too wide.
+    pub fn of_segments<'r>(rays: impl IntoIterator<Item = &'r Ray>) -> Option<Self> {
+        let mut rays = rays.into_iter();
+        let first = rays.next()?;
+        let mut ends = [first.at(first.t_max); MAX_FAN];
+        let mut n = 1;
+        for r in rays {
+            if n == MAX_FAN || r.origin != first.origin || r.time != first.time {
                 return None;
             }
-            *e = r.at(r.t_max);
+            ends[n] = r.at(r.t_max);
+            n += 1;
         }
-        Self::new(first.origin, &ends[..rays.len()])
+        Self::new(first.origin, &ends[..n])
     }
 
     fn is_finite(&self) -> bool {

@@ -387,7 +387,7 @@ impl WideBvh {
         if !enter(&self.bounds) {
             return true;
         }
-        let mut stack = [(0u32, 0u32); STACK * 4];
+        let mut stack = [(0u32, 0u32); STACK * 2];
         let mut spill: Vec<(u32, u32)> = Vec::new();
         let mut sp = 0usize;
         let mut next = Some(root);

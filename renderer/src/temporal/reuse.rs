@@ -101,7 +101,6 @@ pub(crate) struct Scratch {
     views: Vec<Option<View>>,
     /// The views whose segment to the lens is still to be tested: slot and segment.
     pending: Vec<(usize, Ray)>,
-    fan: FanScratch,
     /// Per view: the frame's samples times its density of x1 (0 where it does not see x1).
     q: Vec<f32>,
     /// Per connection: its direction in the first BSDF's frame (`None` below the surface).
@@ -110,13 +109,6 @@ pub(crate) struct Scratch {
     blocked: Vec<u64>,
     /// Per connection: its direction's terms for the first BSDF's paired evaluation.
     sides: Vec<Option<crate::material::Side>>,
-}
-
-/// One fan's slots and segments, for [`WindowVisibility::unoccluded_fan`].
-#[derive(Default)]
-struct FanScratch {
-    slots: Vec<usize>,
-    rays: Vec<Ray>,
 }
 
 /// The fewest segments tested as one fan: below, each on its own.
@@ -131,21 +123,16 @@ fn settle(
     lo: usize,
     items: &[(usize, Ray)],
     fans: bool,
-    fan: &mut FanScratch,
     views: &mut [Option<View>],
 ) {
     if fans && items.len() >= FAN_MIN {
-        fan.slots.clear();
-        fan.rays.clear();
-        fan.slots.extend(items.iter().map(|i| i.0));
-        fan.rays.extend(items.iter().map(|i| i.1));
-        if vis.unoccluded_fan(&fan.slots, &fan.rays) {
+        if vis.unoccluded_fan(items) {
             return;
         }
         if items.len() >= 2 * FAN_MIN {
             let (a, b) = items.split_at(items.len() / 2);
-            settle(vis, lo, a, fans, fan, views);
-            settle(vis, lo, b, fans, fan, views);
+            settle(vis, lo, a, fans, views);
+            settle(vis, lo, b, fans, views);
             return;
         }
     }
@@ -209,7 +196,6 @@ impl Window<'_> {
         let Scratch {
             views,
             pending,
-            fan,
             q,
             wi_local,
             chains,
@@ -274,7 +260,7 @@ impl Window<'_> {
         }
         let (a, b) = pending.split_at(front_side);
         for side in [a, b] {
-            settle(vis, lo, side, self.fans, fan, views);
+            settle(vis, lo, side, self.fans, views);
         }
         // Each frame's density of x1, times the samples it takes where it sees x1.
         q.clear();

@@ -42,19 +42,18 @@ impl WindowVisibility<'_, '_> {
                 first,
                 stable,
                 moving,
-            } => {
-                let bit = 1u64 << (h - first);
-                moving.dynamic_occluded_mask_in(ray, bit) & bit == 0 && stable.unoccluded(ray)
-            }
+            } => !moves_into(moving, *first, h, ray) && stable.unoccluded(ray),
         }
     }
 
-    /// True when every `rays[i]` (one origin, one time) is unblocked in slot `slots[i]`, as
-    /// [`Self::unoccluded`] answers each; `false` where one may be blocked (test each then).
-    /// What never moves is tested once for the whole fan ([`FrameScene::unoccluded_fan`]), what
-    /// moves segment by segment only where the fan reaches a moving cluster's swept box.
-    pub fn unoccluded_fan(&self, slots: &[usize], rays: &[Ray]) -> bool {
-        let Some(fan) = Fan::of_segments(rays) else {
+    /// True when every segment of `items` (slot, ray: one origin, one time) is unblocked in
+    /// its slot, as [`Self::unoccluded`] answers each; `false` where one may be blocked (test
+    /// each then). What never moves is tested once for the whole fan
+    /// ([`FrameScene::unoccluded_fan`]), what moves segment by segment only where the fan
+    /// reaches a moving cluster's swept box.
+    pub fn unoccluded_fan(&self, items: &[(usize, Ray)]) -> bool {
+        let rays = items.iter().map(|(_, r)| r);
+        let Some(fan) = Fan::of_segments(rays.clone()) else {
             return false;
         };
         match self {
@@ -65,15 +64,14 @@ impl WindowVisibility<'_, '_> {
                 stable,
                 moving,
             } => {
-                let bits = slots.iter().fold(0u64, |m, &h| m | 1 << (h - first));
+                let bits = items.iter().fold(0u64, |m, &(h, _)| m | 1 << (h - first));
                 let reaches_a_mover = moving
                     .cluster_bounds()
                     .any(|(b, frames)| frames & bits != 0 && fan.touches_box(&b));
                 (!reaches_a_mover
-                    || slots.iter().zip(rays).all(|(&h, ray)| {
-                        let bit = 1u64 << (h - first);
-                        moving.dynamic_occluded_mask_in(ray, bit) & bit == 0
-                    }))
+                    || items
+                        .iter()
+                        .all(|(h, ray)| !moves_into(moving, *first, *h, ray)))
                     && stable.unoccluded_fan(&fan, rays)
             }
         }
@@ -99,6 +97,13 @@ impl WindowVisibility<'_, '_> {
                 .fold(0u64, |m, h| m | (1 << (h - lo))),
         }
     }
+}
+
+/// True when something that moves blocks `ray` in slot `h` (the structure's slots from
+/// `first`).
+fn moves_into(moving: &Mfvds, first: usize, h: usize, ray: &Ray) -> bool {
+    let bit = 1u64 << (h - first);
+    moving.dynamic_occluded_mask_in(ray, bit) & bit != 0
 }
 
 /// The moving part of a window's frames in one multi-frame visibility structure, or `None`

@@ -173,8 +173,12 @@ impl<'s> FrameScene<'s> {
     /// ([`crate::accel::Fan::of_segments`]), as [`Self::unoccluded`] answers each of them;
     /// `false` where one may be blocked (then each needs its own test). One traversal for the
     /// whole fan ([`crate::accel::fan`]).
-    pub fn unoccluded_fan(&self, fan: &crate::accel::Fan, rays: &[Ray]) -> bool {
-        let Some(first) = rays.first() else {
+    pub fn unoccluded_fan<'r>(
+        &self,
+        fan: &crate::accel::Fan,
+        rays: impl Iterator<Item = &'r Ray> + Clone,
+    ) -> bool {
+        let Some(first) = rays.clone().next() else {
             return true;
         };
         if self.scene.has_cutouts {
@@ -185,7 +189,7 @@ impl<'s> FrameScene<'s> {
             let light = &self.lights[li as usize];
             let b = light.bounds();
             (!b.is_empty() && !fan.touches_box(&b))
-                || rays.iter().all(|r| light.intersect(r).is_none())
+                || rays.clone().all(|r| light.intersect(r).is_none())
         });
         lights_clear && self.accel.fan_clear(fan, first.time)
     }

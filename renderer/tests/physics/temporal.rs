@@ -217,23 +217,21 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
     let s = settings(IntegratorKind::Bdpt, 2, 5);
     let frames = all(&d);
     let mfvds = render_shot(&d, window(2), &s, 0..5, &frames);
+    // The shot rendered again the way `reuse` says, as bits.
+    let again =
+        |desc: &SceneDesc, reuse: Reuse| bits(&render_shot(desc, reuse, &s, 0..5, &all(desc)));
     let per_frame = Reuse {
-        window: 2,
         per_frame_visibility: true,
-        ..Reuse::default()
+        ..window(2)
     };
-    let reference = render_shot(&d, per_frame, &s, 0..5, &frames);
-    assert_eq!(bits(&mfvds), bits(&reference));
+    assert_eq!(bits(&mfvds), again(&d, per_frame));
     // The cameras' views of x1 eight at a time in lanes (these still pinholes) and one by
     // one: the same bits.
     let scalar_views = Reuse {
         scalar_views: true,
         ..window(2)
     };
-    assert_eq!(
-        bits(&mfvds),
-        bits(&render_shot(&d, scalar_views, &s, 0..5, &frames))
-    );
+    assert_eq!(bits(&mfvds), again(&d, scalar_views));
     // Most reuses survive; those of floor points the ball hides in the target frame (or
     // that leave its picture) do not.
     let survived = mfvds[2].1.survived();
@@ -246,17 +244,10 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
         segment_visibility: true,
         ..window(2)
     };
-    assert_eq!(
-        bits(&mfvds),
-        bits(&render_shot(&d, segments, &s, 0..5, &frames))
-    );
+    assert_eq!(bits(&mfvds), again(&d, segments));
     let dolly = small(shots::dolly_box(5, 0.6));
-    let frames = all(&dolly);
-    let fans = render_shot(&dolly, window(2), &s, 0..5, &frames);
-    assert_eq!(
-        bits(&fans),
-        bits(&render_shot(&dolly, segments, &s, 0..5, &frames))
-    );
+    let fans = render_shot(&dolly, window(2), &s, 0..5, &all(&dolly));
+    assert_eq!(bits(&fans), again(&dolly, segments));
     assert!(fans[2].1.survived() < 0.999, "{:?}", fans[2].1);
 }
 
