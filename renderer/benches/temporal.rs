@@ -9,8 +9,8 @@
 //! coverage noise every frame samples on its own), mean over the frames. Efficiency is
 //! 1 / (error² × time). The speed-up at equal error: frame by frame's seconds to reach each of
 //! the pass's errors over the pass's seconds, read between the two of its runs whose errors
-//! bracket it (in the full-size modes frame by frame runs to 128 samples, past the pass's
-//! lowest error); outside its runs, along a power-law fit of its error against time, marked
+//! bracket it (in the full-size modes frame by frame runs to 128 samples, 256 on the dolly,
+//! past the pass's lowest error); outside its runs, along a power-law fit of its error against time, marked
 //! as extrapolated. The ratio of best efficiencies is printed too
 //! (it compares different errors, and since both converge faster than 1/√t at these counts it
 //! flatters whichever reaches the lower error). Flicker: the mean absolute frame-to-frame difference
@@ -430,6 +430,14 @@ fn main() {
             k,
         ),
     ];
+    // The camera-only shot's pass reaches below frame by frame's 128-sample error in the
+    // full-size modes: frame by frame runs one doubling more there, so equal error is read
+    // between two of its runs.
+    let longer: Vec<u32> = fbf_spp
+        .iter()
+        .copied()
+        .chain((fbf_spp.len() == 6).then_some(256))
+        .collect();
     let any_named = table.iter().any(|(key, ..)| picks.contains(key));
     for (key, title, build, window) in table {
         if !any_named || picks.contains(&key) {
@@ -439,7 +447,7 @@ fn main() {
                 res,
                 k_override.unwrap_or(window),
                 ref_spp,
-                fbf_spp,
+                if key == "dolly" { &longer } else { fbf_spp },
             );
         }
     }

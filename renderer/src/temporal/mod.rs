@@ -198,12 +198,13 @@ pub struct Reuse {
     /// segments as fans (`accel::fan`): the reference the fans are tested against (same
     /// answers).
     pub segment_visibility: bool,
-    /// Pixels whose first hit no other frame can reuse take this many times the samples
-    /// ([`topup`]); 0 or 1: none. Default [`TOPUP`].
+    /// Pixels whose footprint no other frame can reuse in full, or on a light's edge, take
+    /// this many times the samples ([`topup`]); 0 or 1: none. Default [`TOPUP`].
     pub topup: Option<u32>,
 }
 
-/// Default top-up factor: pixels that get no reused samples take 4× their own.
+/// Default top-up factor: pixels that get no reused samples over all or part of their footprint,
+/// and pixels on the edge of a light seen directly, take 4× their own ([`topup`]).
 pub const TOPUP: u32 = 4;
 
 /// Renders `range`, reusing each sample in the frames of its window, and hands each written

@@ -1,16 +1,21 @@
 //! Top-up samples: how many camera samples each pixel of a frame takes itself.
 //!
-//! A pixel whose first hit no other frame can reuse (something that moves, glass, a narrow
-//! specular lobe) gets only its own samples, so it gets more of them: `factor` times the frame's
-//! samples per pixel. The rule looks at the frame alone (its pixel centres' first hits, through
-//! its own camera), never at which frames the pass holds: a chunk rendered with handles counts
-//! its frames' samples exactly as the whole range does, which the bit-identical chunks need.
-//! The counts enter the pairwise weights over source frames (each source's density of x1 is
-//! weighted by the samples it takes where it sees x1).
+//! A pixel whose footprint no other frame can reuse in full (something that moves, glass, a
+//! narrow specular lobe, over all of it or part of it) gets only its own samples there, so it
+//! gets more of them: `factor` times the frame's samples per pixel. So does a pixel on the edge
+//! of a light seen directly: reused samples land anywhere in it, unstratified, and the light's
+//! coverage noise, far brighter than its surroundings, would dominate the frame's error (on the
+//! dolly shot a dozen such pixels carried a fifth of the pass's squared error). The rule looks
+//! at the frame alone (probes at its pixels' centres and corners, through its own camera),
+//! never at which frames the pass holds: a chunk rendered with handles counts its frames'
+//! samples exactly as the whole range does, which the bit-identical chunks need. The counts
+//! enter the pairwise weights over source frames (each source's density of x1 is weighted by
+//! the samples it takes where it sees x1).
 
 use std::collections::HashMap;
 
 use glam::Vec2;
+use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::integrator::bdpt::record::reusable_bsdf;
@@ -37,34 +42,125 @@ pub(crate) fn keep_counts(
     }
 }
 
+/// What a probe ray from the camera finds first, for the top-up rule.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Probe {
+    /// Something another frame's samples can land on: a stable surface with a BSDF another view
+    /// can re-evaluate, or the background.
+    Reusable,
+    /// A stable light's shape: reused, but seen directly it is far brighter than its
+    /// surroundings.
+    Emitter,
+    /// Something only the frame's own samples serve: moving, deforming, glass, a narrow lobe.
+    Own,
+}
+
+/// What a pixel's footprint shows, for the top-up rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Footprint {
+    /// Only what other frames' samples reuse: the frame's own samples suffice.
+    Reused,
+    /// The edge of a light seen directly: reused, but it takes more samples.
+    LightEdge,
+    /// In whole or in part something only the frame's own samples serve.
+    Own,
+}
+
 /// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
-/// or `spp × factor` where its first hit is not reusable.
+/// or `spp × factor` where its footprint is not all reusable or lies on a light's edge.
 pub(crate) fn sample_counts(
     frame: &FrameScene,
     camera: &Camera,
     spp: u32,
     factor: u32,
 ) -> Vec<u32> {
+    counts_of(&footprints(frame, camera, true), spp, factor)
+}
+
+fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
+    footprints
+        .iter()
+        .map(|&f| {
+            if f == Footprint::Reused {
+                spp
+            } else {
+                spp * factor.max(1)
+            }
+        })
+        .collect()
+}
+
+/// Per pixel of `frame` seen through `camera`, what its footprint shows. Probes at the pixel's
+/// centre and its four corners (corners shared with the neighbours): `Own` where any probe
+/// finds something no other frame reuses (a moving object's silhouette covers part of it),
+/// `LightEdge` where its probes see both an emitter and something else: the edge of a light
+/// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
+/// anywhere in the pixel, do not stratify as the frame's own do. `corners` false (the tests'
+/// negative control): the centre's probe alone.
+pub(crate) fn footprints(frame: &FrameScene, camera: &Camera, corners: bool) -> Vec<Footprint> {
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
-    let mut out = Vec::with_capacity((w * h) as usize);
-    for y in 0..h {
-        for x in 0..w {
-            let raster = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-            let ray = camera.generate_ray(raster, Vec2::splat(0.5), time).ray;
-            let reusable = match frame.intersect(&ray) {
-                // The background is the same from every frame, and cheap: no more samples.
-                None => true,
-                Some(Intersection::Light { light, .. }) => frame.light_is_stable(light),
-                Some(Intersection::Surface(s)) => {
-                    frame.instance_is_stable(s.instance)
-                        && reusable_bsdf(&s.bsdf(-ray.dir.normalize()))
+    let probe = |x: f32, y: f32| {
+        let ray = camera
+            .generate_ray(Vec2::new(x, y), Vec2::splat(0.5), time)
+            .ray;
+        match frame.intersect(&ray) {
+            // The background is the same from every frame, and cheap: no more samples.
+            None => Probe::Reusable,
+            Some(Intersection::Light { light, .. }) if frame.light_is_stable(light) => {
+                Probe::Emitter
+            }
+            Some(Intersection::Light { .. }) => Probe::Own,
+            Some(Intersection::Surface(s)) => {
+                let stable = frame.instance_is_stable(s.instance)
+                    && s.light.is_none_or(|l| frame.light_is_stable(l));
+                if stable && s.light.is_some() {
+                    Probe::Emitter
+                } else if stable && reusable_bsdf(&s.bsdf(-ray.dir.normalize())) {
+                    Probe::Reusable
+                } else {
+                    Probe::Own
                 }
-            };
-            out.push(if reusable { spp } else { spp * factor.max(1) });
+            }
         }
-    }
-    out
+    };
+    let corner_probes: Vec<Probe> = if corners {
+        (0..=h)
+            .into_par_iter()
+            .flat_map_iter(|y| (0..=w).map(move |x| probe(x as f32, y as f32)))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let corner_probes = &corner_probes;
+            let probe = &probe;
+            (0..w).map(move |x| {
+                let c = |dx: u32, dy: u32| {
+                    corner_probes
+                        .get(((y + dy) * (w + 1) + x + dx) as usize)
+                        .copied()
+                };
+                let probes = [
+                    Some(probe(x as f32 + 0.5, y as f32 + 0.5)),
+                    c(0, 0),
+                    c(1, 0),
+                    c(0, 1),
+                    c(1, 1),
+                ];
+                let has = |p: Probe| probes.contains(&Some(p));
+                if has(Probe::Own) {
+                    Footprint::Own
+                } else if has(Probe::Emitter) && has(Probe::Reusable) {
+                    Footprint::LightEdge
+                } else {
+                    Footprint::Reused
+                }
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -73,14 +169,68 @@ mod tests {
     use crate::scenes::temporal::{ball_box, deforming_box, dolly_box};
     use crate::world::{FrameOptions, Scene};
 
-    fn counts(desc: crate::scene::SceneDesc) -> Vec<u32> {
-        let scene = Scene::new(desc);
+    const RES: u32 = 24;
+
+    fn setup(desc: crate::scene::SceneDesc) -> (Scene, FrameOptions) {
         let o = FrameOptions {
-            resolution: [24, 24],
+            resolution: [RES, RES],
         };
+        (Scene::new(desc), o)
+    }
+
+    fn counts(desc: crate::scene::SceneDesc) -> Vec<u32> {
+        counts_by(desc, true)
+    }
+
+    fn counts_by(desc: crate::scene::SceneDesc, corners: bool) -> Vec<u32> {
+        let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        sample_counts(&frame, &camera, 3, 4)
+        counts_of(&footprints(&frame, &camera, corners), 3, 4)
+    }
+
+    /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent
+    /// look at each pixel's footprint, not the rule's five probes): true where they differ.
+    fn mixed(
+        desc: crate::scene::SceneDesc,
+        kind: impl Fn(&FrameScene, &Intersection) -> u8,
+    ) -> Vec<bool> {
+        let (scene, o) = setup(desc);
+        let frame = scene.frame(2, &o);
+        let camera = Camera::new(&scene.desc, 2, o.resolution);
+        let time = camera.time(0.5);
+        let mut out = Vec::new();
+        for y in 0..RES {
+            for x in 0..RES {
+                let mut seen = [false; 3];
+                for j in 0..8 {
+                    for i in 0..8 {
+                        let raster = Vec2::new(
+                            x as f32 + (i as f32 + 0.5) / 8.0,
+                            y as f32 + (j as f32 + 0.5) / 8.0,
+                        );
+                        let ray = camera.generate_ray(raster, Vec2::splat(0.5), time).ray;
+                        let k = frame.intersect(&ray).map_or(0, |h| kind(&frame, &h));
+                        seen[k as usize] = true;
+                    }
+                }
+                out.push(seen.iter().filter(|&&s| s).count() > 1);
+            }
+        }
+        out
+    }
+
+    /// Topped pixels against pixels whose footprint is mixed: (topped, mixed, topped and
+    /// mixed).
+    fn overlap(counts: &[u32], mixed: &[bool], topped: u32) -> (usize, usize, usize) {
+        let t = counts.iter().filter(|&&n| n == topped).count();
+        let m = mixed.iter().filter(|&&m| m).count();
+        let both = counts
+            .iter()
+            .zip(mixed)
+            .filter(|(n, m)| **n == topped && **m)
+            .count();
+        (t, m, both)
     }
 
     #[test]
@@ -90,17 +240,69 @@ mod tests {
         let topped = ball.iter().filter(|&&n| n == 12).count();
         assert!(topped > 10 && topped < ball.len() / 2, "{topped}");
         assert!(ball.iter().all(|&n| n == 3 || n == 12));
-        // Nothing moves in the dolly shot: every pixel takes the frame's samples.
-        assert!(counts(dolly_box(5, 0.5)).iter().all(|&n| n == 3));
         // A deforming mesh (its points differ per frame, its transform does not) is not
-        // reusable either: the blob's pixels take more; the same blob held still does not.
+        // reusable either: the blob's pixels take more; the same blob held still does not
+        // (only the light's edge does, as in every shot of the box).
         let blob = counts(deforming_box(5, 0.15));
-        let topped = blob.iter().filter(|&&n| n == 12).count();
-        assert!(topped > 10 && topped < blob.len() / 2, "{topped}");
+        let topped_blob = blob.iter().filter(|&&n| n == 12).count();
         let mut still = deforming_box(5, 0.15);
         let m = still.meshes.last_mut().expect("the blob");
         m.points = crate::scene::Animated::Static(m.points.at(0).clone());
-        assert!(counts(still).iter().all(|&n| n == 3));
+        let topped_still = counts(still).iter().filter(|&&n| n == 12).count();
+        assert!(
+            topped_blob > topped_still + 10,
+            "{topped_blob} {topped_still}"
+        );
+        assert!(topped_blob < blob.len() / 2, "{topped_blob}");
+    }
+
+    #[test]
+    fn a_moving_silhouette_tops_up_the_pixels_it_covers_in_part() {
+        // Every pixel the ball covers in part (8 × 8 rays over it meet the ball and something
+        // else) takes more, not only those whose centre it covers.
+        let shot = || ball_box(5, 0.5);
+        let is_ball = |f: &FrameScene, h: &Intersection| match h {
+            Intersection::Surface(s) => u8::from(!f.instance_is_stable(s.instance)),
+            Intersection::Light { .. } => 0,
+        };
+        let edge = mixed(shot(), is_ball);
+        let covered = |corners: bool| {
+            let (_, m, both) = overlap(&counts_by(shot(), corners), &edge, 12);
+            assert!(m > 10, "{m}");
+            // The five probes may miss a sliver of the ball that crosses a pixel between them.
+            both * 10 >= m * 8
+        };
+        assert!(covered(true));
+        // The negative control: the pixel centres alone miss much of the silhouette.
+        assert!(!covered(false));
+    }
+
+    #[test]
+    fn the_edge_of_a_light_seen_directly_takes_more_samples() {
+        // Nothing moves in the dolly shot: the pixels that take more are those on the edge of
+        // the ceiling light (8 × 8 rays over them meet the light and the ceiling), not those
+        // wholly on it or off it.
+        let is_light = |_: &FrameScene, h: &Intersection| match h {
+            Intersection::Light { .. } => 1,
+            Intersection::Surface(s) => u8::from(s.light.is_some()),
+        };
+        let edge = mixed(dolly_box(5, 0.5), is_light);
+        let found = |corners: bool| {
+            let c = counts_by(dolly_box(5, 0.5), corners);
+            let (t, m, both) = overlap(&c, &edge, 12);
+            assert!(m >= 8, "{m}");
+            assert!(c.iter().all(|&n| n == 3 || n == 12));
+            // Topped pixels are edge pixels (allowing the few whose corner probe lies exactly
+            // on the edge), and most edge pixels are topped.
+            assert!(
+                both * 10 >= t * 9,
+                "{both} of {t} topped pixels on the edge"
+            );
+            both * 10 >= m * 8
+        };
+        assert!(found(true));
+        // The negative control: the pixel centres alone find no edge.
+        assert!(!found(false));
     }
 }
 

@@ -31,9 +31,10 @@ pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -
         options.resolution[1].clamp(1, 64),
     ];
     let probe = Camera::new(&scene.desc, frames[0], coarse);
-    let counts = super::topup::sample_counts(&frame, &probe, 1, 2);
-    let unreusable = counts.iter().filter(|&&n| n > 1).count();
-    if 4 * unreusable > counts.len() {
+    let footprints = super::topup::footprints(&frame, &probe, true);
+    let own = super::topup::Footprint::Own;
+    let unreusable = footprints.iter().filter(|&&f| f == own).count();
+    if 4 * unreusable > footprints.len() {
         return 0;
     }
     let b = frame.accel.bounds();
