@@ -136,3 +136,57 @@ fn reuse_off_renders_frame_by_frame() {
     let h = read(&dir.path().join("f.0003.exr"));
     assert_eq!(h["window"], "0");
 }
+
+#[test]
+fn validate_counts_the_window_s_open_films() {
+    // `--validate` says the window the render would reuse across and counts its 2K + 1 open
+    // films: at 1080p with every AOV they are most of the memory, so ±3 (seven films) is
+    // several times frame by frame's one.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = root().join("pipeline/demo/shot.usda");
+    let out = dir.path().join("v.$F4.exr");
+    let plan = |extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "render".as_ref(),
+            shot.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            "--validate".as_ref(),
+            "--res".as_ref(),
+            "1920".as_ref(),
+            "1080".as_ref(),
+        ];
+        for a in [
+            "albedo",
+            "N",
+            "P",
+            "Z",
+            "primId",
+            "CryptoObject",
+            "diffuse_direct",
+        ] {
+            args.push("--aov".as_ref());
+            args.push(a.as_ref());
+        }
+        args.extend(extra.iter().map(|a| a.as_ref() as &std::ffi::OsStr));
+        let run = reel(&args);
+        run.success();
+        let text = run.stdout();
+        let mib: f64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix("memory:     about "))
+            .and_then(|l| l.strip_suffix(" MiB"))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no memory line:\n{text}"));
+        (text, mib)
+    };
+    let (pass, pass_mib) = plan(&["--window", "3"]);
+    assert!(pass.contains("window:     ±3 frames"), "{pass}");
+    let (fbf, fbf_mib) = plan(&["--reuse", "off"]);
+    assert!(fbf.contains("window:     none (frame by frame)"), "{fbf}");
+    assert!(pass_mib > 5.0 * fbf_mib, "{pass_mib} MiB against {fbf_mib}");
+    assert!(
+        !dir.path().join("v.0001.exr").exists(),
+        "validate wrote something"
+    );
+}

@@ -127,17 +127,9 @@ fn slots(
     (out, start..end)
 }
 
-/// The multi-frame pass over `frames` (and the handles around them).
-fn multi_frame(
-    scene: &Scene,
-    frames: &[FrameToRender],
-    pass: &PassSettings,
-    aovs: &[Aov],
-    progress: &Tracker<'_>,
-    on_frame: &mut dyn FnMut(usize, FrameImage, CameraHeader) -> Result<(), ReelError>,
-) -> Result<(), ReelError> {
-    let (slot_frames, write) = slots(scene, frames, pass.handles as usize);
-    let window = match pass.window {
+/// The window a pass over the shot frames `slot_frames` (handles included) reuses across.
+pub fn window_of(scene: &Scene, slot_frames: &[usize], pass: &PassSettings, aovs: &[Aov]) -> u32 {
+    match pass.window {
         Some(k) => k,
         // Handles exist to feed reuse: a run given handles reuses exactly across them. Every
         // chunk of a shot rendered with the same handles then picks the same window (the
@@ -150,9 +142,22 @@ fn multi_frame(
                 pass.handles.min(temporal::MAX_WINDOW)
             }
         }
-        None => temporal::default_window(scene, &slot_frames, &pass.options),
+        None => temporal::default_window(scene, slot_frames, &pass.options, aovs),
     }
-    .min(slot_frames.len().saturating_sub(1) as u32);
+    .min(slot_frames.len().saturating_sub(1) as u32)
+}
+
+/// The multi-frame pass over `frames` (and the handles around them).
+fn multi_frame(
+    scene: &Scene,
+    frames: &[FrameToRender],
+    pass: &PassSettings,
+    aovs: &[Aov],
+    progress: &Tracker<'_>,
+    on_frame: &mut dyn FnMut(usize, FrameImage, CameraHeader) -> Result<(), ReelError>,
+) -> Result<(), ReelError> {
+    let (slot_frames, write) = slots(scene, frames, pass.handles as usize);
+    let window = window_of(scene, &slot_frames, pass, aovs);
     if pass.handles > 0 && pass.handles < window {
         tracing::warn!(
             "--handles {} is less than the window ±{window}: the frames within {window} of the \

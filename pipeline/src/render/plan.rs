@@ -25,7 +25,10 @@ pub struct Plan {
     pub samples: u32,
     pub integrator: String,
     pub aovs: Vec<String>,
-    /// A rough peak: the flattened scene, its BVHs and the frame's film and AOV buffers.
+    /// Frames each side the multi-frame pass reuses samples across (0: frame by frame).
+    pub window: u32,
+    /// A rough peak: the flattened scene, its BVHs and the open frames' film and AOV buffers
+    /// (2 × window + 1 of them).
     pub estimated_memory_bytes: u64,
     /// Missing textures and unresolved assets (the job fails on them without
     /// `--allow-missing`).
@@ -69,6 +72,11 @@ impl Plan {
         }
         if !self.existing.is_empty() {
             let _ = writeln!(s, "existing:   {} of them", self.existing.len());
+        }
+        if self.window > 0 {
+            let _ = writeln!(s, "window:     ±{} frames (multi-frame pass)", self.window);
+        } else {
+            let _ = writeln!(s, "window:     none (frame by frame)");
         }
         let _ = writeln!(
             s,
@@ -119,21 +127,11 @@ pub fn plan(spec: &JobSpec, flattener: &Flattener) -> Result<(Plan, Option<ReelE
         .collect();
     let stats = scene.stats();
     let [w, h] = job.resolution;
-    let pixels = u64::from(w) * u64::from(h);
-    // Film: beauty sums, counts and alpha (24 bytes a pixel) plus light splats; each AOV up to
-    // four floats a pixel, Cryptomatte a rank list; the BVH about 64 bytes a triangle.
-    let film = pixels * (24 + 16);
-    let aov_bytes: u64 = job
-        .aovs
-        .iter()
-        .map(|a| {
-            if a.name().starts_with("Crypto") {
-                pixels * 8 * job.crypto_ranks as u64
-            } else {
-                pixels * 16
-            }
-        })
-        .sum();
+    // The films: one frame's (beauty and AOVs), times the 2K + 1 a multi-frame pass holds
+    // open; the BVH about 64 bytes a triangle.
+    let window = window_of_job(scene, &job, shot.rendered);
+    let open = (2 * window as usize + 1).min(shot.rendered + 2 * job.handles as usize);
+    let film = renderer::integrator::FrameImage::bytes_estimate(w, h, &job.aovs) * open as u64;
     let bvh = 64 * (stats.triangles_stored_once + 2 * stats.triangles_per_frame);
     let missing: Vec<String> = shot::missing_assets(&scene.warnings)
         .into_iter()
@@ -166,10 +164,34 @@ pub fn plan(spec: &JobSpec, flattener: &Flattener) -> Result<(Plan, Option<ReelE
             samples: job.settings.spp,
             integrator: format!("{:?}", job.settings.integrator).to_lowercase(),
             aovs: job.aovs.iter().map(|a| a.name().to_string()).collect(),
-            estimated_memory_bytes: stats.bytes + bvh + film + aov_bytes,
+            window,
+            estimated_memory_bytes: stats.bytes + bvh + film,
             missing_assets: missing,
             warnings,
         },
         failure,
     ))
+}
+
+/// The window the job's render would reuse across: 0 where it renders frame by frame.
+fn window_of_job(scene: &renderer::scene::SceneDesc, job: &RenderJob, rendered: usize) -> u32 {
+    let options = renderer::world::FrameOptions {
+        resolution: job.resolution,
+    };
+    if !job.reuse || rendered < 2 {
+        return 0;
+    }
+    let built = renderer::world::Scene::new(scene.clone());
+    if renderer::temporal::reuse_blocker(&built, &job.settings, &options).is_some() {
+        return 0;
+    }
+    let pass = super::frames::PassSettings {
+        settings: job.settings.clone(),
+        options,
+        reuse: job.reuse,
+        window: job.window,
+        handles: job.handles,
+    };
+    let slots: Vec<usize> = (0..rendered).collect();
+    super::frames::window_of(&built, &slots, &pass, &job.aovs)
 }

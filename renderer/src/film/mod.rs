@@ -112,6 +112,36 @@ pub struct FrameImage {
 }
 
 impl FrameImage {
+    /// About how many bytes an open `width × height` frame with `aovs` holds (no strategy
+    /// images), from its buffers' layout: the beauty's sums, counts, coverage, splats and
+    /// estimates; each averaged or nearest AOV's value; each id or Cryptomatte AOV's per-pixel
+    /// list, counted at one id a pixel (its heap part the allocator's smallest chunk); the
+    /// light components' estimates where any is asked for. What bounds the multi-frame pass's
+    /// default window (`temporal::default_window`). At 1080p with all 16 AOVs it says 1.05 GB a
+    /// frame; measured (`reel render` of the demo shot at 1920 × 1080, peak resident memory at
+    /// windows ±2 and ±4), the four more open films took 0.63 GB each: a window's films not yet
+    /// reached by their own frame hold no ids, and the sky holds none.
+    pub fn bytes_estimate(width: u32, height: u32, aovs: &[Aov]) -> u64 {
+        use std::mem::size_of;
+        let beauty = 3 * size_of::<Rgb>() + size_of::<u32>() + size_of::<f32>();
+        let per_aov: usize = aovs
+            .iter()
+            .map(|a| match a.reduce() {
+                crate::aov::Reduce::Mean | crate::aov::Reduce::Nearest => size_of::<[f32; 3]>(),
+                crate::aov::Reduce::Majority | crate::aov::Reduce::Coverage => {
+                    size_of::<Vec<(u32, u32)>>() + 32
+                }
+            })
+            .sum();
+        let parts = if aovs.iter().any(|a| a.light_part().is_some()) {
+            size_of::<crate::aov::LightParts>()
+        } else {
+            0
+        };
+        let pixel = beauty + size_of::<u32>() + per_aov + parts;
+        u64::from(width) * u64::from(height) * pixel as u64
+    }
+
     /// An empty `width × height` image of `spp` samples per pixel: the beauty, `aovs` and a
     /// film per `strategies` key.
     pub fn new(width: u32, height: u32, spp: u32, aovs: &[Aov], strategies: &[(u32, u32)]) -> Self {

@@ -1,7 +1,7 @@
 //! Where a multi-frame pass's pixels accumulate: the open frames of its window.
 //!
 //! While source f renders, targets f − K ..= f + K are open: 2K + 1 [`FrameImage`]s of the
-//! beauty and the AOVs (at 1080p with the 14 default AOVs about 2K + 1 times 0.6 GB; see the
+//! beauty and the AOVs (at 1080p with all 16 AOVs at most 2K + 1 times 1.05 GB; see the
 //! README). They are held behind [`WindowFilms`], which hands a frame out as soon as its last
 //! source is done, so the disk cache can take the open films over without the pass changing.
 //! A source tile adds its own samples to its own frame ([`FrameImage::merge_tile`], as the

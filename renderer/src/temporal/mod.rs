@@ -22,8 +22,9 @@
 //! held by a [`WindowFilms`] ([`crate::film::window`]); [`window`] picks the default K.
 //!
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
-//! anything that changes over the shot, on glass or narrow specular lobes, on lights' shapes or
-//! the background; paths through moving geometry or lights, or blocked in the target frame.
+//! anything that changes over the shot, on glass or narrow specular lobes, on the background (a
+//! stable light's shape is reused: its emission is the whole estimate); paths through moving
+//! geometry or lights, or blocked in the target frame.
 //!
 //! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
 //! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
@@ -41,7 +42,7 @@ use glam::UVec2;
 use rayon::prelude::*;
 
 pub use reuse::ReuseCounts;
-pub use window::{a_light_changes, default_window};
+pub use window::{FILM_BUDGET, a_light_changes, default_window};
 
 use crate::aov::{Aov, MotionVectors, first_hit_of};
 use crate::camera::Camera;

@@ -317,7 +317,35 @@ mod default_window_tests {
         let o = FrameOptions {
             resolution: [32, 32],
         };
-        default_window(&Scene::new(desc), &frames, &o)
+        default_window(&Scene::new(desc), &frames, &o, &[])
+    }
+
+    #[test]
+    fn the_default_window_fits_the_film_budget() {
+        use crate::aov::Aov;
+        use crate::film::FrameImage;
+        use crate::temporal::{FILM_BUDGET, MAX_WINDOW};
+        let k = |res: [u32; 2], aovs: &[Aov]| {
+            let desc = dolly_box(31, 0.6);
+            let frames: Vec<usize> = (0..desc.time.frames.len()).collect();
+            default_window(
+                &Scene::new(desc),
+                &frames,
+                &FrameOptions { resolution: res },
+                aovs,
+            )
+        };
+        // Small frames: the motion alone decides, up to the widest window.
+        let small = k([64, 64], &Aov::ALL);
+        assert!(small > 8 && small <= MAX_WINDOW, "{small}");
+        // 4K with every AOV: what the budget holds, and its films fit it.
+        let big = k([3840, 2160], &Aov::ALL);
+        let bytes = FrameImage::bytes_estimate(3840, 2160, &Aov::ALL);
+        assert!(big >= 1 && big < small, "{big}");
+        assert!(u64::from(2 * big + 1) * bytes <= FILM_BUDGET || big == 1);
+        assert!(u64::from(2 * big + 3) * bytes > FILM_BUDGET);
+        // The beauty alone at 4K costs far less: a wider window.
+        assert!(k([3840, 2160], &[]) > big);
     }
 
     #[test]

@@ -1,26 +1,52 @@
 //! The default window: how many frames each side of a source reuse its samples. (The films of
 //! a window, the frames still receiving contributions, are [`crate::film::window`]'s.)
 
+use super::MAX_WINDOW;
+use crate::aov::Aov;
 use crate::camera::Camera;
+use crate::film::FrameImage;
 use crate::world::{FrameOptions, Scene};
+
+/// The most bytes the open films of a default window may hold: 2K + 1 frames of
+/// [`FrameImage::bytes_estimate`] each. A fixed budget, not a share of this machine's memory,
+/// so the same shot picks the same window on every machine (the images then agree): at 1080p
+/// with all 16 AOVs (1.05 GB a frame) it allows ±7; with the beauty alone, or at 720p with
+/// every AOV, ±15. `--window K` sets any window.
+pub const FILM_BUDGET: u64 = 16 << 30;
 
 /// The default window K for a shot: frames each side whose views stay close enough to reuse.
 ///
 /// Reuse pays while a point stays on screen and seen from a similar direction; it fails at
 /// disocclusions and where the view direction turns (glossy lobes). The default is the number
 /// of frames over which the scene's bounding box corners move by an eighth of the image width
-/// on screen (median over the corners and the shot's frame steps), clamped to 1 ..= 8; a shot
-/// with moving geometry gets at most 4 (its per-frame visibility costs more, and
-/// disocclusions cut reuse short); one with a light that changes, or whose first frame shows
+/// on screen (median over the corners and the shot's frame steps), clamped to 1 ..=
+/// [`MAX_WINDOW`] (±15 measured 1.2× the equal-error speed-up of ±8 on the camera-only shot);
+/// a shot with moving geometry gets at most 4 (its per-frame visibility costs more, and
+/// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
+/// `aovs` at the shot's resolution. One with a light that changes, or whose first frame shows
 /// mostly surfaces no other frame can reuse, renders frame by frame.
-pub fn default_window(scene: &Scene, frames: &[usize], options: &FrameOptions) -> u32 {
+pub fn default_window(
+    scene: &Scene,
+    frames: &[usize],
+    options: &FrameOptions,
+    aovs: &[Aov],
+) -> u32 {
     if frames.len() < 2 {
         return 0;
     }
     if a_light_changes(scene) {
         return 0;
     }
-    let cap = if scene.is_static_shot() { 8 } else { 4 };
+    let [w, h] = options.resolution;
+    let frame_bytes = FrameImage::bytes_estimate(w, h, aovs).max(1);
+    let fits = ((FILM_BUDGET / frame_bytes).saturating_sub(1) / 2).min(u64::from(MAX_WINDOW));
+    let cap = if scene.is_static_shot() {
+        MAX_WINDOW
+    } else {
+        4
+    }
+    .min(fits as u32)
+    .max(1);
     let frame = scene.frame(frames[0], options);
     // Where a quarter of the picture or more is something no other frame can reuse (glossy or
     // glass surfaces, moving objects), the pass pays its window for little: measured at 0.7×
