@@ -32,7 +32,7 @@ use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
 use crate::camera::{Camera, CameraView, ViewLanes};
 use crate::geometry::{Ray, Rgb, offset_origin};
-use crate::integrator::bdpt::Record;
+use crate::integrator::bdpt::{Connection, Record};
 
 /// The window one source frame's samples are reused in.
 pub(crate) struct Window<'c> {
@@ -109,6 +109,14 @@ pub(crate) struct Scratch {
     blocked: Vec<u64>,
     /// Per connection: its direction's terms for the first BSDF's paired evaluation.
     sides: Vec<Option<crate::material::Side>>,
+    /// Per connection: the index of its direction among the record's distinct ones (every
+    /// strategy through the same camera vertex x2 leaves x1 along the same direction), so a
+    /// target evaluates the first BSDF once per direction, not once per connection.
+    direction: Vec<u16>,
+    /// Per distinct direction, for the target at hand: the first BSDF's diffuse and specular
+    /// parts, and its density (each made when a connection first asks for it).
+    evals: Vec<Option<(Rgb, Rgb)>>,
+    pdfs: Vec<Option<f32>>,
 }
 
 /// The fewest segments tested as one fan: below, each on its own.
@@ -201,6 +209,9 @@ impl Window<'_> {
             chains,
             blocked,
             sides,
+            direction,
+            evals,
+            pdfs,
         } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
@@ -306,6 +317,7 @@ impl Window<'_> {
         }
         wi_local.clear();
         sides.clear();
+        let directions = distinct_directions(&rec.connections, direction);
         // The first BSDF's lobes, prepared to pair each target's view with every connection.
         let paired = bsdf.map(|b| b.paired());
         if let Some(b) = bsdf {
@@ -389,6 +401,10 @@ impl Window<'_> {
             };
             let wo_local = bsdf.to_local_above(wo);
             let (pair, lobes_weight) = paired.expect("a BSDF's paired lobes");
+            evals.clear();
+            evals.resize(directions, None);
+            pdfs.clear();
+            pdfs.resize(directions, None);
             // The view's terms, made with the connections' (see `sides_ready`).
             let mut side_o = None;
             // The frames a path must be clear in to take the clear weight: both ends of a reuse;
@@ -464,10 +480,13 @@ impl Window<'_> {
                     sides_ready = true;
                 }
                 let side_o = side_o.get_or_insert_with(|| wo_local.map(|w| pair.side(w)));
-                let (d, s) = match (wo_local, wi_l, &*side_o, &sides[i]) {
-                    (Some(a), Some(b), Some(o), Some(s)) => pair.eval_split(a, o, b, s),
-                    _ => (Rgb::ZERO, Rgb::ZERO),
-                };
+                let dir = usize::from(direction[i]);
+                let (d, s) = *evals[dir].get_or_insert_with(|| {
+                    match (wo_local, wi_l, &*side_o, &sides[i]) {
+                        (Some(a), Some(b), Some(o), Some(s)) => pair.eval_split(a, o, b, s),
+                        _ => (Rgb::ZERO, Rgb::ZERO),
+                    }
+                });
                 let f = (d + s) * lobes_weight;
                 // g's own light tracing competes for this path too: its weight there, from g's
                 // density of x1 and x1's density toward the next vertex seen from g.
@@ -478,11 +497,13 @@ impl Window<'_> {
                     c.tracing
                         .factor(rec.p_own, pdf, g_frames(c), self.power_heuristic)
                 } else {
-                    let pdf = match (wo_local, wi_l, &*side_o) {
-                        (Some(a), Some(b), Some(o)) if c.tracing.beyond > 0.0 => {
-                            pair.pdf(a, o, b) * lobes_weight
-                        }
-                        _ => 0.0,
+                    let pdf = if c.tracing.beyond > 0.0 {
+                        *pdfs[dir].get_or_insert_with(|| match (wo_local, wi_l, &*side_o) {
+                            (Some(a), Some(b), Some(o)) => pair.pdf(a, o, b) * lobes_weight,
+                            _ => 0.0,
+                        })
+                    } else {
+                        0.0
                     };
                     c.tracing
                         .factor(view.density, pdf, g_frames(c), self.power_heuristic)
@@ -568,6 +589,36 @@ impl Window<'_> {
         (sum, parts)
     }
 }
+
+/// Numbers each connection's direction among the distinct directions of `connections` (bit
+/// for bit: strategies through the same next vertex share it) into `out`, and returns how many
+/// numbers it gave. The first [`SHARED_DIRECTIONS`] distinct directions are looked up; past
+/// them a direction takes a number of its own.
+fn distinct_directions(connections: &[Connection], out: &mut Vec<u16>) -> usize {
+    out.clear();
+    let mut seen = [[0u32; 3]; SHARED_DIRECTIONS];
+    let (mut shared, mut n) = (0, 0);
+    for c in connections {
+        let key = c.wi.to_array().map(f32::to_bits);
+        let at = match seen[..shared].iter().position(|w| *w == key) {
+            Some(i) => i,
+            None => {
+                if shared < SHARED_DIRECTIONS {
+                    seen[shared] = key;
+                    shared += 1;
+                }
+                n += 1;
+                n - 1
+            }
+        };
+        out.push(at as u16);
+    }
+    n
+}
+
+/// How many distinct directions of a record's connections are looked up (see
+/// [`distinct_directions`]).
+const SHARED_DIRECTIONS: usize = 16;
 
 /// The frames `g − k ..= g + k` of a shot of `n` frames, clipped to it.
 fn window_range(g: usize, k: usize, n: usize) -> (usize, usize) {
@@ -694,6 +745,46 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    #[test]
+    fn connections_share_the_evaluation_of_a_direction_only_when_it_is_the_same() {
+        // Strategies through one camera vertex x2 leave x1 along one direction and share its
+        // number; every other direction gets its own, past the looked-up ones too; a direction
+        // that differs in one bit is another direction.
+        use crate::integrator::bdpt::LightTracing;
+        let c = |wi: glam::Vec3| Connection {
+            wi,
+            rest: Rgb::ONE,
+            bounces: 1,
+            camera_segments: 0,
+            light_segments: 0,
+            link: None,
+            stable: true,
+            tracing: LightTracing::default(),
+        };
+        let x = glam::Vec3::X;
+        let nudged = glam::Vec3::new(f32::from_bits(1.0f32.to_bits() + 1), 0.0, 0.0);
+        let mut out = Vec::new();
+        let conns = [
+            c(x),
+            c(glam::Vec3::Y),
+            c(x),
+            c(nudged),
+            c(glam::Vec3::Y),
+            c(x),
+        ];
+        assert_eq!(distinct_directions(&conns, &mut out), 3);
+        assert_eq!(out, [0, 1, 0, 2, 1, 0]);
+        let many: Vec<Connection> = (0..SHARED_DIRECTIONS + 4)
+            .map(|i| c(glam::Vec3::new(i as f32, 1.0, 0.0)))
+            .chain([c(glam::Vec3::new(0.0, 1.0, 0.0))])
+            .collect();
+        let n = distinct_directions(&many, &mut out);
+        assert_eq!(n, SHARED_DIRECTIONS + 4);
+        let ids: std::collections::HashSet<u16> = out[..n].iter().copied().collect();
+        assert_eq!(ids.len(), n);
+        assert_eq!(out[n], 0);
     }
 
     #[test]
