@@ -349,6 +349,29 @@ mod default_window_tests {
     }
 
     #[test]
+    fn the_default_window_spans_half_the_picture_s_motion() {
+        // A camera panning about its own centre so that the middle of the picture moves a tenth
+        // of its width a frame (tan θ = 0.1 · 2 · tan(fov / 2), the box camera's 48.4° fov):
+        // the window is the frames over which the scene moves half the width: ±3, since the
+        // box's corners, off the centre, move faster than its middle (about a seventh of the
+        // width a frame). An eighth of the width, the rule before 2026-12-22, gives ±1.
+        use glam::{DAffine3, DVec3};
+        let theta = (0.1f64 * 2.0 * (18.0f64 / 40.0)).atan();
+        let mut desc = dolly_box(31, 0.0);
+        let eye = DVec3::new(0.5, 0.5, 2.2);
+        let keys = (0..31)
+            .map(|i| {
+                let phi = (i as f64 - 15.0) * theta;
+                let target = eye + DVec3::new(phi.sin(), 0.0, -phi.cos());
+                DAffine3::look_at_rh(eye, target, DVec3::Y).inverse()
+            })
+            .collect();
+        desc.camera.as_mut().expect("a camera").transform = crate::scene::Animated::Sampled(keys);
+        let k = window(desc);
+        assert!((2..=5).contains(&k), "{k}");
+    }
+
+    #[test]
     fn the_default_window_renders_frame_by_frame_where_reuse_only_costs() {
         assert!(window(dolly_box(9, 0.6)) >= 1);
         assert!(window(ball_box(9, 0.5)) >= 1);

@@ -18,9 +18,12 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 ///
 /// Reuse pays while a point stays on screen and seen from a similar direction; it fails at
 /// disocclusions and where the view direction turns (glossy lobes). The default is the number
-/// of frames over which the scene's bounding box corners move by an eighth of the image width
-/// on screen (median over the corners and the shot's frame steps), clamped to 1 ..=
-/// [`MAX_WINDOW`] (±15 measured 1.2× the equal-error speed-up of ±8 on the camera-only shot);
+/// of frames over which the scene's bounding box corners move by half the image width on
+/// screen (median over the corners and the shot's frame steps), clamped to 1 ..=
+/// [`MAX_WINDOW`]. Measured at equal error against frame by frame, wider was better on both
+/// camera-only shots: ±15 gave 1.2× the speed-up of ±8 on the bench's box, and on a real asset
+/// (`bench/real_dolly.sh`, the scene moving about a 27th of the width a frame) ±8 and ±15 gave
+/// 1.3–1.7× where ±3, the eighth-of-the-width rule's pick, gave 1.0–1.4×;
 /// a shot with moving geometry gets at most 4 (its per-frame visibility costs more, and
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
 /// `aovs` at the shot's resolution. One with a light that changes, or whose first frame shows
@@ -95,7 +98,7 @@ pub fn default_window(
     }
     moves.sort_by(f32::total_cmp);
     let median = moves[moves.len() / 2];
-    let budget = options.resolution[0] as f32 / 8.0;
+    let budget = options.resolution[0] as f32 / 2.0;
     let k = if median > 0.0 {
         budget / median
     } else {
