@@ -22,7 +22,7 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// screen (median over the corners and the shot's frame steps), clamped to 1 ..=
 /// [`MAX_WINDOW`]. Measured at equal error against frame by frame, wider was better on both
 /// camera-only shots: ±15 gave 1.2× the speed-up of ±8 on the bench's box, and on a real asset
-/// (`bench/real_dolly.sh`, the scene moving about a 27th of the width a frame) ±8 and ±15 gave
+/// (`bench/real_dolly.sh`, the scene moving a 32nd to a 24th of the width a frame) ±8 and ±15 gave
 /// 1.3–1.7× where ±3, the eighth-of-the-width rule's pick, gave 1.0–1.4×;
 /// a shot with moving geometry gets at most 4 (its per-frame visibility costs more, and
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
