@@ -201,8 +201,10 @@ pub struct RenderArgs {
     pub reuse: Option<Switch>,
     /// Frames each side a sample is reused in (at most 15; 0: frame by frame). Default:
     /// `reel:window`, else `--handles` where given (0 when a light changes), else from the
-    /// screen motion of the frames the run holds (1 to 8; 4 at most with moving geometry; 0
-    /// when a light changes).
+    /// screen motion of the frames the run holds: the frames over which the scene moves half
+    /// the picture's width (1 to 15, and what a 16 GiB budget holds of the window's films; 4
+    /// at most with moving geometry; 0 when a light changes or a quarter of the first frame
+    /// shows surfaces no other frame can reuse). `--validate` prints it.
     #[arg(long, value_name = "K")]
     pub window: Option<u32>,
     /// Frames rendered on each side of the range to feed reuse, never written; without
