@@ -125,7 +125,8 @@ const FAN_MIN: usize = 4;
 /// Takes the view of each `(h, segment)` of `items` (segments from one origin) out of `views`
 /// (indexed `h − lo`) where the segment is blocked in slot h: the whole fan at once where
 /// nothing may block it, else each half as a fan, and each segment on its own where a fan of
-/// [`FAN_MIN`] or more does not settle it. The answers are each segment's own test's.
+/// [`FAN_MIN`] or more does not settle it; where every segment is the same (a camera that holds
+/// still), one query for all. The answers are each segment's own test's.
 fn settle(
     vis: &WindowVisibility,
     lo: usize,
@@ -133,6 +134,22 @@ fn settle(
     fans: bool,
     views: &mut [Option<View>],
 ) {
+    // One segment for every frame (a camera that holds still over the window): one query
+    // answers them all, the static world traced once and what moves for every frame at once.
+    if fans
+        && let Some((_, first)) = items.first()
+        && items.len() > 1
+        && items.iter().all(|(_, r)| same_segment(r, first))
+    {
+        let frames = items.iter().fold(0u64, |m, &(h, _)| m | 1 << (h - lo));
+        let blocked = vis.blocked_in(first, lo, frames);
+        for (h, _) in items {
+            if blocked & (1 << (h - lo)) != 0 {
+                views[h - lo] = None;
+            }
+        }
+        return;
+    }
     if fans && items.len() >= FAN_MIN {
         if vis.unoccluded_fan(items) {
             return;
@@ -354,6 +371,10 @@ impl Window<'_> {
             return self.own_estimate(rec, blocked, f - lo);
         }
         let own_bit = 1u64 << (f - lo);
+        // The view direction (in the first BSDF's frame) the evaluations below were made for,
+        // and the view's terms, made with the connections' (see `sides_ready`).
+        let mut evaluated_for: Option<[u32; 3]> = None;
+        let mut side_o = None;
         for g in lo..=hi {
             // Every other frame of the window is offered the record; it survives where that
             // frame sees x1 (on its film, from the same side, unoccluded).
@@ -401,12 +422,17 @@ impl Window<'_> {
             };
             let wo_local = bsdf.to_local_above(wo);
             let (pair, lobes_weight) = paired.expect("a BSDF's paired lobes");
-            evals.clear();
-            evals.resize(directions, None);
-            pdfs.clear();
-            pdfs.resize(directions, None);
-            // The view's terms, made with the connections' (see `sides_ready`).
-            let mut side_o = None;
+            // A target that sees x1 along the same direction as the last (a camera that holds
+            // still) keeps its evaluations: they depend on that direction alone.
+            let key = wo_local.map(|w| w.to_array().map(f32::to_bits));
+            if key.is_none() || key != evaluated_for {
+                evaluated_for = key;
+                evals.clear();
+                evals.resize(directions, None);
+                pdfs.clear();
+                pdfs.resize(directions, None);
+                side_o = None;
+            }
             // The frames a path must be clear in to take the clear weight: both ends of a reuse;
             // for the source's own frame, every frame of its window.
             let window_bits = if g == f {
@@ -687,6 +713,14 @@ fn push(
         value,
         parts,
     });
+}
+
+/// True when two segments are the same to the bit (what one ray test answers for both).
+fn same_segment(a: &Ray, b: &Ray) -> bool {
+    a.origin.to_array().map(f32::to_bits) == b.origin.to_array().map(f32::to_bits)
+        && a.dir.to_array().map(f32::to_bits) == b.dir.to_array().map(f32::to_bits)
+        && a.t_max.to_bits() == b.t_max.to_bits()
+        && a.time.to_bits() == b.time.to_bits()
 }
 
 /// The segment from x1 to camera h's lens, ending at the near plane like a light-tracing

@@ -77,6 +77,35 @@ impl WindowVisibility<'_, '_> {
         }
     }
 
+    /// Of the slots `h` whose bit `h − lo` is set in `frames`, those where `ray` is blocked
+    /// (the same bits): each slot's answer is [`Self::unoccluded`]'s, from one test of what
+    /// never moves and one multi-frame query of what does.
+    pub fn blocked_in(&self, ray: &Ray, lo: usize, frames: u64) -> u64 {
+        match self {
+            Self::Static(f) => {
+                if f.unoccluded(ray) {
+                    0
+                } else {
+                    frames
+                }
+            }
+            Self::PerFrame { .. } => (0..64)
+                .filter(|&i| frames & (1 << i) != 0 && !self.unoccluded(lo + i, ray))
+                .fold(0u64, |m, i| m | (1 << i)),
+            Self::Mfvds {
+                first,
+                stable,
+                moving,
+            } => {
+                if !stable.unoccluded(ray) {
+                    return frames;
+                }
+                let shift = lo - first;
+                (moving.dynamic_occluded_mask_in(ray, frames << shift) >> shift) & frames
+            }
+        }
+    }
+
     /// Bit `h − lo` set for each slot `h` in `lo ..= hi` where something that moves blocks
     /// `ray` (a segment of a path traced in the source frame: what never moves does not block
     /// it in any frame).

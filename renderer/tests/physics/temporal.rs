@@ -249,6 +249,17 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
     let fans = render_shot(&dolly, window(2), &s, 0..5, &all(&dolly));
     assert_eq!(bits(&fans), again(&dolly, segments));
     assert!(fans[2].1.survived() < 0.999, "{:?}", fans[2].1);
+    // Under a camera that holds still every frame's segment to the lens is the same one,
+    // asked once for all frames (the still world once, the ball in every frame at once): the
+    // same bits as one by one, and the ball still hides floor points from some frames.
+    let mut locked = shots::ball_box(5, 0.5);
+    locked.camera = shots::dolly_box(5, 0.0).camera;
+    let locked = small(locked);
+    let grouped = render_shot(&locked, window(2), &s, 0..5, &all(&locked));
+    assert_eq!(bits(&grouped), again(&locked, segments));
+    assert_eq!(bits(&grouped), again(&locked, per_frame));
+    let survived = grouped[2].1.survived();
+    assert!(survived > 0.5 && survived < 0.999, "{:?}", grouped[2].1);
 }
 
 #[test]
