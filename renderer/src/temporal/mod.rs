@@ -66,10 +66,14 @@ pub const MAX_WINDOW: u32 = 15;
 /// code, not the frame's place in the job, so every chunk agrees): where a point holds still on
 /// the screen, what its pixel receives from the window's frames is consecutive blocks of one
 /// sequence, stratified together, instead of independently scrambled sets (the dolly's error
-/// at 8 spp 0.0087 → 0.0083, at 1 spp 0.0344 → 0.0303; `bench/README.md`). Top-up samples
-/// (those past `spp`, only where nothing is reused) come from the frame's own sequence. Both
-/// depend on the frame, pixel and sample alone, never on the chunk or thread. Without
-/// `seed_per_frame` every frame draws the same numbers, as frame by frame does.
+/// at 8 spp 0.0087 → 0.0083, at 1 spp 0.0344 → 0.0303; `bench/README.md`). A pixel that takes
+/// top-up samples (more than `spp`: where its footprint is not all reused, [`topup`]) draws all
+/// of them, its first `spp` too, as samples `0 ..` of the frame's own sequence: what only its
+/// own samples serve is then one stratified set, as frame by frame's is, not a shared block
+/// with the rest appended (the spinning pyramids' own pixels at 4 spp × 4: RMSE 0.0429 →
+/// 0.0366, frame by frame's at 16 spp 0.0363). Both depend on the frame, pixel and sample
+/// alone, never on the chunk or thread. Without `seed_per_frame` every frame draws the same
+/// numbers, as frame by frame does.
 #[derive(Clone, Copy, Debug)]
 struct Sequence {
     shared_key: u32,
@@ -99,9 +103,10 @@ impl Sequence {
         }
     }
 
-    /// The sequence (its key) and the index in it of a pixel's sample `i`, of `spp` own.
-    fn draw(&self, i: u32, spp: u32) -> (u32, u32) {
-        if i < spp {
+    /// The sequence (its key) and the index in it of sample `i` of a pixel that takes `taken`
+    /// samples, `spp` of them its nominal ones.
+    fn draw(&self, i: u32, spp: u32, taken: u32) -> (u32, u32) {
+        if taken <= spp {
             (self.shared_key, self.offset + i)
         } else {
             (self.own_key, i)
@@ -491,18 +496,13 @@ impl TileInputs<'_, '_> {
                 let taken = win.slot_samples[win.source].map_or(settings.spp, |c| {
                     c[(y * frame.camera.resolution()[0] + x) as usize]
                 });
-                let mut shared = Sampler::for_pixel(x, y, settings.seed, sequence.shared_key);
-                let mut top_up = None;
+                let (key, _) = sequence.draw(0, settings.spp, taken);
+                let mut sampler = Sampler::for_pixel(x, y, settings.seed, key);
                 for i in 0..taken {
-                    let (key, index) = sequence.draw(i, settings.spp);
-                    let sampler = if key == sequence.shared_key {
-                        &mut shared
-                    } else {
-                        top_up.get_or_insert_with(|| Sampler::for_pixel(x, y, settings.seed, key))
-                    };
+                    let (_, index) = sequence.draw(i, settings.spp, taken);
                     sampler.set_sample(index);
                     let pixel = UVec2::new(x, y);
-                    let out = bdpt.sample_for_reuse(pixel, sampler, &mut own, &mut record);
+                    let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut own, &mut record);
                     // The AOVs' first hit is the tracer's own camera ray's.
                     if let Some((cam, isect, bsdf)) = bdpt.first_hit() {
                         let hit = first_hit_of(frame, motion, cam, isect, bsdf);
@@ -565,12 +565,13 @@ impl TileInputs<'_, '_> {
 mod tests {
     use super::*;
 
-    /// The (key, index) each sample of one pixel draws, frame by frame of a shot.
+    /// The (key, index) each sample of one pixel that takes `taken` draws, frame by frame of
+    /// a shot.
     fn draws(settings: &RenderSettings, taken: u32) -> Vec<Vec<(u32, u32)>> {
         (0..6)
             .map(|n| {
                 let s = Sequence::of(n as f64, 1000 + n as u32, settings);
-                (0..taken).map(|i| s.draw(i, settings.spp)).collect()
+                (0..taken).map(|i| s.draw(i, settings.spp, taken)).collect()
             })
             .collect()
     }
@@ -581,9 +582,9 @@ mod tests {
             spp: 4,
             ..RenderSettings::default()
         };
-        let d = draws(&settings, 12);
+        let d = draws(&settings, 4);
         // The frames' own samples, in frame order, are samples 0, 1, 2, … of one sequence.
-        let own: Vec<(u32, u32)> = d.iter().flat_map(|f| f[..4].to_vec()).collect();
+        let own: Vec<(u32, u32)> = d.iter().flat_map(|f| f.to_vec()).collect();
         let shared = own[0].0;
         assert!(own.iter().all(|&(k, _)| k == shared));
         assert!(own.iter().map(|&(_, i)| i).eq(0..24));
@@ -595,10 +596,11 @@ mod tests {
         assert_ne!(Sequence::of(2.5, 7, &settings).shared_key, shared);
         assert_eq!(Sequence::of(2.5, 7, &settings).offset, 8);
         assert_eq!(Sequence::of(-1.0, 7, &settings).offset, 4u32.wrapping_neg());
-        // Top-up samples come from each frame's own sequence, never from the shared one.
-        for (n, f) in d.iter().enumerate() {
-            assert!(f[4..].iter().all(|&(k, _)| k == 1000 + n as u32));
-            assert!(f[4..].iter().map(|&(_, i)| i).eq(4..12));
+        // A pixel that takes top-up samples draws all of them, its first four too, as
+        // samples 0, 1, 2, … of its frame's own sequence, never from the shared one.
+        for (n, f) in draws(&settings, 12).iter().enumerate() {
+            assert!(f.iter().all(|&(k, _)| k == 1000 + n as u32));
+            assert!(f.iter().map(|&(_, i)| i).eq(0..12));
         }
         // Without a seed per frame every frame draws the same numbers (as frame by frame).
         let still = draws(
