@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The multi-frame pass against frame by frame at equal error on a real asset with moving
+# objects: the spinning pyramids (../shared/testdata/real/spinning-pyramids, untouched: three
+# instanced subdivision pyramids, matrix-animated, seen by the asset's own still camera) over
+# frames 1-24, with a floor, a wall and lights of my own (bench/real_spin/shot.usda), 280×120,
+# flattened first so USD loading is not timed. A reference of two 128-spp frame-by-frame halves
+# (kept in the output folder), frame by frame at 4 … 64 spp and the pass at 1 … 8 spp with the
+# default window and at ±8, each run twice (times: medians; errors from the second), then the
+# table and the speed-up at equal error from bench/real_dolly/report.py.
+#
+#   pipeline/bootstrap.sh bench/real_spin.sh [OUT_DIR]      (default: $TMPDIR/reel-real-spin)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+python="${REEL_PYTHON:-$root/.venv/bin/python}"
+out="${1:-${TMPDIR:-/tmp}/reel-real-spin}"
+mkdir -p "$out"
+reel="$root/target/release/reel"
+cargo build -q --release -p pipeline --manifest-path "$root/Cargo.toml"
+[ -f "$out/shot.reel" ] || "$reel" flatten -q "$root/bench/real_spin/shot.usda" -o "$out/shot.reel"
+run() { # name, flags...
+  local name=$1
+  shift
+  mkdir -p "$out/$name"
+  local start end
+  start=$(date +%s.%N)
+  "$reel" render "$out/shot.reel" -q --res 280 120 "$@" -o "$out/$name/f.\$F4.exr" >/dev/null
+  end=$(date +%s.%N)
+  echo "$name $(echo "$end - $start" | bc)" >>"$out/times.txt"
+}
+: >"$out/times.txt"
+[ -f "$out/refa/f.0024.exr" ] || run refa --reuse off -p 128 --seed 101
+[ -f "$out/refb/f.0024.exr" ] || run refb --reuse off -p 128 --seed 202
+for round in 1 2; do
+  for spp in 4 8 16 32 64; do run "fbf$spp" --reuse off -p "$spp" --seed $((10 + round)); done
+  for spp in 1 2 4 8; do run "pass$spp" -p "$spp" --seed $((10 + round)); done
+  for spp in 4 8; do run "pass${spp}_k8" -p "$spp" --window 8 --seed $((10 + round)); done
+done
+"$python" "$root/bench/real_dolly/report.py" "$out"
