@@ -8,15 +8,18 @@
 # default window and at ±8, each run twice (times: medians; errors from the second), then the
 # table and the speed-up at equal error from bench/real_dolly/report.py.
 #
-#   pipeline/bootstrap.sh bench/real_spin.sh [OUT_DIR]      (default: $TMPDIR/reel-real-spin)
+#   pipeline/bootstrap.sh bench/real_spin.sh [OUT_DIR] [SHOT]  (default: $TMPDIR/reel-real-spin,
+#                                                                bench/real_spin/shot.usda)
+# SHOT bench/real_spin/glossy_floor.usda: the same with a polished floor.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 python="${REEL_PYTHON:-$root/.venv/bin/python}"
 out="${1:-${TMPDIR:-/tmp}/reel-real-spin}"
+shot="${2:-$root/bench/real_spin/shot.usda}"
 mkdir -p "$out"
 reel="$root/target/release/reel"
 cargo build -q --release -p pipeline --manifest-path "$root/Cargo.toml"
-[ -f "$out/shot.reel" ] || "$reel" flatten -q "$root/bench/real_spin/shot.usda" -o "$out/shot.reel"
+[ -f "$out/shot.reel" ] || "$reel" flatten -q "$shot" -o "$out/shot.reel"
 run() { # name, flags...
   local name=$1
   shift

@@ -230,6 +230,42 @@ impl Camera {
         self.projection == Projection::Perspective
     }
 
+    /// True when `other` sees the world exactly as this camera does, bit for bit (a camera that
+    /// holds still between two frames): the same poses over the shutter, lens, film and
+    /// resolution. Exposure may differ (it scales what is seen, not where).
+    pub fn same_view(&self, other: &Camera) -> bool {
+        let same = |a: &[f32], b: &[f32]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        let pose = |p: &Pose| {
+            let (r, t) = (p.rotation.to_array(), p.translation.to_array());
+            [p.time, r[0], r[1], r[2], r[3], t[0], t[1], t[2]]
+        };
+        let optics = |c: &Camera| {
+            [
+                c.half.x,
+                c.half.y,
+                c.offset.x,
+                c.offset.y,
+                c.lens_radius,
+                c.focus_distance,
+                c.near,
+                c.far,
+                c.shutter[0],
+                c.shutter[1],
+            ]
+        };
+        self.projection == other.projection
+            && self.resolution == other.resolution
+            && self.poses.len() == other.poses.len()
+            && self
+                .poses
+                .iter()
+                .zip(&other.poses)
+                .all(|(a, b)| same(&pose(a), &pose(b)))
+            && same(&optics(self), &optics(other))
+    }
+
     /// The time at shutter position `u` in [0, 1).
     pub fn time(&self, u: f32) -> f32 {
         self.shutter[0] + u * (self.shutter[1] - self.shutter[0])

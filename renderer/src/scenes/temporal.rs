@@ -148,6 +148,29 @@ pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
     s
 }
 
+/// The glossy Cornell box with narrow lobes (`roughness` below the reuse threshold) under a
+/// camera that holds still over the frames in `held` (indices from 0) and pans a step between
+/// every other pair of frames: a locked-off shot's glossy first hits, reused only where the
+/// whole window holds still.
+pub fn glossy_hold(frames: usize, roughness: f32, held: std::ops::Range<usize>) -> SceneDesc {
+    let mut s = super::transport::glossy_box(roughness);
+    frames_of(&mut s, frames);
+    let last = frames.saturating_sub(1).max(1) as f64;
+    animate_camera(&mut s, frames, |u| {
+        let i = (u * last).round() as usize;
+        // The steps the camera took up to frame i: none between two held frames.
+        let steps = (1..=i)
+            .filter(|&j| !(held.contains(&(j - 1)) && held.contains(&j)))
+            .count() as f64;
+        let v = steps / last;
+        (
+            DVec3::new(0.5 + 0.4 * v, 0.5, 2.2),
+            DVec3::new(0.5 + 0.3 * v, 0.5, 0.0),
+        )
+    });
+    s
+}
+
 /// Glass ball, point light and sharp sun over a plane ([`super::transport::mixed_lights`] with
 /// the ball made glass), seen by a camera dollying `travel` metres sideways: caustics of delta
 /// lights, which only light tracing onto the lens finds.

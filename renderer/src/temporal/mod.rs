@@ -22,9 +22,10 @@
 //! held by a [`WindowFilms`] ([`crate::film::window`]); [`window`] picks the default K.
 //!
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
-//! anything that changes over the shot, on glass or narrow specular lobes, on the background (a
-//! stable light's shape is reused: its emission is the whole estimate); paths through moving
-//! geometry or lights, or blocked in the target frame.
+//! anything that changes over the shot, on glass, on the background (a stable light's shape is
+//! reused: its emission is the whole estimate), on narrow specular lobes except in frames
+//! whose whole window's camera holds still (every frame there sees them along the same
+//! direction); paths through moving geometry or lights, or blocked in the target frame.
 //!
 //! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
 //! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
@@ -194,6 +195,12 @@ pub struct Reuse {
     /// Never set it otherwise.
     #[doc(hidden)]
     pub no_light_tracing: bool,
+    /// A deliberately wrong variant for the tests' negative controls: first vertices with
+    /// narrow lobes go to every frame of the window, as if every window held still, while
+    /// frames whose window does not keep counting them as their own alone. Never set it
+    /// otherwise.
+    #[doc(hidden)]
+    pub narrow_everywhere: bool,
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
@@ -239,6 +246,28 @@ pub fn render_range<E>(
         .frames
         .iter()
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
+        .collect();
+    // Slots whose window's cameras all see the world as their own does (a camera that holds
+    // still): they also reuse first vertices with narrow lobes.
+    let still: Vec<bool> = (0..n)
+        .map(|s| {
+            let (lo, hi) = reuse::window_range(s, k, n);
+            (lo..=hi).all(|h| cameras[h].same_view(&cameras[s]))
+        })
+        .collect();
+    // Slots whose camera sees the world as at the shot's frames before and after it: their
+    // top-up samples count narrow lobes as reused (a property of the shot, so chunks agree).
+    let shot_frames = scene.desc.time.frames.len();
+    let holds: Vec<bool> = range
+        .frames
+        .iter()
+        .zip(&cameras)
+        .map(|(&i, cam)| {
+            [i.checked_sub(1), Some(i + 1).filter(|&j| j < shot_frames)]
+                .into_iter()
+                .flatten()
+                .all(|j| Camera::new(&scene.desc, j, options.resolution).same_view(cam))
+        })
         .collect();
     let [w, h] = options.resolution;
     let tile_list = tiles(w, h);
@@ -293,6 +322,7 @@ pub fn render_range<E>(
             &mut samples,
             reach,
             &cameras,
+            &holds,
             &built,
             frame,
             settings.spp,
@@ -349,6 +379,8 @@ pub fn render_range<E>(
                 || !scene.has_non_lambertian_material(),
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
             fans: !reuse.segment_visibility,
+            still: still.clone(),
+            narrow_everywhere: reuse.narrow_everywhere,
             lanes: if reuse.scalar_views {
                 None
             } else {
@@ -479,8 +511,10 @@ impl TileInputs<'_, '_> {
         );
         let mut splats = WindowSplats::default();
         let mut counts = ReuseCounts::default();
-        let mut bdpt =
-            Bdpt::for_reuse(frame, settings).with_multiplicity(win.window_frames(win.source));
+        let (lo, hi) = reuse::window_range(win.source, win.k, win.still.len());
+        let mut bdpt = Bdpt::for_reuse(frame, settings)
+            .with_multiplicity(win.window_frames(win.source))
+            .with_still_cameras(win.still[win.source], win.still[lo..=hi].contains(&true));
         if win.no_light_tracing {
             bdpt = bdpt.without_light_tracing();
         }

@@ -63,6 +63,12 @@ pub(crate) struct Window<'c> {
     /// Test the segments from x1 to the window's lenses as fans where they can be (else each
     /// on its own: the reference, `Reuse::segment_visibility`).
     pub fans: bool,
+    /// By slot: every camera of the slot's window (over the shot's frames, so that chunks
+    /// agree) sees the world as the slot's own does. Such frames also reuse first vertices
+    /// with narrow lobes ([`Record::narrow`]).
+    pub still: Vec<bool>,
+    /// The negative control's wrong variant (see `Reuse::narrow_everywhere`).
+    pub narrow_everywhere: bool,
 }
 
 /// What one record contributes to one target frame.
@@ -375,7 +381,14 @@ impl Window<'_> {
         // and the view's terms, made with the connections' (see `sides_ready`).
         let mut evaluated_for: Option<[u32; 3]> = None;
         let mut side_o = None;
+        // A narrow lobe at x1 is reused only by frames whose whole window holds still (every
+        // camera there sees x1 as theirs does): the source's own frame, where its window does
+        // not, counts it as produced by itself alone, and no other frame gives it one.
+        let own_only = rec.narrow && !self.still[f];
         for g in lo..=hi {
+            if rec.narrow && g != f && !self.still[g] && !self.narrow_everywhere {
+                continue;
+            }
             // Every other frame of the window is offered the record; it survives where that
             // frame sees x1 (on its film, from the same side, unoccluded).
             if g != f {
@@ -384,8 +397,10 @@ impl Window<'_> {
             let Some(view) = &views[g - lo] else {
                 continue;
             };
+            // The source's own frame counting the record as produced by itself alone.
+            let alone = own_only && g == f;
             let (wlo, whi) = self.range(g, self.k);
-            let frames_g = (whi - wlo + 1) as f32;
+            let frames_g = if alone { 1.0 } else { (whi - wlo + 1) as f32 };
             // Light tracing counts the frames that sample a path other frames reuse.
             let g_frames = |c: &crate::integrator::bdpt::Connection| {
                 if c.stable { frames_g } else { 1.0 }
@@ -394,20 +409,26 @@ impl Window<'_> {
             // The pairwise weight (over the density p_g that `scale` carries) of a path clear
             // in both frames; its own frame's weight for a path blocked in `mask`'s frames.
             let neighbours = frames_g - 1.0;
-            let clear = if g == f {
+            let clear = if alone {
+                1.0 / q_own
+            } else if g == f {
                 own_weight(q, f - lo, neighbours, 0)
             } else {
                 neighbour_weight(q_own, q[g - lo], neighbours)
             };
             let weight = |mask: u64| {
-                if g == f {
+                if g == f && !alone {
                     own_weight(q, f - lo, neighbours, mask)
                 } else {
                     clear
                 }
             };
             if g == f {
-                counts.effective += (q.iter().sum::<f32>() / q_own) as f64;
+                counts.effective += if alone {
+                    1.0
+                } else {
+                    (q.iter().sum::<f32>() / q_own) as f64
+                };
                 counts.own_samples += 1;
             }
             let wo = view.c.wi;
@@ -564,7 +585,11 @@ impl Window<'_> {
         let Some(b) = rec.bsdf else {
             return (value, parts);
         };
-        let frames = self.window_frames(self.source);
+        let frames = if rec.narrow && !self.still[self.source] {
+            1.0
+        } else {
+            self.window_frames(self.source)
+        };
         for (c, mask) in rec.connections.iter().zip(blocked) {
             if mask & (1 << own) != 0 {
                 continue;
@@ -647,7 +672,7 @@ fn distinct_directions(connections: &[Connection], out: &mut Vec<u16>) -> usize 
 const SHARED_DIRECTIONS: usize = 16;
 
 /// The frames `g − k ..= g + k` of a shot of `n` frames, clipped to it.
-fn window_range(g: usize, k: usize, n: usize) -> (usize, usize) {
+pub(crate) fn window_range(g: usize, k: usize, n: usize) -> (usize, usize) {
     (g.saturating_sub(k), (g + k).min(n - 1))
 }
 

@@ -18,16 +18,19 @@ use glam::Vec2;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::integrator::bdpt::record::reusable_bsdf;
+use crate::integrator::bdpt::record::{reusable_bsdf, reusable_from_the_same_view};
 use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
 /// come from its own scene in `built`, else from `fallback` (a static shot: every frame's
-/// geometry is the same) seen through the slot's camera.
+/// geometry is the same) seen through the slot's camera; `holds[s]`: slot s's camera sees the
+/// world as at the shot's frames before and after it (see [`footprints`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn keep_counts(
     counts: &mut HashMap<usize, Vec<u32>>,
     reach: std::ops::RangeInclusive<usize>,
     cameras: &[Camera],
+    holds: &[bool],
     built: &HashMap<usize, FrameScene>,
     fallback: &FrameScene,
     spp: u32,
@@ -37,7 +40,7 @@ pub(crate) fn keep_counts(
     for s in reach {
         counts.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
-            sample_counts(scene, &cameras[s], spp, factor)
+            sample_counts(scene, &cameras[s], holds[s], spp, factor)
         });
     }
 }
@@ -71,10 +74,11 @@ pub(crate) enum Footprint {
 pub(crate) fn sample_counts(
     frame: &FrameScene,
     camera: &Camera,
+    holds: bool,
     spp: u32,
     factor: u32,
 ) -> Vec<u32> {
-    counts_of(&footprints(frame, camera, true), spp, factor)
+    counts_of(&footprints(frame, camera, true, holds), spp, factor)
 }
 
 fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
@@ -95,9 +99,17 @@ fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
 /// finds something no other frame reuses (a moving object's silhouette covers part of it),
 /// `LightEdge` where its probes see both an emitter and something else: the edge of a light
 /// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
-/// anywhere in the pixel, do not stratify as the frame's own do. `corners` false (the tests'
-/// negative control): the centre's probe alone.
-pub(crate) fn footprints(frame: &FrameScene, camera: &Camera, corners: bool) -> Vec<Footprint> {
+/// anywhere in the pixel, do not stratify as the frame's own do. `holds`: the camera holds
+/// still around this frame, so narrow lobes are reused too (by the frames whose windows hold
+/// still: [`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]); it looks at the
+/// shot's neighbouring frames, never at the pass's, so chunks agree. `corners` false (the
+/// tests' negative control): the centre's probe alone.
+pub(crate) fn footprints(
+    frame: &FrameScene,
+    camera: &Camera,
+    corners: bool,
+    holds: bool,
+) -> Vec<Footprint> {
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
     let probe = |x: f32, y: f32| {
@@ -116,7 +128,10 @@ pub(crate) fn footprints(frame: &FrameScene, camera: &Camera, corners: bool) -> 
                     && s.light.is_none_or(|l| frame.light_is_stable(l));
                 if stable && s.light.is_some() {
                     Probe::Emitter
-                } else if stable && reusable_bsdf(&s.bsdf(-ray.dir.normalize())) {
+                } else if stable && {
+                    let b = s.bsdf(-ray.dir.normalize());
+                    reusable_bsdf(&b) || (holds && reusable_from_the_same_view(&b))
+                } {
                     Probe::Reusable
                 } else {
                     Probe::Own
@@ -186,7 +201,7 @@ mod tests {
         let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        counts_of(&footprints(&frame, &camera, corners), 3, 4)
+        counts_of(&footprints(&frame, &camera, corners, false), 3, 4)
     }
 
     /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent

@@ -27,7 +27,8 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// a shot with moving geometry gets at most 4 (its per-frame visibility costs more, and
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
 /// `aovs` at the shot's resolution. One with a light that changes, or whose first frame shows
-/// mostly surfaces no other frame can reuse, renders frame by frame.
+/// mostly surfaces no other frame can reuse (narrow lobes count as reusable where the camera
+/// holds still there), renders frame by frame.
 pub fn default_window(
     scene: &Scene,
     frames: &[usize],
@@ -60,7 +61,13 @@ pub fn default_window(
         options.resolution[1].clamp(1, 64),
     ];
     let probe = Camera::new(&scene.desc, frames[0], coarse);
-    let footprints = super::topup::footprints(&frame, &probe, true);
+    // Narrow lobes count as reusable under a camera that holds still at the first frame.
+    let cams: Vec<Camera> = frames
+        .iter()
+        .map(|&i| Camera::new(&scene.desc, i, options.resolution))
+        .collect();
+    let holds = cams[0].same_view(&cams[1]);
+    let footprints = super::topup::footprints(&frame, &probe, true, holds);
     let own = super::topup::Footprint::Own;
     let unreusable = footprints.iter().filter(|&&f| f == own).count();
     if 4 * unreusable > footprints.len() {
@@ -80,10 +87,6 @@ pub fn default_window(
             )
         })
         .chain([0.5 * (lo + hi)])
-        .collect();
-    let cams: Vec<Camera> = frames
-        .iter()
-        .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
     let mut moves: Vec<f32> = Vec::new();
     for pair in cams.windows(2) {

@@ -131,6 +131,36 @@ fn a_pan_over_glossy_walls_converges_to_every_frames_own_answer() {
 }
 
 #[test]
+fn narrow_lobes_are_reused_where_the_camera_holds_still() {
+    // Glossy walls too narrow to reuse under a moving camera (roughness 0.1) seen by a camera
+    // that holds still for three frames, then pans: frames whose whole window holds still
+    // reuse them, the others keep them to themselves, and every frame gets its own answer.
+    let d = small(shots::glossy_hold(5, 0.1, 0..3));
+    assert!(check("glossy hold", &converges(&d, window(2))));
+    // The held frame's window reuses its glossy walls: more effective samples than the same
+    // frame of a shot whose camera moves from the start.
+    let s = settings(IntegratorKind::Bdpt, 4, 3);
+    let effective = |held| {
+        let d = small(shots::glossy_hold(5, 0.1, held));
+        render_shot(&d, window(2), &s, 0..5, &all(&d))[0]
+            .1
+            .effective_spp()
+    };
+    let (held, moving) = (effective(0..3), effective(0..0));
+    assert!(held > 1.3 * moving, "held {held}, moving {moving}");
+    // Negative control: the narrow lobes handed to every frame, while the frames whose window
+    // does not hold still keep counting them as their own alone.
+    let wrong = Reuse {
+        narrow_everywhere: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "glossy hold, narrow lobes everywhere",
+        &converges(&d, wrong)
+    ));
+}
+
+#[test]
 fn a_glossy_ball_moving_under_a_dome_converges_with_light_tracing() {
     // Moving geometry and a light at infinity: the pass bounds the dome's sphere by the static
     // world so light sampling is the same in every frame, and traces light onto the lens (the
@@ -179,8 +209,14 @@ fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
 #[test]
 fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
     // What lets a farm split a shot: frames 0..9 in one pass, and in two chunks with K frames
-    // of handles each side, give the same bits — for a moving camera and for moving geometry.
-    for d in [shots::dolly_box(9, 0.6), shots::ball_box(9, 0.5)] {
+    // of handles each side, give the same bits — for a moving camera, for moving geometry, and
+    // for narrow lobes under a camera that moves, then holds still (the second chunk's first
+    // handle sees a still window where the whole range's does not).
+    for d in [
+        shots::dolly_box(9, 0.6),
+        shots::ball_box(9, 0.5),
+        shots::glossy_hold(9, 0.1, 2..9),
+    ] {
         let d = small(d);
         let k = 2;
         let s = settings(IntegratorKind::Bdpt, 2, 3);

@@ -215,9 +215,7 @@ impl Bdpt<'_> {
             // Light tracing onto the lens against camera-side strategies that every frame of
             // the window samples where the vertex is reused (see `multiplicity`).
             // The vertex the lens is connected to.
-            let m = if self.reused_first_vertex(qs.unwrap_or(pt))
-                && self.path_is_stable(s, t, sampled)
-            {
+            let m = if self.reused_here(qs.unwrap_or(pt)) && self.path_is_stable(s, t, sampled) {
                 self.multiplicity
             } else {
                 1.0

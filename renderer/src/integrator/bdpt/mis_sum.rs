@@ -230,6 +230,8 @@ fn weight_sum(
                 reuse: false,
                 multiplicity: 1.0,
                 first_reusable: false,
+                still: false,
+                narrow_records: false,
                 light_tracing: true,
                 first_hit: None,
             };
@@ -282,6 +284,8 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 reuse: false,
                 multiplicity: 1.0,
                 first_reusable: false,
+                still: false,
+                narrow_records: false,
                 light_tracing: true,
                 first_hit: None,
             };

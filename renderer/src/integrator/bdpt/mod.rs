@@ -50,6 +50,12 @@ pub struct Bdpt<'a> {
     multiplicity: f32,
     /// Reuse mode: whether the current sample's first vertex is one other frames reuse.
     first_reusable: bool,
+    /// Reuse mode: every camera of this frame's window sees the world as its own does (a
+    /// camera that holds still), so first vertices with narrow lobes are reused here too.
+    still: bool,
+    /// Reuse mode: some frame of this frame's window holds still, so samples whose first
+    /// vertex has a narrow lobe are recorded for it.
+    narrow_records: bool,
     /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
     light_tracing: bool,
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
@@ -70,6 +76,8 @@ impl<'a> Bdpt<'a> {
             reuse: false,
             multiplicity: 1.0,
             first_reusable: false,
+            still: false,
+            narrow_records: false,
             light_tracing: true,
             first_hit: None,
         }
@@ -116,6 +124,14 @@ impl<'a> Bdpt<'a> {
         self
     }
 
+    /// Reuse mode: whether this frame's window holds still (`still`) and whether some frame of
+    /// it does (`narrow_records`): first vertices with narrow lobes are reused by those frames.
+    pub fn with_still_cameras(mut self, still: bool, narrow_records: bool) -> Self {
+        self.still = still;
+        self.narrow_records = narrow_records || still;
+        self
+    }
+
     /// Reuse mode: the frames (the window's) whose samples a reusable first vertex gets here.
     pub fn with_multiplicity(mut self, frames: f32) -> Self {
         self.multiplicity = frames.max(1.0);
@@ -137,7 +153,9 @@ impl<'a> Bdpt<'a> {
             self.begin_record(r, u_lens);
         }
         // The record says whether other frames reuse this sample's first vertex.
-        self.first_reusable = record.as_deref().is_some_and(|r| r.reusable);
+        self.first_reusable = record
+            .as_deref()
+            .is_some_and(|r| r.reusable && (!r.narrow || self.still));
         let mut l = Rgb::ZERO;
         let mut parts = crate::aov::LightParts::default();
         let wants_parts = tile.wants_parts();

@@ -20,7 +20,8 @@ use crate::material::Bsdf;
 /// Roughness below which a specular lobe at the first vertex is too narrow to reuse: the
 /// continuation was drawn from f's lobe around f's mirror direction, and another camera's
 /// highlight lies elsewhere (the classic failure under a panning camera). Such samples serve
-/// their own frame only.
+/// their own frame only, and the frames that see them along the same direction (a window whose
+/// camera holds still: [`FirstVertexReuse::SameView`]).
 pub const MIN_REUSE_ROUGHNESS: f32 = 0.3;
 
 /// One strategy's contribution through the first vertex.
@@ -51,6 +52,9 @@ pub struct Record {
     /// True when other frames may reuse the sample: the first vertex is on geometry that is the
     /// same in every frame, with a BSDF that has no delta part and no narrow lobe.
     pub reusable: bool,
+    /// True when x1's BSDF is reused only from the same view (a narrow lobe): only frames
+    /// whose window holds still take it ([`FirstVertexReuse::SameView`]).
+    pub narrow: bool,
     pub p: Vec3,
     pub ng: Vec3,
     /// Unit direction from x1 toward the sample's own lens point.
@@ -73,6 +77,7 @@ pub struct Record {
 impl Record {
     fn clear(&mut self) {
         self.reusable = false;
+        self.narrow = false;
         self.bsdf = None;
         self.emitted = Rgb::ZERO;
         self.connections.clear();
@@ -89,6 +94,25 @@ pub(crate) fn reusable_bsdf(b: &Bsdf) -> bool {
         && (l.clearcoat <= 0.0 || l.clearcoat_roughness >= MIN_REUSE_ROUGHNESS)
 }
 
+/// True when a BSDF at the first vertex can be reused by a camera that sees it along the same
+/// direction (one that holds still): narrow lobes too, whose re-evaluation for another view
+/// would pay nothing; not glass, whose delta part has no value to re-evaluate.
+pub(crate) fn reusable_from_the_same_view(b: &Bsdf) -> bool {
+    b.transmission.weight <= 0.0
+}
+
+/// Which cameras reuse a sample's first vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum FirstVertexReuse {
+    /// Only the sample's own frame: it changes over the shot, or is glass, or the background.
+    None,
+    /// Every frame that sees it (its BSDF can be re-evaluated for another view).
+    AnyView,
+    /// Only frames whose camera sees it as the sample's did (a narrow lobe under a camera that
+    /// holds still).
+    SameView,
+}
+
 impl Bdpt<'_> {
     /// Starts the record of the current subpaths: the first vertex and the chains.
     pub(super) fn begin_record(&self, r: &mut Record, u_lens: Vec2) {
@@ -97,11 +121,15 @@ impl Bdpt<'_> {
         let Some(v) = self.camera.get(1) else {
             return;
         };
-        if !self.reused_first_vertex(v) {
-            return;
-        }
+        let narrow = match self.first_vertex_reuse(v) {
+            FirstVertexReuse::None => return,
+            FirstVertexReuse::AnyView => false,
+            FirstVertexReuse::SameView if self.narrow_records => true,
+            FirstVertexReuse::SameView => return,
+        };
         let bsdf = v.bsdf;
         r.reusable = true;
+        r.narrow = narrow;
         r.p = v.p;
         r.ng = v.ng;
         r.wo = v.wo;
@@ -120,17 +148,30 @@ impl Bdpt<'_> {
         }
     }
 
-    /// True when other frames reuse samples whose first vertex is `v`: a surface that is the
-    /// same in every frame with a BSDF another view can re-evaluate, or a light's shape (its
-    /// emission is all a record holds). Light tracing asks the same of the vertex it connects
-    /// to the lens (its MIS weight counts the frames that reuse such a vertex).
-    pub(super) fn reused_first_vertex(&self, v: &Vertex) -> bool {
+    /// Which other frames reuse samples whose first vertex is `v`: every frame that sees it
+    /// where it is a surface that is the same in every frame with a BSDF another view can
+    /// re-evaluate, or a light's shape (its emission is all a record holds); only frames that
+    /// see it along the same direction where its lobe is narrow.
+    pub(super) fn first_vertex_reuse(&self, v: &Vertex) -> FirstVertexReuse {
         if v.kind != VertexKind::Surface || !self.stable_vertex(v) {
-            return false;
+            return FirstVertexReuse::None;
         }
         match v.bsdf {
-            Some(b) => reusable_bsdf(&b),
-            None => v.light.is_some(),
+            Some(b) if reusable_bsdf(&b) => FirstVertexReuse::AnyView,
+            Some(b) if reusable_from_the_same_view(&b) => FirstVertexReuse::SameView,
+            Some(_) => FirstVertexReuse::None,
+            None if v.light.is_some() => FirstVertexReuse::AnyView,
+            None => FirstVertexReuse::None,
+        }
+    }
+
+    /// True when this frame's camera gets other frames' samples of first vertex `v`: light
+    /// tracing's MIS weight counts the frames that reuse the vertex it connects to the lens.
+    pub(super) fn reused_here(&self, v: &Vertex) -> bool {
+        match self.first_vertex_reuse(v) {
+            FirstVertexReuse::None => false,
+            FirstVertexReuse::AnyView => true,
+            FirstVertexReuse::SameView => self.still,
         }
     }
 
