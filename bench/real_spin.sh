@@ -19,6 +19,12 @@ shot="${2:-$root/bench/real_spin/shot.usda}"
 mkdir -p "$out"
 reel="$root/target/release/reel"
 cargo build -q --release -p pipeline --manifest-path "$root/Cargo.toml"
+# The output folder keeps its shot's flattened file and references: refuse another shot's.
+if [ -f "$out/shot.txt" ] && [ "$(cat "$out/shot.txt")" != "$shot" ]; then
+  echo "real_spin.sh: $out holds $(cat "$out/shot.txt"), not $shot: give another OUT_DIR" >&2
+  exit 2
+fi
+echo "$shot" >"$out/shot.txt"
 [ -f "$out/shot.reel" ] || "$reel" flatten -q "$shot" -o "$out/shot.reel"
 run() { # name, flags...
   local name=$1

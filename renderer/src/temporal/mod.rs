@@ -248,25 +248,27 @@ pub fn render_range<E>(
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
     // Slots whose window's cameras all see the world as their own does (a camera that holds
-    // still): they also reuse first vertices with narrow lobes.
-    let still: Vec<bool> = (0..n)
-        .map(|s| {
-            let (lo, hi) = reuse::window_range(s, k, n);
-            (lo..=hi).all(|h| cameras[h].same_view(&cameras[s]))
-        })
-        .collect();
-    // Slots whose camera sees the world as at the shot's frames before and after it: their
-    // top-up samples count narrow lobes as reused (a property of the shot, so chunks agree).
+    // still): they also reuse first vertices with narrow lobes, and their top-up samples count
+    // such lobes as reused. Judged over the shot's frames the window spans (K steps of the
+    // pass's largest frame step each side, clipped to the shot), never over the frames this
+    // pass holds: a chunk's handle at its edge sees the same as in the whole range, so chunks
+    // agree.
     let shot_frames = scene.desc.time.frames.len();
-    let holds: Vec<bool> = range
+    let step = range
+        .frames
+        .windows(2)
+        .map(|p| p[1].abs_diff(p[0]))
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let still: Vec<bool> = range
         .frames
         .iter()
         .zip(&cameras)
         .map(|(&i, cam)| {
-            [i.checked_sub(1), Some(i + 1).filter(|&j| j < shot_frames)]
-                .into_iter()
-                .flatten()
-                .all(|j| Camera::new(&scene.desc, j, options.resolution).same_view(cam))
+            let reach = k * step;
+            (i.saturating_sub(reach)..=(i + reach).min(shot_frames.saturating_sub(1)))
+                .all(|j| j == i || Camera::new(&scene.desc, j, options.resolution).same_view(cam))
         })
         .collect();
     let [w, h] = options.resolution;
@@ -322,7 +324,7 @@ pub fn render_range<E>(
             &mut samples,
             reach,
             &cameras,
-            &holds,
+            &still,
             &built,
             frame,
             settings.spp,

@@ -63,9 +63,9 @@ pub(crate) struct Window<'c> {
     /// Test the segments from x1 to the window's lenses as fans where they can be (else each
     /// on its own: the reference, `Reuse::segment_visibility`).
     pub fans: bool,
-    /// By slot: every camera of the slot's window (over the shot's frames, so that chunks
-    /// agree) sees the world as the slot's own does. Such frames also reuse first vertices
-    /// with narrow lobes ([`Record::narrow`]).
+    /// By slot: every camera of the slot's window (judged over the shot's frames, so that
+    /// chunks agree) sees the world as the slot's own does. Such frames also reuse first
+    /// vertices with narrow lobes ([`Record::narrow`]).
     pub still: Vec<bool>,
     /// The negative control's wrong variant (see `Reuse::narrow_everywhere`).
     pub narrow_everywhere: bool,

@@ -23,8 +23,8 @@ use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
 /// come from its own scene in `built`, else from `fallback` (a static shot: every frame's
-/// geometry is the same) seen through the slot's camera; `holds[s]`: slot s's camera sees the
-/// world as at the shot's frames before and after it (see [`footprints`]).
+/// geometry is the same) seen through the slot's camera; `holds[s]`: every camera of slot s's
+/// window sees the world as its own does (see [`footprints`]).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn keep_counts(
     counts: &mut HashMap<usize, Vec<u32>>,
@@ -100,9 +100,8 @@ fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
 /// `LightEdge` where its probes see both an emitter and something else: the edge of a light
 /// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
 /// anywhere in the pixel, do not stratify as the frame's own do. `holds`: the camera holds
-/// still around this frame, so narrow lobes are reused too (by the frames whose windows hold
-/// still: [`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]); it looks at the
-/// shot's neighbouring frames, never at the pass's, so chunks agree. `corners` false (the
+/// still over the frame's window, so its narrow lobes are reused too
+/// ([`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]). `corners` false (the
 /// tests' negative control): the centre's probe alone.
 pub(crate) fn footprints(
     frame: &FrameScene,

@@ -61,7 +61,8 @@ pub fn default_window(
         options.resolution[1].clamp(1, 64),
     ];
     let probe = Camera::new(&scene.desc, frames[0], coarse);
-    // Narrow lobes count as reusable under a camera that holds still at the first frame.
+    // Narrow lobes count as reusable under a camera that holds still at the first frame (a
+    // heuristic of the default only: a run given handles takes its window from them).
     let cams: Vec<Camera> = frames
         .iter()
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))

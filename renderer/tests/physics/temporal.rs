@@ -133,9 +133,10 @@ fn a_pan_over_glossy_walls_converges_to_every_frames_own_answer() {
 #[test]
 fn narrow_lobes_are_reused_where_the_camera_holds_still() {
     // Glossy walls too narrow to reuse under a moving camera (roughness 0.1) seen by a camera
-    // that holds still for three frames, then pans: frames whose whole window holds still
-    // reuse them, the others keep them to themselves, and every frame gets its own answer.
-    let d = small(shots::glossy_hold(5, 0.1, 0..3));
+    // that holds still for five frames, then pans: frames whose whole window holds still (the
+    // first three) reuse them, the others keep them to themselves, and every frame gets its
+    // own answer.
+    let d = small(shots::glossy_hold(7, 0.1, 0..5));
     assert!(check("glossy hold", &converges(&d, window(2))));
     // The held frame's window reuses its glossy walls: more effective samples than the same
     // frame of a shot whose camera moves from the start.
@@ -210,12 +211,14 @@ fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
 fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
     // What lets a farm split a shot: frames 0..9 in one pass, and in two chunks with K frames
     // of handles each side, give the same bits — for a moving camera, for moving geometry, and
-    // for narrow lobes under a camera that moves, then holds still (the second chunk's first
-    // handle sees a still window where the whole range's does not).
+    // for narrow lobes under a camera that moves, then holds still, and one that holds still
+    // for three frames only (the second chunk's first handle, frame 2, has a window cut short
+    // at the chunk's edge that would hold still, where the whole range's does not).
     for d in [
         shots::dolly_box(9, 0.6),
         shots::ball_box(9, 0.5),
         shots::glossy_hold(9, 0.1, 2..9),
+        shots::glossy_hold(9, 0.1, 2..5),
     ] {
         let d = small(d);
         let k = 2;
