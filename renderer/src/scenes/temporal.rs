@@ -53,15 +53,8 @@ pub fn dolly_box(frames: usize, travel: f64) -> SceneDesc {
 /// `travel` metres over the shot: geometry that moves, shadows that move, walls it uncovers.
 pub fn ball_box(frames: usize, travel: f64) -> SceneDesc {
     let mut s = dolly_box(frames, 0.1);
-    add_moving_ball(&mut s, frames, travel, Some(0));
-    s
-}
-
-/// Adds [`ball_box`]'s ball (radius 0.15, material `material`) to `s`, flying `travel` metres
-/// across the box in front of the back wall over its `frames` frames.
-pub fn add_moving_ball(s: &mut SceneDesc, frames: usize, travel: f64, material: Option<u32>) {
     let ball = s.meshes.len() as u32;
-    add(s, sphere("/Ball", 0.15, 12, 24), material);
+    add(&mut s, sphere("/Ball", 0.15, 12, 24), Some(0));
     let keys = (0..frames)
         .map(|i| {
             let u = if frames > 1 {
@@ -78,6 +71,7 @@ pub fn add_moving_ball(s: &mut SceneDesc, frames: usize, travel: f64, material: 
         .find(|o| o.mesh == ball)
         .expect("the ball");
     o.transform = Animated::Sampled(keys);
+    s
 }
 
 /// [`dolly_box`] with a blob (a sphere of radius 0.18 on the floor's middle) whose surface

@@ -248,27 +248,15 @@ pub fn render_range<E>(
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
     // Slots whose window's cameras all see the world as their own does (a camera that holds
-    // still): they also reuse first vertices with narrow lobes, and their top-up samples count
-    // such lobes as reused. Judged over the shot's frames the window spans (K steps of the
-    // pass's largest frame step each side, clipped to the shot), never over the frames this
-    // pass holds: a chunk's handle at its edge sees the same as in the whole range, so chunks
-    // agree.
-    let shot_frames = scene.desc.time.frames.len();
-    let step = range
-        .frames
-        .windows(2)
-        .map(|p| p[1].abs_diff(p[0]))
-        .max()
-        .unwrap_or(1)
-        .max(1);
-    let still: Vec<bool> = range
-        .frames
-        .iter()
-        .zip(&cameras)
-        .map(|(&i, cam)| {
-            let reach = k * step;
-            (i.saturating_sub(reach)..=(i + reach).min(shot_frames.saturating_sub(1)))
-                .all(|j| j == i || Camera::new(&scene.desc, j, options.resolution).same_view(cam))
+    // still): they also reuse first vertices with narrow lobes. Judged over the slot's window
+    // in the pass (its slots are in time order): a written frame's window is the same frames
+    // in a chunk with handles as in the whole range, and what a handle judges reaches no
+    // written frame (a target takes narrow records by its own judgement; every slot's
+    // samples per pixel, [`topup`], do not depend on it).
+    let still: Vec<bool> = (0..n)
+        .map(|s| {
+            let (lo, hi) = reuse::window_range(s, k, n);
+            (lo..=hi).all(|h| cameras[h].same_view(&cameras[s]))
         })
         .collect();
     let [w, h] = options.resolution;
@@ -324,7 +312,6 @@ pub fn render_range<E>(
             &mut samples,
             reach,
             &cameras,
-            &still,
             &built,
             frame,
             settings.spp,
@@ -544,17 +531,24 @@ impl TileInputs<'_, '_> {
                         let hit = first_hit_of(frame, motion, cam, isect, bsdf);
                         own.aovs.add(local, &hit, crypto);
                     }
+                    // A narrow lobe where the source's window does not hold still goes to
+                    // the frames that do; its own frame takes it as if it were not recorded
+                    // (the same bits whether a neighbour holds still or not).
+                    let own_alone = record.reusable && win.own_alone(&record);
                     if record.reusable {
                         let (leftover, leftover_parts) =
                             win.splat(&record, vis, &mut scratch, &mut counts, &mut |s: Splat| {
                                 let parts = wants_parts.then_some(&s.parts);
                                 splats.add(s.slot as u32, s.pixel, s.value, parts);
                             });
-                        own.film.add(x, y, leftover, out.alpha);
-                        if wants_parts {
-                            own.aovs.add_parts(local, &leftover_parts);
+                        if !own_alone {
+                            own.film.add(x, y, leftover, out.alpha);
+                            if wants_parts {
+                                own.aovs.add_parts(local, &leftover_parts);
+                            }
                         }
-                    } else {
+                    }
+                    if !record.reusable || own_alone {
                         counts.own_samples += 1;
                         counts.effective += 1.0;
                         let finite = out.radiance.is_finite();

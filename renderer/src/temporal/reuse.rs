@@ -63,9 +63,10 @@ pub(crate) struct Window<'c> {
     /// Test the segments from x1 to the window's lenses as fans where they can be (else each
     /// on its own: the reference, `Reuse::segment_visibility`).
     pub fans: bool,
-    /// By slot: every camera of the slot's window (judged over the shot's frames, so that
-    /// chunks agree) sees the world as the slot's own does. Such frames also reuse first
-    /// vertices with narrow lobes ([`Record::narrow`]).
+    /// By slot: every camera of the slot's window in the pass sees the world as the slot's own
+    /// does. Such frames also reuse first vertices with narrow lobes ([`Record::narrow`]);
+    /// a source whose window does not takes its narrow lobes itself outside the splat
+    /// ([`Window::own_alone`]), so what a handle judges reaches no written frame.
     pub still: Vec<bool>,
     /// The negative control's wrong variant (see `Reuse::narrow_everywhere`).
     pub narrow_everywhere: bool,
@@ -199,6 +200,13 @@ impl Window<'_> {
     pub fn lanes_of(cameras: &[Camera], source: usize, k: usize) -> Option<ViewLanes> {
         let (lo, hi) = window_range(source, k, cameras.len());
         ViewLanes::new(&cameras[lo..=hi])
+    }
+
+    /// True when `rec`'s own frame takes it alone, outside the splat: a narrow lobe where the
+    /// source's window does not hold still (the negative control `narrow_everywhere` keeps it
+    /// in the splat).
+    pub fn own_alone(&self, rec: &Record) -> bool {
+        rec.narrow && !self.still[self.source] && !self.narrow_everywhere
     }
 
     /// How many frames' samples reach a reusable point in frame `g`: its window's.
@@ -373,7 +381,13 @@ impl Window<'_> {
         // every frame's weights use, no frame counts it as producing the path, so it goes to
         // no other frame (only its own estimate, to its own pixel).
         let q_own = q[f - lo];
+        // A narrow lobe where the source's window does not hold still: its own frame takes
+        // the sample's own estimate as if it were not recorded (`own_alone`).
+        let taken_outside = self.own_alone(rec);
         if !(q_own > 0.0) {
+            if taken_outside {
+                return (Rgb::ZERO, LightParts::default());
+            }
             return self.own_estimate(rec, blocked, f - lo);
         }
         let own_bit = 1u64 << (f - lo);
@@ -383,9 +397,13 @@ impl Window<'_> {
         let mut side_o = None;
         // A narrow lobe at x1 is reused only by frames whose whole window holds still (every
         // camera there sees x1 as theirs does): the source's own frame, where its window does
-        // not, counts it as produced by itself alone, and no other frame gives it one.
+        // not, counts it as produced by itself alone (and takes it outside the splat), and no
+        // other frame gives it one.
         let own_only = rec.narrow && !self.still[f];
         for g in lo..=hi {
+            if taken_outside && g == f {
+                continue;
+            }
             if rec.narrow && g != f && !self.still[g] && !self.narrow_everywhere {
                 continue;
             }

@@ -1,8 +1,7 @@
 //! Top-up samples: how many camera samples each pixel of a frame takes itself.
 //!
 //! A pixel whose footprint no other frame can reuse in full (something that moves, glass, a
-//! narrow specular lobe, over all of it or part of it; under a camera that holds still, a
-//! narrow lobe that mirrors something that moves) gets only its own samples there, so it
+//! narrow specular lobe, over all of it or part of it) gets only its own samples there, so it
 //! gets more of them: `factor` times the frame's samples per pixel. So does a pixel on the edge
 //! of a light seen directly: reused samples land anywhere in it, unstratified, and the light's
 //! coverage noise, far brighter than its surroundings, would dominate the frame's error (on the
@@ -19,20 +18,18 @@ use glam::Vec2;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::geometry::{Ray, offset_origin};
 use crate::integrator::bdpt::record::{reusable_bsdf, reusable_from_the_same_view};
 use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
 /// come from its own scene in `built`, else from `fallback` (a static shot: every frame's
-/// geometry is the same) seen through the slot's camera; `holds[s]`: every camera of slot s's
-/// window sees the world as its own does (see [`footprints`]).
-#[allow(clippy::too_many_arguments)]
+/// geometry is the same) seen through the slot's camera. They depend on the slot's frame alone
+/// (see the module's note), never on whether its neighbours' cameras hold still: a chunk's
+/// outermost handle knows nothing of the frames beyond it.
 pub(crate) fn keep_counts(
     counts: &mut HashMap<usize, Vec<u32>>,
     reach: std::ops::RangeInclusive<usize>,
     cameras: &[Camera],
-    holds: &[bool],
     built: &HashMap<usize, FrameScene>,
     fallback: &FrameScene,
     spp: u32,
@@ -42,7 +39,7 @@ pub(crate) fn keep_counts(
     for s in reach {
         counts.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
-            sample_counts(scene, &cameras[s], holds[s], spp, factor)
+            sample_counts(scene, &cameras[s], spp, factor)
         });
     }
 }
@@ -72,34 +69,16 @@ pub(crate) enum Footprint {
 }
 
 /// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
-/// or `spp × factor` where its footprint is not all reusable or lies on a light's edge.
+/// or `spp × factor` where its footprint is not all reusable or lies on a light's edge. A
+/// narrow lobe counts as not reusable: whether the frame's window holds still is not the
+/// frame's alone to know.
 pub(crate) fn sample_counts(
     frame: &FrameScene,
     camera: &Camera,
-    holds: bool,
     spp: u32,
     factor: u32,
 ) -> Vec<u32> {
-    counts_of(&footprints(frame, camera, Probes::ALL, holds), spp, factor)
-}
-
-/// Which probes [`footprints`] casts (all of them but in the tests' negative controls and
-/// the default window's rule).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Probes {
-    /// At the pixel's four corners too, not only its centre.
-    pub corners: bool,
-    /// Where a probe meets a narrow lobe that is reused (the camera holds still), also along
-    /// its mirror direction: a polished floor that mirrors something that changes shows it
-    /// through paths only the frame's own samples serve.
-    pub mirrors: bool,
-}
-
-impl Probes {
-    pub const ALL: Probes = Probes {
-        corners: true,
-        mirrors: true,
-    };
+    counts_of(&footprints(frame, camera, true, false), spp, factor)
 }
 
 fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
@@ -120,29 +99,18 @@ fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
 /// finds something no other frame reuses (a moving object's silhouette covers part of it),
 /// `LightEdge` where its probes see both an emitter and something else: the edge of a light
 /// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
-/// anywhere in the pixel, do not stratify as the frame's own do. `holds`: the camera holds
-/// still over the frame's window, so its narrow lobes are reused too
-/// ([`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]); such a lobe whose
-/// mirror direction meets something that changes (`probes.mirrors`) counts as `Own`: what it
-/// reflects there, concentrated in the lobe, only the frame's own samples serve.
-/// `probes.corners` false (the tests' negative control): the centre's probe alone.
+/// anywhere in the pixel, do not stratify as the frame's own do. `holds` (only for the
+/// default window's rule, [`super::default_window`]; top-up passes false): narrow lobes count
+/// as reused ([`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]). `corners`
+/// false (the tests' negative control): the centre's probe alone.
 pub(crate) fn footprints(
     frame: &FrameScene,
     camera: &Camera,
-    probes: Probes,
+    corners: bool,
     holds: bool,
 ) -> Vec<Footprint> {
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
-    // Whether a ray meets first something that changes over the shot.
-    let meets_a_change = |ray: &Ray| match frame.intersect(ray) {
-        None => false,
-        Some(Intersection::Light { light, .. }) => !frame.light_is_stable(light),
-        Some(Intersection::Surface(s)) => {
-            !frame.instance_is_stable(s.instance)
-                || s.light.is_some_and(|l| !frame.light_is_stable(l))
-        }
-    };
     let probe = |x: f32, y: f32| {
         let ray = camera
             .generate_ray(Vec2::new(x, y), Vec2::splat(0.5), time)
@@ -157,34 +125,20 @@ pub(crate) fn footprints(
             Some(Intersection::Surface(s)) => {
                 let stable = frame.instance_is_stable(s.instance)
                     && s.light.is_none_or(|l| frame.light_is_stable(l));
-                if !stable {
-                    return Probe::Own;
+                if stable && s.light.is_some() {
+                    Probe::Emitter
+                } else if stable && {
+                    let b = s.bsdf(-ray.dir.normalize());
+                    reusable_bsdf(&b) || (holds && reusable_from_the_same_view(&b))
+                } {
+                    Probe::Reusable
+                } else {
+                    Probe::Own
                 }
-                if s.light.is_some() {
-                    return Probe::Emitter;
-                }
-                let wo = -ray.dir.normalize();
-                let b = s.bsdf(wo);
-                if reusable_bsdf(&b) {
-                    return Probe::Reusable;
-                }
-                if !(holds && reusable_from_the_same_view(&b)) {
-                    return Probe::Own;
-                }
-                // A narrow lobe reused under a still camera: what it mirrors.
-                let n = b.frame.n;
-                let mirror = 2.0 * n.dot(wo) * n - wo;
-                if probes.mirrors && mirror.dot(b.ng) > 0.0 {
-                    let r = Ray::new(offset_origin(s.p, b.ng), mirror, f32::INFINITY, time);
-                    if meets_a_change(&r) {
-                        return Probe::Own;
-                    }
-                }
-                Probe::Reusable
             }
         }
     };
-    let corner_probes: Vec<Probe> = if probes.corners {
+    let corner_probes: Vec<Probe> = if corners {
         (0..=h)
             .into_par_iter()
             .flat_map_iter(|y| (0..=w).map(move |x| probe(x as f32, y as f32)))
@@ -246,19 +200,7 @@ mod tests {
         let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        counts_of(
-            &footprints(
-                &frame,
-                &camera,
-                Probes {
-                    corners,
-                    mirrors: true,
-                },
-                false,
-            ),
-            3,
-            4,
-        )
+        counts_of(&footprints(&frame, &camera, corners, false), 3, 4)
     }
 
     /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent
@@ -347,95 +289,6 @@ mod tests {
         assert!(covered(true));
         // The negative control: the pixel centres alone miss much of the silhouette.
         assert!(!covered(false));
-    }
-
-    #[test]
-    fn a_still_polished_floor_that_mirrors_a_moving_ball_takes_more_samples() {
-        // The glossy box (roughness 0.1: narrow lobes, reused because the camera holds still)
-        // with its floor polished too and a ball over it. The pixels whose centre ray meets the
-        // box and, mirrored there, the ball (found here by tracing, the shading normal's
-        // mirror) show what only the frame's own samples serve when the ball moves: they take
-        // more; when it holds still they take no more.
-        use crate::scenes::temporal::{add_moving_ball, glossy_hold};
-        const RES: u32 = 48;
-        let shot = |travel: f64| {
-            let mut s = glossy_hold(5, 0.1, 0..5);
-            let back = s.objects.iter().find(|o| o.path == "/Box/Back");
-            let polished = back.and_then(|o| o.material);
-            for o in &mut s.objects {
-                if o.path == "/Box/Floor" {
-                    o.material = polished;
-                }
-            }
-            add_moving_ball(&mut s, 5, travel, None);
-            // Down to just over the floor, so that the floor's reflection of it is in view.
-            let ball = s.objects.last_mut().expect("the ball");
-            if let crate::scene::Animated::Sampled(keys) = &mut ball.transform {
-                keys.iter_mut().for_each(|k| k.translation.y = 0.16);
-            }
-            if travel == 0.0 {
-                // Held: one transform for the whole shot (stable, as a static prim's).
-                let ball = s.objects.last_mut().expect("the ball");
-                ball.transform = crate::scene::Animated::Static(*ball.transform.at(0));
-            }
-            s
-        };
-        // The ball's centre at the middle frame, whatever its travel.
-        let centre = glam::Vec3::new(0.5, 0.16, 0.45);
-        let on_ball = |h: Option<Intersection>| matches!(h, Some(Intersection::Surface(s)) if (s.p - centre).length() < 0.16);
-        // Of the pixels that mirror the ball, how many take more (and how many there are).
-        let mirrored_and_topped = |travel: f64, mirrors: bool| {
-            let scene = Scene::new(shot(travel));
-            let o = FrameOptions {
-                resolution: [RES, RES],
-            };
-            let frame = scene.frame(2, &o);
-            let camera = Camera::new(&scene.desc, 2, o.resolution);
-            let probes = Probes {
-                corners: true,
-                mirrors,
-            };
-            let c = counts_of(&footprints(&frame, &camera, probes, true), 3, 4);
-            let time = camera.time(0.5);
-            let (mut mirrored, mut topped) = (0, 0);
-            for y in 0..RES {
-                for x in 0..RES {
-                    let raster = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                    let ray = camera.generate_ray(raster, Vec2::splat(0.5), time).ray;
-                    let Some(Intersection::Surface(s)) = frame.intersect(&ray) else {
-                        continue;
-                    };
-                    if (s.p - centre).length() < 0.16 {
-                        continue;
-                    }
-                    let wo = -ray.dir.normalize();
-                    let n = s.ns * s.ns.dot(wo).signum();
-                    let r = Ray::new(s.p + 1e-3 * n, 2.0 * n.dot(wo) * n - wo, f32::MAX, time);
-                    if on_ball(frame.intersect(&r)) {
-                        mirrored += 1;
-                        topped += usize::from(c[(y * RES + x) as usize] == 12);
-                    }
-                }
-            }
-            (mirrored, topped)
-        };
-        let (mirrored, topped) = mirrored_and_topped(0.5, true);
-        assert!(mirrored > 30, "{mirrored}");
-        assert!(topped * 10 >= mirrored * 9, "{topped} of {mirrored}");
-        // Held still, the ball's reflections are reused as the box is: no more samples.
-        let (mirrored_held, topped_held) = mirrored_and_topped(0.0, true);
-        assert!(mirrored_held > 30, "{mirrored_held}");
-        assert!(
-            topped_held * 10 <= mirrored_held,
-            "{topped_held} of {mirrored_held}"
-        );
-        // The negative control: without the mirror probes most reflections of the moving ball
-        // take no more samples.
-        let (mirrored_blind, topped_blind) = mirrored_and_topped(0.5, false);
-        assert!(
-            topped_blind * 2 < mirrored_blind,
-            "{topped_blind} of {mirrored_blind}"
-        );
     }
 
     #[test]

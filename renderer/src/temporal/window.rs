@@ -68,12 +68,7 @@ pub fn default_window(
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
     let holds = cams[0].same_view(&cams[1]);
-    // What a narrow lobe mirrors is left out: such a surface is still reused in part.
-    let probes = super::topup::Probes {
-        corners: true,
-        mirrors: false,
-    };
-    let footprints = super::topup::footprints(&frame, &probe, probes, holds);
+    let footprints = super::topup::footprints(&frame, &probe, true, holds);
     let own = super::topup::Footprint::Own;
     let unreusable = footprints.iter().filter(|&&f| f == own).count();
     if 4 * unreusable > footprints.len() {

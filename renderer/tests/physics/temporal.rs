@@ -237,6 +237,38 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
                 d.source
             );
         }
+        // As `reel render --frames A:B --handles K` loads a chunk: a shot that holds only the
+        // chunk's frames (nothing is known of the frames past its handles), the written ones
+        // first and the handles after them (first − 1, last + 1, first − 2, …), the pass's
+        // slots in time order.
+        let as_flattened = |written: std::ops::Range<usize>| {
+            let mut held: Vec<usize> = written.clone().collect();
+            for j in 1..=k as usize {
+                held.extend(written.start.checked_sub(j));
+                held.extend(Some(written.end - 1 + j).filter(|&i| i < 9));
+            }
+            let mut chunk = d.clone();
+            chunk.time.frames = held.iter().map(|&i| d.time.frames[i]).collect();
+            let mut slots: Vec<usize> = (0..held.len()).collect();
+            slots.sort_by_key(|&s| held[s]);
+            let first = slots
+                .iter()
+                .position(|&s| held[s] == written.start)
+                .unwrap();
+            let write = first..first + written.len();
+            bits(&render_shot(&chunk, window(k), &s, write, &slots))
+        };
+        let flattened: Vec<_> = as_flattened(0..4)
+            .into_iter()
+            .chain(as_flattened(4..9))
+            .collect();
+        for (i, (a, b)) in whole.iter().zip(&flattened).enumerate() {
+            assert!(
+                a == b,
+                "{}: frame {i} differs between the whole range and its chunk as flattened",
+                d.source
+            );
+        }
         // A chunk without handles is a different (still consistent) render: the check above
         // is not vacuous.
         let bare = bits(&render_shot(&d, window(k), &s, 0..5, &frames[4..9]));
