@@ -129,6 +129,55 @@ fn chunks_given_only_handles_agree_without_a_window() {
 }
 
 #[test]
+fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
+    // The demo shot with its floor polished (narrow lobes: reused only by frames whose window
+    // holds still) and a camera that moves, holds still over frames 5-7, moves a step and holds
+    // still from frame 8 on. With a window of ±2 frames 10-12 reuse the floor; no frame near
+    // 5-7 does, but chunk 7:10's first handle, frame 5, sees a window cut short at the chunk's
+    // edge (5-7) that holds still: what it judges must not reach the written frames.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("stop.usda");
+    let x = |f: i32| 0.1 * f64::from(f.min(5) + i32::from(f >= 8));
+    let keys: Vec<String> = (1..=12)
+        .map(|f| format!("{f}: ({:.2}, 1.2, 6)", x(f)))
+        .collect();
+    std::fs::write(
+        &shot,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\nover \"World\"\n{{\n    over \"Camera\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ {} }}\n    }}\n    over \"Looks\"\n    {{\n        over \"Floor\"\n        {{\n            over \"Surface\"\n            {{\n                float inputs:roughness = 0.1\n            }}\n        }}\n    }}\n}}\n",
+            root().join("pipeline/demo/shot.usda").display(),
+            keys.join(", ")
+        ),
+    )
+    .unwrap();
+    let flags = ["--window", "2", "--handles", "2"];
+    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
+    render_shot(&shot, &whole, "3:10", &flags);
+    render_shot(&shot, &chunks, "3:6", &flags);
+    render_shot(&shot, &chunks, "7:10", &flags);
+    for f in 3..=10 {
+        let name = format!("f.{f:04}.exr");
+        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
+        assert!(
+            a["pixels"] == b["pixels"],
+            "frame {f}: a chunk's pixels differ from the whole range's"
+        );
+    }
+    // A frame whose window holds still reuses its floor: more effective samples than a frame
+    // whose camera moves.
+    let effective = |f: u32| -> f64 {
+        let h = read(&whole.join(format!("f.{f:04}.exr")));
+        h["effective"].as_str().unwrap().parse().unwrap()
+    };
+    assert!(
+        effective(10) > 1.2 * effective(3),
+        "held {}, moving {}",
+        effective(10),
+        effective(3)
+    );
+}
+
+#[test]
 fn reuse_off_renders_frame_by_frame() {
     let dir = tempfile::tempdir().unwrap();
     let log = render(dir.path(), "3:4", &["--reuse", "off"]);
