@@ -219,6 +219,11 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::ball_box(9, 0.5),
         shots::glossy_hold(9, 0.1, 2..9),
         shots::glossy_hold(9, 0.1, 2..5),
+        // Light tracing in the pass (a dome over moving geometry, caustics of delta lights)
+        // and a deforming mesh.
+        shots::glossy_ball_under_dome(9, 0.5),
+        shots::caustic_dolly(9, 0.5),
+        shots::deforming_box(9, 0.6),
     ] {
         let d = small(d);
         let k = 2;
