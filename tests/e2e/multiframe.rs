@@ -80,6 +80,9 @@ fn chunks_with_handles_give_the_whole_ranges_frames() {
             a["pixels"] == b["pixels"],
             "frame {f}: a chunk's pixels differ from the whole range's"
         );
+        for key in ["window", "survived", "effective"] {
+            assert_eq!(a[key], b[key], "frame {f}: {key}");
+        }
         assert_eq!(a["window"], "2");
         let effective: f64 = a["effective"].as_str().unwrap().parse().unwrap();
         assert!(
@@ -162,6 +165,10 @@ fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
             a["pixels"] == b["pixels"],
             "frame {f}: a chunk's pixels differ from the whole range's"
         );
+        // The header's reuse statistics too.
+        for key in ["window", "survived", "effective"] {
+            assert_eq!(a[key], b[key], "frame {f}: {key}");
+        }
     }
     // A frame whose window holds still reuses its floor: more effective samples than a frame
     // whose camera moves.

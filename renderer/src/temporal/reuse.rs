@@ -223,8 +223,27 @@ impl Window<'_> {
     /// Returns what belongs to the sample's own pixel but could not be placed through its own
     /// view (where the visibility test fails for the source itself at a grazing point): its
     /// whole estimate and its light components, which only the source produces there
-    /// ([`Self::own_estimate`]).
+    /// ([`Self::own_estimate`]). Records with narrow lobes are left out of the offered and
+    /// survived counts: whether a frame records them at all depends on whether a frame of
+    /// its window holds still, which a chunk's handle may judge otherwise than the whole
+    /// range, and the statistics in a written frame's header must not differ between them.
     pub fn splat(
+        &self,
+        rec: &Record,
+        vis: &WindowVisibility,
+        scratch: &mut Scratch,
+        counts: &mut ReuseCounts,
+        out: &mut impl FnMut(Splat),
+    ) -> (Rgb, LightParts) {
+        let (offered, survived) = (counts.offered, counts.survived);
+        let own = self.splat_counted(rec, vis, scratch, counts, out);
+        if rec.narrow {
+            (counts.offered, counts.survived) = (offered, survived);
+        }
+        own
+    }
+
+    fn splat_counted(
         &self,
         rec: &Record,
         vis: &WindowVisibility,

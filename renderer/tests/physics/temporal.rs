@@ -207,6 +207,16 @@ fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
         .collect()
 }
 
+/// [`bits`] and what each frame's EXR header reports of the pass (offered and survived reuses,
+/// effective samples, own samples).
+fn bits_and_stats(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<(Vec<[u32; 3]>, [u64; 4])> {
+    let stats = images.iter().map(|(_, st)| {
+        let c = st.counts;
+        [c.offered, c.survived, c.effective.to_bits(), c.own_samples]
+    });
+    bits(images).into_iter().zip(stats).collect()
+}
+
 #[test]
 fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
     // What lets a farm split a shot: frames 0..9 in one pass, and in two chunks with K frames
@@ -229,10 +239,10 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         let k = 2;
         let s = settings(IntegratorKind::Bdpt, 2, 3);
         let frames = all(&d);
-        let whole = bits(&render_shot(&d, window(k), &s, 0..9, &frames));
+        let whole = bits_and_stats(&render_shot(&d, window(k), &s, 0..9, &frames));
         // Chunk 1 writes frames 0..4 (handles 4, 5); chunk 2 writes 4..9 (handles 2, 3).
-        let first = bits(&render_shot(&d, window(k), &s, 0..4, &frames[0..6]));
-        let second = bits(&render_shot(&d, window(k), &s, 2..7, &frames[2..9]));
+        let first = bits_and_stats(&render_shot(&d, window(k), &s, 0..4, &frames[0..6]));
+        let second = bits_and_stats(&render_shot(&d, window(k), &s, 2..7, &frames[2..9]));
         let chunked: Vec<_> = first.into_iter().chain(second).collect();
         assert_eq!(chunked.len(), 9);
         for (i, (a, b)) in whole.iter().zip(&chunked).enumerate() {
@@ -250,7 +260,7 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
             let mut held: Vec<usize> = written.clone().collect();
             for j in 1..=k as usize {
                 held.extend(written.start.checked_sub(j));
-                held.extend(Some(written.end - 1 + j).filter(|&i| i < 9));
+                held.extend(Some(written.end - 1 + j).filter(|&i| i < frames.len()));
             }
             let mut chunk = d.clone();
             chunk.time.frames = held.iter().map(|&i| d.time.frames[i]).collect();
@@ -261,7 +271,7 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
                 .position(|&s| held[s] == written.start)
                 .unwrap();
             let write = first..first + written.len();
-            bits(&render_shot(&chunk, window(k), &s, write, &slots))
+            bits_and_stats(&render_shot(&chunk, window(k), &s, write, &slots))
         };
         let flattened: Vec<_> = as_flattened(0..4)
             .into_iter()
@@ -278,7 +288,7 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         // is not vacuous.
         let bare = bits(&render_shot(&d, window(k), &s, 0..5, &frames[4..9]));
         assert!(
-            bare[0] != whole[4],
+            bare[0] != whole[4].0,
             "{}: handles made no difference",
             d.source
         );
