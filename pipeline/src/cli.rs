@@ -238,7 +238,9 @@ pub struct RenderArgs {
 #[derive(Debug, Args, Clone, Default)]
 pub struct JobArgs {
     /// Frames, in USD's FrameSpec grammar: `101:148`, `101:148x2`, `1,5,9`.
-    /// Default: the stage's start to end time code.
+    /// Default: the stage's start to end time code. `reel render` of a `.reel` file renders
+    /// those of its frames (the others feed `--handles`): flatten a shot once and render its
+    /// chunks from the file.
     #[arg(long, value_name = "SPEC", conflicts_with = "frame")]
     pub frames: Option<String>,
     /// First frame (husk's `-f`); with `--frame-count` and `--frame-inc`.

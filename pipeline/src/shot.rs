@@ -72,20 +72,30 @@ pub fn is_reel_file(path: &Path) -> bool {
 /// The scene's warnings are the caller's to report.
 pub fn load(spec: &JobSpec, require_camera: bool) -> Result<SceneDesc, ReelError> {
     let options = flatten_options(spec, require_camera)?;
-    load_with(&spec.shot, &options, spec, &Flattener::InProcess)
+    load_with(&spec.shot, &options, spec, &Flattener::InProcess, false)
 }
 
+/// `frames_of_reel`: a `.reel` file may be given `--frames` (the caller picks them out of it,
+/// [`select_frames`]).
 fn load_with(
     path: &Path,
     options: &FlattenOptions,
     spec: &JobSpec,
     flattener: &Flattener,
+    frames_of_reel: bool,
 ) -> Result<SceneDesc, ReelError> {
     let scene = if is_reel_file(path) {
-        if options.frames.is_some() || options.camera.is_some() || options.purposes.is_some() {
+        if options.camera.is_some() || options.purposes.is_some() {
             return Err(ReelError::usage(format!(
-                "{}: --frames, --camera and --purpose apply when flattening; this .reel file is \
-                 already flattened (flatten the USD shot again instead)",
+                "{}: --camera and --purpose apply when flattening; this .reel file is already \
+                 flattened (flatten the USD shot again instead)",
+                path.display()
+            )));
+        }
+        if options.frames.is_some() && !frames_of_reel {
+            return Err(ReelError::usage(format!(
+                "{}: --frames applies when flattening or rendering; this .reel file is already \
+                 flattened (flatten the USD shot again instead)",
                 path.display()
             )));
         }
@@ -221,8 +231,11 @@ pub fn load_for_render(
     let mut options = flatten_options(spec, true)?;
     options.next_time_codes = motion;
     options.handles = spec.handles;
-    let mut scene = load_with(&spec.shot, &options, spec, flattener)?;
-    let rendered = scene.time.frames.len();
+    let mut scene = load_with(&spec.shot, &options, spec, flattener, true)?;
+    let rendered = match (&options.frames, is_reel_file(&spec.shot)) {
+        (Some(frames), true) => select_frames(&mut scene, frames.frames(), &spec.shot)?,
+        _ => scene.time.frames.len(),
+    };
     // Handle frames the shot has samples for become frames after the rendered ones (built and
     // rendered by the multi-frame pass to feed its reuse, never written).
     for t in renderer::scene::handle_times(&scene.time.frames[..rendered], spec.handles) {
@@ -231,6 +244,47 @@ pub fn load_for_render(
         }
     }
     Ok(RenderShot { scene, rendered })
+}
+
+/// `--frames` of a `.reel` file: its frames at those time codes become the first ones (the
+/// frames the job renders), in the spec's order, the rest after them (handles are taken from
+/// those). A farm can flatten a shot once and render its chunks from the file: every chunk then
+/// sees the whole shot as flattened, so what changes only outside a chunk is still known to
+/// change. Returns how many frames are rendered; a time code the file does not hold is refused,
+/// naming the file and the frames.
+fn select_frames(scene: &mut SceneDesc, wanted: &[f64], path: &Path) -> Result<usize, ReelError> {
+    let held = &scene.time.frames;
+    let find = |t: f64| {
+        held.iter()
+            .position(|&h| (h - t).abs() <= 1e-6 * t.abs().max(1.0))
+    };
+    let mut picked: Vec<usize> = Vec::new();
+    let mut missing = Vec::new();
+    for &t in wanted {
+        match find(t) {
+            Some(i) if !picked.contains(&i) => picked.push(i),
+            Some(_) => {}
+            None => missing.push(format!("{t}")),
+        }
+    }
+    if !missing.is_empty() {
+        let (lo, hi) = held
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+                (a.min(t), b.max(t))
+            });
+        return Err(ReelError::usage(format!(
+            "--frames: {} holds no frame {} (it holds {} frames, {lo} to {hi}); flatten the USD \
+             shot again with those frames",
+            path.display(),
+            missing.join(", "),
+            held.len()
+        )));
+    }
+    let rest = (0..held.len()).filter(|i| !picked.contains(i));
+    let order: Vec<usize> = picked.iter().copied().chain(rest).collect();
+    scene.time.frames = order.iter().map(|&i| held[i]).collect();
+    Ok(picked.len())
 }
 
 /// The scene's warnings that say an asset is missing: a texture not found or unreadable, a

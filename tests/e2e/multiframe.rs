@@ -185,6 +185,70 @@ fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
 }
 
 #[test]
+fn chunks_rendered_from_one_flattened_file_agree_where_something_moves_outside_them() {
+    // The demo shot with its ball moving over frames 1-3 only, then holding still. Flattened
+    // once (frames 1-12) and rendered in chunks from the .reel file, every chunk knows the ball
+    // moves (a chunk flattened from USD on its own would see it held still and reuse it): the
+    // chunks give the whole range's bits, headers included.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("early.usda");
+    std::fs::write(
+        &shot,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\nover \"World\"\n{{\n    over \"Ball\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ 1: (0, 1.5, 0), 3: (0, 0.5, 0) }}\n        float xformOp:rotateY.timeSamples = {{ 1: 0, 3: 90 }}\n    }}\n}}\n",
+            root().join("pipeline/demo/shot.usda").display()
+        ),
+    )
+    .unwrap();
+    let flat = dir.path().join("early.reel");
+    reel(&[
+        "flatten".as_ref(),
+        shot.as_os_str(),
+        "-o".as_ref(),
+        flat.as_os_str(),
+        "--frames".as_ref(),
+        "1:12".as_ref(),
+    ])
+    .success();
+    let flags = ["--window", "2", "--handles", "2"];
+    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
+    render_shot(&flat, &whole, "3:10", &flags);
+    render_shot(&flat, &chunks, "3:6", &flags);
+    render_shot(&flat, &chunks, "7:10", &flags);
+    let mut names: Vec<String> = std::fs::read_dir(&chunks)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let expected: Vec<String> = (3..=10).map(|f| format!("f.{f:04}.exr")).collect();
+    assert_eq!(names, expected);
+    for f in 3..=10 {
+        let name = format!("f.{f:04}.exr");
+        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
+        assert!(
+            a["pixels"] == b["pixels"],
+            "frame {f}: a chunk's pixels differ from the whole range's"
+        );
+        for key in ["window", "survived", "effective"] {
+            assert_eq!(a[key], b[key], "frame {f}: {key}");
+        }
+    }
+    // A frame the file does not hold is refused, naming the file and the frame.
+    let pattern = dir.path().join("x.$F4.exr");
+    let run = reel(&[
+        "render".as_ref(),
+        flat.as_os_str(),
+        "-o".as_ref(),
+        pattern.as_os_str(),
+        "--frames".as_ref(),
+        "11:13".as_ref(),
+    ]);
+    let err = run.failure();
+    assert_eq!(run.output.status.code(), Some(2), "{err}");
+    assert!(err.contains("early.reel holds no frame 13"), "{err}");
+}
+
+#[test]
 fn reuse_off_renders_frame_by_frame() {
     let dir = tempfile::tempdir().unwrap();
     let log = render(dir.path(), "3:4", &["--reuse", "off"]);
