@@ -57,6 +57,36 @@ print(json.dumps({
     python_json(&["-c".as_ref(), script.as_ref(), path.as_ref()])
 }
 
+/// Writes `name` in `dir`: an override layer over the demo shot holding `body` (USDA prims).
+fn demo_override(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
+    let shot = dir.join(name);
+    std::fs::write(
+        &shot,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\n{body}\n",
+            root().join("pipeline/demo/shot.usda").display()
+        ),
+    )
+    .unwrap();
+    shot
+}
+
+/// Asserts that `frames` rendered into `whole` and into `chunks` have the same pixels and the
+/// same reuse statistics in their headers.
+fn assert_chunks_agree(whole: &Path, chunks: &Path, frames: std::ops::RangeInclusive<u32>) {
+    for f in frames {
+        let name = format!("f.{f:04}.exr");
+        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
+        assert!(
+            a["pixels"] == b["pixels"],
+            "frame {f}: a chunk's pixels differ from the whole range's"
+        );
+        for key in ["window", "survived", "effective"] {
+            assert_eq!(a[key], b[key], "frame {f}: {key}");
+        }
+    }
+}
+
 #[test]
 fn chunks_with_handles_give_the_whole_ranges_frames() {
     let dir = tempfile::tempdir().unwrap();
@@ -104,15 +134,11 @@ fn chunks_given_only_handles_agree_without_a_window() {
     // motion-based default depends on the frames a run holds and would differ between them).
     let dir = tempfile::tempdir().unwrap();
     // The demo shot as a farm without `reel:window` meets it: an override layer blocks it.
-    let shot = dir.path().join("no_window.usda");
-    std::fs::write(
-        &shot,
-        format!(
-            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\nover \"Render\"\n{{\n    over \"Settings\"\n    {{\n        int reel:window = None\n    }}\n}}\n",
-            root().join("pipeline/demo/shot.usda").display()
-        ),
-    )
-    .unwrap();
+    let shot = demo_override(
+        dir.path(),
+        "no_window.usda",
+        "over \"Render\"\n{\n    over \"Settings\"\n    {\n        int reel:window = None\n    }\n}",
+    );
     let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
     let log = render_shot(&shot, &whole, "3:8", &["--handles", "3"]);
     assert!(log.contains("window ±3"), "{log}");
@@ -139,37 +165,24 @@ fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
     // 5-7 does, but chunk 7:10's first handle, frame 5, sees a window cut short at the chunk's
     // edge (5-7) that holds still: what it judges must not reach the written frames.
     let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("stop.usda");
     let x = |f: i32| 0.1 * f64::from(f.min(5) + i32::from(f >= 8));
     let keys: Vec<String> = (1..=12)
         .map(|f| format!("{f}: ({:.2}, 1.2, 6)", x(f)))
         .collect();
-    std::fs::write(
-        &shot,
-        format!(
-            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\nover \"World\"\n{{\n    over \"Camera\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ {} }}\n    }}\n    over \"Looks\"\n    {{\n        over \"Floor\"\n        {{\n            over \"Surface\"\n            {{\n                float inputs:roughness = 0.1\n            }}\n        }}\n    }}\n}}\n",
-            root().join("pipeline/demo/shot.usda").display(),
+    let shot = demo_override(
+        dir.path(),
+        "stop.usda",
+        &format!(
+            "over \"World\"\n{{\n    over \"Camera\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ {} }}\n    }}\n    over \"Looks\"\n    {{\n        over \"Floor\"\n        {{\n            over \"Surface\"\n            {{\n                float inputs:roughness = 0.1\n            }}\n        }}\n    }}\n}}",
             keys.join(", ")
         ),
-    )
-    .unwrap();
+    );
     let flags = ["--window", "2", "--handles", "2"];
     let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
     render_shot(&shot, &whole, "3:10", &flags);
     render_shot(&shot, &chunks, "3:6", &flags);
     render_shot(&shot, &chunks, "7:10", &flags);
-    for f in 3..=10 {
-        let name = format!("f.{f:04}.exr");
-        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
-        assert!(
-            a["pixels"] == b["pixels"],
-            "frame {f}: a chunk's pixels differ from the whole range's"
-        );
-        // The header's reuse statistics too.
-        for key in ["window", "survived", "effective"] {
-            assert_eq!(a[key], b[key], "frame {f}: {key}");
-        }
-    }
+    assert_chunks_agree(&whole, &chunks, 3..=10);
     // A frame whose window holds still reuses its floor: more effective samples than a frame
     // whose camera moves.
     let effective = |f: u32| -> f64 {
@@ -191,15 +204,11 @@ fn chunks_rendered_from_one_flattened_file_agree_where_something_moves_outside_t
     // moves (a chunk flattened from USD on its own would see it held still and reuse it): the
     // chunks give the whole range's bits, headers included.
     let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("early.usda");
-    std::fs::write(
-        &shot,
-        format!(
-            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\n\nover \"World\"\n{{\n    over \"Ball\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ 1: (0, 1.5, 0), 3: (0, 0.5, 0) }}\n        float xformOp:rotateY.timeSamples = {{ 1: 0, 3: 90 }}\n    }}\n}}\n",
-            root().join("pipeline/demo/shot.usda").display()
-        ),
-    )
-    .unwrap();
+    let shot = demo_override(
+        dir.path(),
+        "early.usda",
+        "over \"World\"\n{\n    over \"Ball\"\n    {\n        double3 xformOp:translate.timeSamples = { 1: (0, 1.5, 0), 3: (0, 0.5, 0) }\n        float xformOp:rotateY.timeSamples = { 1: 0, 3: 90 }\n    }\n}",
+    );
     let flat = dir.path().join("early.reel");
     reel(&[
         "flatten".as_ref(),
@@ -222,17 +231,7 @@ fn chunks_rendered_from_one_flattened_file_agree_where_something_moves_outside_t
     names.sort();
     let expected: Vec<String> = (3..=10).map(|f| format!("f.{f:04}.exr")).collect();
     assert_eq!(names, expected);
-    for f in 3..=10 {
-        let name = format!("f.{f:04}.exr");
-        let (a, b) = (read(&whole.join(&name)), read(&chunks.join(&name)));
-        assert!(
-            a["pixels"] == b["pixels"],
-            "frame {f}: a chunk's pixels differ from the whole range's"
-        );
-        for key in ["window", "survived", "effective"] {
-            assert_eq!(a[key], b[key], "frame {f}: {key}");
-        }
-    }
+    assert_chunks_agree(&whole, &chunks, 3..=10);
     // A frame the file does not hold is refused, naming the file and the frame.
     let pattern = dir.path().join("x.$F4.exr");
     let run = reel(&[
