@@ -5,36 +5,13 @@
 # reference of two 128-spp frame-by-frame halves (kept in the output folder), frame by frame at
 # 4 … 64 spp and the pass at 1 … 8 spp with the default window and at ±8 and ±15, each run twice
 # (times: medians; errors from the second), then a table and the speed-up at equal error
-# (read between frame by frame's runs) from bench/real_dolly/report.py.
+# (read between frame by frame's runs) from bench/real_dolly/report.py (bench/real_bench.sh).
 #
 #   pipeline/bootstrap.sh bench/real_dolly.sh [OUT_DIR]      (default: $TMPDIR/reel-real-dolly)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-python="${REEL_PYTHON:-$root/.venv/bin/python}"
 out="${1:-${TMPDIR:-/tmp}/reel-real-dolly}"
 mkdir -p "$out"
-reel="$root/target/release/reel"
-cargo build -q --release -p pipeline --manifest-path "$root/Cargo.toml"
+source "$root/bench/real_bench.sh"
 [ -f "$out/shot.reel" ] || "$reel" flatten -q "$root/bench/real_dolly/shot.usda" -o "$out/shot.reel"
-run() { # name, flags...
-  local name=$1
-  shift
-  mkdir -p "$out/$name"
-  local start end
-  start=$(date +%s.%N)
-  "$reel" render "$out/shot.reel" -q --allow-missing --res 160 120 "$@" \
-    -o "$out/$name/f.\$F4.exr" >/dev/null
-  end=$(date +%s.%N)
-  echo "$name $(echo "$end - $start" | bc)" >>"$out/times.txt"
-}
-: >"$out/times.txt"
-[ -f "$out/refa/f.0024.exr" ] || run refa --reuse off -p 128 --seed 101
-[ -f "$out/refb/f.0024.exr" ] || run refb --reuse off -p 128 --seed 202
-for round in 1 2; do
-  for spp in 4 8 16 32 64; do run "fbf$spp" --reuse off -p "$spp" --seed $((10 + round)); done
-  for spp in 1 2 4 8; do run "pass$spp" -p "$spp" --seed $((10 + round)); done
-  for k in 8 15; do
-    for spp in 4 8; do run "pass${spp}_k$k" -p "$spp" --window "$k" --seed $((10 + round)); done
-  done
-done
-"$python" "$root/bench/real_dolly/report.py" "$out"
+equal_error_bench "8 15" --allow-missing --res 160 120

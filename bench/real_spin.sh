@@ -13,12 +13,10 @@
 # SHOT bench/real_spin/glossy_floor.usda: the same with a polished floor.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-python="${REEL_PYTHON:-$root/.venv/bin/python}"
 out="${1:-${TMPDIR:-/tmp}/reel-real-spin}"
 shot="${2:-$root/bench/real_spin/shot.usda}"
 mkdir -p "$out"
-reel="$root/target/release/reel"
-cargo build -q --release -p pipeline --manifest-path "$root/Cargo.toml"
+source "$root/bench/real_bench.sh"
 # The output folder keeps its shot's flattened file and references: refuse another shot's.
 if [ -f "$out/shot.txt" ] && [ "$(cat "$out/shot.txt")" != "$shot" ]; then
   echo "real_spin.sh: $out holds $(cat "$out/shot.txt"), not $shot: give another OUT_DIR" >&2
@@ -26,22 +24,4 @@ if [ -f "$out/shot.txt" ] && [ "$(cat "$out/shot.txt")" != "$shot" ]; then
 fi
 echo "$shot" >"$out/shot.txt"
 [ -f "$out/shot.reel" ] || "$reel" flatten -q "$shot" -o "$out/shot.reel"
-run() { # name, flags...
-  local name=$1
-  shift
-  mkdir -p "$out/$name"
-  local start end
-  start=$(date +%s.%N)
-  "$reel" render "$out/shot.reel" -q --res 280 120 "$@" -o "$out/$name/f.\$F4.exr" >/dev/null
-  end=$(date +%s.%N)
-  echo "$name $(echo "$end - $start" | bc)" >>"$out/times.txt"
-}
-: >"$out/times.txt"
-[ -f "$out/refa/f.0024.exr" ] || run refa --reuse off -p 128 --seed 101
-[ -f "$out/refb/f.0024.exr" ] || run refb --reuse off -p 128 --seed 202
-for round in 1 2; do
-  for spp in 4 8 16 32 64; do run "fbf$spp" --reuse off -p "$spp" --seed $((10 + round)); done
-  for spp in 1 2 4 8; do run "pass$spp" -p "$spp" --seed $((10 + round)); done
-  for spp in 4 8; do run "pass${spp}_k8" -p "$spp" --window 8 --seed $((10 + round)); done
-done
-"$python" "$root/bench/real_dolly/report.py" "$out"
+equal_error_bench 8 --res 280 120
