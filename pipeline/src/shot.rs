@@ -248,9 +248,8 @@ pub fn load_for_render(
 
 /// `--frames` of a `.reel` file: its frames at those time codes become the first ones (the
 /// frames the job renders), in the spec's order, the rest after them (handles are taken from
-/// those). A farm can flatten a shot once and render its chunks from the file: every chunk then
-/// sees the whole shot as flattened, so what changes only outside a chunk is still known to
-/// change. Returns how many frames are rendered; a time code the file does not hold is refused,
+/// those). A farm can flatten a shot once and render its chunks from the file (or render each
+/// chunk from the USD: what is animated is read from the stage either way). Returns how many frames are rendered; a time code the file does not hold is refused,
 /// naming the file and the frames.
 fn select_frames(scene: &mut SceneDesc, wanted: &[f64], path: &Path) -> Result<usize, ReelError> {
     let held = &scene.time.frames;

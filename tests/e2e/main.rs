@@ -8,6 +8,7 @@ mod bridge;
 mod bridge_content;
 mod bridge_materials;
 mod bridge_ngons;
+mod bridge_time;
 mod cli;
 mod daemon;
 mod implicit;

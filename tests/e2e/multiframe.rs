@@ -198,11 +198,13 @@ fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
 }
 
 #[test]
-fn chunks_rendered_from_one_flattened_file_agree_where_something_moves_outside_them() {
-    // The demo shot with its ball moving over frames 1-3 only, then holding still. Flattened
-    // once (frames 1-12) and rendered in chunks from the .reel file, every chunk knows the ball
-    // moves (a chunk flattened from USD on its own would see it held still and reuse it): the
-    // chunks give the whole range's bits, headers included.
+fn chunks_agree_where_something_moves_only_outside_them() {
+    // The demo shot with its ball moving over frames 1-3 only, then holding still. Chunk 7:10
+    // and its handles see the ball hold still; it is still stored moving (what animates is
+    // read from the stage, not from a run's samples), so it is not reused there, as in the
+    // whole range. Rendered from the USD per chunk, and flattened once (frames 1-12) and
+    // rendered in chunks from the .reel file, the chunks give the whole range's bits, headers
+    // included.
     let dir = tempfile::tempdir().unwrap();
     let shot = demo_override(
         dir.path(),
@@ -221,7 +223,11 @@ fn chunks_rendered_from_one_flattened_file_agree_where_something_moves_outside_t
     .success();
     let flags = ["--window", "2", "--handles", "2"];
     let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
-    render_shot(&flat, &whole, "3:10", &flags);
+    render_shot(&shot, &whole, "3:10", &flags);
+    let usd_chunks = dir.path().join("usd_chunks");
+    render_shot(&shot, &usd_chunks, "3:6", &flags);
+    render_shot(&shot, &usd_chunks, "7:10", &flags);
+    assert_chunks_agree(&whole, &usd_chunks, 3..=10);
     render_shot(&flat, &chunks, "3:6", &flags);
     render_shot(&flat, &chunks, "7:10", &flags);
     let mut names: Vec<String> = std::fs::read_dir(&chunks)

@@ -73,14 +73,53 @@ _KNOWN_REEL = {"reel:samples": int, "reel:integrator": str, "reel:reuse": bool,
                "reel:window": int, "reel:motionSamples": int, "reel:seed": int}
 
 
-def _anim(values, equal=None):
-    """One value per sample -> {"static": v} when all are equal, else {"sampled": values}."""
+def _anim(values):
+    """Values read at the first sample time only (what does not vary) -> {"static": v}; read
+    at every sample time -> {"sampled": values}, kept even where they are all equal. Callers
+    read every sample only where the value varies over the stage's timeline
+    (`_Flattener.varies`), so whether a thing is animated is a property of the stage, never of
+    the frames a run samples: a chunk of a shot in which something holds still stores it
+    animated, as the whole range does, and the multi-frame pass treats it alike in both."""
+    if len(values) == 1:
+        return {"static": values[0]}
+    return {"sampled": list(values)}
+
+
+def _by_value(values):
+    """One value per sample -> {"static": v} when all are equal, else {"sampled": values}: for
+    the camera, whose stillness the renderer judges from its values, frame by frame."""
     first = values[0]
-    if equal is None:
-        equal = lambda a, b: a == b  # noqa: E731
-    if all(equal(first, v) for v in values[1:]):
+    if all(first == v for v in values[1:]):
         return {"static": first}
     return {"sampled": list(values)}
+
+
+def _samples_differ(attr):
+    """True when two of `attr`'s authored time samples hold different values, or when it may
+    vary (`ValueMightBeTimeVarying`) without two samples to compare (a spline, say): assumed
+    to vary."""
+    if not attr.ValueMightBeTimeVarying():
+        return False
+    times = attr.GetTimeSamples()
+    if len(times) < 2:
+        return True
+    first = attr.Get(Usd.TimeCode(times[0]))
+    return any(not _equal(first, attr.Get(Usd.TimeCode(t))) for t in times[1:])
+
+
+def _baked(name):
+    """True for an attribute UsdSkelBakeSkinning writes: points, normals, transform operations."""
+    return name in ("points", "normals", "primvars:normals") or name.startswith("xformOp")
+
+
+def _equal(a, b):
+    """Two attribute values equal (arrays element by element; NaN never equals)."""
+    if a is None or b is None:
+        return a is b
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return bool(np.array_equal(np.asarray(a), np.asarray(b)))
 
 
 def _is_gprim(prim):
@@ -98,8 +137,8 @@ def _zip_anim(f, *anims):
     if all("static" in a for a in anims):
         return {"static": f(*(a["static"] for a in anims))}
     n = max(len(a["sampled"]) for a in anims if "sampled" in a)
-    return _anim([f(*(a["static"] if "static" in a else a["sampled"][i] for a in anims))
-                  for i in range(n)])
+    return {"sampled": [f(*(a["static"] if "static" in a else a["sampled"][i] for a in anims))
+                        for i in range(n)]}
 
 
 def _compose(inner, outer):
@@ -154,6 +193,38 @@ class _Flattener:
         self.invisible = 0
         # Bytes of assets only the resolver can read (inside packages), by resolved path.
         self.asset_bytes = {}
+        # `varies` answers by attribute path, and the skinned prims whose animation varies.
+        self.varying_attrs = {}
+        self.animated_skins = set()
+
+    def varies(self, attr):
+        """True when `attr` takes more than one value over the stage's whole timeline: two of
+        its authored time samples differ (held or linearly interpolated, a value equal at every
+        sample is constant), or pxr says it may vary in a way its samples do not list.
+        Attributes keyed with one value throughout (as exporters often write them) do not vary.
+        Chunk-independent by design: what a run samples decides nothing (see `_anim`). What
+        the skinning bake writes on a prim whose animation varies (`animated_skins`: points,
+        normals, transform operations) varies: its baked samples cover only the run's frames."""
+        if not attr:
+            return False
+        if attr.GetPrim().GetPath() in self.animated_skins and _baked(attr.GetName()):
+            return True
+        if not attr.ValueMightBeTimeVarying():
+            return False
+        key = attr.GetPath()
+        known = self.varying_attrs.get(key)
+        if known is None:
+            known = _samples_differ(attr)
+            self.varying_attrs[key] = known
+        return known
+
+    def xform_varies(self, xformable):
+        """True when one of a prim's own transform operations varies (`varies`)."""
+        return any(self.varies(op.GetAttr()) for op in xformable.GetOrderedXformOps())
+
+    def primvar_varies(self, pv):
+        """True when a primvar's values or its indices vary (`varies`)."""
+        return self.varies(pv.GetAttr()) or (pv.IsIndexed() and self.varies(pv.GetIndicesAttr()))
 
     def survey(self):
         """One pass over the stage for what must be known before the walk: cameras, render
@@ -395,9 +466,9 @@ class _Flattener:
                            clip.min, clip.max, gc.fStop, gc.focusDistance))
         proj = cam.GetProjectionAttr().Get()
         exposure = [float(cam.ComputeLinearExposureScale(Usd.TimeCode(t))) for t in self.samples]
-        return {"path": str(prim.GetPath()), "transform": _anim(xforms), "lens": _anim(lenses),
-                "projection": str(proj or "perspective"), "shutter": list(self.shutter),
-                "exposure": _anim(exposure)}
+        return {"path": str(prim.GetPath()), "transform": _by_value(xforms),
+                "lens": _by_value(lenses), "projection": str(proj or "perspective"),
+                "shutter": list(self.shutter), "exposure": _by_value(exposure)}
 
     # -----------------------------------------------------------------------------------------
     # Traversal
@@ -444,9 +515,9 @@ class _Flattener:
                 xf = UsdGeom.Xformable(prim)
                 if xf.GetResetXformStack():
                     xform_varying = False
-                xform_varying = xform_varying or xf.TransformMightBeTimeVarying()
+                xform_varying = xform_varying or self.xform_varies(xf)
             if prim.IsA(UsdGeom.Imageable):
-                vis_varying = vis_varying or UsdGeom.Imageable(prim).GetVisibilityAttr().ValueMightBeTimeVarying()
+                vis_varying = vis_varying or self.varies(UsdGeom.Imageable(prim).GetVisibilityAttr())
             type_name = prim.GetTypeName()
             if prim.IsInstance():
                 with _reading(f"in instance {prim.GetPath()}", innermost=False):
@@ -509,7 +580,7 @@ class _Flattener:
         """`ancestor` from `prim` (identity when they are the same prim)."""
         if prim == ancestor:
             return {"static": _matrix(Gf.Matrix4d(1.0))}
-        varying = any(UsdGeom.Xformable(p).TransformMightBeTimeVarying()
+        varying = any(self.xform_varies(UsdGeom.Xformable(p))
                       for p in self._chain(prim, ancestor) if p.IsA(UsdGeom.Xformable))
         caches = self.xform_caches if varying else self.xform_caches[:1]
         return _anim([_matrix(c.ComputeRelativeTransform(prim, ancestor)[0]) for c in caches])
@@ -536,7 +607,7 @@ class _Flattener:
         not hide its instances)."""
         attrs = [UsdGeom.Imageable(p).GetVisibilityAttr()
                  for p in self._chain(prim, root.GetParent()) if p.IsA(UsdGeom.Imageable)]
-        varying = any(a.ValueMightBeTimeVarying() for a in attrs)
+        varying = any(self.varies(a) for a in attrs)
         times = self.samples if varying else self.samples[:1]
         return _anim([all(a.Get(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for a in attrs)
                       for t in times])
@@ -664,12 +735,12 @@ class _Flattener:
         # Each instance transform includes its prototype root's own transform
         # (IncludeProtoXform), so an animated root animates the instances.
         varying = xform_varying or any(
-            a.ValueMightBeTimeVarying() for a in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(),
-                                                  pi.GetOrientationsfAttr(), pi.GetScalesAttr(),
-                                                  pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr())
-        ) or any(UsdGeom.Xformable(r).TransformMightBeTimeVarying()
+            self.varies(a) for a in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(),
+                                     pi.GetOrientationsfAttr(), pi.GetScalesAttr(),
+                                     pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr())
+        ) or any(self.xform_varies(UsdGeom.Xformable(r))
                  for r in protos if r and r.IsA(UsdGeom.Xformable))
-        if indices.ValueMightBeTimeVarying():
+        if self.varies(indices):
             self.warnings.append(f"{path}: time-varying protoIndices: the first sample is used")
         times = self.samples if varying else self.samples[:1]
         xforms = []
@@ -683,7 +754,7 @@ class _Flattener:
                     f"{path}: at time {t}, {arr.shape[0]} instance transforms for {n} protoIndices "
                     "(positions/orientations/scales disagree in length)")
             xforms.append(arr)
-        mask_varying = vis_varying or pi.GetInvisibleIdsAttr().ValueMightBeTimeVarying()
+        mask_varying = vis_varying or self.varies(pi.GetInvisibleIdsAttr())
         masks = []
         for t in (self.samples if mask_varying else self.samples[:1]):
             mask = np.asarray(pi.ComputeMaskAtTime(Usd.TimeCode(t)), dtype=bool) if n else np.zeros(0, bool)
@@ -784,11 +855,11 @@ class _Flattener:
         t0 = Usd.TimeCode(self.samples[0])
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(t0) or [], dtype=np.int64)
         indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(t0) or [], dtype=np.int64)
-        if mesh.GetFaceVertexIndicesAttr().ValueMightBeTimeVarying() or \
-                mesh.GetFaceVertexCountsAttr().ValueMightBeTimeVarying():
+        if self.varies(mesh.GetFaceVertexIndicesAttr()) or \
+                self.varies(mesh.GetFaceVertexCountsAttr()):
             self.warnings.append(f"{path}: time-varying topology: the first sample's is used")
         points_attr = mesh.GetPointsAttr()
-        varying = points_attr.ValueMightBeTimeVarying()
+        varying = self.varies(points_attr)
         times = self.samples if varying else self.samples[:1]
         points = [np.asarray(points_attr.Get(Usd.TimeCode(t)) or [], dtype="<f4").reshape(-1, 3)
                   for t in times]
@@ -896,12 +967,12 @@ class _Flattener:
 
     def read_attr_primvar(self, attr, interp, ctx, width):
         """A plain attribute with an interpolation (UsdGeomMesh `normals`)."""
-        return self._read_values(lambda t: attr.Get(t), attr.ValueMightBeTimeVarying(), interp,
+        return self._read_values(lambda t: attr.Get(t), self.varies(attr), interp,
                                  ctx, width, attr.GetName())
 
     def read_primvar(self, pv, ctx, width):
         """A primvar, de-indexed by `ComputeFlattened`."""
-        return self._read_values(lambda t: pv.ComputeFlattened(t), pv.ValueMightBeTimeVarying(),
+        return self._read_values(lambda t: pv.ComputeFlattened(t), self.primvar_varies(pv),
                                  pv.GetInterpolation(), ctx, width, pv.GetPrimvarName())
 
     def _read_values(self, read, varying, interp, ctx, width, name):
@@ -931,7 +1002,7 @@ class _Flattener:
         attrs = [a for a in prim.GetAttributes()
                  if a.GetName() in ("radius", "size", "height", "axis", "width", "length",
                                     "radiusTop", "radiusBottom")]
-        varying = any(a.ValueMightBeTimeVarying() for a in attrs)
+        varying = any(self.varies(a) for a in attrs)
         times = self.samples if varying else self.samples[:1]
         pts_list, normals_list, tris = [], [], None
         for t in times:
@@ -1021,7 +1092,7 @@ class _Flattener:
         sample time (not USD's default time, which ignores values authored only as time
         samples), with a warning when the attribute is animated."""
         t = self.samples[0]
-        if attr.ValueMightBeTimeVarying():
+        if self.varies(attr):
             self.warnings.append(f"{mat_path}: {attr.GetPath()} is animated; materials are not "
                                  f"animated in Reel, so its value at time {t:g} is used")
         return attr.Get(Usd.TimeCode(t))
@@ -1133,7 +1204,7 @@ class _Flattener:
 
         emission_attrs = [attr(n) for n in ("intensity", "exposure", "color", "colorTemperature",
                                             "enableColorTemperature", "diffuse", "specular")]
-        varying = any(a and a.ValueMightBeTimeVarying() for a in emission_attrs)
+        varying = any(self.varies(a) for a in emission_attrs)
         emissions = []
         for t in (self.samples if varying else self.samples[:1]):
             temp = float(get("colorTemperature", 6500.0, t)) if get("enableColorTemperature", False, t) else None
@@ -1166,7 +1237,7 @@ class _Flattener:
         self.warn_shaping(prim, path, get)
         shape_attrs = [a for a in prim.GetAttributes()
                        if a.GetName().split(":")[-1] in ("width", "height", "radius", "length", "angle")]
-        if any(a.ValueMightBeTimeVarying() for a in shape_attrs):
+        if any(self.varies(a) for a in shape_attrs):
             self.warnings.append(f"{path}: animated light size is not supported; the first "
                                  "sample is used")
         self.lights.append({
@@ -1218,7 +1289,8 @@ class _Flattener:
     def bake_skinning(self):
         """Skinned meshes become deforming meshes, posed by pxr's own UsdSkelBakeSkinning at
         every sample time (see `reel_skel`), in the stage's session layer."""
-        self.warnings.extend(bake_skinning(self.stage, self.samples))
+        warnings, self.animated_skins = bake_skinning(self.stage, self.samples, _samples_differ)
+        self.warnings.extend(warnings)
 
 
 def _vec(value, width):

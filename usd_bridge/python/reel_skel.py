@@ -2,7 +2,7 @@
 `UsdSkelBakeSkinning` at every time Reel samples.
 
 Runs inside the interpreter that the `usd_bridge` crate embeds (registered in `sys.modules` by
-the bridge, beside `reel_flatten`). `bake_skinning(stage, samples)` writes into the stage's
+the bridge, beside `reel_flatten`). `bake_skinning(stage, samples, varies)` writes into the stage's
 session layer, which lives and dies with the stage (the user's files are never touched), and
 returns warnings, one line each. Three things are set up there before pxr bakes:
 
@@ -22,19 +22,23 @@ returns warnings, one line each. Three things are set up there before pxr bakes:
 from pxr import Gf, Sdf, Usd, UsdSkel, UsdUtils
 
 
-def bake_skinning(stage, samples):
+def bake_skinning(stage, samples, varies):
     """Bakes every skinned prim of `stage` at each time of `samples` (sorted) into its session
-    layer; returns the warnings. usd-core's own diagnostics during the bake become warnings
+    layer; returns the warnings and the paths of the skinned prims whose animation varies over
+    the stage's timeline (`varies(attr)` of one of its attributes, asked before any is
+    resampled): their baked samples cover only `samples`, so whether they deform is read from
+    the animation, not from them. usd-core's own diagnostics during the bake become warnings
     instead of raw text on stderr."""
     session = stage.GetSessionLayer()
     session.timeCodesPerSecond = stage.GetTimeCodesPerSecond()
     session.framesPerSecond = stage.GetFramesPerSecond()
     stage.SetEditTarget(session)
     warnings = []
+    animated = set()
     delegate = UsdUtils.CoalescingDiagnosticDelegate()
     try:
         deinstance_skinned(stage)
-        sample_animations(stage, samples, warnings)
+        animated = sample_animations(stage, samples, warnings, varies)
         ok = UsdSkel.BakeSkinning(stage.Traverse(), Gf.Interval(samples[0], samples[-1]))
     finally:
         diagnostics = delegate.TakeUncoalescedDiagnostics()
@@ -43,7 +47,7 @@ def bake_skinning(stage, samples):
     if not ok:
         warnings.append("UsdSkel skinning could not be baked; skinned meshes are shown in their "
                         "rest pose")
-    return warnings
+    return warnings, animated
 
 
 def deinstance_skinned(stage):
@@ -75,13 +79,15 @@ def deinstance_skinned(stage):
         count += len(found)
 
 
-def sample_animations(stage, samples, warnings):
+def sample_animations(stage, samples, warnings, varies):
     """Authors each bound SkelAnimation's animated attributes at every time of `samples`, with
     pxr's own interpolated value there (and its authored samples inside the sampled interval, so
     the curve is unchanged). The bake then poses the meshes at exactly those times: between the
-    animation's samples its joints are interpolated, not its baked points."""
+    animation's samples its joints are interpolated, not its baked points. Returns the paths
+    of the prims skinned by an animation with an attribute that `varies`."""
     cache = UsdSkel.Cache()
     anims = {}
+    targets = {}
     for prim in stage.Traverse():
         if not prim.IsA(UsdSkel.Root):
             continue
@@ -92,6 +98,10 @@ def sample_animations(stage, samples, warnings):
             anim = query.GetAnimQuery() if query else None
             if anim and anim.GetPrim():
                 anims[anim.GetPrim().GetPath()] = anim.GetPrim()
+                targets.setdefault(anim.GetPrim().GetPath(), []).extend(
+                    q.GetPrim().GetPath() for q in binding.GetSkinningTargets())
+    animated = {path for key, prim in anims.items()
+                if any(varies(a) for a in prim.GetAttributes()) for path in targets[key]}
     # Read every value first, then write them all through Sdf in one change block (as the bake
     # itself does): a crowd has one animation per agent.
     interval = Gf.Interval(samples[0], samples[-1])
@@ -119,3 +129,4 @@ def sample_animations(stage, samples, warnings):
             for t, value in values.items():
                 if value is not None:
                     session.SetTimeSample(spec.path, t, value)
+    return animated

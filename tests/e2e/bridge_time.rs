@@ -1,0 +1,257 @@
+//! What the bridge stores as animated is a property of the stage, not of the frames a run
+//! samples: a chunk of a shot in which something holds still (it moves only outside the
+//! chunk and its handles) stores it animated, as the whole range does, or the multi-frame
+//! pass would reuse it in the chunk and not in the range, and the chunk's pixels would differ.
+//! Attributes keyed with one value throughout (as exporters often write them) stay static.
+
+use std::path::Path;
+
+use renderer::SceneDesc;
+use renderer::scene::Animated;
+
+use crate::util::{real, reel, sample_of};
+
+const STAGE: &str = r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 12
+    upAxis = "Y"
+    metersPerUnit = 1
+)
+
+def Xform "World"
+{
+    def Camera "Cam"
+    {
+        double3 xformOp:translate = (0, 0, 10)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }
+
+    def Cube "Early"
+    {
+        double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 3: (1, 0, 0) }
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }
+
+    def Xform "Parent"
+    {
+        double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 2: (0, 1, 0) }
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+
+        def Cube "Child"
+        {
+        }
+    }
+
+    def Cube "Keyed"
+    {
+        double3 xformOp:translate.timeSamples = { 1: (2, 0, 0), 6: (2, 0, 0), 12: (2, 0, 0) }
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }
+
+    def Cube "Still"
+    {
+        double3 xformOp:translate = (3, 0, 0)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }
+
+    def Mesh "Morph"
+    {
+        int[] faceVertexCounts = [3]
+        int[] faceVertexIndices = [0, 1, 2]
+        point3f[] points.timeSamples = {
+            1: [(0, 0, 0), (1, 0, 0), (0, 1, 0)],
+            2: [(0, 0, 0), (1, 0, 0), (0, 2, 0)],
+        }
+    }
+
+    def Sphere "Blink"
+    {
+        token visibility.timeSamples = { 1: "invisible", 2: "inherited" }
+    }
+
+    def Mesh "Tinted"
+    {
+        int[] faceVertexCounts = [3]
+        int[] faceVertexIndices = [0, 1, 2]
+        point3f[] points = [(0, 0, 1), (1, 0, 1), (0, 1, 1)]
+        color3f[] primvars:displayColor.timeSamples = { 1: [(1, 0, 0)], 2: [(0, 1, 0)] }
+    }
+
+    def PointInstancer "Crowd"
+    {
+        rel prototypes = [</World/Crowd/Protos/Box>]
+        int[] protoIndices = [0, 0]
+        point3f[] positions.timeSamples = {
+            1: [(0, 0, -2), (1, 0, -2)],
+            2: [(0, 0, -2), (2, 0, -2)],
+        }
+
+        def Scope "Protos"
+        {
+            def Cube "Box"
+            {
+            }
+        }
+    }
+
+    def RectLight "Lamp"
+    {
+        float inputs:intensity.timeSamples = { 1: 5, 2: 10 }
+    }
+
+    def DomeLight "Sky"
+    {
+        float inputs:intensity.timeSamples = { 1: 1, 12: 1 }
+    }
+}
+"#;
+
+fn flatten(shot: &Path, frames: &str, handles: &str) -> SceneDesc {
+    let out = shot.with_extension(format!("{}.reel", frames.replace(':', "-")));
+    reel(&[
+        "flatten".as_ref(),
+        shot.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--frames".as_ref(),
+        frames.as_ref(),
+        "--sample-handles".as_ref(),
+        handles.as_ref(),
+    ])
+    .success();
+    SceneDesc::load(&out).unwrap_or_else(|e| panic!("loading {}: {e}", out.display()))
+}
+
+/// Whether each thing of the stage is stored animated: (name, animated).
+fn animated(desc: &SceneDesc) -> Vec<(String, bool)> {
+    let object = |name: &str| {
+        desc.objects
+            .iter()
+            .find(|o| o.path.ends_with(name))
+            .unwrap_or_else(|| panic!("no object {name}"))
+    };
+    let mesh = |name: &str| &desc.meshes[object(name).mesh as usize];
+    let light = |name: &str| {
+        desc.lights
+            .iter()
+            .find(|l| l.path.ends_with(name))
+            .unwrap_or_else(|| panic!("no light {name}"))
+    };
+    let crowd = &desc.instancers[0];
+    let moving = |a: bool| !a;
+    vec![
+        (
+            "Early".into(),
+            moving(object("Early").transform.is_static()),
+        ),
+        (
+            "Child".into(),
+            moving(object("Child").transform.is_static()),
+        ),
+        (
+            "Keyed".into(),
+            moving(object("Keyed").transform.is_static()),
+        ),
+        (
+            "Still".into(),
+            moving(object("Still").transform.is_static()),
+        ),
+        ("Morph".into(), moving(mesh("Morph").points.is_static())),
+        ("Blink".into(), moving(object("Blink").visible.is_static())),
+        (
+            "Tinted".into(),
+            moving(
+                mesh("Tinted")
+                    .display_color
+                    .as_ref()
+                    .unwrap()
+                    .values
+                    .is_static(),
+            ),
+        ),
+        ("Crowd".into(), moving(crowd.transforms.is_static())),
+        ("Lamp".into(), moving(light("Lamp").emission.is_static())),
+        ("Sky".into(), moving(light("Sky").emission.is_static())),
+    ]
+}
+
+#[test]
+fn what_moves_only_outside_a_chunk_is_stored_animated_in_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("early.usda");
+    std::fs::write(&shot, STAGE).unwrap();
+    // Frames 7-10 with two frames of handles sample 5-12: everything that moves has stopped.
+    let chunk = flatten(&shot, "7:10", "2");
+    let whole = flatten(&shot, "1:12", "0");
+    let expected: Vec<(String, bool)> = [
+        ("Early", true),
+        ("Child", true),
+        ("Keyed", false),
+        ("Still", false),
+        ("Morph", true),
+        ("Blink", true),
+        ("Tinted", true),
+        ("Crowd", true),
+        ("Lamp", true),
+        ("Sky", false),
+    ]
+    .into_iter()
+    .map(|(n, a)| (n.to_string(), a))
+    .collect();
+    assert_eq!(animated(&whole), expected, "the whole range");
+    assert_eq!(animated(&chunk), expected, "the chunk 7:10 with 2 handles");
+    // The chunk's samples hold pxr's values there (the ball rests at x = 1 from frame 3 on),
+    // the same as the whole range's at those times.
+    let early = |d: &SceneDesc| {
+        d.objects
+            .iter()
+            .find(|o| o.path.ends_with("Early"))
+            .unwrap()
+            .transform
+            .clone()
+    };
+    let (ours, theirs) = (early(&chunk), early(&whole));
+    for t in 5..=12 {
+        let t = f64::from(t);
+        let a = *ours.at(sample_of(&chunk, t));
+        let b = *theirs.at(sample_of(&whole, t));
+        assert_eq!(a, b, "Early at frame {t}");
+        assert_eq!(a.translation.x, 1.0, "Early at frame {t}");
+    }
+    assert!(matches!(ours, Animated::Sampled(_)));
+}
+
+#[test]
+fn a_skinned_mesh_whose_animation_ends_before_a_chunk_is_stored_deforming_in_it() {
+    // Pixar's linear-blend-skinning test asset animates over frames 1-30; frames 35-40 (past
+    // its last sample, where it holds its pose) still deform, as in a range that covers both.
+    let shot = real("skel-bake-reference/lbs.usda");
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("lbs.usda");
+    // An override layer beside the asset (the asset itself is never touched).
+    std::fs::write(
+        &copy,
+        format!("#usda 1.0\n(\n    subLayers = [@{}@]\n)\n", shot.display()),
+    )
+    .unwrap();
+    let chunk = flatten(&copy, "35:40", "0");
+    let whole = flatten(&copy, "28:40", "0");
+    for desc in [&chunk, &whole] {
+        let skinned: Vec<&str> = desc
+            .meshes
+            .iter()
+            .filter(|m| !m.points.is_static())
+            .map(|m| m.path.as_str())
+            .collect();
+        assert!(!skinned.is_empty(), "no deforming mesh in {:?}", desc.time);
+        assert_eq!(
+            skinned.len(),
+            whole
+                .meshes
+                .iter()
+                .filter(|m| !m.points.is_static())
+                .count()
+        );
+    }
+}
