@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use renderer::SceneDesc;
-use renderer::scene::Animated;
+use renderer::scene::{Animated, Input, LightShape};
 
 use crate::util::{real, reel, sample_of};
 
@@ -49,10 +49,28 @@ def Xform "World"
         uniform token[] xformOpOrder = ["xformOp:translate"]
     }
 
-    def Cube "Still"
+    def Cube "Still" (
+        prepend apiSchemas = ["MaterialBindingAPI"]
+    )
     {
         double3 xformOp:translate = (3, 0, 0)
         uniform token[] xformOpOrder = ["xformOp:translate"]
+        rel material:binding = </World/Looks/Fading>
+    }
+
+    def Scope "Looks"
+    {
+        def Material "Fading"
+        {
+            token outputs:surface.connect = </World/Looks/Fading/Surface.outputs:surface>
+
+            def Shader "Surface"
+            {
+                uniform token info:id = "UsdPreviewSurface"
+                float inputs:roughness.timeSamples = { 1: 0.2, 3: 0.8 }
+                token outputs:surface
+            }
+        }
     }
 
     def Mesh "Morph"
@@ -98,6 +116,7 @@ def Xform "World"
     def RectLight "Lamp"
     {
         float inputs:intensity.timeSamples = { 1: 5, 2: 10 }
+        float inputs:width.timeSamples = { 1: 1, 3: 2 }
     }
 
     def DomeLight "Sky"
@@ -220,6 +239,28 @@ fn what_moves_only_outside_a_chunk_is_stored_animated_in_it() {
         assert_eq!(a.translation.x, 1.0, "Early at frame {t}");
     }
     assert!(matches!(ours, Animated::Sampled(_)));
+    // What Reel does not animate (materials, light sizes) is read once, at its first authored
+    // sample, in every run: the chunk's value is the whole range's (both warned about).
+    for d in [&chunk, &whole] {
+        assert!(
+            matches!(d.materials[0].roughness, Input::Constant(r) if r == 0.2),
+            "{:?}",
+            d.materials[0].roughness
+        );
+        let lamp = d.lights.iter().find(|l| l.path.ends_with("Lamp")).unwrap();
+        assert!(
+            matches!(lamp.shape, LightShape::Rect { width, .. } if width == 1.0),
+            "{:?}",
+            lamp.shape
+        );
+        for warned in ["inputs:roughness is animated", "animated light size"] {
+            assert!(
+                d.warnings.iter().any(|w| w.contains(warned)),
+                "{:?}",
+                d.warnings
+            );
+        }
+    }
 }
 
 #[test]

@@ -1087,15 +1087,20 @@ class _Flattener:
                 out["embedded_textures"][t["file"]] = data
         return out
 
+    def held_time(self, attr):
+        """When to read a value Reel does not animate (`attr` read once for the whole shot):
+        the first sample time where it does not vary (not USD's default time, which ignores
+        values authored only as time samples), else its first authored sample (`EarliestTime`),
+        the same in every run, so chunks of a shot read the same value."""
+        return Usd.TimeCode.EarliestTime() if self.varies(attr) else Usd.TimeCode(self.samples[0])
+
     def material_value(self, attr, mat_path):
-        """A shading attribute's value. Materials are not animated in Reel: the value at the first
-        sample time (not USD's default time, which ignores values authored only as time
-        samples), with a warning when the attribute is animated."""
-        t = self.samples[0]
+        """A shading attribute's value. Materials are not animated in Reel: read once
+        (`held_time`), with a warning when the attribute is animated."""
         if self.varies(attr):
             self.warnings.append(f"{mat_path}: {attr.GetPath()} is animated; materials are not "
-                                 f"animated in Reel, so its value at time {t:g} is used")
-        return attr.Get(Usd.TimeCode(t))
+                                 "animated in Reel, so its first authored value is used")
+        return attr.Get(self.held_time(attr))
 
     def read_input(self, inp, width, mat_path):
         attrs = UsdShade.Utils.GetValueProducingAttributes(inp)
@@ -1193,13 +1198,13 @@ class _Flattener:
             return prim.GetAttribute("inputs:" + name)
 
         def get(name, default, t=None):
-            # Unsampled values are read at the first sample time, not at USD's default time:
-            # a value authored only as time samples has no default, and reading one would give
-            # the schema fallback instead of the authored value.
+            # Unsampled values are read once (`held_time`), not at USD's default time: a value
+            # authored only as time samples has no default, and reading one would give the
+            # schema fallback instead of the authored value.
             a = attr(name)
             if not a:
                 return default
-            v = a.Get(Usd.TimeCode(self.samples[0] if t is None else t))
+            v = a.Get(self.held_time(a) if t is None else Usd.TimeCode(t))
             return default if v is None else v
 
         emission_attrs = [attr(n) for n in ("intensity", "exposure", "color", "colorTemperature",
@@ -1238,8 +1243,8 @@ class _Flattener:
         shape_attrs = [a for a in prim.GetAttributes()
                        if a.GetName().split(":")[-1] in ("width", "height", "radius", "length", "angle")]
         if any(self.varies(a) for a in shape_attrs):
-            self.warnings.append(f"{path}: animated light size is not supported; the first "
-                                 "sample is used")
+            self.warnings.append(f"{path}: animated light size is not supported; its first "
+                                 "authored value is used")
         self.lights.append({
             "path": path, "shape": shape, "transform": self.world_xform(prim, xform_varying),
             "emission": _anim(emissions), "normalize": bool(get("normalize", False)),
