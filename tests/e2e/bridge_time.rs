@@ -296,3 +296,206 @@ fn a_skinned_mesh_whose_animation_ends_before_a_chunk_is_stored_deforming_in_it(
         );
     }
 }
+
+/// The reviewer's cases: instances moved by velocities alone, a constant keyed at two frames
+/// (usd-core interpolates it a last bit off between the keys), a prim hidden over a chunk's
+/// frames, GeomSubset indices keyed, a skeleton whose own transform moves; a material with no
+/// surface output.
+const HARDER: &str = r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 12
+    timeCodesPerSecond = 24
+    upAxis = "Y"
+    metersPerUnit = 1
+)
+
+def Xform "World"
+{
+    def Camera "Cam"
+    {
+        double3 xformOp:translate = (0, 0, 10)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }
+
+    def PointInstancer "Drift"
+    {
+        rel prototypes = [</World/Drift/Protos/Box>]
+        int[] protoIndices = [0]
+        point3f[] positions.timeSamples = { 1: [(0, 0, -4)], 6: [(0, 0, -4)], 12: [(0, 0, -4)] }
+        vector3f[] velocities.timeSamples = { 1: [(24, 0, 0)], 6: [(24, 0, 0)], 12: [(24, 0, 0)] }
+
+        def Scope "Protos"
+        {
+            def Cube "Box"
+            {
+            }
+        }
+    }
+
+    def Cube "Keyed" (
+        prepend apiSchemas = ["MaterialBindingAPI"]
+    )
+    {
+        double3 xformOp:translate.timeSamples = { 1: (0.3, 0.6, 0.9), 12: (0.3, 0.6, 0.9) }
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+        rel material:binding = </World/Looks/Bare>
+    }
+
+    def Sphere "Hidden"
+    {
+        token visibility.timeSamples = { 1: "inherited", 3: "invisible" }
+    }
+
+    def Mesh "Split" (
+        prepend apiSchemas = ["MaterialBindingAPI"]
+    )
+    {
+        int[] faceVertexCounts = [3, 3]
+        int[] faceVertexIndices = [0, 1, 2, 0, 2, 3]
+        point3f[] points = [(0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+
+        def GeomSubset "Part" (
+            prepend apiSchemas = ["MaterialBindingAPI"]
+        )
+        {
+            uniform token elementType = "face"
+            uniform token familyName = "materialBind"
+            int[] indices.timeSamples = { 1: [0], 3: [1] }
+            rel material:binding = </World/Looks/Red>
+        }
+    }
+
+    def Scope "Looks"
+    {
+        def Material "Bare"
+        {
+        }
+
+        def Material "Red"
+        {
+            token outputs:surface.connect = </World/Looks/Red/Surface.outputs:surface>
+
+            def Shader "Surface"
+            {
+                uniform token info:id = "UsdPreviewSurface"
+                color3f inputs:diffuseColor = (1, 0, 0)
+                token outputs:surface
+            }
+        }
+    }
+
+    def SkelRoot "Rig" (
+        prepend apiSchemas = ["SkelBindingAPI"]
+    )
+    {
+        def Skeleton "Skel" (
+            prepend apiSchemas = ["SkelBindingAPI"]
+        )
+        {
+            uniform token[] joints = ["a"]
+            uniform matrix4d[] bindTransforms = [((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))]
+            uniform matrix4d[] restTransforms = [((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))]
+            double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 3: (0, 2, 0) }
+            uniform token[] xformOpOrder = ["xformOp:translate"]
+        }
+
+        def Mesh "Skin" (
+            prepend apiSchemas = ["SkelBindingAPI"]
+        )
+        {
+            int[] faceVertexCounts = [3]
+            int[] faceVertexIndices = [0, 1, 2]
+            point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+            int[] primvars:skel:jointIndices = [0, 0, 0] (
+                interpolation = "vertex"
+                elementSize = 1
+            )
+            float[] primvars:skel:jointWeights = [1, 1, 1] (
+                interpolation = "vertex"
+                elementSize = 1
+            )
+            matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))
+            rel skel:skeleton = </World/Rig/Skel>
+        }
+    }
+}
+"#;
+
+/// `a` and `b` store the same things the same way (static or sampled), with bit-identical
+/// values at every sample time both hold.
+fn assert_same<T: PartialEq + std::fmt::Debug>(
+    what: &str,
+    a: &Animated<T>,
+    da: &SceneDesc,
+    b: &Animated<T>,
+    db: &SceneDesc,
+) {
+    assert_eq!(
+        a.is_static(),
+        b.is_static(),
+        "{what}: static in one run only"
+    );
+    for (i, &t) in db.time.samples.iter().enumerate() {
+        if let Some(j) = da.time.sample_index(t) {
+            assert_eq!(a.at(j), b.at(i), "{what} at time {t}");
+        }
+    }
+}
+
+#[test]
+fn a_chunk_stores_what_the_whole_range_stores_at_its_times() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("harder.usda");
+    std::fs::write(&shot, HARDER).unwrap();
+    let chunk = flatten(&shot, "8:10", "2");
+    let whole = flatten(&shot, "1:12", "2");
+    let paths = |d: &SceneDesc| d.objects.iter().map(|o| o.path.clone()).collect::<Vec<_>>();
+    assert_eq!(paths(&chunk), paths(&whole), "objects");
+    for (a, b) in whole.objects.iter().zip(&chunk.objects) {
+        assert_same(&a.path, &a.transform, &whole, &b.transform, &chunk);
+        assert_same(&a.path, &a.visible, &whole, &b.visible, &chunk);
+        let (ma, mb) = (
+            &whole.meshes[a.mesh as usize],
+            &chunk.meshes[b.mesh as usize],
+        );
+        assert_same(&ma.path, &ma.points, &whole, &mb.points, &chunk);
+        assert_eq!(ma.triangle_materials, mb.triangle_materials, "{}", ma.path);
+    }
+    for (a, b) in whole.instancers.iter().zip(&chunk.instancers) {
+        assert_same(&a.path, &a.transforms, &whole, &b.transforms, &chunk);
+    }
+    // And what each run holds is what moves: the drifting instance, the skin, the hidden
+    // sphere's visibility; the constant keyed twice does not.
+    let object = |name: &str| {
+        chunk
+            .objects
+            .iter()
+            .find(|o| o.path.ends_with(name))
+            .unwrap()
+    };
+    assert!(!chunk.instancers[0].transforms.is_static(), "Drift");
+    assert!(
+        !chunk.meshes[object("Skin").mesh as usize]
+            .points
+            .is_static(),
+        "Skin"
+    );
+    assert!(!object("Hidden").visible.is_static(), "Hidden");
+    assert!(object("Keyed").transform.is_static(), "Keyed");
+    let keyed = object("Keyed").transform.at(0).translation;
+    assert_eq!(
+        keyed.to_array(),
+        [0.3, 0.6, 0.9],
+        "Keyed holds its authored value"
+    );
+    // A material without a surface output is warned about, not a failure.
+    assert!(
+        chunk
+            .warnings
+            .iter()
+            .any(|w| w.contains("/World/Looks/Bare: surface shader is missing")),
+        "{:?}",
+        chunk.warnings
+    );
+}

@@ -94,6 +94,18 @@ def _by_value(values):
     return {"sampled": list(values)}
 
 
+# When a value that does not vary is read (`_Flattener.times`): its first authored sample (or
+# its default), the same in every run. Not the run's first sample time: between two equal keys
+# usd-core interpolates (1 − α)·a + α·a, which can be a last bit off a, so two runs sampling
+# different frames would read a constant a little differently.
+_HELD = Usd.TimeCode.EarliestTime().GetValue()
+
+
+def _when(t):
+    """A sample time for a message (`_HELD`: the value read once)."""
+    return "its first authored sample" if t == _HELD else f"time {t:g}"
+
+
 def _samples_differ(attr):
     """True when two of `attr`'s authored time samples hold different values, or when it may
     vary (`ValueMightBeTimeVarying`) without two samples to compare (a spline, say): assumed
@@ -112,6 +124,19 @@ def _baked(name):
     return name in ("points", "normals", "primvars:normals") or name.startswith("xformOp")
 
 
+def _nonzero_anywhere(attr):
+    """True when `attr` (an array of vectors) holds a nonzero element at its default or at any of
+    its time samples."""
+    if not attr or not attr.HasAuthoredValue():
+        return False
+    times = [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
+    for t in times:
+        v = attr.Get(t)
+        if v is not None and len(v) and np.any(np.asarray(v, dtype=np.float64) != 0.0):
+            return True
+    return False
+
+
 def _equal(a, b):
     """Two attribute values equal (arrays element by element; NaN never equals)."""
     if a is None or b is None:
@@ -128,8 +153,11 @@ def _is_gprim(prim):
 
 
 def _ever(anim):
-    """True when an animated bool is true at some sample."""
-    return any(anim["sampled"]) if "sampled" in anim else bool(anim["static"])
+    """False only for a visibility stored once as hidden: such a thing never renders and is not
+    stored. One whose visibility varies over the stage is kept even where this run's samples
+    all hide it, as a run over frames that show it keeps it: what a run holds must not depend on
+    its frames (see `_anim`)."""
+    return "sampled" in anim or bool(anim["static"])
 
 
 def _zip_anim(f, *anims):
@@ -217,6 +245,10 @@ class _Flattener:
             known = _samples_differ(attr)
             self.varying_attrs[key] = known
         return known
+
+    def times(self, varying):
+        """The times to read a value at: every sample time where it varies, else once (`_HELD`)."""
+        return self.samples if varying else [_HELD]
 
     def xform_varies(self, xformable):
         """True when one of a prim's own transform operations varies (`varies`)."""
@@ -573,7 +605,7 @@ class _Flattener:
 
     def world_xform(self, prim, varying):
         if not varying:
-            return {"static": _matrix(self.xform_caches[0].GetLocalToWorldTransform(prim))}
+            return {"static": _matrix(self.held_xforms.GetLocalToWorldTransform(prim))}
         return _anim([_matrix(c.GetLocalToWorldTransform(prim)) for c in self.xform_caches])
 
     def relative_xform(self, prim, ancestor):
@@ -582,13 +614,13 @@ class _Flattener:
             return {"static": _matrix(Gf.Matrix4d(1.0))}
         varying = any(self.xform_varies(UsdGeom.Xformable(p))
                       for p in self._chain(prim, ancestor) if p.IsA(UsdGeom.Xformable))
-        caches = self.xform_caches if varying else self.xform_caches[:1]
+        caches = self.xform_caches if varying else [self.held_xforms]
         return _anim([_matrix(c.ComputeRelativeTransform(prim, ancestor)[0]) for c in caches])
 
     def visible_at(self, prim, varying):
-        """Computed visibility at every sample time (at the first only when not varying)."""
+        """Computed visibility at every sample time (once when not varying: `times`)."""
         img = UsdGeom.Imageable(prim)
-        times = self.samples if varying else self.samples[:1]
+        times = self.times(varying)
         return [img.ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for t in times]
 
     def visibility(self, prim, varying):
@@ -607,8 +639,7 @@ class _Flattener:
         not hide its instances)."""
         attrs = [UsdGeom.Imageable(p).GetVisibilityAttr()
                  for p in self._chain(prim, root.GetParent()) if p.IsA(UsdGeom.Imageable)]
-        varying = any(self.varies(a) for a in attrs)
-        times = self.samples if varying else self.samples[:1]
+        times = self.times(any(self.varies(a) for a in attrs))
         return _anim([all(a.Get(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible for a in attrs)
                       for t in times])
 
@@ -727,22 +758,26 @@ class _Flattener:
                 self.warnings.append(f"{path}: prototype {t} does not exist; its instances are skipped")
             protos.append(proto or None)
         indices = pi.GetProtoIndicesAttr()
-        proto_idx = np.asarray(indices.Get(Usd.TimeCode(self.samples[0])) or [], dtype=np.int64)
+        proto_idx = np.asarray(indices.Get(Usd.TimeCode(_HELD)) or [], dtype=np.int64)
         n = len(proto_idx)
         if n and (proto_idx.min() < 0 or proto_idx.max() >= len(targets)):
             raise FlattenError(f"{path}: protoIndices refer to prototype {int(proto_idx.max())}, "
                                f"but only {len(targets)} prototypes are targeted")
         # Each instance transform includes its prototype root's own transform
         # (IncludeProtoXform), so an animated root animates the instances.
+        # Velocities (and accelerations) move instances between positions' samples even where
+        # every sample holds the same positions: nonzero anywhere, the instancer moves.
+        motion = [pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr(),
+                  pi.GetAccelerationsAttr() if hasattr(pi, "GetAccelerationsAttr") else None]
         varying = xform_varying or any(
             self.varies(a) for a in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(),
-                                     pi.GetOrientationsfAttr(), pi.GetScalesAttr(),
-                                     pi.GetVelocitiesAttr(), pi.GetAngularVelocitiesAttr())
-        ) or any(self.xform_varies(UsdGeom.Xformable(r))
-                 for r in protos if r and r.IsA(UsdGeom.Xformable))
+                                     pi.GetOrientationsfAttr(), pi.GetScalesAttr(), *motion)
+        ) or any(_nonzero_anywhere(a) for a in motion) or any(
+            self.xform_varies(UsdGeom.Xformable(r)) for r in protos if r and r.IsA(UsdGeom.Xformable))
         if self.varies(indices):
-            self.warnings.append(f"{path}: time-varying protoIndices: the first sample is used")
-        times = self.samples if varying else self.samples[:1]
+            self.warnings.append(f"{path}: time-varying protoIndices: its first authored value is "
+                                 "used")
+        times = self.times(varying)
         xforms = []
         for t in times:
             tc = Usd.TimeCode(t)
@@ -751,12 +786,12 @@ class _Flattener:
             arr = np.asarray(inst, dtype="<f8").reshape(-1, 4, 4) if len(inst) else np.zeros((0, 4, 4))
             if arr.shape[0] != n:
                 raise FlattenError(
-                    f"{path}: at time {t}, {arr.shape[0]} instance transforms for {n} protoIndices "
+                    f"{path}: at {_when(t)}, {arr.shape[0]} instance transforms for {n} protoIndices "
                     "(positions/orientations/scales disagree in length)")
             xforms.append(arr)
         mask_varying = vis_varying or self.varies(pi.GetInvisibleIdsAttr())
         masks = []
-        for t in (self.samples if mask_varying else self.samples[:1]):
+        for t in self.times(mask_varying):
             mask = np.asarray(pi.ComputeMaskAtTime(Usd.TimeCode(t)), dtype=bool) if n else np.zeros(0, bool)
             masks.append(mask if mask.size else np.ones(n, dtype=bool))
         return protos, proto_idx, times, xforms, masks
@@ -771,11 +806,11 @@ class _Flattener:
                       for t, p in zip(targets, protos)]
         if not any(p["parts"] for p in prototypes):
             return  # nothing of it renders
-        world = [np.asarray(self.xform_caches[k].GetLocalToWorldTransform(prim))
-                 for k in range(len(times))]
+        caches = self.xform_caches if len(times) > 1 else [self.held_xforms]
+        world = [np.asarray(c.GetLocalToWorldTransform(prim)) for c in caches]
         transforms = _anim([np.ascontiguousarray(x @ w).astype("<f8").tobytes()
                             for x, w in zip(xforms, world)])
-        mask_times = self.samples if len(masks) > 1 else self.samples[:1]
+        mask_times = self.times(len(masks) > 1)
         shown = []
         for t, mask in zip(mask_times, masks):
             vis = UsdGeom.Imageable(prim).ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible
@@ -788,7 +823,7 @@ class _Flattener:
 
     def add_native_instance(self, prim, xform_varying, vis_varying):
         visible = self.visible_at(prim, vis_varying)
-        if not any(visible):
+        if not _ever(_anim(visible)):
             self.invisible += 1  # never renders: not stored
             return
         proto = prim.GetPrototype()
@@ -801,7 +836,7 @@ class _Flattener:
             self.native_groups[key] = group
             self.native_order.append(key)
         group["paths"].append(str(prim.GetPath()))
-        caches = self.xform_caches if xform_varying else self.xform_caches[:1]
+        caches = self.xform_caches if xform_varying else [self.held_xforms]
         group["xforms"].append([np.asarray(c.GetLocalToWorldTransform(prim)) for c in caches])
         group["visible"].append(visible)
         group["materials"].append(self.bound_material(prim))
@@ -852,15 +887,14 @@ class _Flattener:
     def read_mesh(self, prim):
         path = str(prim.GetPath())
         mesh = UsdGeom.Mesh(prim)
-        t0 = Usd.TimeCode(self.samples[0])
+        t0 = Usd.TimeCode(_HELD)
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(t0) or [], dtype=np.int64)
         indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(t0) or [], dtype=np.int64)
         if self.varies(mesh.GetFaceVertexIndicesAttr()) or \
                 self.varies(mesh.GetFaceVertexCountsAttr()):
-            self.warnings.append(f"{path}: time-varying topology: the first sample's is used")
+            self.warnings.append(f"{path}: time-varying topology: its first authored value is used")
         points_attr = mesh.GetPointsAttr()
-        varying = self.varies(points_attr)
-        times = self.samples if varying else self.samples[:1]
+        times = self.times(self.varies(points_attr))
         points = [np.asarray(points_attr.Get(Usd.TimeCode(t)) or [], dtype="<f4").reshape(-1, 3)
                   for t in times]
         n_points = len(points[0])
@@ -870,7 +904,7 @@ class _Flattener:
         for p, t in zip(points, times):
             if not np.isfinite(p).all():
                 bad = int(np.argwhere(~np.isfinite(p).all(axis=1))[0][0])
-                raise FlattenError(f"{path}: points[{bad}] is {p[bad].tolist()} at time {t}: "
+                raise FlattenError(f"{path}: points[{bad}] is {p[bad].tolist()} at {_when(t)}: "
                                    "NaN or infinite points are not allowed")
         if counts.sum() != len(indices):
             raise FlattenError(f"{path}: faceVertexCounts sum to {int(counts.sum())}, but there "
@@ -924,6 +958,9 @@ class _Flattener:
                 mat = self.bound_material(subset.GetPrim())
                 if mat is None:
                     continue
+                if self.varies(subset.GetIndicesAttr()):
+                    self.warnings.append(f"{subset.GetPath()}: time-varying GeomSubset indices: "
+                                         "their first authored value is used")
                 ids = np.asarray(subset.GetIndicesAttr().Get(t0) or [], dtype=np.int64)
                 ids = ids[(ids >= 0) & (ids < len(counts))]
                 face_mat[ids] = mat
@@ -976,7 +1013,7 @@ class _Flattener:
                                  pv.GetInterpolation(), ctx, width, pv.GetPrimvarName())
 
     def _read_values(self, read, varying, interp, ctx, width, name):
-        times = self.samples if varying else self.samples[:1]
+        times = self.times(varying)
         out, kind = [], None
         for t in times:
             raw = read(Usd.TimeCode(t))
@@ -1002,14 +1039,13 @@ class _Flattener:
         attrs = [a for a in prim.GetAttributes()
                  if a.GetName() in ("radius", "size", "height", "axis", "width", "length",
                                     "radiusTop", "radiusBottom")]
-        varying = any(self.varies(a) for a in attrs)
-        times = self.samples if varying else self.samples[:1]
+        times = self.times(any(self.varies(a) for a in attrs))
         pts_list, normals_list, tris = [], [], None
         for t in times:
             params = {a.GetName(): a.Get(Usd.TimeCode(t)) for a in attrs}
             pts, tris, normals = tessellate(prim.GetTypeName(), params)
             if not np.isfinite(pts).all():
-                raise FlattenError(f"{path}: its size parameters are not finite at time {t}")
+                raise FlattenError(f"{path}: its size parameters are not finite at {_when(t)}")
             pts_list.append(_f32(pts))
             if normals is not None:
                 normals_list.append(_f32(normals))
@@ -1051,8 +1087,10 @@ class _Flattener:
         out = {"path": path, "inputs": {}, "use_specular_workflow": False, "ior": 1.5,
                "opacity_threshold": 0.0, "normal": None, "embedded_textures": {}}
         shader = mat.ComputeSurfaceSource()[0]
-        if not shader:
-            shader = mat.ComputeSurfaceSource(["reel", "glslfx"])[0]
+        # Render contexts one at a time: usd-core 26 takes a single token here, not a list.
+        for context in ("reel", "glslfx"):
+            if not shader:
+                shader = mat.ComputeSurfaceSource(context)[0]
         shader_id = shader.GetIdAttr().Get() if shader else None
         if shader_id != "UsdPreviewSurface":
             self.warnings.append(f"{path}: surface shader is {shader_id or 'missing'}, not "
@@ -1087,20 +1125,14 @@ class _Flattener:
                 out["embedded_textures"][t["file"]] = data
         return out
 
-    def held_time(self, attr):
-        """When to read a value Reel does not animate (`attr` read once for the whole shot):
-        the first sample time where it does not vary (not USD's default time, which ignores
-        values authored only as time samples), else its first authored sample (`EarliestTime`),
-        the same in every run, so chunks of a shot read the same value."""
-        return Usd.TimeCode.EarliestTime() if self.varies(attr) else Usd.TimeCode(self.samples[0])
-
     def material_value(self, attr, mat_path):
-        """A shading attribute's value. Materials are not animated in Reel: read once
-        (`held_time`), with a warning when the attribute is animated."""
+        """A shading attribute's value. Materials are not animated in Reel: read once (`_HELD`:
+        its first authored sample, in every run), with a warning when the attribute is
+        animated."""
         if self.varies(attr):
             self.warnings.append(f"{mat_path}: {attr.GetPath()} is animated; materials are not "
                                  "animated in Reel, so its first authored value is used")
-        return attr.Get(self.held_time(attr))
+        return attr.Get(Usd.TimeCode(_HELD))
 
     def read_input(self, inp, width, mat_path):
         attrs = UsdShade.Utils.GetValueProducingAttributes(inp)
@@ -1198,20 +1230,20 @@ class _Flattener:
             return prim.GetAttribute("inputs:" + name)
 
         def get(name, default, t=None):
-            # Unsampled values are read once (`held_time`), not at USD's default time: a value
-            # authored only as time samples has no default, and reading one would give the
-            # schema fallback instead of the authored value.
+            # Unsampled values are read once (`_HELD`: the first authored sample), not at USD's
+            # default time: a value authored only as time samples has no default, and reading
+            # one would give the schema fallback instead of the authored value.
             a = attr(name)
             if not a:
                 return default
-            v = a.Get(self.held_time(a) if t is None else Usd.TimeCode(t))
+            v = a.Get(Usd.TimeCode(_HELD if t is None else t))
             return default if v is None else v
 
         emission_attrs = [attr(n) for n in ("intensity", "exposure", "color", "colorTemperature",
                                             "enableColorTemperature", "diffuse", "specular")]
         varying = any(self.varies(a) for a in emission_attrs)
         emissions = []
-        for t in (self.samples if varying else self.samples[:1]):
+        for t in self.times(varying):
             temp = float(get("colorTemperature", 6500.0, t)) if get("enableColorTemperature", False, t) else None
             emissions.append((float(get("intensity", 1.0, t)), float(get("exposure", 0.0, t)),
                               _vec(get("color", (1, 1, 1), t), 3), temp,
@@ -1280,6 +1312,7 @@ class _Flattener:
             self.bake_skinning()
         # After the bake: skinned prims' transforms come from the session layer.
         self.xform_caches = [UsdGeom.XformCache(t) for t in self.samples]
+        self.held_xforms = UsdGeom.XformCache(Usd.TimeCode(_HELD))
         self.traverse()
         self.finish_native_groups()
         self.warn_if_nothing_renders()

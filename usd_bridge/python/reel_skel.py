@@ -19,7 +19,7 @@ returns warnings, one line each. Three things are set up there before pxr bakes:
   sample).
 """
 
-from pxr import Gf, Sdf, Usd, UsdSkel, UsdUtils
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, UsdUtils
 
 
 def bake_skinning(stage, samples, varies):
@@ -83,36 +83,52 @@ def sample_animations(stage, samples, warnings, varies):
     """Authors each bound SkelAnimation's animated attributes at every time of `samples`, with
     pxr's own interpolated value there (and its authored samples inside the sampled interval, so
     the curve is unchanged). The bake then poses the meshes at exactly those times: between the
-    animation's samples its joints are interpolated, not its baked points. Returns the paths
-    of the prims skinned by an animation with an attribute that `varies`."""
+    animation's samples its joints are interpolated, not its baked points. The transforms of
+    each skeleton (and of its ancestors below the skinned prim's) are resampled likewise.
+    Returns the paths of the skinned prims posed by something that `varies`."""
     cache = UsdSkel.Cache()
-    anims = {}
-    targets = {}
+    # What poses each skinned prim: its animation's attributes, and the transforms of its
+    # skeleton and the skeleton's ancestors below the prim they share with it (the bake poses
+    # the prim from the skeleton's place relative to it). Prims by path, with their attributes.
+    sources = {}
+    animated = set()
     for prim in stage.Traverse():
         if not prim.IsA(UsdSkel.Root):
             continue
         root = UsdSkel.Root(prim)
         cache.Populate(root, Usd.PrimDefaultPredicate)
         for binding in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate):
+            skel = binding.GetSkeleton().GetPrim()
             query = cache.GetSkelQuery(binding.GetSkeleton())
             anim = query.GetAnimQuery() if query else None
+            drivers = []
             if anim and anim.GetPrim():
-                anims[anim.GetPrim().GetPath()] = anim.GetPrim()
-                targets.setdefault(anim.GetPrim().GetPath(), []).extend(
-                    q.GetPrim().GetPath() for q in binding.GetSkinningTargets())
-    animated = {path for key, prim in anims.items()
-                if any(varies(a) for a in prim.GetAttributes()) for path in targets[key]}
+                sources[anim.GetPrim().GetPath()] = (anim.GetPrim(), anim.GetPrim().GetAttributes())
+                drivers += anim.GetPrim().GetAttributes()
+            for target in binding.GetSkinningTargets():
+                path = target.GetPrim().GetPath()
+                shared = skel.GetPath().GetCommonPrefix(path)
+                ops = []
+                p = skel
+                while p and p.GetPath() != shared:
+                    if p.IsA(UsdGeom.Xformable):
+                        ops += [op.GetAttr() for op in UsdGeom.Xformable(p).GetOrderedXformOps()]
+                        sources.setdefault(p.GetPath(), (p, [op.GetAttr() for op in
+                                                             UsdGeom.Xformable(p).GetOrderedXformOps()]))
+                    p = p.GetParent()
+                if any(varies(a) for a in drivers + ops):
+                    animated.add(path)
     # Read every value first, then write them all through Sdf in one change block (as the bake
     # itself does): a crowd has one animation per agent.
     interval = Gf.Interval(samples[0], samples[-1])
     writes = []
-    for path, prim in anims.items():
+    for path, (prim, attrs) in sources.items():
         if prim.IsInstanceProxy():
             warnings.append(f"{path}: an animation inside an instance cannot be resampled; its "
                             "meshes are skinned at its own samples only")
             continue
         try:
-            for attr in prim.GetAttributes():
+            for attr in attrs:
                 if attr.GetNumTimeSamples() == 0:
                     continue
                 times = set(attr.GetTimeSamplesInInterval(interval)) | set(samples)
