@@ -499,3 +499,39 @@ fn a_chunk_stores_what_the_whole_range_stores_at_its_times() {
         chunk.warnings
     );
 }
+
+#[test]
+fn a_camera_keyed_with_one_pose_at_both_ends_is_stored_once() {
+    // usd-core interpolates between two equal keys a last bit off from frame to frame; the
+    // bridge reads a stretch where every attribute holds at one time, so a locked-off camera
+    // keyed at frames 1 and 24 (as exporters write them) is one pose, not 24 that differ in
+    // the last bit.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("locked.usda");
+    std::fs::write(
+        &shot,
+        r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 24
+    upAxis = "Y"
+    metersPerUnit = 1
+)
+def Camera "Cam"
+{
+    double3 xformOp:translate.timeSamples = { 1: (0.3, 0.6, 5.1), 24: (0.3, 0.6, 5.1) }
+    float3 xformOp:rotateXYZ.timeSamples = { 1: (-3.3, 7.7, 0.1), 24: (-3.3, 7.7, 0.1) }
+    uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ"]
+    float focalLength.timeSamples = { 1: 35.3, 24: 35.3 }
+}
+def Sphere "Ball"
+{
+}
+"#,
+    )
+    .unwrap();
+    let desc = flatten(&shot, "1:24", "0");
+    let camera = desc.camera.as_ref().unwrap();
+    assert!(camera.transform.is_static(), "{:?}", camera.transform);
+    assert!(camera.lens.is_static());
+}

@@ -158,6 +158,40 @@ fn chunks_given_only_handles_agree_without_a_window() {
 }
 
 #[test]
+fn a_camera_held_between_two_equal_keys_holds_still_for_the_pass() {
+    // The demo's camera moves over frames 1-5 and is then held by one more key at frame 12
+    // with the same pose, its rotation keyed with one value at frames 1 and 12: usd-core
+    // interpolates between two equal keys, a last bit off from frame to frame (0.3 · a +
+    // 0.7 · a is not always a). The bridge reads each stretch where every attribute holds at
+    // one time, so the pass sees a still camera over frames 5-12 and reuses the polished
+    // floor's narrow lobes there, and chunks agree.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = demo_override(
+        dir.path(),
+        "held.usda",
+        "over \"World\"\n{\n    over \"Camera\"\n    {\n        double3 xformOp:translate.timeSamples = { 1: (0.03, 1.21, 6.07), 5: (0.43, 1.23, 6.01), 12: (0.43, 1.23, 6.01) }\n        float3 xformOp:rotateXYZ.timeSamples = { 1: (-8.3, 1.7, 0.1), 12: (-8.3, 1.7, 0.1) }\n    }\n    over \"Looks\"\n    {\n        over \"Floor\"\n        {\n            over \"Surface\"\n            {\n                float inputs:roughness = 0.1\n            }\n        }\n    }\n}",
+    );
+    let flags = ["--window", "2", "--handles", "2"];
+    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
+    render_shot(&shot, &whole, "3:10", &flags);
+    render_shot(&shot, &chunks, "3:6", &flags);
+    render_shot(&shot, &chunks, "7:10", &flags);
+    assert_chunks_agree(&whole, &chunks, 3..=10);
+    let effective = |f: u32| -> f64 {
+        let h = read(&whole.join(format!("f.{f:04}.exr")));
+        h["effective"].as_str().unwrap().parse().unwrap()
+    };
+    for held in 7..=10 {
+        assert!(
+            effective(held) > 1.2 * effective(3),
+            "held frame {held}: {}, moving frame 3: {}",
+            effective(held),
+            effective(3)
+        );
+    }
+}
+
+#[test]
 fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
     // The demo shot with its floor polished (narrow lobes: reused only by frames whose window
     // holds still) and a camera that moves, holds still over frames 5-7, moves a step and holds

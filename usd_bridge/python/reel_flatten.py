@@ -147,6 +147,53 @@ def _equal(a, b):
         return bool(np.array_equal(np.asarray(a), np.asarray(b)))
 
 
+class _HeldRuns:
+    """Where a set of attributes holds still: each attribute's runs of consecutive equal time
+    samples. A camera keyed with one pose at frames 1 and 24 is read, between them, by usd-core
+    as (1 − α)·a + α·a, which wanders in the last bit from frame to frame, and the renderer
+    judges a camera's stillness bit for bit; so where every attribute holds still at a time,
+    the camera is read at one time for that whole stretch (`when`): the latest start of the
+    attributes' runs there, a time of the stage alone, so every run of a shot reads the same
+    value there (a chunk as the whole range)."""
+
+    def __init__(self, attrs):
+        self.runs = []
+        for a in attrs:
+            times = a.GetTimeSamples() if a and a.ValueMightBeTimeVarying() else []
+            if len(times) < 2:
+                continue
+            values = [a.Get(Usd.TimeCode(t)) for t in times]
+            # Runs (first time, last time) of equal consecutive values, in time order.
+            runs, start = [], 0
+            for i in range(1, len(times) + 1):
+                if i == len(times) or not _equal(values[i], values[start]):
+                    runs.append((times[start], times[i - 1]))
+                    start = i
+            self.runs.append(runs)
+
+    def when(self, t):
+        """The time to read the attributes at for time `t`: `t` itself where one of them
+        changes at `t`, else the latest start of their runs holding `t` (before every sample
+        of an attribute, `_HELD`, where it holds its first value)."""
+        latest = _HELD
+        for runs in self.runs:
+            start = None
+            for k, (a, b) in enumerate(runs):
+                if t < a:
+                    break
+                if t <= b:
+                    start = a if k else _HELD
+                    break
+                if k + 1 == len(runs):
+                    start = a if k else _HELD  # after the last sample: the last run's value
+            if t < runs[0][0]:
+                start = _HELD
+            if start is None:
+                return t  # between two different samples: it moves at `t`
+            latest = max(latest, start)
+        return latest
+
+
 def _is_gprim(prim):
     """A Mesh or an implicit surface: what Reel renders as triangles."""
     return prim.IsA(UsdGeom.Mesh) or prim.GetTypeName() in _IMPLICIT
@@ -489,7 +536,9 @@ class _Flattener:
             return None
         cam = UsdGeom.Camera(prim)
         xforms, lenses = [], []
-        for t in self.samples:
+        held = _HeldRuns(self._camera_attrs(prim))
+        times = [held.when(t) for t in self.samples]
+        for t in times:
             gc = cam.GetCamera(Usd.TimeCode(t))
             xforms.append(_matrix(gc.transform))
             clip = gc.clippingRange
@@ -497,10 +546,22 @@ class _Flattener:
                            gc.horizontalApertureOffset, gc.verticalApertureOffset,
                            clip.min, clip.max, gc.fStop, gc.focusDistance))
         proj = cam.GetProjectionAttr().Get()
-        exposure = [float(cam.ComputeLinearExposureScale(Usd.TimeCode(t))) for t in self.samples]
+        exposure = [float(cam.ComputeLinearExposureScale(Usd.TimeCode(t))) for t in times]
         return {"path": str(prim.GetPath()), "transform": _by_value(xforms),
                 "lens": _by_value(lenses), "projection": str(proj or "perspective"),
                 "shutter": list(self.shutter), "exposure": _by_value(exposure)}
+
+    @staticmethod
+    def _camera_attrs(prim):
+        """What the camera's view is read from: the camera prim's attributes and the transform
+        operations of its ancestors (up to a reset of the transform stack)."""
+        attrs = list(prim.GetAttributes())
+        p = prim
+        while p and UsdGeom.Xformable(p) and not UsdGeom.Xformable(p).GetResetXformStack():
+            p = p.GetParent()
+            if p and p.IsA(UsdGeom.Xformable):
+                attrs += [op.GetAttr() for op in UsdGeom.Xformable(p).GetOrderedXformOps()]
+        return attrs
 
     # -----------------------------------------------------------------------------------------
     # Traversal

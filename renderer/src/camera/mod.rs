@@ -375,7 +375,7 @@ impl Camera {
     /// direction densities of sampling that ray. Zero outside the film. Perspective only:
     /// orthographic cameras are not reached by light tracing.
     pub fn importance(&self, origin: Vec3, dir: Vec3, time: f32) -> (f32, f32, f32) {
-        self.importance_in(&self.world_from_camera(time).inverse(), origin, dir)
+        self.importance_in(&self.camera_from_world(time), origin, dir)
     }
 
     /// [`Camera::importance`] with camera-from-world at the time already known.
@@ -437,7 +437,7 @@ impl Camera {
         if self.projection != Projection::Perspective {
             return None;
         }
-        let p_cam = self.world_from_camera(time).inverse().transform_point3(p);
+        let p_cam = self.camera_from_world(time).transform_point3(p);
         let depth = -p_cam.z;
         if depth <= 0.0 {
             return None;
