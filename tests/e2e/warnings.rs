@@ -151,3 +151,80 @@ fn camera_exposure_scales_the_image() {
         "half the time: {half} vs {plain}"
     );
 }
+
+#[test]
+fn an_override_layer_without_a_time_range_says_which_range_its_sublayer_has() {
+    // USD reads a stage's range from its root layer alone: an override over an animated asset
+    // that authors none renders frame 0 only. Said, with the sublayer's range and the flag.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("over.usda");
+    let asset = crate::util::real("abc-subdiv-camera/original.usda");
+    std::fs::write(
+        &path,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\ndef DomeLight \"Sky\"\n{{\n}}\n",
+            asset.display()
+        ),
+    )
+    .expect("writing the override");
+    let w = warnings(&path);
+    assert!(
+        w.iter()
+            .any(|w| w.contains("authors no startTimeCode/endTimeCode")
+                && w.contains("only frame 0 is rendered")
+                && w.contains("authors 1 to 9: pass --frames 1:9")),
+        "{w:?}"
+    );
+    // A root layer with its own range is not warned about.
+    let (_d, ranged) = shot("", "");
+    assert!(
+        !warnings(&ranged)
+            .iter()
+            .any(|w| w.contains("startTimeCode")),
+        "{:?}",
+        warnings(&ranged)
+    );
+}
+
+#[test]
+fn frames_that_show_no_geometry_are_said() {
+    // The abc-subdiv-camera asset's own camera is an optics test that looks away from its
+    // chart at frame 1 (pxr's frustum holds none of its meshes): the frame is only background,
+    // which is said, naming the camera. A camera that sees the shot is not warned about.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let over = dir.path().join("over.usda");
+    let asset = crate::util::real("abc-subdiv-camera/original.usda");
+    std::fs::write(
+        &over,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\ndef DomeLight \"Sky\"\n{{\n}}\n",
+            asset.display()
+        ),
+    )
+    .expect("writing the override");
+    let render = |shot: &std::path::Path, name: &str| {
+        let out = dir.path().join(format!("{name}.$F4.exr"));
+        let run = reel(&[
+            "render".as_ref(),
+            shot.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            "--frames".as_ref(),
+            "1:2".as_ref(),
+            "--res".as_ref(),
+            "32".as_ref(),
+            "24".as_ref(),
+            "-p".as_ref(),
+            "1".as_ref(),
+        ]);
+        run.success();
+        run.stderr()
+    };
+    let err = render(&over, "away");
+    assert!(
+        err.contains("2 of 2 frame(s) show no geometry (1, 2): camera /World/main_cam sees only"),
+        "{err}"
+    );
+    let err = render(&crate::util::root().join("pipeline/demo/shot.usda"), "demo");
+    assert!(!err.contains("show no geometry"), "{err}");
+}

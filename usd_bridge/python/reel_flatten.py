@@ -363,6 +363,8 @@ class _Flattener:
             end = max(end, start)
             n = int(math.floor(end - start + 1e-9)) + 1
             frames = [start + i for i in range(n)]
+            if not stage.HasAuthoredTimeCodeRange():
+                self.warn_range_in_sublayer(start)
         self.frames = [float(f) for f in frames]
         if self.options.get("frames") is not None and stage.HasAuthoredTimeCodeRange():
             lo, hi = stage.GetStartTimeCode(), stage.GetEndTimeCode()
@@ -399,6 +401,21 @@ class _Flattener:
                         samples.add(f + open_ + (close - open_) * k / (m - 1))
         self.samples = sorted(samples)
         self.time = {"frames": self.frames, "samples": self.samples, "tcps": tcps, "fps": fps}
+
+    def warn_range_in_sublayer(self, frame):
+        """USD takes a stage's time range from its root layer alone: an override layer over an
+        animated asset that authors none renders one frame. Say so, with the range a sublayer
+        authors, when one does."""
+        root = self.stage.GetRootLayer()
+        for layer in self.stage.GetLayerStack(includeSessionLayers=False):
+            if layer != root and layer.HasStartTimeCode() and layer.HasEndTimeCode():
+                lo, hi = layer.startTimeCode, layer.endTimeCode
+                self.warnings.append(
+                    f"{root.identifier} authors no startTimeCode/endTimeCode (USD reads a stage's "
+                    f"range from its root layer only), so only frame {frame:g} is rendered; its "
+                    f"sublayer {layer.identifier} authors {lo:g} to {hi:g}: pass --frames "
+                    f"{lo:g}:{hi:g}, or author the range in the root layer")
+                return
 
     # -----------------------------------------------------------------------------------------
     # Render settings

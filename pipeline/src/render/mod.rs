@@ -354,6 +354,9 @@ pub fn render_shot(
             window: job.window,
             handles: job.handles,
         };
+        // Frames whose camera saw nothing but lights and the background: said after the
+        // render (a camera aimed away from the shot otherwise gives a silent empty frame).
+        let mut empty: Vec<f64> = Vec::new();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(job.threads.unwrap_or(0))
             .build()
@@ -366,6 +369,9 @@ pub fn render_shot(
             }
             let i = frames[position].index;
             let (t, path) = (times[i], &paths[i]);
+            if image.film.alphas.iter().all(|&a| a == 0.0) {
+                empty.push(t);
+            }
             let meta = FrameMeta {
                 frame: t,
                 fps,
@@ -394,6 +400,25 @@ pub fn render_shot(
         pool.install(|| {
             frames::render_frames(&built, &frames, &pass, &job.aovs, &tracker, &mut write)
         })?;
+        if !empty.is_empty() {
+            let camera = built
+                .desc
+                .camera
+                .as_ref()
+                .map_or("the default camera".to_string(), |c| {
+                    format!("camera {}", c.path)
+                });
+            let shown: Vec<String> = empty.iter().take(8).map(|t| t.to_string()).collect();
+            tracing::warn!(
+                "{}: {} of {} frame(s) show no geometry ({}{}): {camera} sees only lights and \
+                 the background there; check its placement, aim and clipping range",
+                built.desc.source,
+                empty.len(),
+                frames.len(),
+                shown.join(", "),
+                if empty.len() > 8 { ", ..." } else { "" }
+            );
+        }
     }
     tracker.done();
     outcome.seconds = started.elapsed().as_secs_f64();
