@@ -11,6 +11,7 @@ matrices. The Rust side (`usd_bridge::convert`) applies Reel's Y-up and metre co
 Animated values are `{"static": v}` or `{"sampled": [v0, v1, ...]}`, one entry per sample time.
 """
 
+import bisect
 import contextlib
 import math
 import os
@@ -170,27 +171,22 @@ class _HeldRuns:
                     runs.append((times[start], times[i - 1]))
                     start = i
             self.runs.append(runs)
+        self.starts = [[a for a, _ in runs] for runs in self.runs]
 
     def when(self, t):
         """The time to read the attributes at for time `t`: `t` itself where one of them
-        changes at `t`, else the latest start of their runs holding `t` (before every sample
-        of an attribute, `_HELD`, where it holds its first value)."""
+        changes at `t`, else the latest start of their runs holding `t` (`_HELD` for an
+        attribute's first run, and before its first sample, where it holds its first value)."""
         latest = _HELD
-        for runs in self.runs:
-            start = None
-            for k, (a, b) in enumerate(runs):
-                if t < a:
-                    break
-                if t <= b:
-                    start = a if k else _HELD
-                    break
-                if k + 1 == len(runs):
-                    start = a if k else _HELD  # after the last sample: the last run's value
-            if t < runs[0][0]:
-                start = _HELD
-            if start is None:
+        for runs, starts in zip(self.runs, self.starts):
+            k = bisect.bisect_right(starts, t) - 1  # the last run starting at or before t
+            if k < 0:
+                continue  # before the first sample: the first value, exactly
+            a, b = runs[k]
+            if t > b and k + 1 < len(runs):
                 return t  # between two different samples: it moves at `t`
-            latest = max(latest, start)
+            if k > 0:
+                latest = max(latest, a)
         return latest
 
 
