@@ -535,3 +535,120 @@ def Sphere "Ball"
     assert!(camera.transform.is_static(), "{:?}", camera.transform);
     assert!(camera.lens.is_static());
 }
+
+#[test]
+fn a_camera_moves_with_every_ancestor_and_with_a_spline() {
+    // From the second review: a Scope between the camera and an animated Xform composes
+    // nothing but must not stop the held reading's walk up the ancestors; a spline-animated
+    // lens has no two time samples to compare, so the camera is read at every time.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("scoped.usda");
+    std::fs::write(
+        &shot,
+        r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 10
+    metersPerUnit = 1
+)
+def Xform "World"
+{
+    double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 10: (9, 0, 0) }
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+    def Scope "Cams"
+    {
+        def Camera "cam"
+        {
+            double3 xformOp:translate.timeSamples = { 1: (0, 0, 5), 10: (0, 0, 5) }
+            uniform token[] xformOpOrder = ["xformOp:translate"]
+            float focalLength.spline = {
+                1: 20,
+                10: 80,
+            }
+        }
+    }
+    def Sphere "s"
+    {
+    }
+}
+"#,
+    )
+    .unwrap();
+    let desc = flatten(&shot, "1:10", "0");
+    let camera = desc.camera.as_ref().unwrap();
+    let x = |t: f64| camera.transform.at(sample_of(&desc, t)).translation.x;
+    for (t, want) in [(1.0, 0.0), (5.0, 4.0), (10.0, 9.0)] {
+        assert!((x(t) - want).abs() < 1e-9, "x at {t}: {}", x(t));
+    }
+    let focal = |t: f64| camera.lens.at(sample_of(&desc, t)).focal_length_mm;
+    assert!(focal(10.0) > focal(1.0), "{} {}", focal(1.0), focal(10.0));
+}
+
+#[test]
+fn a_skin_under_a_moving_parent_of_its_skeleton_is_warned_about() {
+    // UsdSkel's bake poses a skin from its skeleton's own transform, not its ancestors': said.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("parent.usda");
+    std::fs::write(
+        &shot,
+        r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 10
+)
+def SkelRoot "R" (
+    prepend apiSchemas = ["SkelBindingAPI"]
+)
+{
+    rel skel:skeleton = </R/S/skel>
+    def Xform "S"
+    {
+        double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 3: (2, 0, 0) }
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+        def Skeleton "skel" (
+            prepend apiSchemas = ["SkelBindingAPI"]
+        )
+        {
+            uniform token[] joints = ["a"]
+            uniform matrix4d[] bindTransforms = [((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))]
+            uniform matrix4d[] restTransforms = [((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))]
+        }
+    }
+    def Xform "G"
+    {
+        def Mesh "m" (
+            prepend apiSchemas = ["SkelBindingAPI"]
+        )
+        {
+            int[] faceVertexCounts = [3]
+            int[] faceVertexIndices = [0, 1, 2]
+            point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+            int[] primvars:skel:jointIndices = [0, 0, 0] (
+                interpolation = "vertex"
+                elementSize = 1
+            )
+            float[] primvars:skel:jointWeights = [1, 1, 1] (
+                interpolation = "vertex"
+                elementSize = 1
+            )
+            matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))
+        }
+    }
+}
+def Camera "cam"
+{
+    double3 xformOp:translate = (0, 0, 5)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+"#,
+    )
+    .unwrap();
+    let desc = flatten(&shot, "1:10", "0");
+    assert!(
+        desc.warnings
+            .iter()
+            .any(|w| w.contains("/R/G/m: its skeleton /R/S/skel sits under /R/S")),
+        "{:?}",
+        desc.warnings
+    );
+}

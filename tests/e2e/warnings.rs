@@ -175,6 +175,22 @@ fn an_override_layer_without_a_time_range_says_which_range_its_sublayer_has() {
                 && w.contains("authors 1 to 9: pass --frames 1:9")),
         "{w:?}"
     );
+    // The range is given in the root layer's time codes, through the sublayer's offset.
+    let shifted = dir.path().join("shifted.usda");
+    std::fs::write(
+        &shifted,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@ (offset = 100)]\n)\n",
+            asset.display()
+        ),
+    )
+    .expect("writing the shifted override");
+    let w = warnings(&shifted);
+    assert!(
+        w.iter()
+            .any(|w| w.contains("authors 101 to 109: pass --frames 101:109")),
+        "{w:?}"
+    );
     // A root layer with its own range is not warned about.
     let (_d, ranged) = shot("", "");
     assert!(

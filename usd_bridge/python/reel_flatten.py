@@ -159,9 +159,13 @@ class _HeldRuns:
 
     def __init__(self, attrs):
         self.runs = []
+        # An attribute that may vary without two samples to compare (a spline): the camera
+        # is read at every time itself.
+        self.moving = False
         for a in attrs:
             times = a.GetTimeSamples() if a and a.ValueMightBeTimeVarying() else []
             if len(times) < 2:
+                self.moving = self.moving or bool(a and a.ValueMightBeTimeVarying())
                 continue
             values = [a.Get(Usd.TimeCode(t)) for t in times]
             # Runs (first time, last time) of equal consecutive values, in time order.
@@ -177,6 +181,8 @@ class _HeldRuns:
         """The time to read the attributes at for time `t`: `t` itself where one of them
         changes at `t`, else the latest start of their runs holding `t` (`_HELD` for an
         attribute's first run, and before its first sample, where it holds its first value)."""
+        if self.moving:
+            return t
         latest = _HELD
         for runs, starts in zip(self.runs, self.starts):
             k = bisect.bisect_right(starts, t) - 1  # the last run starting at or before t
@@ -400,18 +406,42 @@ class _Flattener:
 
     def warn_range_in_sublayer(self, frame):
         """USD takes a stage's time range from its root layer alone: an override layer over an
-        animated asset that authors none renders one frame. Say so, with the range a sublayer
-        authors, when one does."""
+        animated asset that authors none renders one frame. Say so, with the range the first
+        sublayer that authors one holds, in the root layer's time codes (through the sublayers'
+        offsets and scales, and their timeCodesPerSecond)."""
         root = self.stage.GetRootLayer()
-        for layer in self.stage.GetLayerStack(includeSessionLayers=False):
-            if layer != root and layer.HasStartTimeCode() and layer.HasEndTimeCode():
-                lo, hi = layer.startTimeCode, layer.endTimeCode
-                self.warnings.append(
-                    f"{root.identifier} authors no startTimeCode/endTimeCode (USD reads a stage's "
-                    f"range from its root layer only), so only frame {frame:g} is rendered; its "
-                    f"sublayer {layer.identifier} authors {lo:g} to {hi:g}: pass --frames "
-                    f"{lo:g}:{hi:g}, or author the range in the root layer")
-                return
+
+        def tcps(layer, inherited):
+            return layer.timeCodesPerSecond if layer.HasTimeCodesPerSecond() else inherited
+
+        def walk(layer, to_root, rate, seen):
+            for path, offset in zip(layer.subLayerPaths, layer.subLayerOffsets):
+                sub = Sdf.Layer.FindOrOpenRelativeToLayer(layer, path)
+                if sub is None or sub.identifier in seen:
+                    continue
+                seen.add(sub.identifier)
+                sub_rate = tcps(sub, rate)
+                ratio = rate / sub_rate if sub_rate > 0 else 1.0
+
+                def mapped(t, o=offset, r=ratio, up=to_root):
+                    return up(o.offset + o.scale * (t * r))
+
+                if sub.HasStartTimeCode() and sub.HasEndTimeCode():
+                    return sub, mapped(sub.startTimeCode), mapped(sub.endTimeCode)
+                found = walk(sub, mapped, sub_rate, seen)
+                if found:
+                    return found
+            return None
+
+        found = walk(root, lambda t: t, tcps(root, 24.0), {root.identifier})
+        if found:
+            layer, lo, hi = found
+            lo, hi = min(lo, hi), max(lo, hi)
+            self.warnings.append(
+                f"{root.identifier} authors no startTimeCode/endTimeCode (USD reads a stage's "
+                f"range from its root layer only), so only frame {frame:g} is rendered; its "
+                f"sublayer {layer.identifier} authors {lo:g} to {hi:g}: pass --frames "
+                f"{lo:g}:{hi:g}, or author the range in the root layer")
 
     # -----------------------------------------------------------------------------------------
     # Render settings
@@ -570,7 +600,9 @@ class _Flattener:
         operations of its ancestors (up to a reset of the transform stack)."""
         attrs = list(prim.GetAttributes())
         p = prim
-        while p and UsdGeom.Xformable(p) and not UsdGeom.Xformable(p).GetResetXformStack():
+        # Every ancestor composes (a Scope or a typeless prim between them composes nothing
+        # but does not stop the walk), up to a prim that resets the transform stack.
+        while p and not (p.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(p).GetResetXformStack()):
             p = p.GetParent()
             if p and p.IsA(UsdGeom.Xformable):
                 attrs += [op.GetAttr() for op in UsdGeom.Xformable(p).GetOrderedXformOps()]

@@ -83,8 +83,8 @@ def sample_animations(stage, samples, warnings, varies):
     """Authors each bound SkelAnimation's animated attributes at every time of `samples`, with
     pxr's own interpolated value there (and its authored samples inside the sampled interval, so
     the curve is unchanged). The bake then poses the meshes at exactly those times: between the
-    animation's samples its joints are interpolated, not its baked points. The transforms of
-    each skeleton (and of its ancestors below the skinned prim's) are resampled likewise.
+    animation's samples its joints are interpolated, not its baked points. Each skeleton's own
+    transform is resampled likewise.
     Returns the paths of the skinned prims posed by something that `varies`."""
     cache = UsdSkel.Cache()
     # What poses each skinned prim: its animation's attributes, and the transforms of its
@@ -105,16 +105,23 @@ def sample_animations(stage, samples, warnings, varies):
             if anim and anim.GetPrim():
                 sources[anim.GetPrim().GetPath()] = (anim.GetPrim(), anim.GetPrim().GetAttributes())
                 drivers += anim.GetPrim().GetAttributes()
+            # The skeleton's own transform poses its skins (the bake reads it, not its
+            # ancestors': a skin does not follow a time-sampled parent of its skeleton, said).
+            ops = [op.GetAttr() for op in UsdGeom.Xformable(skel).GetOrderedXformOps()]
+            sources.setdefault(skel.GetPath(), (skel, ops))
             for target in binding.GetSkinningTargets():
                 path = target.GetPrim().GetPath()
                 shared = skel.GetPath().GetCommonPrefix(path)
-                ops = []
-                p = skel
-                while p and p.GetPath() != shared:
-                    if p.IsA(UsdGeom.Xformable):
-                        ops += [op.GetAttr() for op in UsdGeom.Xformable(p).GetOrderedXformOps()]
-                        sources.setdefault(p.GetPath(), (p, [op.GetAttr() for op in
-                                                             UsdGeom.Xformable(p).GetOrderedXformOps()]))
+                p = skel.GetParent()
+                while p and p.GetPath() != shared and p.GetPath().HasPrefix(shared):
+                    if p.IsA(UsdGeom.Xformable) and any(
+                            op.GetAttr().GetNumTimeSamples() for op in
+                            UsdGeom.Xformable(p).GetOrderedXformOps()):
+                        warnings.append(
+                            f"{path}: its skeleton {skel.GetPath()} sits under {p.GetPath()}, "
+                            "whose transform is time-sampled; UsdSkel's bake poses the skin from "
+                            "the skeleton's own transform only, so the skin does not follow it")
+                        break
                     p = p.GetParent()
                 if any(varies(a) for a in drivers + ops):
                     animated.add(path)
