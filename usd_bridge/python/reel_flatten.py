@@ -75,23 +75,14 @@ _KNOWN_REEL = {"reel:samples": int, "reel:integrator": str, "reel:reuse": bool,
 
 
 def _anim(values):
-    """Values read at the first sample time only (what does not vary) -> {"static": v}; read
-    at every sample time -> {"sampled": values}, kept even where they are all equal. Callers
+    """Values read once (what does not vary: `_HELD`) -> {"static": v}; read at every sample
+    time -> {"sampled": values}, kept even where they are all equal. Callers
     read every sample only where the value varies over the stage's timeline
     (`_Flattener.varies`), so whether a thing is animated is a property of the stage, never of
     the frames a run samples: a chunk of a shot in which something holds still stores it
     animated, as the whole range does, and the multi-frame pass treats it alike in both."""
     if len(values) == 1:
         return {"static": values[0]}
-    return {"sampled": list(values)}
-
-
-def _by_value(values):
-    """One value per sample -> {"static": v} when all are equal, else {"sampled": values}: for
-    the camera, whose stillness the renderer judges from its values, frame by frame."""
-    first = values[0]
-    if all(first == v for v in values[1:]):
-        return {"static": first}
     return {"sampled": list(values)}
 
 
@@ -176,6 +167,10 @@ class _HeldRuns:
                     start = i
             self.runs.append(runs)
         self.starts = [[a for a, _ in runs] for runs in self.runs]
+
+    def varies(self):
+        """True when some attribute takes two values (two runs, or a spline)."""
+        return self.moving or any(len(runs) > 1 for runs in self.runs)
 
     def when(self, t):
         """The time to read the attributes at for time `t`: `t` itself where one of them
@@ -580,7 +575,10 @@ class _Flattener:
         cam = UsdGeom.Camera(prim)
         xforms, lenses = [], []
         held = _HeldRuns(self._camera_attrs(prim))
-        times = [held.when(t) for t in self.samples]
+        # Sampled (every sample kept) wherever the view varies over the stage, as everything
+        # else (`_anim`): a camera stored once in a chunk where it holds still would give that
+        # chunk one pose per frame where the whole range interpolates between its shutter's.
+        times = [held.when(t) for t in self.samples] if held.varies() else [_HELD]
         for t in times:
             gc = cam.GetCamera(Usd.TimeCode(t))
             xforms.append(_matrix(gc.transform))
@@ -590,9 +588,9 @@ class _Flattener:
                            clip.min, clip.max, gc.fStop, gc.focusDistance))
         proj = cam.GetProjectionAttr().Get()
         exposure = [float(cam.ComputeLinearExposureScale(Usd.TimeCode(t))) for t in times]
-        return {"path": str(prim.GetPath()), "transform": _by_value(xforms),
-                "lens": _by_value(lenses), "projection": str(proj or "perspective"),
-                "shutter": list(self.shutter), "exposure": _by_value(exposure)}
+        return {"path": str(prim.GetPath()), "transform": _anim(xforms),
+                "lens": _anim(lenses), "projection": str(proj or "perspective"),
+                "shutter": list(self.shutter), "exposure": _anim(exposure)}
 
     @staticmethod
     def _camera_attrs(prim):
