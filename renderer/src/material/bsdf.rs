@@ -42,6 +42,17 @@ pub struct Lobes {
     pub clearcoat_roughness: f32,
 }
 
+/// What every evaluation of a BSDF's lobes shares, found once per BSDF ([`Lobes::terms`]):
+/// the specular lobe's grazing reflectance, its multiple-scattering lobe and the specular
+/// lobes' average albedo (table lookups and a division per channel that each value and density
+/// otherwise repeated). The values are the one-call methods' own, bit for bit.
+#[derive(Clone, Copy, Debug)]
+pub struct LobeTerms {
+    f90: f32,
+    ms: MultipleScattering,
+    average: Rgb,
+}
+
 /// The smooth dielectric blended over the lobes ([`super::dielectric`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Transmission {
@@ -60,6 +71,8 @@ pub struct Bsdf {
     pub ng: Vec3,
     pub lobes: Lobes,
     pub transmission: Transmission,
+    /// `lobes.terms()`, kept ([`Bsdf::new`]).
+    terms: LobeTerms,
 }
 
 /// A sampled direction with the BSDF value and the mixture density.
@@ -109,6 +122,25 @@ impl Lobes {
         (f90, MultipleScattering::new(self.f0, f90, self.roughness))
     }
 
+    /// What every evaluation of these lobes shares ([`LobeTerms`]).
+    pub fn terms(&self) -> LobeTerms {
+        if self.lambert_only() {
+            // Nothing reads them for a Lambert base: no table lookups.
+            return LobeTerms {
+                f90: 0.0,
+                ms: MultipleScattering::NONE,
+                average: Rgb::ZERO,
+            };
+        }
+        let (f90, ms) = self.specular();
+        let average = if self.diffuse.max_element() > 0.0 {
+            self.specular_albedo(f90, &ms, average(self.roughness))
+        } else {
+            Rgb::ZERO
+        };
+        LobeTerms { f90, ms, average }
+    }
+
     /// Albedo of both specular lobes, `E_ss + F_ms (1 − E₁)`, from a table lookup `(E₁, E₅)`
     /// (directional or average): what the base below does not see.
     fn specular_albedo(&self, f90: f32, ms: &MultipleScattering, e: (f32, f32)) -> Rgb {
@@ -125,7 +157,13 @@ impl Lobes {
         if self.lambert_only() {
             return (self.diffuse * FRAC_1_PI, Rgb::ZERO);
         }
-        let (f90, ms) = self.specular();
+        self.eval_split_with(&self.terms(), wo, wi)
+    }
+
+    /// [`Lobes::eval_split_local`] of two directions above the surface (not plain Lambert)
+    /// with the lobes' [`LobeTerms`].
+    fn eval_split_with(&self, t: &LobeTerms, wo: Vec3, wi: Vec3) -> (Rgb, Rgb) {
+        let (f90, ms) = (t.f90, t.ms);
         let (eo, ei) = (
             directional(wo.z, self.roughness),
             directional(wi.z, self.roughness),
@@ -140,7 +178,7 @@ impl Lobes {
                 (
                     self.specular_albedo(f90, &ms, eo),
                     self.specular_albedo(f90, &ms, ei),
-                    self.specular_albedo(f90, &ms, average(self.roughness)),
+                    t.average,
                 )
             },
             || (self.coat_albedo(wo.z), self.coat_albedo(wi.z)),
@@ -202,10 +240,22 @@ impl Lobes {
                 },
             ];
         }
-        let (f90, ms) = self.specular();
+        self.weights_with(&self.terms(), wo)
+    }
+
+    /// [`Lobes::lobe_weights`] of lobes that are not plain Lambert, with their [`LobeTerms`].
+    fn weights_with(&self, t: &LobeTerms, wo: Vec3) -> [f32; 3] {
         let e = directional(wo.z, self.roughness);
-        let specular = self.specular_albedo(f90, &ms, e);
-        self.weights_from(f90, &ms, e, specular, self.coat_albedo(wo.z))
+        let specular = self.specular_albedo(t.f90, &t.ms, e);
+        self.weights_from(t.f90, &t.ms, e, specular, self.coat_albedo(wo.z))
+    }
+
+    /// [`Lobes::lobe_weights`] with the lobes' [`LobeTerms`].
+    fn lobe_weights_with(&self, t: &LobeTerms, wo: Vec3) -> [f32; 3] {
+        if self.lambert_only() {
+            return self.lobe_weights(wo);
+        }
+        self.weights_with(t, wo)
     }
 
     /// [`Lobes::lobe_weights`] from `wo`'s directional albedo `e`, the specular lobes' albedo
@@ -239,6 +289,31 @@ impl Lobes {
         self.pdf_with(self.lobe_weights(wo), wo, wi)
     }
 
+    /// [`Lobes::pdf_local`] with the lobes' [`LobeTerms`].
+    fn pdf_local_terms(&self, t: &LobeTerms, wo: Vec3, wi: Vec3) -> f32 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        self.pdf_with(self.lobe_weights_with(t, wo), wo, wi)
+    }
+
+    /// [`Lobes::eval_split_local`] with the lobes' [`LobeTerms`].
+    fn eval_split_terms(&self, t: &LobeTerms, wo: Vec3, wi: Vec3) -> (Rgb, Rgb) {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return (Rgb::ZERO, Rgb::ZERO);
+        }
+        if self.lambert_only() {
+            return (self.diffuse * FRAC_1_PI, Rgb::ZERO);
+        }
+        self.eval_split_with(t, wo, wi)
+    }
+
+    /// [`Lobes::eval_local`] with the lobes' [`LobeTerms`].
+    fn eval_local_terms(&self, t: &LobeTerms, wo: Vec3, wi: Vec3) -> Rgb {
+        let (d, s) = self.eval_split_terms(t, wo, wi);
+        d + s
+    }
+
     /// The mixture density of `wi` with `wo`'s lobe weights (both above the surface).
     #[inline(always)]
     fn pdf_with(&self, [pc, ps, pcos]: [f32; 3], wo: Vec3, wi: Vec3) -> f32 {
@@ -254,10 +329,23 @@ impl Lobes {
 
     /// Samples a local direction: `u_lobe` picks the lobe, `u` the direction.
     pub fn sample_local(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<(Vec3, Rgb, f32)> {
+        self.sample_local_terms(&self.terms(), wo, u_lobe, u)
+    }
+
+    /// [`Lobes::sample_local`] with the lobes' [`LobeTerms`]: `wo`'s lobe weights found once
+    /// for the choice and the density.
+    fn sample_local_terms(
+        &self,
+        t: &LobeTerms,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+    ) -> Option<(Vec3, Rgb, f32)> {
         if wo.z <= 0.0 {
             return None;
         }
-        let [pc, ps, pcos] = self.lobe_weights(wo);
+        let weights = self.lobe_weights_with(t, wo);
+        let [pc, ps, pcos] = weights;
         if pc + ps + pcos <= 0.0 {
             return None;
         }
@@ -273,11 +361,11 @@ impl Lobes {
         if wi.z <= 0.0 {
             return None;
         }
-        let pdf = self.pdf_local(wo, wi);
+        let pdf = self.pdf_with(weights, wo, wi);
         if !(pdf > 0.0) {
             return None;
         }
-        Some((wi, self.eval_local(wo, wi), pdf))
+        Some((wi, self.eval_local_terms(t, wo, wi), pdf))
     }
 
     /// Albedo-like reflectance used for the albedo AOV and light-path heuristics.
@@ -395,6 +483,17 @@ impl Paired {
 }
 
 impl Bsdf {
+    /// The BSDF of `lobes` and `transmission` in `frame`, `ng` on the outgoing side.
+    pub fn new(frame: Frame, ng: Vec3, lobes: Lobes, transmission: Transmission) -> Self {
+        Self {
+            frame,
+            ng,
+            lobes,
+            transmission,
+            terms: lobes.terms(),
+        }
+    }
+
     /// True when both directions are on the outgoing side of the geometric surface.
     fn same_side(&self, wo: Vec3, wi: Vec3) -> bool {
         wo.dot(self.ng) > 0.0 && wi.dot(self.ng) > 0.0
@@ -431,12 +530,12 @@ impl Bsdf {
 
     /// [`Bsdf::eval`] of directions both [`Bsdf::to_local_above`] gave.
     pub fn eval_local(&self, wo: Vec3, wi: Vec3) -> Rgb {
-        self.lobes.eval_local(wo, wi) * self.lobes_weight()
+        self.lobes.eval_local_terms(&self.terms, wo, wi) * self.lobes_weight()
     }
 
     /// [`Bsdf::pdf`] of directions both [`Bsdf::to_local_above`] gave.
     pub fn pdf_local(&self, wo: Vec3, wi: Vec3) -> f32 {
-        self.lobes.pdf_local(wo, wi) * self.lobes_weight()
+        self.lobes.pdf_local_terms(&self.terms, wo, wi) * self.lobes_weight()
     }
 
     /// BSDF value for world directions (the lobes; the dielectric's delta events have none).
@@ -444,9 +543,11 @@ impl Bsdf {
         if !self.same_side(wo, wi) {
             return Rgb::ZERO;
         }
-        self.lobes
-            .eval_local(self.frame.to_local(wo), self.frame.to_local(wi))
-            * self.lobes_weight()
+        self.lobes.eval_local_terms(
+            &self.terms,
+            self.frame.to_local(wo),
+            self.frame.to_local(wi),
+        ) * self.lobes_weight()
     }
 
     /// [`Bsdf::eval`] and [`Bsdf::pdf`] of the same pair of directions, taken to the local
@@ -458,8 +559,8 @@ impl Bsdf {
         let (wo, wi) = (self.frame.to_local(wo), self.frame.to_local(wi));
         let w = self.lobes_weight();
         (
-            self.lobes.eval_local(wo, wi) * w,
-            self.lobes.pdf_local(wo, wi) * w,
+            self.lobes.eval_local_terms(&self.terms, wo, wi) * w,
+            self.lobes.pdf_local_terms(&self.terms, wo, wi) * w,
         )
     }
 
@@ -469,9 +570,11 @@ impl Bsdf {
         if !self.same_side(wo, wi) {
             return Rgb::ZERO;
         }
-        let (d, s) = self
-            .lobes
-            .eval_split_local(self.frame.to_local(wo), self.frame.to_local(wi));
+        let (d, s) = self.lobes.eval_split_terms(
+            &self.terms,
+            self.frame.to_local(wo),
+            self.frame.to_local(wi),
+        );
         diffuse_share_of(d, s)
     }
 
@@ -480,9 +583,11 @@ impl Bsdf {
         if !self.same_side(wo, wi) {
             return 0.0;
         }
-        self.lobes
-            .pdf_local(self.frame.to_local(wo), self.frame.to_local(wi))
-            * self.lobes_weight()
+        self.lobes.pdf_local_terms(
+            &self.terms,
+            self.frame.to_local(wo),
+            self.frame.to_local(wi),
+        ) * self.lobes_weight()
     }
 
     /// Samples a world direction: the dielectric with its weight, else the lobes.
@@ -521,9 +626,9 @@ impl Bsdf {
         } else {
             u_lobe
         };
-        let (wi_l, f, pdf) = self
-            .lobes
-            .sample_local(self.frame.to_local(wo), u_lobe, u)?;
+        let (wi_l, f, pdf) =
+            self.lobes
+                .sample_local_terms(&self.terms, self.frame.to_local(wo), u_lobe, u)?;
         let wi = self.frame.to_world(wi_l);
         if !self.same_side(wo, wi) {
             return None;
@@ -616,6 +721,28 @@ mod tests {
                 assert_eq!(
                     lobes.pdf_local(wo, wi).to_bits(),
                     paired.pdf(wo, &o, wi).to_bits()
+                );
+                // A BSDF's kept terms (`Bsdf::new`) answer as the one-call methods do.
+                let bsdf = Bsdf::new(
+                    Frame::from_normal(Vec3::Z),
+                    Vec3::Z,
+                    lobes,
+                    Transmission::default(),
+                );
+                assert_eq!(
+                    bsdf.eval_local(wo, wi).to_array().map(f32::to_bits),
+                    e.to_array().map(f32::to_bits)
+                );
+                assert_eq!(
+                    bsdf.pdf_local(wo, wi).to_bits(),
+                    lobes.pdf_local(wo, wi).to_bits()
+                );
+                let (u_lobe, u) = (r(), Vec2::new(r(), r()));
+                let ours = bsdf.sample(wo, u_lobe, u).map(|b| (b.wi, b.f, b.pdf));
+                let theirs = lobes.sample_local(wo, u_lobe, u);
+                assert_eq!(
+                    ours.map(|(w, f, p)| (w.to_array(), f.to_array(), p.to_bits())),
+                    theirs.map(|(w, f, p)| (w.to_array(), f.to_array(), p.to_bits()))
                 );
                 compared += (e != Rgb::ZERO) as u32;
             }

@@ -113,21 +113,21 @@ mod tests {
     /// Clear glass placed in a frame, seen from outside (`entering`) or inside.
     fn glass(entering: bool, ior: f32, n: Vec3) -> crate::material::Bsdf {
         use crate::material::bsdf::{Lobes, Transmission};
-        crate::material::Bsdf {
-            frame: crate::geometry::Frame::from_normal(n),
-            ng: n,
-            lobes: Lobes {
+        crate::material::Bsdf::new(
+            crate::geometry::Frame::from_normal(n),
+            n,
+            Lobes {
                 diffuse: Vec3::ZERO,
                 f0: Vec3::ZERO,
                 roughness: 0.5,
                 clearcoat: 0.0,
                 clearcoat_roughness: 0.0,
             },
-            transmission: Transmission {
+            Transmission {
                 weight: 1.0,
                 eta: if entering { ior } else { 1.0 / ior },
             },
-        }
+        )
     }
 
     #[test]

@@ -74,15 +74,15 @@ impl SurfaceHit<'_> {
         };
         // Entering the object when wo is on the side its wound normal points to.
         let ior = self.material.ior();
-        Bsdf {
-            frame: Frame::from_normal_tangent(ns, self.dpds),
+        Bsdf::new(
+            Frame::from_normal_tangent(ns, self.dpds),
             ng,
-            lobes: self.material.lobes(&ctx),
-            transmission: Transmission {
+            self.material.lobes(&ctx),
+            Transmission {
                 weight: self.material.transmission(&ctx),
                 eta: if flip > 0.0 { ior } else { 1.0 / ior },
             },
-        }
+        )
     }
 
     /// Radiance the surface emits toward `w`: from its front (the side of `ng`), or from both
