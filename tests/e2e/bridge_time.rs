@@ -9,7 +9,7 @@ use std::path::Path;
 use renderer::SceneDesc;
 use renderer::scene::{Animated, Input, LightShape};
 
-use crate::util::{real, reel, sample_of};
+use crate::util::{flatten_with, real, sample_of};
 
 const STAGE: &str = r#"#usda 1.0
 (
@@ -127,19 +127,7 @@ def Xform "World"
 "#;
 
 fn flatten(shot: &Path, frames: &str, handles: &str) -> SceneDesc {
-    let out = shot.with_extension(format!("{}.reel", frames.replace(':', "-")));
-    reel(&[
-        "flatten".as_ref(),
-        shot.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-        "--frames".as_ref(),
-        frames.as_ref(),
-        "--sample-handles".as_ref(),
-        handles.as_ref(),
-    ])
-    .success();
-    SceneDesc::load(&out).unwrap_or_else(|e| panic!("loading {}: {e}", out.display()))
+    flatten_with(shot, &["--frames", frames, "--sample-handles", handles]).0
 }
 
 /// Whether each thing of the stage is stored animated: (name, animated).

@@ -87,6 +87,27 @@ fn assert_chunks_agree(whole: &Path, chunks: &Path, frames: std::ops::RangeInclu
     }
 }
 
+/// Renders `shot`'s frames 3-10 with `flags` into `DIR/whole`, and returns that folder.
+fn whole_range(dir: &Path, shot: &Path, flags: &[&str]) -> std::path::PathBuf {
+    let whole = dir.join("whole");
+    render_shot(shot, &whole, "3:10", flags);
+    whole
+}
+
+/// Renders `shot`'s frames 3-10 as the chunks 3:6 and 7:10 with `flags` into `chunks`, and
+/// asserts they agree with `whole` ([`whole_range`]).
+fn chunks_match(whole: &Path, shot: &Path, chunks: &Path, flags: &[&str]) {
+    render_shot(shot, chunks, "3:6", flags);
+    render_shot(shot, chunks, "7:10", flags);
+    assert_chunks_agree(whole, chunks, 3..=10);
+}
+
+/// The effective samples per pixel in the header of frame `f` under `dir`.
+fn effective(dir: &Path, f: u32) -> f64 {
+    let h = read(&dir.join(format!("f.{f:04}.exr")));
+    h["effective"].as_str().unwrap().parse().unwrap()
+}
+
 #[test]
 fn chunks_with_handles_give_the_whole_ranges_frames() {
     let dir = tempfile::tempdir().unwrap();
@@ -172,21 +193,14 @@ fn a_camera_held_between_two_equal_keys_holds_still_for_the_pass() {
         "over \"World\"\n{\n    over \"Camera\"\n    {\n        double3 xformOp:translate.timeSamples = { 1: (0.03, 1.21, 6.07), 5: (0.43, 1.23, 6.01), 12: (0.43, 1.23, 6.01) }\n        float3 xformOp:rotateXYZ.timeSamples = { 1: (-8.3, 1.7, 0.1), 12: (-8.3, 1.7, 0.1) }\n    }\n    over \"Looks\"\n    {\n        over \"Floor\"\n        {\n            over \"Surface\"\n            {\n                float inputs:roughness = 0.1\n            }\n        }\n    }\n}",
     );
     let flags = ["--window", "2", "--handles", "2"];
-    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
-    render_shot(&shot, &whole, "3:10", &flags);
-    render_shot(&shot, &chunks, "3:6", &flags);
-    render_shot(&shot, &chunks, "7:10", &flags);
-    assert_chunks_agree(&whole, &chunks, 3..=10);
-    let effective = |f: u32| -> f64 {
-        let h = read(&whole.join(format!("f.{f:04}.exr")));
-        h["effective"].as_str().unwrap().parse().unwrap()
-    };
+    let whole = whole_range(dir.path(), &shot, &flags);
+    chunks_match(&whole, &shot, &dir.path().join("chunks"), &flags);
     for held in 7..=10 {
         assert!(
-            effective(held) > 1.2 * effective(3),
+            effective(&whole, held) > 1.2 * effective(&whole, 3),
             "held frame {held}: {}, moving frame 3: {}",
-            effective(held),
-            effective(3)
+            effective(&whole, held),
+            effective(&whole, 3)
         );
     }
 }
@@ -212,22 +226,15 @@ fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
         ),
     );
     let flags = ["--window", "2", "--handles", "2"];
-    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
-    render_shot(&shot, &whole, "3:10", &flags);
-    render_shot(&shot, &chunks, "3:6", &flags);
-    render_shot(&shot, &chunks, "7:10", &flags);
-    assert_chunks_agree(&whole, &chunks, 3..=10);
+    let whole = whole_range(dir.path(), &shot, &flags);
+    chunks_match(&whole, &shot, &dir.path().join("chunks"), &flags);
     // A frame whose window holds still reuses its floor: more effective samples than a frame
     // whose camera moves.
-    let effective = |f: u32| -> f64 {
-        let h = read(&whole.join(format!("f.{f:04}.exr")));
-        h["effective"].as_str().unwrap().parse().unwrap()
-    };
     assert!(
-        effective(10) > 1.2 * effective(3),
+        effective(&whole, 10) > 1.2 * effective(&whole, 3),
         "held {}, moving {}",
-        effective(10),
-        effective(3)
+        effective(&whole, 10),
+        effective(&whole, 3)
     );
 }
 
@@ -256,14 +263,10 @@ fn chunks_agree_where_something_moves_only_outside_them() {
     ])
     .success();
     let flags = ["--window", "2", "--handles", "2"];
-    let (whole, chunks) = (dir.path().join("whole"), dir.path().join("chunks"));
-    render_shot(&shot, &whole, "3:10", &flags);
-    let usd_chunks = dir.path().join("usd_chunks");
-    render_shot(&shot, &usd_chunks, "3:6", &flags);
-    render_shot(&shot, &usd_chunks, "7:10", &flags);
-    assert_chunks_agree(&whole, &usd_chunks, 3..=10);
-    render_shot(&flat, &chunks, "3:6", &flags);
-    render_shot(&flat, &chunks, "7:10", &flags);
+    let whole = whole_range(dir.path(), &shot, &flags);
+    chunks_match(&whole, &shot, &dir.path().join("usd_chunks"), &flags);
+    let chunks = dir.path().join("chunks");
+    chunks_match(&whole, &flat, &chunks, &flags);
     let mut names: Vec<String> = std::fs::read_dir(&chunks)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -271,7 +274,6 @@ fn chunks_agree_where_something_moves_only_outside_them() {
     names.sort();
     let expected: Vec<String> = (3..=10).map(|f| format!("f.{f:04}.exr")).collect();
     assert_eq!(names, expected);
-    assert_chunks_agree(&whole, &chunks, 3..=10);
     // A frame the file does not hold is refused, naming the file and the frame.
     let pattern = dir.path().join("x.$F4.exr");
     let run = reel(&[

@@ -35,18 +35,7 @@ fn expected(name: &str) -> serde_json::Value {
 
 /// `reel flatten SHOT --frames FRAMES`, loaded back; also returns reel's stderr.
 fn flatten(shot: &Path, frames: &str) -> (SceneDesc, String) {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("shot.reel");
-    let run = reel(&[
-        "flatten".as_ref(),
-        shot.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-        "--frames".as_ref(),
-        frames.as_ref(),
-    ]);
-    run.success();
-    (SceneDesc::load(&out).unwrap(), run.stderr())
+    crate::util::flatten_with(shot, &["--frames", frames])
 }
 
 /// The key pxr's answers use for time `t` (Python's `f"{t:g}"`).

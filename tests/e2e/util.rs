@@ -136,22 +136,29 @@ pub fn expected(name: &str) -> serde_json::Value {
     serde_json::from_str(&text).expect("expected JSON")
 }
 
-/// Fixture `name` flattened by `reel flatten --frames FRAMES` and loaded back from its `.reel`
-/// file: the scene exactly as the renderer receives it.
-pub fn flatten_fixture(name: &str, frames: &str) -> renderer::SceneDesc {
-    let shot = fixtures().join(format!("{name}.usda"));
+/// `reel flatten SHOT ARGS…` into a temporary `.reel` file, loaded back: the scene exactly as the
+/// renderer receives it, and reel's stderr.
+pub fn flatten_with(shot: &Path, args: &[&str]) -> (renderer::SceneDesc, String) {
     let dir = tempfile::tempdir().expect("temp dir");
-    let out = dir.path().join(format!("{name}.reel"));
-    reel(&[
+    let out = dir.path().join("shot.reel");
+    let mut all: Vec<&std::ffi::OsStr> = vec![
         "flatten".as_ref(),
         shot.as_os_str(),
         "-o".as_ref(),
         out.as_os_str(),
-        "--frames".as_ref(),
-        frames.as_ref(),
-    ])
-    .success();
-    renderer::SceneDesc::load(&out).unwrap_or_else(|e| panic!("loading {}: {e}", out.display()))
+    ];
+    all.extend(args.iter().map(|a| a.as_ref() as &std::ffi::OsStr));
+    let run = reel(&all);
+    run.success();
+    let desc = renderer::SceneDesc::load(&out)
+        .unwrap_or_else(|e| panic!("loading {}: {e}", out.display()));
+    (desc, run.stderr())
+}
+
+/// Fixture `name` flattened by `reel flatten --frames FRAMES` ([`flatten_with`]).
+pub fn flatten_fixture(name: &str, frames: &str) -> renderer::SceneDesc {
+    let shot = fixtures().join(format!("{name}.usda"));
+    flatten_with(&shot, &["--frames", frames]).0
 }
 
 /// The sample index of time `t` in `desc` (a frame or shutter sample the bridge must have
