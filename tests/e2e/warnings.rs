@@ -152,21 +152,28 @@ fn camera_exposure_scales_the_image() {
     );
 }
 
+/// An override layer `name` in `dir` over the abc-subdiv-camera asset (sublayered with
+/// `offset`, e.g. ` (offset = 100)`), authoring no time range, with a dome light.
+fn abc_override(dir: &std::path::Path, name: &str, offset: &str) -> std::path::PathBuf {
+    let path = dir.join(name);
+    let asset = crate::util::real("abc-subdiv-camera/original.usda");
+    std::fs::write(
+        &path,
+        format!(
+            "#usda 1.0\n(\n    subLayers = [@{}@{offset}]\n)\ndef DomeLight \"Sky\"\n{{\n}}\n",
+            asset.display()
+        ),
+    )
+    .expect("writing the override");
+    path
+}
+
 #[test]
 fn an_override_layer_without_a_time_range_says_which_range_its_sublayer_has() {
     // USD reads a stage's range from its root layer alone: an override over an animated asset
     // that authors none renders frame 0 only. Said, with the sublayer's range and the flag.
     let dir = tempfile::tempdir().expect("temp dir");
-    let path = dir.path().join("over.usda");
-    let asset = crate::util::real("abc-subdiv-camera/original.usda");
-    std::fs::write(
-        &path,
-        format!(
-            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\ndef DomeLight \"Sky\"\n{{\n}}\n",
-            asset.display()
-        ),
-    )
-    .expect("writing the override");
+    let path = abc_override(dir.path(), "over.usda", "");
     let w = warnings(&path);
     assert!(
         w.iter()
@@ -176,15 +183,7 @@ fn an_override_layer_without_a_time_range_says_which_range_its_sublayer_has() {
         "{w:?}"
     );
     // The range is given in the root layer's time codes, through the sublayer's offset.
-    let shifted = dir.path().join("shifted.usda");
-    std::fs::write(
-        &shifted,
-        format!(
-            "#usda 1.0\n(\n    subLayers = [@{}@ (offset = 100)]\n)\n",
-            asset.display()
-        ),
-    )
-    .expect("writing the shifted override");
+    let shifted = abc_override(dir.path(), "shifted.usda", " (offset = 100)");
     let w = warnings(&shifted);
     assert!(
         w.iter()
@@ -208,16 +207,7 @@ fn frames_that_show_no_geometry_are_said() {
     // chart at frame 1 (pxr's frustum holds none of its meshes): the frame is only background,
     // which is said, naming the camera. A camera that sees the shot is not warned about.
     let dir = tempfile::tempdir().expect("temp dir");
-    let over = dir.path().join("over.usda");
-    let asset = crate::util::real("abc-subdiv-camera/original.usda");
-    std::fs::write(
-        &over,
-        format!(
-            "#usda 1.0\n(\n    subLayers = [@{}@]\n)\ndef DomeLight \"Sky\"\n{{\n}}\n",
-            asset.display()
-        ),
-    )
-    .expect("writing the override");
+    let over = abc_override(dir.path(), "over.usda", "");
     let render = |shot: &std::path::Path, name: &str| {
         let out = dir.path().join(format!("{name}.$F4.exr"));
         let run = reel(&[
