@@ -190,6 +190,25 @@ fn an_override_layer_without_a_time_range_says_which_range_its_sublayer_has() {
             .any(|w| w.contains("authors 101 to 109: pass --frames 101:109")),
         "{w:?}"
     );
+    // And through the layers' rates: a sublayer that authors none counts 24 time codes a
+    // second (as usd-core reads it), so under a root at 48 its frames 10-20 are 20-40.
+    std::fs::write(
+        dir.path().join("slow.usda"),
+        "#usda 1.0\n(\n    startTimeCode = 10\n    endTimeCode = 20\n)\ndef Sphere \"Ball\"\n{\n}\n",
+    )
+    .expect("writing the sublayer");
+    let fast = dir.path().join("fast.usda");
+    std::fs::write(
+        &fast,
+        "#usda 1.0\n(\n    subLayers = [@./slow.usda@]\n    timeCodesPerSecond = 48\n)\n",
+    )
+    .expect("writing the root layer");
+    let w = warnings(&fast);
+    assert!(
+        w.iter()
+            .any(|w| w.contains("authors 20 to 40: pass --frames 20:40")),
+        "{w:?}"
+    );
     // A root layer with its own range is not warned about.
     let (_d, ranged) = shot("", "");
     assert!(

@@ -406,8 +406,12 @@ class _Flattener:
         offsets and scales, and their timeCodesPerSecond)."""
         root = self.stage.GetRootLayer()
 
-        def tcps(layer, inherited):
-            return layer.timeCodesPerSecond if layer.HasTimeCodesPerSecond() else inherited
+        def tcps(layer):
+            # A layer's own rate (as usd-core's layer stacks read it): its timeCodesPerSecond,
+            # else its framesPerSecond, else 24; never its parent's.
+            if layer.HasTimeCodesPerSecond():
+                return layer.timeCodesPerSecond
+            return layer.framesPerSecond if layer.HasFramesPerSecond() else 24.0
 
         def walk(layer, to_root, rate, seen):
             for path, offset in zip(layer.subLayerPaths, layer.subLayerOffsets):
@@ -415,7 +419,7 @@ class _Flattener:
                 if sub is None or sub.identifier in seen:
                     continue
                 seen.add(sub.identifier)
-                sub_rate = tcps(sub, rate)
+                sub_rate = tcps(sub)
                 ratio = rate / sub_rate if sub_rate > 0 else 1.0
 
                 def mapped(t, o=offset, r=ratio, up=to_root):
@@ -428,7 +432,7 @@ class _Flattener:
                     return found
             return None
 
-        found = walk(root, lambda t: t, tcps(root, 24.0), {root.identifier})
+        found = walk(root, lambda t: t, tcps(root), {root.identifier})
         if found:
             layer, lo, hi = found
             lo, hi = min(lo, hi), max(lo, hi)
