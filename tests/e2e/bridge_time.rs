@@ -640,3 +640,67 @@ def Camera "cam"
         desc.warnings
     );
 }
+
+#[test]
+fn a_single_frame_reads_what_varies_at_its_own_time() {
+    // A run of one sample stores everything once, and what varies must be read at that
+    // sample, not at the first authored one: a PointInstancer under a parent that moves from
+    // x = 0 at frame 1 to 9 at frame 10 sits at 4 at frame 5 (and is hidden at 10 by its
+    // invisibleIds), as a cube under the same parent does.
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("one.usda");
+    std::fs::write(
+        &shot,
+        r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 10
+    metersPerUnit = 1
+)
+def Xform "P"
+{
+    double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 10: (9, 0, 0) }
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+    def PointInstancer "PI"
+    {
+        rel prototypes = [</P/PI/Protos/Box>]
+        int[] protoIndices = [0]
+        point3f[] positions = [(0, 0, 0)]
+        int64[] invisibleIds.timeSamples = { 1: [], 10: [0] }
+        def Scope "Protos"
+        {
+            def Cube "Box"
+            {
+            }
+        }
+    }
+    def Cube "Plain"
+    {
+    }
+}
+def Camera "Cam"
+{
+    double3 xformOp:translate = (0, 0, 20)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+"#,
+    )
+    .unwrap();
+    for (frame, x, shown) in [("5", 4.0, true), ("10", 9.0, false)] {
+        let desc = flatten(&shot, frame, "0");
+        let pi = &desc.instancers[0];
+        assert!(pi.transforms.is_static(), "one sample: stored once");
+        let placed = pi.transforms.at(0)[0].translation.x;
+        assert!(
+            (placed - x).abs() < 1e-9,
+            "frame {frame}: instance at {placed}"
+        );
+        assert_eq!(pi.visible.at(0)[0], shown, "frame {frame}");
+        let plain = desc
+            .objects
+            .iter()
+            .find(|o| o.path.ends_with("Plain"))
+            .unwrap();
+        assert!((plain.transform.at(0).translation.x - x).abs() < 1e-9);
+    }
+}

@@ -853,9 +853,9 @@ class _Flattener:
 
     def point_instances(self, prim, xform_varying, vis_varying):
         """A PointInstancer's instances, relative to the instancer prim: (prototype prims,
-        protoIndices, sample times, per time an n × 4 × 4 array of instance transforms, per time
-        a mask of the instances shown). Times are all samples where anything varies, else the
-        first sample only."""
+        protoIndices, (the transforms' times, the masks' times), per time an n × 4 × 4 array of
+        instance transforms, per time a mask of the instances shown). Times are every sample
+        where anything varies, else once (`_Flattener.times`)."""
         pi = UsdGeom.PointInstancer(prim)
         path = str(prim.GetPath())
         targets = pi.GetPrototypesRel().GetForwardedTargets()
@@ -899,14 +899,16 @@ class _Flattener:
             xforms.append(arr)
         mask_varying = vis_varying or self.varies(pi.GetInvisibleIdsAttr())
         masks = []
-        for t in self.times(mask_varying):
+        mask_times = self.times(mask_varying)
+        for t in mask_times:
             mask = np.asarray(pi.ComputeMaskAtTime(Usd.TimeCode(t)), dtype=bool) if n else np.zeros(0, bool)
             masks.append(mask if mask.size else np.ones(n, dtype=bool))
-        return protos, proto_idx, times, xforms, masks
+        return protos, proto_idx, (times, mask_times), xforms, masks
 
     def add_point_instancer(self, prim, xform_varying, vis_varying):
         path = str(prim.GetPath())
-        protos, proto_idx, times, xforms, masks = self.point_instances(prim, xform_varying, vis_varying)
+        protos, proto_idx, (times, mask_times), xforms, masks = self.point_instances(
+            prim, xform_varying, vis_varying)
         # The prototype root's own transform is part of each instance transform
         # (IncludeProtoXform), so parts are placed relative to the root itself.
         targets = UsdGeom.PointInstancer(prim).GetPrototypesRel().GetForwardedTargets()
@@ -914,11 +916,12 @@ class _Flattener:
                       for t, p in zip(targets, protos)]
         if not any(p["parts"] for p in prototypes):
             return  # nothing of it renders
-        caches = self.xform_caches if len(times) > 1 else [self.held_xforms]
+        # The instancer's own place at the times its instances were read (once, or at every
+        # sample, `times`), and its visibility at the masks'.
+        caches = [self.held_xforms] if times == [_HELD] else self.xform_caches
         world = [np.asarray(c.GetLocalToWorldTransform(prim)) for c in caches]
         transforms = _anim([np.ascontiguousarray(x @ w).astype("<f8").tobytes()
                             for x, w in zip(xforms, world)])
-        mask_times = self.times(len(masks) > 1)
         shown = []
         for t, mask in zip(mask_times, masks):
             vis = UsdGeom.Imageable(prim).ComputeVisibility(Usd.TimeCode(t)) != UsdGeom.Tokens.invisible
