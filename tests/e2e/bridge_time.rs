@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use renderer::SceneDesc;
-use renderer::scene::{Animated, Input, LightShape};
+use renderer::scene::{Animated, Input, LightShape, Projection};
 
 use crate::util::{flatten_with, real, sample_of};
 
@@ -703,4 +703,58 @@ def Camera "Cam"
             .unwrap();
         assert!((plain.transform.at(0).translation.x - x).abs() < 1e-9);
     }
+}
+
+#[test]
+fn values_authored_only_as_time_samples_are_read() {
+    // From a review: an implicit prim's displayColor, the camera's projection and its shutter
+    // were read at USD's default time, where a value authored only as time samples has none
+    // (exporters often write constants as one time sample). pxr's values at frame 5: the ball
+    // green; the other ball's red-to-blue keys at 1 and 10 at 4/9 of the way; orthographic; a
+    // shutter of -0.25 to 0.25 (so the frame's shutter is sampled).
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("sampled.usda");
+    std::fs::write(
+        &shot,
+        r#"#usda 1.0
+(
+    startTimeCode = 1
+    endTimeCode = 10
+)
+def Sphere "Ball"
+{
+    color3f[] primvars:displayColor.timeSamples = { 1: [(0, 1, 0)] }
+}
+def Sphere "Ball2"
+{
+    color3f[] primvars:displayColor = [(1, 1, 1)]
+    color3f[] primvars:displayColor.timeSamples = { 1: [(1, 0, 0)], 10: [(0, 0, 1)] }
+}
+def Camera "Cam"
+{
+    token projection.timeSamples = { 1: "orthographic" }
+    double shutter:open.timeSamples = { 1: -0.25 }
+    double shutter:close.timeSamples = { 1: 0.25 }
+}
+"#,
+    )
+    .unwrap();
+    let desc = flatten(&shot, "5", "0");
+    let colour = |name: &str| {
+        let object = desc
+            .objects
+            .iter()
+            .find(|o| o.path.ends_with(name))
+            .unwrap();
+        let mesh = &desc.meshes[object.mesh as usize];
+        let values = &mesh.display_color.as_ref().expect("a displayColor").values;
+        values.at(sample_of(&desc, 5.0))[0]
+    };
+    assert_eq!(colour("Ball"), [0.0, 1.0, 0.0]);
+    let [r, g, b] = colour("Ball2");
+    assert!((r - 5.0 / 9.0).abs() < 1e-6 && g == 0.0 && (b - 4.0 / 9.0).abs() < 1e-6);
+    let camera = desc.camera.as_ref().unwrap();
+    assert_eq!(camera.projection, Projection::Orthographic);
+    assert_eq!(camera.shutter, [-0.25, 0.25]);
+    assert!(desc.time.samples.len() > 1, "{:?}", desc.time.samples);
 }

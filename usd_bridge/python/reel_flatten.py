@@ -387,7 +387,10 @@ class _Flattener:
             cam = None
         if cam is not None:
             c = UsdGeom.Camera(cam)
-            open_, close = c.GetShutterOpenAttr().Get(), c.GetShutterCloseAttr().Get()
+            # Read once, at the first authored value (a value authored only as a time sample
+            # has no default): Reel does not animate the shutter.
+            open_ = c.GetShutterOpenAttr().Get(Usd.TimeCode(_HELD))
+            close = c.GetShutterCloseAttr().Get(Usd.TimeCode(_HELD))
             open_ = float(open_ or 0.0)
             close = float(close or 0.0)
             self.shutter = (open_, close)
@@ -469,7 +472,7 @@ class _Flattener:
         out["path"] = str(prim.GetPath())
         for getter in ("GetDisableMotionBlurAttr", "GetInstantaneousShutterAttr"):
             attr = getattr(rs, getter, lambda: None)()
-            if attr and attr.Get():
+            if attr and attr.Get(Usd.TimeCode(_HELD)):
                 out["motion_blur"] = False
         res = rs.GetResolutionAttr().Get()
         if res is not None:
@@ -489,7 +492,7 @@ class _Flattener:
                 self.warnings.append(f"{prim.GetPath()}: product {ppath} is not a RenderProduct; ignored")
                 continue
             product = UsdRender.Product(pprim)
-            name = product.GetProductNameAttr().Get()
+            name = product.GetProductNameAttr().Get(Usd.TimeCode(_HELD))
             vars_ = []
             for vpath in product.GetOrderedVarsRel().GetForwardedTargets():
                 vprim = stage.GetPrimAtPath(vpath)
@@ -515,7 +518,7 @@ class _Flattener:
                     f"{prim.GetPath()}: unknown setting '{name}' ignored "
                     f"(known: {', '.join(sorted(_KNOWN_REEL))})")
                 continue
-            value = attr.Get()
+            value = attr.Get(Usd.TimeCode(_HELD))
             if value is None:
                 # Declared without a value, or blocked (`= None`) by a stronger layer: unset,
                 # so the renderer's default applies.
@@ -590,7 +593,7 @@ class _Flattener:
             lenses.append((gc.focalLength, gc.horizontalAperture, gc.verticalAperture,
                            gc.horizontalApertureOffset, gc.verticalApertureOffset,
                            clip.min, clip.max, gc.fStop, gc.focusDistance))
-        proj = cam.GetProjectionAttr().Get()
+        proj = cam.GetProjectionAttr().Get(Usd.TimeCode(_HELD))
         exposure = [float(cam.ComputeLinearExposureScale(Usd.TimeCode(t))) for t in times]
         return {"path": str(prim.GetPath()), "transform": _anim(xforms),
                 "lens": _anim(lenses), "projection": str(proj or "perspective"),
@@ -1167,9 +1170,14 @@ class _Flattener:
         dc = UsdGeom.PrimvarsAPI(prim).GetPrimvar("displayColor")
         display_color = None
         if dc and dc.HasAuthoredValue():
-            vals = np.asarray(dc.ComputeFlattened() or [], dtype="<f4").reshape(-1, 3)
-            if len(vals):
-                display_color = {"interpolation": "constant", "values": {"static": _f32(vals[:1])}}
+            # One colour (constant), at each time it is read (`times`), as a mesh's primvars.
+            colours = []
+            for t in self.times(self.primvar_varies(dc)):
+                vals = np.asarray(dc.ComputeFlattened(Usd.TimeCode(t)) or [], dtype="<f4")
+                colours.append(vals.reshape(-1, 3)[:1])
+            if all(len(c) for c in colours):
+                display_color = {"interpolation": "constant",
+                                 "values": _anim([_f32(c) for c in colours])}
         return {
             "path": path, "triangles": _u32(tris), "triangle_faces": b"",
             "points": _anim(pts_list), "normals": normals, "st": None,
