@@ -4,7 +4,7 @@
 //! pass would reuse it in the chunk and not in the range, and the chunk's pixels would differ.
 //! Attributes keyed with one value throughout (as exporters often write them) stay static.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use renderer::SceneDesc;
 use renderer::scene::{Animated, Input, LightShape, Projection};
@@ -126,6 +126,14 @@ def Xform "World"
 }
 "#;
 
+/// `text` written as `name` in a new temporary folder (removed when the guard drops).
+fn stage(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join(name);
+    std::fs::write(&shot, text).unwrap();
+    (dir, shot)
+}
+
 fn flatten(shot: &Path, frames: &str, handles: &str) -> SceneDesc {
     flatten_with(shot, &["--frames", frames, "--sample-handles", handles]).0
 }
@@ -185,9 +193,7 @@ fn animated(desc: &SceneDesc) -> Vec<(String, bool)> {
 
 #[test]
 fn what_moves_only_outside_a_chunk_is_stored_animated_in_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("early.usda");
-    std::fs::write(&shot, STAGE).unwrap();
+    let (_dir, shot) = stage("early.usda", STAGE);
     // Frames 7-10 with two frames of handles sample 5-12: everything that moves has stopped.
     let chunk = flatten(&shot, "7:10", "2");
     let whole = flatten(&shot, "1:12", "0");
@@ -433,9 +439,7 @@ fn assert_same<T: PartialEq + std::fmt::Debug>(
 
 #[test]
 fn a_chunk_stores_what_the_whole_range_stores_at_its_times() {
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("harder.usda");
-    std::fs::write(&shot, HARDER).unwrap();
+    let (_dir, shot) = stage("harder.usda", HARDER);
     let chunk = flatten(&shot, "8:10", "2");
     let whole = flatten(&shot, "1:12", "2");
     let paths = |d: &SceneDesc| d.objects.iter().map(|o| o.path.clone()).collect::<Vec<_>>();
@@ -494,10 +498,8 @@ fn a_camera_keyed_with_one_pose_at_both_ends_is_stored_once() {
     // bridge reads a stretch where every attribute holds at one time, so a locked-off camera
     // keyed at frames 1 and 24 (as exporters write them) is one pose, not 24 that differ in
     // the last bit.
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("locked.usda");
-    std::fs::write(
-        &shot,
+    let (_dir, shot) = stage(
+        "locked.usda",
         r#"#usda 1.0
 (
     startTimeCode = 1
@@ -516,8 +518,7 @@ def Sphere "Ball"
 {
 }
 "#,
-    )
-    .unwrap();
+    );
     let desc = flatten(&shot, "1:24", "0");
     let camera = desc.camera.as_ref().unwrap();
     assert!(camera.transform.is_static(), "{:?}", camera.transform);
@@ -529,10 +530,8 @@ fn a_camera_moves_with_every_ancestor_and_with_a_spline() {
     // From the second review: a Scope between the camera and an animated Xform composes
     // nothing but must not stop the held reading's walk up the ancestors; a spline-animated
     // lens has no two time samples to compare, so the camera is read at every time.
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("scoped.usda");
-    std::fs::write(
-        &shot,
+    let (_dir, shot) = stage(
+        "scoped.usda",
         r#"#usda 1.0
 (
     startTimeCode = 1
@@ -560,8 +559,7 @@ def Xform "World"
     }
 }
 "#,
-    )
-    .unwrap();
+    );
     let desc = flatten(&shot, "1:10", "0");
     let camera = desc.camera.as_ref().unwrap();
     let x = |t: f64| camera.transform.at(sample_of(&desc, t)).translation.x;
@@ -575,10 +573,8 @@ def Xform "World"
 #[test]
 fn a_skin_under_a_moving_parent_of_its_skeleton_is_warned_about() {
     // UsdSkel's bake poses a skin from its skeleton's own transform, not its ancestors': said.
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("parent.usda");
-    std::fs::write(
-        &shot,
+    let (_dir, shot) = stage(
+        "parent.usda",
         r#"#usda 1.0
 (
     startTimeCode = 1
@@ -629,8 +625,7 @@ def Camera "cam"
     uniform token[] xformOpOrder = ["xformOp:translate"]
 }
 "#,
-    )
-    .unwrap();
+    );
     let desc = flatten(&shot, "1:10", "0");
     assert!(
         desc.warnings
@@ -647,10 +642,8 @@ fn a_single_frame_reads_what_varies_at_its_own_time() {
     // sample, not at the first authored one: a PointInstancer under a parent that moves from
     // x = 0 at frame 1 to 9 at frame 10 sits at 4 at frame 5 (and is hidden at 10 by its
     // invisibleIds), as a cube under the same parent does.
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("one.usda");
-    std::fs::write(
-        &shot,
+    let (_dir, shot) = stage(
+        "one.usda",
         r#"#usda 1.0
 (
     startTimeCode = 1
@@ -684,8 +677,7 @@ def Camera "Cam"
     uniform token[] xformOpOrder = ["xformOp:translate"]
 }
 "#,
-    )
-    .unwrap();
+    );
     for (frame, x, shown) in [("5", 4.0, true), ("10", 9.0, false)] {
         let desc = flatten(&shot, frame, "0");
         let pi = &desc.instancers[0];
@@ -712,10 +704,8 @@ fn values_authored_only_as_time_samples_are_read() {
     // (exporters often write constants as one time sample). pxr's values at frame 5: the ball
     // green; the other ball's red-to-blue keys at 1 and 10 at 4/9 of the way; orthographic; a
     // shutter of -0.25 to 0.25 (so the frame's shutter is sampled).
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("sampled.usda");
-    std::fs::write(
-        &shot,
+    let (_dir, shot) = stage(
+        "sampled.usda",
         r#"#usda 1.0
 (
     startTimeCode = 1
@@ -737,8 +727,7 @@ def Camera "Cam"
     double shutter:close.timeSamples = { 1: 0.25 }
 }
 "#,
-    )
-    .unwrap();
+    );
     let desc = flatten(&shot, "5", "0");
     let colour = |name: &str| {
         let object = desc
