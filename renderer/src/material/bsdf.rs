@@ -47,7 +47,7 @@ pub struct Lobes {
 /// lobes' average albedo (table lookups and a division per channel that each value and density
 /// otherwise repeated). The values are the one-call methods' own, bit for bit.
 #[derive(Clone, Copy, Debug)]
-pub struct LobeTerms {
+pub(crate) struct LobeTerms {
     f90: f32,
     ms: MultipleScattering,
     average: Rgb,
@@ -123,7 +123,7 @@ impl Lobes {
     }
 
     /// What every evaluation of these lobes shares ([`LobeTerms`]).
-    pub fn terms(&self) -> LobeTerms {
+    pub(crate) fn terms(&self) -> LobeTerms {
         if self.lambert_only() {
             // Nothing reads them for a Lambert base: no table lookups.
             return LobeTerms {
