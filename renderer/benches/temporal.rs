@@ -53,6 +53,9 @@ fn render(
     };
     let reuse = Reuse {
         window,
+        // `REEL_NO_SHIFT=1`: paths through moving objects serve their own frame alone (the
+        // pass before the shift), for a side-by-side run.
+        no_shift: std::env::var_os("REEL_NO_SHIFT").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();
@@ -388,10 +391,10 @@ fn main() {
     let k_override = args
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
-    // Shot names after the mode pick a subset: dolly, ball, deform, still, light, glossy.
+    // Shot names after the mode pick a subset: dolly, ball, card, deform, still, light, glossy.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 6] = [
+    let table: [Shot; 7] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -403,6 +406,12 @@ fn main() {
             "ball",
             "ball crossing the box",
             |n| shots::ball_box(n, 0.6),
+            k.min(8),
+        ),
+        (
+            "card",
+            "wall lit by a sliding card",
+            |n| shots::bounce_card(n, 0.6),
             k.min(8),
         ),
         (

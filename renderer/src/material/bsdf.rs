@@ -494,6 +494,18 @@ impl Bsdf {
         }
     }
 
+    /// The same BSDF on a surface moved by an affine map whose linear part is `linear`
+    /// (`normals`: its inverse transpose): tangents go by the map, normals by its inverse
+    /// transpose; the lobes (and their kept terms) are the same.
+    pub(crate) fn moved(&self, linear: glam::Mat3, normals: glam::Mat3) -> Self {
+        let n = (normals * self.frame.n).normalize_or_zero();
+        Self {
+            frame: Frame::from_normal_tangent(n, linear * self.frame.s),
+            ng: (normals * self.ng).normalize_or_zero(),
+            ..*self
+        }
+    }
+
     /// True when both directions are on the outgoing side of the geometric surface.
     fn same_side(&self, wo: Vec3, wi: Vec3) -> bool {
         wo.dot(self.ng) > 0.0 && wi.dot(self.ng) > 0.0

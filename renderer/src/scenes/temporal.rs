@@ -215,3 +215,72 @@ pub fn glossy_ball_under_dome(frames: usize, travel: f64) -> SceneDesc {
     ));
     s
 }
+
+/// A back wall lit only by a white card that slides `travel` metres sideways over the shot,
+/// above the camera's view: the rect light under the card faces up, toward it, and the camera
+/// and every wall point it sees lie behind the light's plane, so every path that lights the
+/// wall bounces off the moving card (the case the shift of paths through moving objects exists
+/// for: frame by frame, and a pass that keeps such paths to their own frame, reuse nothing of
+/// the wall's light).
+pub fn bounce_card(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = super::empty("<bounce card>");
+    s.materials = vec![super::lambert("/Looks/White", [0.8; 3])];
+    add(
+        &mut s,
+        super::quad(
+            "/Wall",
+            [[-1., -1., 0.], [2., -1., 0.], [2., 2., 0.], [-1., 2., 0.]],
+        ),
+        Some(0),
+    );
+    // Horizontal, facing down (Lambert reflects on both sides).
+    add(
+        &mut s,
+        super::quad(
+            "/Card",
+            [
+                [-0.4, 0., 0.1],
+                [-0.4, 0., 1.5],
+                [0.4, 0., 1.5],
+                [0.4, 0., 0.1],
+            ],
+        ),
+        Some(0),
+    );
+    let card = s.meshes.len() as u32 - 1;
+    let keys = (0..frames)
+        .map(|i| {
+            let u = if frames > 1 {
+                i as f64 / (frames - 1) as f64
+            } else {
+                0.0
+            };
+            DAffine3::from_translation(DVec3::new(0.5 + travel * (u - 0.5), 1.8, 0.0))
+        })
+        .collect();
+    if let Some(o) = s.objects.iter_mut().find(|o| o.mesh == card) {
+        o.transform = Animated::Sampled(keys);
+    }
+    // A rect light emits along its local −Z: turned to face up (+Y).
+    let m = DAffine3::from_translation(DVec3::new(0.5, 1.3, 1.0))
+        * DAffine3::from_rotation_x(std::f64::consts::FRAC_PI_2);
+    s.lights.push(super::light(
+        "/Lights/Key",
+        crate::scene::LightShape::Rect {
+            width: 0.3,
+            height: 0.3,
+            texture: None,
+        },
+        m,
+        400.0,
+        false,
+    ));
+    s.camera = Some(camera(
+        DVec3::new(0.5, 0.5, 2.2),
+        DVec3::new(0.5, 0.3, 0.0),
+        40.0,
+    ));
+    frames_of(&mut s, frames);
+    s.render.resolution = [64, 64];
+    s
+}

@@ -25,7 +25,10 @@
 //! anything that changes over the shot, on glass, on the background (a stable light's shape is
 //! reused: its emission is the whole estimate), on narrow specular lobes except in frames
 //! whose whole window's camera holds still (every frame there sees them along the same
-//! direction); paths through moving geometry or lights, or blocked in the target frame.
+//! direction); paths through moving lights or deforming geometry, or blocked in the target
+//! frame. A path whose one vertex past x1 that changes lies on an object that moves rigidly
+//! is reused shifted: that vertex carried with its object into the target frame, the path
+//! re-evaluated and re-weighted there ([`crate::integrator::bdpt::shift`]).
 //!
 //! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
 //! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
@@ -49,7 +52,7 @@ use crate::aov::{Aov, MotionVectors, first_hit_of};
 use crate::camera::Camera;
 use crate::film::{CryptoIds, Tile, WindowFilms, WindowSplats};
 use crate::geometry::Rgb;
-use crate::integrator::bdpt::{Bdpt, Record};
+use crate::integrator::bdpt::{Bdpt, Record, ShiftWindow};
 use crate::integrator::{FrameImage, IntegratorKind, RenderSettings, frame_key, tiles};
 use crate::sampling::Sampler;
 use crate::world::{FrameOptions, FrameScene, Scene};
@@ -201,6 +204,14 @@ pub struct Reuse {
     /// otherwise.
     #[doc(hidden)]
     pub narrow_everywhere: bool,
+    /// Paths through objects that move rigidly serve their own frame alone, as they did
+    /// before the shift ([`crate::integrator::bdpt::shift`]): the baseline it is measured
+    /// against.
+    pub no_shift: bool,
+    /// A deliberately wrong variant for the tests' negative controls: shifted paths keep the
+    /// source's throughput and weight. Never set it otherwise.
+    #[doc(hidden)]
+    pub shift_unweighted: bool,
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
@@ -377,9 +388,16 @@ pub fn render_range<E>(
             },
         };
         targets.open_until((f + k).min(n - 1));
+        // Paths through objects that move rigidly, shifted into the window's frames.
+        let shift = (per_frame && !reuse.no_shift).then(|| {
+            let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (h, &cameras[h], &built[&h])));
+            s.unweighted = reuse.shift_unweighted;
+            s
+        });
         let crypto = CryptoIds::new(frame, aovs);
         let inputs = TileInputs {
             frame,
+            shift: shift.as_ref(),
             sequence: Sequence::of(frame.time, frame_key(frame, settings), settings),
             win: &win,
             vis: &vis,
@@ -444,6 +462,7 @@ struct TileResult {
 /// What every tile of a source frame shares.
 struct TileInputs<'t, 'a> {
     frame: &'t FrameScene<'a>,
+    shift: Option<&'t ShiftWindow<'t>>,
     sequence: Sequence,
     win: &'t Window<'t>,
     vis: &'t WindowVisibility<'t, 'a>,
@@ -482,6 +501,7 @@ impl TileInputs<'_, '_> {
     fn render(&self, origin: UVec2, size: UVec2) -> TileResult {
         let TileInputs {
             frame,
+            shift,
             sequence,
             win,
             vis,
@@ -506,6 +526,9 @@ impl TileInputs<'_, '_> {
             .with_still_cameras(win.still[win.source], win.still[lo..=hi].contains(&true));
         if win.no_light_tracing {
             bdpt = bdpt.without_light_tracing();
+        }
+        if let Some(shift) = shift {
+            bdpt = bdpt.with_shift(shift);
         }
         if !aovs.is_empty() {
             bdpt = bdpt.keep_first_hit();

@@ -26,7 +26,12 @@
 //! a view of x1 and a visibility ray); here a record asks only its own window's 2K + 1 cameras,
 //! the ones it splats to. With g alone the weight is the frame's own estimate L̂/N. Paths
 //! through anything that changes over the shot serve their own frame only (q_h = 0 for every
-//! other frame), so no frame ever sees another frame's light.
+//! other frame), so no frame ever sees another frame's light; but a path whose one changing
+//! vertex lies on an object that moves rigidly reaches g shifted
+//! ([`crate::integrator::bdpt::shift`]: that vertex carried with the object, the estimate
+//! re-evaluated for g), with [path clear in h] read as "the path shifted into h is valid and
+//! clear there", which a frame's own record asks of each neighbour as the neighbour's record
+//! asks it of the frame.
 
 use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
@@ -124,6 +129,9 @@ pub(crate) struct Scratch {
     /// parts, and its density (each made when a connection first asks for it).
     evals: Vec<Option<(Rgb, Rgb)>>,
     pdfs: Vec<Option<f32>>,
+    /// A shifted connection's densities of x1 per frame, each times that frame's density of
+    /// the shifted part over the source's.
+    q_shifted: Vec<f32>,
 }
 
 /// The fewest segments tested as one fan: below, each on its own.
@@ -141,6 +149,20 @@ fn settle(
     fans: bool,
     views: &mut [Option<View>],
 ) {
+    let blocked = blocked_among(vis, lo, items, fans);
+    for (h, _) in items {
+        if blocked & (1 << (h - lo)) != 0 {
+            views[h - lo] = None;
+        }
+    }
+}
+
+/// The frames (bit h − lo) in which each `(h, segment)` of `items` (segments from one origin)
+/// is blocked in slot h: the whole fan at once where nothing may block it, else each half as a
+/// fan, and each segment on its own where a fan of [`FAN_MIN`] or more does not settle it;
+/// where every segment is the same (a camera that holds still), one query for all. The answers
+/// are each segment's own test's.
+fn blocked_among(vis: &WindowVisibility, lo: usize, items: &[(usize, Ray)], fans: bool) -> u64 {
     // One segment for every frame (a camera that holds still over the window): one query
     // answers them all, the static world traced once and what moves for every frame at once.
     if fans
@@ -149,30 +171,21 @@ fn settle(
         && items.iter().all(|(_, r)| same_segment(r, first))
     {
         let frames = items.iter().fold(0u64, |m, &(h, _)| m | 1 << (h - lo));
-        let blocked = vis.blocked_in(first, lo, frames);
-        for (h, _) in items {
-            if blocked & (1 << (h - lo)) != 0 {
-                views[h - lo] = None;
-            }
-        }
-        return;
+        return vis.blocked_in(first, lo, frames);
     }
     if fans && items.len() >= FAN_MIN {
         if vis.unoccluded_fan(items) {
-            return;
+            return 0;
         }
         if items.len() >= 2 * FAN_MIN {
             let (a, b) = items.split_at(items.len() / 2);
-            settle(vis, lo, a, fans, views);
-            settle(vis, lo, b, fans, views);
-            return;
+            return blocked_among(vis, lo, a, fans) | blocked_among(vis, lo, b, fans);
         }
     }
-    for (h, ray) in items {
-        if !vis.unoccluded(*h, ray) {
-            views[h - lo] = None;
-        }
-    }
+    items
+        .iter()
+        .filter(|(h, ray)| !vis.unoccluded(*h, ray))
+        .fold(0u64, |m, &(h, _)| m | 1 << (h - lo))
 }
 
 /// Camera h's view of x1: where it lands and its density; `None` where h does not see x1.
@@ -262,6 +275,7 @@ impl Window<'_> {
             direction,
             evals,
             pdfs,
+            q_shifted,
         } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
@@ -339,8 +353,9 @@ impl Window<'_> {
             // Only the segments some stable connection uses: a path through something that
             // changes serves its own frame alone, where it is clear by construction, so its
             // masks are never read.
-            let trusted =
-                |c: &&crate::integrator::bdpt::Connection| c.stable || self.trust_every_path;
+            let trusted = |c: &&crate::integrator::bdpt::Connection| {
+                c.stable || c.shift.is_some() || self.trust_every_path
+            };
             let (mut used_camera, mut used_light) = (0, 0);
             for c in rec.connections.iter().filter(trusted) {
                 used_camera = used_camera.max(c.camera_segments as usize);
@@ -358,12 +373,48 @@ impl Window<'_> {
                 if !trusted(&c) {
                     return 0;
                 }
+                let moved = c.moved_segments;
                 let chain = cm[..c.camera_segments as usize]
                     .iter()
-                    .chain(&lm[..c.light_segments as usize])
-                    .fold(0, |m, b| m | b);
+                    .enumerate()
+                    .filter(|(i, _)| moved & (1 << i) == 0)
+                    .chain(
+                        lm[..c.light_segments as usize]
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| moved & (1 << (16 + i)) == 0),
+                    )
+                    .fold(0, |m, (_, b)| m | b);
                 chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
             }));
+        }
+        // A shifted path is blocked where its frame's entry is not valid or one of its moved
+        // segments is blocked in that frame (whatever blocks it there, static or moving); in
+        // its own frame it is clear by construction.
+        for (c, mask) in rec.connections.iter().zip(blocked.iter_mut()) {
+            let Some(start) = c.shift else { continue };
+            let entries = &rec.shifts[start as usize..][..hi - lo + 1];
+            for side in 0..2 {
+                // Each side's segments from one vertex, the same in every frame (the moved
+                // one's neighbour), where they share an origin: tested as fans.
+                pending.clear();
+                for (i, e) in entries.iter().enumerate() {
+                    let h = lo + i;
+                    if h == f {
+                        continue;
+                    }
+                    if !e.valid {
+                        *mask |= 1 << i;
+                    } else {
+                        pending.push((h, e.segments[side]));
+                    }
+                }
+                while let Some(&(_, first)) = pending.first() {
+                    let n = partition_by(pending, |r| r.origin == first.origin);
+                    *mask |= blocked_among(vis, lo, &pending[..n], self.fans);
+                    pending.drain(..n);
+                }
+            }
         }
         wi_local.clear();
         sides.clear();
@@ -537,8 +588,23 @@ impl Window<'_> {
                 if plain_set != 0 && plain_set & (1 << i) != 0 {
                     continue;
                 }
-                let stable = c.stable || self.trust_every_path;
-                let w = if !stable || mask != 0 {
+                let stable = c.stable || c.shift.is_some() || self.trust_every_path;
+                let w = if let Some(start) = c.shift {
+                    // A shifted path: the frames' densities of x1 scaled by their densities of
+                    // the shifted part (relative to the source's).
+                    if mask & (target_bit | own_bit) != 0 {
+                        continue;
+                    }
+                    let entries = &rec.shifts[start as usize..][..hi - lo + 1];
+                    if g == f {
+                        q_shifted.clear();
+                        q_shifted.extend(q.iter().zip(entries).map(|(&q, e)| q * e.density as f32));
+                        own_weight(q_shifted, f - lo, neighbours, mask)
+                    } else {
+                        let q_g = q[g - lo] * entries[g - lo].density as f32;
+                        neighbour_weight(q_own, q_g, neighbours)
+                    }
+                } else if !stable || mask != 0 {
                     // A path blocked at either end of the reuse is not this record's to give.
                     if !stable && g != f || mask & (target_bit | own_bit) != 0 {
                         continue;
@@ -564,6 +630,37 @@ impl Window<'_> {
                     sides_ready = true;
                 }
                 let side_o = side_o.get_or_insert_with(|| wo_local.map(|w| pair.side(w)));
+                if let Some(start) = c.shift.filter(|_| g != f) {
+                    // The path shifted into g: its own direction from x1 and estimate.
+                    let e = &rec.shifts[start as usize + (g - lo)];
+                    let wi_g = bsdf.to_local_above(e.wi);
+                    let (d, s) = match (wo_local, wi_g, &*side_o) {
+                        (Some(a), Some(b), Some(o)) => pair.eval_split(a, o, b, &pair.side(b)),
+                        _ => (Rgb::ZERO, Rgb::ZERO),
+                    };
+                    // g's own light tracing competes for the shifted path too (counting the
+                    // camera-side strategies once: the path changes over the shot).
+                    let to_g = if e.tracing.competes() {
+                        let pdf = match (wo_local, wi_g, &*side_o) {
+                            (Some(a), Some(b), Some(o)) if e.tracing.beyond > 0.0 => {
+                                pair.pdf(a, o, b) * lobes_weight
+                            }
+                            _ => 0.0,
+                        };
+                        e.tracing
+                            .factor(view.density, pdf, 1.0, self.power_heuristic)
+                    } else {
+                        1.0
+                    };
+                    let v = (d + s) * lobes_weight * e.rest * (scale * w * to_g);
+                    if v.is_finite() && v != Rgb::ZERO {
+                        value += v;
+                        if self.wants_parts {
+                            parts.add(c.bounces, crate::material::bsdf::diffuse_share_of(d, s), v);
+                        }
+                    }
+                    continue;
+                }
                 let dir = usize::from(direction[i]);
                 let (d, s) = *evals[dir].get_or_insert_with(|| {
                     match (wo_local, wi_l, &*side_o, &sides[i]) {
@@ -631,6 +728,8 @@ impl Window<'_> {
             if mask & (1 << own) != 0 {
                 continue;
             }
+            // Light tracing counts the camera-side strategies once on a path that changes over
+            // the shot (shifted or not), as the frame's own light tracing does.
             let stable = c.stable || self.trust_every_path;
             let pdf = b.pdf(rec.wo, c.wi);
             let m = if stable { frames } else { 1.0 };
@@ -777,6 +876,19 @@ fn push(
     });
 }
 
+/// Moves the items whose segment `keep` accepts to the front (in no particular order);
+/// returns how many.
+fn partition_by(items: &mut [(usize, Ray)], keep: impl Fn(&Ray) -> bool) -> usize {
+    let mut n = 0;
+    for j in 0..items.len() {
+        if keep(&items[j].1) {
+            items.swap(n, j);
+            n += 1;
+        }
+    }
+    n
+}
+
 /// True when two segments are the same to the bit (what one ray test answers for both).
 fn same_segment(a: &Ray, b: &Ray) -> bool {
     a.origin.to_array().map(f32::to_bits) == b.origin.to_array().map(f32::to_bits)
@@ -858,6 +970,8 @@ mod tests {
             link: None,
             stable: true,
             tracing: LightTracing::default(),
+            shift: None,
+            moved_segments: 0,
         };
         let x = glam::Vec3::X;
         let nudged = glam::Vec3::new(f32::from_bits(1.0f32.to_bits() + 1), 0.0, 0.0);

@@ -196,8 +196,47 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
         ..Reuse::default()
     };
     assert!(!check("ball, trusting", &converges(&ball, trusting)));
+
     assert!(!check("light, trusting", &converges(&light, trusting)));
     assert!(!check("blob, trusting", &converges(&blob, trusting)));
+}
+
+#[test]
+fn light_bounced_off_a_moving_card_converges_when_shifted() {
+    // A wall lit only by a card sliding above the camera's view: every path to the light
+    // bounces off the card, so the pass reuses the wall's light only by shifting those paths
+    // into the other frames (the card's vertex carried with it). Each frame still gets its
+    // own answer, and more effective samples than a pass that keeps them to their own frame.
+    let d = small(shots::bounce_card(5, 0.6));
+    assert!(check("card", &converges(&d, window(2))));
+    // The middle frame's pixel variance at equal samples (mean over pixels, 8 renders).
+    let variance = |reuse: Reuse| {
+        let e = &estimates(&d, reuse, 4, 8)[2];
+        let k = e.images.len() as f64;
+        (0..e.images[0].len())
+            .map(|i| {
+                let m = e.images.iter().map(|im| im[i]).sum::<f64>() / k;
+                e.images.iter().map(|im| (im[i] - m).powi(2)).sum::<f64>() / (k - 1.0)
+            })
+            .sum::<f64>()
+            / e.images[0].len() as f64
+    };
+    let kept = Reuse {
+        no_shift: true,
+        ..window(2)
+    };
+    let (shifted, own) = (variance(window(2)), variance(kept));
+    println!("variance: shifted {shifted}, kept to their frame {own}");
+    assert!(shifted < 0.5 * own, "shifted {shifted}, kept {own}");
+    // Negative control: shifted paths that keep the source's throughput and weight.
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "card, shifted unweighted",
+        &converges(&d, unweighted)
+    ));
 }
 
 fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
@@ -234,6 +273,8 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::glossy_ball_under_dome(9, 0.5),
         shots::caustic_dolly(9, 0.5),
         shots::deforming_box(9, 0.6),
+        // Paths through a moving object shifted into the window's frames.
+        shots::bounce_card(9, 0.6),
     ] {
         let d = small(d);
         let k = 2;

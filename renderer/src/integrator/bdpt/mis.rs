@@ -100,6 +100,20 @@ impl Bdpt<'_> {
 
     /// The parts of strategy (s, t)'s MIS weight ([`MisParts`]).
     pub(super) fn mis_parts(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> MisParts {
+        self.mis_parts_of(&self.camera, &self.light, s, t, sampled)
+    }
+
+    /// [`Self::mis_parts`] of the path made of subpaths `cam` and `light` (the tracer's own, or
+    /// a copy with one vertex moved: [`super::shift`]). Light tracing's parts look at the
+    /// tracer's own subpaths: a moved copy is weighed only where light tracing is off.
+    pub(super) fn mis_parts_of(
+        &self,
+        cam: &[Vertex],
+        light: &[Vertex],
+        s: usize,
+        t: usize,
+        sampled: Option<&Vertex>,
+    ) -> MisParts {
         let none = MisParts {
             sum1: 1.0,
             ..MisParts::default()
@@ -108,8 +122,6 @@ impl Bdpt<'_> {
             return none;
         }
         let frame = self.frame;
-        let cam = &self.camera;
-        let light = &self.light;
         let qs: Option<&Vertex> = match s {
             0 => None,
             1 => sampled.or(light.first()),
@@ -226,7 +238,7 @@ impl Bdpt<'_> {
         // x1 is cam[1]; light tracing competes where the lens can be connected to.
         if r_t1 > 0.0 && self.frame.camera.connectible() {
             let p_own = cam[1].pdf_fwd;
-            let pdf_own = self.first_vertex_density(s, t, sampled);
+            let pdf_own = first_vertex_density(cam, light, s, t, sampled);
             let t1 = term(r_t1);
             parts.tracing = LightTracing {
                 at_x1: at_x1 / (t1 * term(p_own)),
@@ -252,14 +264,30 @@ impl Bdpt<'_> {
         }
         parts
     }
+}
 
-    /// x1's BSDF density (solid angle) of the direction toward the vertex after it on strategy
-    /// (s, t)'s path, seen from the own camera; 0 where there is none.
-    fn first_vertex_density(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
-        let first = &self.camera[1];
-        match (self.next_after_first(s, t, sampled), &first.bsdf) {
-            (Some(next), Some(b)) => b.pdf(first.wo, (next.p - first.p).normalize_or_zero()),
-            _ => 0.0,
-        }
+/// x1's BSDF density (solid angle) of the direction toward the vertex after it on strategy
+/// (s, t)'s path over subpaths `cam` and `light`, seen from the camera `cam[1]` looks toward;
+/// 0 where there is none.
+fn first_vertex_density(
+    cam: &[Vertex],
+    light: &[Vertex],
+    s: usize,
+    t: usize,
+    sampled: Option<&Vertex>,
+) -> f32 {
+    let first = &cam[1];
+    let next = if t >= 3 {
+        cam.get(2)
+    } else if s == 1 {
+        sampled
+    } else if s >= 2 {
+        light.get(s - 1)
+    } else {
+        None
+    };
+    match (next, &first.bsdf) {
+        (Some(next), Some(b)) => b.pdf(first.wo, (next.p - first.p).normalize_or_zero()),
+        _ => 0.0,
     }
 }

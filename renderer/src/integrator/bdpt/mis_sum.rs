@@ -233,6 +233,8 @@ fn weight_sum(
                 still: false,
                 narrow_records: false,
                 light_tracing: true,
+                shift: None,
+                shift_buffers: Default::default(),
                 first_hit: None,
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
@@ -287,6 +289,8 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 still: false,
                 narrow_records: false,
                 light_tracing: true,
+                shift: None,
+                shift_buffers: Default::default(),
                 first_hit: None,
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());

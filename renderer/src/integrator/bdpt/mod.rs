@@ -18,6 +18,7 @@ mod mis;
 #[cfg(test)]
 mod mis_sum;
 pub mod record;
+pub mod shift;
 mod vertex;
 mod walk;
 
@@ -25,6 +26,7 @@ use glam::UVec2;
 
 pub use mis::{LightTracing, MisParts};
 pub use record::{Connection, Record};
+pub use shift::{ShiftWindow, Shifted};
 pub use vertex::{Vertex, VertexKind};
 
 use super::{RenderSettings, SampleOutput};
@@ -58,6 +60,11 @@ pub struct Bdpt<'a> {
     narrow_records: bool,
     /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
     light_tracing: bool,
+    /// Reuse mode: the frames of the window paths through moving objects are shifted into
+    /// ([`shift`]).
+    shift: Option<&'a ShiftWindow<'a>>,
+    /// The moved copies of the subpaths a shift weighs (kept, so a sample allocates nothing).
+    shift_buffers: std::cell::RefCell<(Vec<Vertex>, Vec<Vertex>)>,
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
     first_hit: Option<(
         Option<crate::camera::CameraRay>,
@@ -79,6 +86,8 @@ impl<'a> Bdpt<'a> {
             still: false,
             narrow_records: false,
             light_tracing: true,
+            shift: None,
+            shift_buffers: Default::default(),
             first_hit: None,
         }
     }
@@ -129,6 +138,13 @@ impl<'a> Bdpt<'a> {
     pub fn with_still_cameras(mut self, still: bool, narrow_records: bool) -> Self {
         self.still = still;
         self.narrow_records = narrow_records || still;
+        self
+    }
+
+    /// Reuse mode: shift paths through moving objects into `window`'s frames ([`shift`]).
+    pub fn with_shift(mut self, window: &'a ShiftWindow<'a>) -> Self {
+        assert!(self.reuse, "shifts are for a tracer in reuse mode");
+        self.shift = Some(window);
         self
     }
 

@@ -13,6 +13,7 @@ use glam::{Vec2, Vec3};
 
 use super::Bdpt;
 use super::mis::{LightTracing, MisParts};
+use super::shift::Shifted;
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::{Ray, Rgb};
 use crate::material::Bsdf;
@@ -44,6 +45,14 @@ pub struct Connection {
     /// `rest` is weighted without the light-tracing strategy (t = 1): the frame that reuses it
     /// multiplies in [`LightTracing::factor`] for its own camera.
     pub tracing: LightTracing,
+    /// A path through something that moves rigidly, shifted into every frame of the window
+    /// ([`super::shift`]): the index of its first frame's entry in [`Record::shifts`] (one
+    /// per frame of the window, in slot order).
+    pub shift: Option<u32>,
+    /// For a shifted path, the chains' segments the shift moves (bit i: camera chain segment
+    /// i; bit 16 + i: light chain segment i), whose visibility the entries hold instead (and
+    /// `link` is none where it moves).
+    pub moved_segments: u32,
 }
 
 /// A sample's first eye vertex and what reached the camera through it.
@@ -72,6 +81,8 @@ pub struct Record {
     /// Segments of the camera chain x1 → x2 → …, then of the light chain y0 → y1 → …
     pub camera_chain: Vec<Ray>,
     pub light_chain: Vec<Ray>,
+    /// The shifted connections' entries ([`Connection::shift`]).
+    pub shifts: Vec<Shifted>,
 }
 
 impl Record {
@@ -83,6 +94,7 @@ impl Record {
         self.connections.clear();
         self.camera_chain.clear();
         self.light_chain.clear();
+        self.shifts.clear();
     }
 }
 
@@ -202,7 +214,7 @@ impl Bdpt<'_> {
     }
 
     /// True when `v` is the same in every frame of the shot: stable geometry or light.
-    fn stable_vertex(&self, v: &Vertex) -> bool {
+    pub(super) fn stable_vertex(&self, v: &Vertex) -> bool {
         let frame = self.frame;
         match v.kind {
             VertexKind::Camera => true,
@@ -248,6 +260,35 @@ impl Bdpt<'_> {
             };
             q.map(|q| self.chain_segment(pt, q))
         };
+        let start = r.shifts.len() as u32;
+        let moved = if !stable && !r.narrow {
+            self.shift_strategy(
+                s,
+                t,
+                sampled,
+                (rest, mis.inner_weight()),
+                r.u_lens,
+                &mut r.shifts,
+            )
+        } else {
+            None
+        };
+        // The chains' segments at the moved vertex z_k (the path z_0 … z_{s+t−1}: edge (e,
+        // e + 1) is camera chain segment e − 1 below t − 1, the link at t − 1, light chain
+        // segment s + t − 2 − e above): the shift's entries hold those.
+        let mut moved_segments = 0u32;
+        let mut link = link;
+        if let Some(k) = moved {
+            for e in [k - 1, k] {
+                if e + 1 < t {
+                    moved_segments |= 1 << (e - 1);
+                } else if e + 1 == t {
+                    link = None;
+                } else {
+                    moved_segments |= 1 << (16 + s + t - 2 - e);
+                }
+            }
+        }
         r.connections.push(Connection {
             wi,
             rest,
@@ -257,6 +298,8 @@ impl Bdpt<'_> {
             link,
             stable,
             tracing: mis.tracing,
+            shift: moved.map(|_| start),
+            moved_segments,
         });
     }
 }

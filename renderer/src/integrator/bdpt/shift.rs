@@ -1,0 +1,610 @@
+//! Shifting a path through a moving object into the other frames of a window.
+//!
+//! A strategy's path z_0 … z_n (the camera subpath, then the light subpath reversed) whose one
+//! vertex that changes over the shot, B = z_k (k ≥ 2, past the first eye vertex x1, not the
+//! light end), lies on an object that moves rigidly (its transform animates, its mesh does
+//! not) is the same path in frame h once B is carried with the object: B_h = M_h B with
+//! M_h = W_h(t) W_f(t)⁻¹, every other vertex kept (a reconnection shift: z_{k−1} and z_{k+1}
+//! do not move, so the two segments at B are reconnected). The shifted estimate for h is the
+//! source's times the ratio of the shifted path's throughput to the source's over the factors
+//! B touches (the BSDFs or emission at z_{k−1}, B, z_{k+1} and the two segments, each counted
+//! as the walk or the connection counts it), times the area Jacobian of M_h at B (1 for a
+//! rigid motion), times the ratio of the strategy's MIS weight on the shifted path (as h's
+//! own sample would weigh it: h's lens, h's view of x1) to the source's. The densities stay
+//! the source's: the estimator is f_h(T x̄) |J| / p_f(x̄).
+//!
+//! Each frame weighs a shifted path by the pairwise MIS over source frames of
+//! [`crate::temporal`], with each frame's density of x1 scaled by its density of sampling
+//! the moved part of the path relative to the source's ([`Shifted::density`]), and the frames
+//! where the shifted path is not valid (the object absent, a segment blocked, x1 not facing
+//! B, a density or the contribution 0) counted as not producing it: a frame's own record asks
+//! of each neighbour the same predicate the neighbour's record asks of the frame, so the
+//! weights still sum to one. Which strategies are shifted depends on the path and the
+//! strategy alone; the others serve their own frame, as before. Since every shifted estimate
+//! carries the in-frame weight h's own sample gives the same strategy, shifting some
+//! strategies of a path and not others keeps every frame unbiased. Paths of more than
+//! [`MAX_SHIFTED_BOUNCES`] scattering events are not shifted (they cost more than they give).
+//!
+//! Where the pass traces light onto the lens, the shifted path carries its own light-tracing
+//! sums ([`LightTracing`], from the shifted path's densities): h's light tracing counts the
+//! camera-side strategies once on such a path (it is not unchanged over the shot), and so does
+//! the factor the splat takes the shifted estimate to h's weight with. A tracer without a
+//! [`ShiftWindow`] shifts nothing.
+
+use glam::{Affine3A, Mat3, Vec3};
+
+use super::Bdpt;
+use super::mis::LightTracing;
+use super::vertex::{Vertex, VertexKind};
+use crate::camera::Camera;
+use crate::geometry::{Ray, Rgb};
+use crate::world::FrameScene;
+
+/// The most scattering events a shifted path has. Each shifted strategy costs a re-evaluation
+/// and two visibility tests per frame of the window; longer paths carry little of a pixel's
+/// light. On the moving-ball bench shot (48 × 48, 17 frames, ±8) the pass's efficiency was
+/// 2300 without shifts, 3361 / 3358 shifting up to 2 / 3 bounces and 2608 shifting every path.
+pub const MAX_SHIFTED_BOUNCES: usize = 3;
+
+/// One frame of the source's window, as the shift needs it.
+pub struct ShiftTarget<'a> {
+    pub slot: usize,
+    pub camera: &'a Camera,
+    pub frame: &'a FrameScene<'a>,
+    /// Per instance of the source frame: the same object's instance here, where it moves
+    /// rigidly (not stable, its mesh the same in every frame).
+    instances: Vec<Option<u32>>,
+}
+
+/// The frames of a source frame's window (its own included), in slot order.
+pub struct ShiftWindow<'a> {
+    pub targets: Vec<ShiftTarget<'a>>,
+    /// Per instance of the source frame: it moves rigidly (not stable, its mesh the same in
+    /// every frame): only vertices on such instances are moved.
+    rigid: Vec<bool>,
+    /// The source frame's place among `targets`.
+    own: Option<usize>,
+    /// The negative control's wrong variant: the shifted estimate keeps the source's
+    /// throughput and weight (B's move ignored but for visibility). Never set it otherwise.
+    pub unweighted: bool,
+}
+
+impl<'a> ShiftWindow<'a> {
+    /// The window of `source` over `frames` (slot, camera, scene; slot order).
+    pub fn new(
+        source: &FrameScene,
+        frames: impl IntoIterator<Item = (usize, &'a Camera, &'a FrameScene<'a>)>,
+    ) -> Self {
+        let rigid: Vec<bool> = source
+            .instances
+            .iter()
+            .map(|i| !i.stable && source.scene.desc.meshes[i.mesh as usize].is_static())
+            .collect();
+        let targets: Vec<ShiftTarget> = frames
+            .into_iter()
+            .map(|(slot, camera, frame)| {
+                let by_path: std::collections::HashMap<(&str, u32), u32> = frame
+                    .instances
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, i)| !i.stable)
+                    .map(|(j, i)| ((i.path.as_str(), i.mesh), j as u32))
+                    .collect();
+                let instances = source
+                    .instances
+                    .iter()
+                    .zip(rigid.iter())
+                    .map(|(i, &r)| {
+                        r.then(|| by_path.get(&(i.path.as_str(), i.mesh)).copied())
+                            .flatten()
+                    })
+                    .collect();
+                ShiftTarget {
+                    slot,
+                    camera,
+                    frame,
+                    instances,
+                }
+            })
+            .collect();
+        let own = targets
+            .iter()
+            .position(|t: &ShiftTarget| std::ptr::eq(t.frame, source));
+        Self {
+            targets,
+            rigid,
+            own,
+            unweighted: false,
+        }
+    }
+}
+
+/// One connection shifted into one frame of the window.
+#[derive(Clone, Copy, Debug)]
+pub struct Shifted {
+    /// False where that frame cannot produce the path (see the module's predicate; the
+    /// segments' visibility is the splat's to test).
+    pub valid: bool,
+    /// Direction from x1 toward the moved vertex.
+    pub wi: Vec3,
+    /// The estimate divided by x1's BSDF, as [`super::Connection::rest`].
+    pub rest: Rgb,
+    /// The segments at the moved vertex B in that frame, each from B's neighbour on the path
+    /// (the one toward x1, then the other; from B where that one is a light at infinity).
+    pub segments: [Ray; 2],
+    /// What takes the estimate to that frame's light-tracing weight, as
+    /// [`super::Connection::tracing`].
+    pub tracing: LightTracing,
+    /// That frame's density of sampling the moved part of the path (B and the vertices
+    /// after it on their subpaths, and x1's lobe toward the next vertex, as that frame's own
+    /// sample would), over the source frame's: it scales that frame's density of x1 in the
+    /// weights over source frames, so a shift that lands where the target samples far more
+    /// densely than the source gives way to the target's own samples (the balance heuristic's
+    /// bound on the shifted estimate).
+    pub density: f64,
+}
+
+/// Where vertex i of a strategy's path is: the path is z_0 … z_n, the camera subpath's t
+/// vertices then the light subpath's s in reverse (light tracing's order: z_t joins z_{t−1}).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum At {
+    Camera(usize),
+    Light(usize),
+    /// The light point next-event estimation sampled (s = 1).
+    Sampled,
+}
+
+/// Strategy (s, t)'s path over the tracer's subpaths or a moved copy of them.
+#[derive(Clone, Copy)]
+struct Path<'v> {
+    cam: &'v [Vertex],
+    light: &'v [Vertex],
+    sampled: Option<&'v Vertex>,
+    s: usize,
+    t: usize,
+}
+
+impl<'v> Path<'v> {
+    fn last(&self) -> usize {
+        self.s + self.t - 1
+    }
+
+    fn at(&self, i: usize) -> At {
+        if i < self.t {
+            At::Camera(i)
+        } else if self.s == 1 {
+            At::Sampled
+        } else {
+            At::Light(self.s + self.t - 1 - i)
+        }
+    }
+
+    fn z(&self, i: usize) -> Option<&'v Vertex> {
+        match self.at(i) {
+            At::Camera(i) => self.cam.get(i),
+            At::Light(a) => self.light.get(a),
+            At::Sampled => self.sampled.or(self.light.first()),
+        }
+    }
+}
+
+/// What to do with a path's light end next to the moved vertex.
+fn light_of<'f>(frame: &'f FrameScene, v: &Vertex) -> Option<&'f crate::light::Light> {
+    match v.kind {
+        VertexKind::Light { light: Some(l) } => frame.lights.get(l as usize),
+        _ => v.light.and_then(|l| frame.lights.get(l as usize)),
+    }
+}
+
+impl Bdpt<'_> {
+    /// The vertex of strategy (s, t)'s path a shift moves, where the path can be shifted: the
+    /// path's one vertex that changes over the shot lies past x1 on an object that moves
+    /// rigidly, with a BSDF rough enough to re-evaluate, no delta lobe at it or its
+    /// neighbours, and a light end the shift can re-evaluate next to it. A function of the
+    /// path and the strategy alone (never of the subpaths past it), so a frame's own sample
+    /// and a neighbour's shifted one agree on it.
+    fn moved_vertex(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> Option<usize> {
+        let window = self.shift?;
+        if t < 2 {
+            return None;
+        }
+        if s + t - 2 > MAX_SHIFTED_BOUNCES {
+            return None;
+        }
+        let frame = self.frame;
+        let path = Path {
+            cam: &self.camera,
+            light: &self.light,
+            sampled,
+            s,
+            t,
+        };
+        let n = path.last();
+        let mut moved = None;
+        for i in 1..=n {
+            let v = path.z(i)?;
+            if !self.stable_vertex(v) {
+                if moved.is_some() {
+                    return None;
+                }
+                moved = Some(i);
+            }
+        }
+        let k = moved.filter(|&k| k >= 2 && k < n)?;
+        let b = path.z(k)?;
+        let rough = b
+            .bsdf
+            .is_some_and(|bsdf| super::record::reusable_bsdf(&bsdf) && bsdf.has_non_delta());
+        if b.kind != VertexKind::Surface
+            || b.light.is_some()
+            || !rough
+            || !window
+                .rigid
+                .get(b.instance as usize)
+                .copied()
+                .unwrap_or(false)
+        {
+            return None;
+        }
+        // Neighbours without a delta lobe (a delta direction would not follow B's move).
+        let plain = |v: &Vertex| {
+            v.bsdf
+                .is_none_or(|b| super::record::reusable_from_the_same_view(&b))
+        };
+        if !(plain(path.z(k - 1)?) && plain(path.z(k + 1)?)) {
+            return None;
+        }
+        if k + 1 == n {
+            // The light end next to B: a light the shift can re-evaluate from B's new place.
+            let end = path.z(n)?;
+            let ok = match path.at(n) {
+                At::Sampled => light_of(frame, end).is_some_and(|l| !l.is_delta_direction()),
+                At::Light(_) => {
+                    light_of(frame, end).is_some_and(|l| !l.is_delta() && !l.is_infinite())
+                }
+                // A camera subpath that reached a light: its shape, or the lights at infinity.
+                At::Camera(_) => end.is_light(),
+            };
+            if !ok {
+                return None;
+            }
+        }
+        Some(k)
+    }
+
+    /// Strategy (s, t)'s path shifted into every frame of the window (in its order), pushed
+    /// onto `out`, where the path can be shifted: the moved vertex's index then. `rest` and
+    /// `weight` are the source's (`Connection::rest`, the weight without light tracing).
+    pub(super) fn shift_strategy(
+        &self,
+        s: usize,
+        t: usize,
+        sampled: Option<&Vertex>,
+        (rest, weight): (Rgb, f32),
+        u_lens: glam::Vec2,
+        out: &mut Vec<Shifted>,
+    ) -> Option<usize> {
+        let k = self.moved_vertex(s, t, sampled)?;
+        let window = self.shift?;
+        let path = Path {
+            cam: &self.camera,
+            light: &self.light,
+            sampled,
+            s,
+            t,
+        };
+        let own = self.local_throughput(&path, k);
+        let start = out.len();
+        for target in &window.targets {
+            let shifted = self
+                .shift_into(target, &path, k, own, rest, weight, u_lens)
+                .unwrap_or(Shifted {
+                    valid: false,
+                    wi: Vec3::ZERO,
+                    rest: Rgb::ZERO,
+                    segments: [Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0); 2],
+                    tracing: LightTracing::default(),
+                    density: 0.0,
+                });
+            let shifted = if window.unweighted && shifted.valid {
+                Shifted { rest, ..shifted }
+            } else {
+                shifted
+            };
+            out.push(shifted);
+        }
+        // Densities relative to the source frame's own (the entry of its own slot, made the
+        // same way as every other frame's): where that one is not valid, nothing is shifted.
+        let entries = &mut out[start..];
+        let own = window
+            .own
+            .and_then(|i| entries.get(i))
+            .filter(|e| e.valid && e.density > 0.0)
+            .map(|e| e.density);
+        let Some(own) = own else {
+            out.truncate(start);
+            return None;
+        };
+        for e in entries {
+            e.density /= own;
+        }
+        Some(k)
+    }
+
+    /// The path shifted into `target`'s frame; `None` where that frame cannot produce it.
+    #[allow(clippy::too_many_arguments)]
+    fn shift_into(
+        &self,
+        target: &ShiftTarget,
+        path: &Path,
+        k: usize,
+        own: Rgb,
+        rest: Rgb,
+        weight: f32,
+        u_lens: glam::Vec2,
+    ) -> Option<Shifted> {
+        let frame = self.frame;
+        let (s, t) = (path.s, path.t);
+        let x1 = &self.camera[1];
+        let b = path.z(k)?;
+        // Target h's view of x1: its lens point, and x1's view direction there.
+        let view = target.camera.view(x1.p, u_lens, x1.time)?;
+        // B carried with its object into h.
+        let j = (*target.instances.get(b.instance as usize)?)?;
+        let from = frame.instances[b.instance as usize].motion.at(b.time);
+        let to = target.frame.instances[j as usize].motion.at(b.time);
+        let m: Affine3A = to * from.inverse();
+        let linear = Mat3::from(m.matrix3);
+        let det = linear.determinant();
+        if !(det > 0.0) {
+            return None;
+        }
+        let normals = linear.inverse().transpose();
+        let bsdf = b.bsdf?.moved(linear, normals);
+        let mut bh = b.clone();
+        bh.p = m.transform_point3(b.p);
+        bh.ng = (normals * b.ng).normalize_or_zero();
+        bh.ns = bsdf.frame.n;
+        bh.bsdf = Some(bsdf);
+        let jacobian = det * (normals * b.ng.normalize_or_zero()).length();
+        // The moved copy: h's lens and view of x1, B moved, the vertices whose direction
+        // toward the previous one on their subpath passes through B turned toward it.
+        let mut buffers = self.shift_buffers.borrow_mut();
+        let (cam, light) = &mut *buffers;
+        cam.clear();
+        cam.extend_from_slice(&self.camera[..t]);
+        light.clear();
+        light.extend_from_slice(&self.light[..s.min(self.light.len())]);
+        let mut sampled = path.sampled.cloned();
+        cam[0].p = x1.p + view.wi * view.dist;
+        cam[1].wo = view.wi;
+        cam[1].pdf_fwd = view.pdf_dir * x1.ng.dot(view.wi).abs() / (view.dist * view.dist);
+        let prev = path.z(if k < t { k - 1 } else { k + 1 })?.p;
+        bh.wo = (prev - bh.p).normalize_or_zero();
+        let escaped = |v: &Vertex| v.kind == (VertexKind::Light { light: None });
+        // A light at infinity sampled or reached from B keeps its direction.
+        let far = |v: &Vertex, from: &Vertex, to: Vec3| {
+            let mut v = v.clone();
+            v.p = to + (v.p - from.p);
+            v
+        };
+        let sampled_far = path
+            .sampled
+            .is_some_and(|y| light_of(frame, y).is_some_and(|l| l.is_infinite()));
+        match path.at(k) {
+            At::Camera(i) => cam[i] = bh.clone(),
+            At::Light(a) => light[a] = bh.clone(),
+            At::Sampled => return None,
+        }
+        if k + 1 < t {
+            let next = &mut cam[k + 1];
+            if escaped(next) {
+                *next = far(next, b, bh.p);
+            } else {
+                next.wo = (bh.p - next.p).normalize_or_zero();
+            }
+        } else if k + 1 == t && s == 1 && sampled_far {
+            sampled = sampled.map(|y| far(&y, b, bh.p));
+        }
+        if k > t {
+            let a = s + t - 1 - (k - 1);
+            light[a].wo = (bh.p - light[a].p).normalize_or_zero();
+        }
+        let moved = Path {
+            cam,
+            light: if s >= 2 { light } else { &self.light },
+            sampled: sampled.as_ref(),
+            s,
+            t,
+        };
+        let ratio = ratio_of(self.local_throughput(&moved, k), own);
+        // x1 must face B's new place where B follows it (the side x1's BSDF reflects on).
+        let wi = (moved.z(2)?.p - x1.p).normalize_or_zero();
+        let x1_bsdf = x1.bsdf?;
+        if !(wi.dot(x1_bsdf.ng) > 0.0 && wi.dot(x1_bsdf.frame.n) > 0.0) {
+            return None;
+        }
+        // The densities the weights read that B's move changes, as h's own sample has them.
+        let density = self.redo_densities(cam, light, &mut sampled, path, k)?;
+        let parts = self.mis_parts_of(
+            cam,
+            if s >= 2 { light } else { &self.light },
+            s,
+            t,
+            sampled.as_ref(),
+        );
+        let moved = Path {
+            cam,
+            light: if s >= 2 { light } else { &self.light },
+            sampled: sampled.as_ref(),
+            s,
+            t,
+        };
+        // The segments at B, each from the vertex next to it that no frame moves (so a
+        // window's segments on one side share an origin: tested as fans), or from B toward a
+        // light at infinity.
+        let at_infinity = |v: &Vertex| {
+            escaped(v)
+                || (v.kind != VertexKind::Surface
+                    && light_of(frame, v).is_some_and(|l| l.is_infinite()))
+        };
+        let (before, moved_b, after) = (moved.z(k - 1)?, moved.z(k)?, moved.z(k + 1)?);
+        let segments = [
+            frame.segment(before.p, before.ng, moved_b.p, moved_b.ng, moved_b.time),
+            if at_infinity(after) {
+                let dir = (after.p - moved_b.p).normalize_or_zero();
+                frame.spawn(moved_b.p, moved_b.ng, dir, moved_b.time)
+            } else {
+                frame.segment(after.p, after.ng, moved_b.p, moved_b.ng, moved_b.time)
+            },
+        ];
+        let rest_h = rest * ratio * (jacobian * parts.inner_weight() / weight);
+        let valid = rest_h.is_finite() && rest_h.max_element() > 0.0;
+        Some(Shifted {
+            valid,
+            wi,
+            rest: if valid { rest_h } else { Rgb::ZERO },
+            segments,
+            tracing: parts.tracing,
+            density,
+        })
+    }
+
+    /// Recomputes, in the moved copy, the stored densities the MIS weights read that B's
+    /// move (or h's view of x1) changes: B's own and those of the two vertices each side of
+    /// it on its subpath, as the walks would have stored them. Returns the product of the
+    /// recomputed forward densities (the frame's density of sampling the moved part of the
+    /// path, but for what every frame shares), `None` where one is 0 (the frame cannot
+    /// produce the path).
+    fn redo_densities(
+        &self,
+        cam: &mut [Vertex],
+        light: &mut [Vertex],
+        sampled: &mut Option<Vertex>,
+        path: &Path,
+        k: usize,
+    ) -> Option<f64> {
+        let frame = self.frame;
+        let (s, t) = (path.s, path.t);
+        let mut density = 1.0f64;
+        let mut forward = |pdf: f32| {
+            density *= f64::from(pdf);
+            (pdf > 0.0).then_some(())
+        };
+        // Camera subpath: pdf_fwd of i from i − 1 (having come from i − 2), pdf_rev of i
+        // from i + 1 (having come from i + 2); x1's BSDF density toward z_2 always (h's view).
+        if t >= 3 {
+            for i in 2..t {
+                if i == 2 || (i >= k && i <= k + 2) {
+                    let pdf = cam[i - 1].pdf(frame, Some(&cam[i - 2]), &cam[i]);
+                    forward(pdf)?;
+                    cam[i].pdf_fwd = pdf;
+                }
+            }
+            for i in 1..t.saturating_sub(2) {
+                if i + 2 >= k && i <= k {
+                    cam[i].pdf_rev = cam[i + 1].pdf(frame, Some(&cam[i + 2]), &cam[i]);
+                }
+            }
+        }
+        // Light subpath index a is z_{s+t−1−a}; B's index there:
+        if let Some(a) = (s + t - 1).checked_sub(k).filter(|&a| s >= 2 && a < s) {
+            for i in a.max(1)..s.min(a + 3) {
+                let pdf = if i == 1 {
+                    light[0].pdf_light(frame, &light[1])
+                } else {
+                    light[i - 1].pdf(frame, Some(&light[i - 2]), &light[i])
+                };
+                forward(pdf)?;
+                light[i].pdf_fwd = pdf;
+            }
+            for i in a.saturating_sub(2)..s.saturating_sub(2).min(a + 1) {
+                light[i].pdf_rev = light[i + 1].pdf(frame, Some(&light[i + 2]), &light[i]);
+            }
+        }
+        if s == 1 && k + 1 == t {
+            if let Some(y) = sampled.as_mut() {
+                y.pdf_fwd = y.pdf_light_origin(frame, &cam[t - 1]);
+                forward(y.pdf_fwd)?;
+            }
+        }
+        Some(density)
+    }
+
+    /// The product of the factors of strategy (s, t)'s estimate that vertex k touches: the
+    /// BSDFs (or emission) at k − 1, k, k + 1 (not x1's, which the splat evaluates for each
+    /// camera) and the two segments at k, each as the walks and the connection count it
+    /// (a sampled segment: the sender's cosine, the receiver's area conversion of the kept
+    /// density; the connection: both cosines over the squared distance).
+    fn local_throughput(&self, path: &Path, k: usize) -> Rgb {
+        let frame = self.frame;
+        let n = path.last();
+        let (s, t) = (path.s, path.t);
+        let z = |i: usize| path.z(i).expect("a vertex of the path");
+        let delta_point = |y: &Vertex| light_of(frame, y).is_some_and(|l| l.is_delta());
+        let mut f = Rgb::ONE;
+        for i in (k - 1)..=(k + 1) {
+            if i < 2 {
+                continue;
+            }
+            let v = z(i);
+            f *= if i < t {
+                if s == 0 && i == t - 1 {
+                    v.le(frame, z(i - 1))
+                } else {
+                    v.f(z(i + 1), false)
+                }
+            } else if i == n {
+                if s == 1 && delta_point(v) {
+                    // A point light's radiance at the point it lights, 1/d² included.
+                    let a = z(i - 1);
+                    light_of(frame, v)
+                        .and_then(|l| l.sample_li(a.p, glam::Vec2::ZERO, &frame.sphere, a.time))
+                        .map_or(Rgb::ZERO, |ls| ls.li)
+                } else {
+                    v.le(frame, z(i - 1))
+                }
+            } else {
+                v.f(z(i - 1), true)
+            };
+        }
+        for i in [k - 1, k] {
+            let (a, b) = (z(i), z(i + 1));
+            let d = b.p - a.p;
+            let d2 = d.length_squared();
+            let w = d / d2.sqrt();
+            let g = if i + 1 < t {
+                // Sampled from a by the camera walk.
+                if b.kind == (VertexKind::Light { light: None }) {
+                    a.ns.dot(w).abs()
+                } else {
+                    a.ns.dot(w).abs() * b.ng.dot(w).abs() / d2
+                }
+            } else if i + 1 == t {
+                // The connection.
+                if s == 1 {
+                    match light_of(frame, b) {
+                        Some(l) if l.is_infinite() || l.is_delta() => a.ns.dot(w).abs(),
+                        _ => a.ns.dot(w).abs() * b.ng.dot(w).abs() / d2,
+                    }
+                } else {
+                    a.ns.dot(w).abs() * b.ns.dot(w).abs() / d2
+                }
+            } else if i + 1 == n {
+                // Sampled from the light's origin.
+                b.ng.dot(w).abs() * a.ng.dot(w).abs() / d2
+            } else {
+                // Sampled from b by the light walk.
+                b.ns.dot(w).abs() * a.ng.dot(w).abs() / d2
+            };
+            f *= g;
+        }
+        f
+    }
+}
+
+/// `a / b` per channel, 0 where `b` is.
+fn ratio_of(a: Rgb, b: Rgb) -> Rgb {
+    let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
+    Rgb::new(div(a.x, b.x), div(a.y, b.y), div(a.z, b.z))
+}
