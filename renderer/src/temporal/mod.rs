@@ -388,8 +388,10 @@ pub fn render_range<E>(
             },
         };
         targets.open_until((f + k).min(n - 1));
-        // Paths through objects that move rigidly, shifted into the window's frames.
-        let shift = (per_frame && !reuse.no_shift).then(|| {
+        // Paths through objects that move rigidly, shifted into the window's frames, where
+        // light sampling is the same in every frame (a shifted path's weights are the target
+        // frame's, computed with the source's lights).
+        let shift = (per_frame && !reuse.no_shift && scene.light_sampling_is_stable()).then(|| {
             let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (h, &cameras[h], &built[&h])));
             s.unweighted = reuse.shift_unweighted;
             s

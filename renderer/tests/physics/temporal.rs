@@ -239,6 +239,46 @@ fn light_bounced_off_a_moving_card_converges_when_shifted() {
     ));
 }
 
+#[test]
+fn two_parts_of_one_instance_are_never_mistaken_for_each_other() {
+    // The card as an instancer's prototype of two parts of one mesh, side by side: both parts
+    // carry the instance's prim path, so a shift cannot tell which part a moved vertex lies on
+    // in another frame by path and mesh. Carried onto the wrong part, the wall would get one
+    // card's light twice and the other's never: the pass must still give every frame its own
+    // answer.
+    use glam::{DAffine3, DVec3};
+    use renderer::scene::{Animated, InstancerDesc, PrototypeDesc, PrototypePart};
+    let mut d = small(shots::bounce_card(5, 0.6));
+    let card = d
+        .objects
+        .iter()
+        .position(|o| o.path == "/Card")
+        .expect("the card");
+    let o = d.objects.remove(card);
+    let Animated::Sampled(keys) = o.transform else {
+        panic!("the card moves")
+    };
+    let part = |x: f64| PrototypePart {
+        mesh: o.mesh,
+        transform: Animated::Static(DAffine3::from_translation(DVec3::new(x, 0.0, 0.0))),
+        material: o.material,
+        visible: Animated::Static(true),
+    };
+    d.instancers.push(InstancerDesc {
+        path: "/Cards".into(),
+        prototypes: vec![PrototypeDesc {
+            path: "/Cards/Prototype".into(),
+            parts: vec![part(-0.25), part(0.25)],
+        }],
+        proto_indices: vec![0],
+        transforms: Animated::Sampled(keys.into_iter().map(|k| vec![k]).collect()),
+        visible: Animated::Static(vec![true]),
+        instance_paths: vec![],
+        instance_materials: vec![],
+    });
+    assert!(check("two cards", &converges(&d, window(2))));
+}
+
 fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
     images
         .iter()
@@ -411,10 +451,12 @@ fn a_pass_does_not_depend_on_the_thread_count() {
 #[ignore]
 fn profile_the_pass() {
     // REEL_PROFILE_SHOT=ball: the bench's moving-ball shot (±8) instead; =glossy: its glossy
-    // pan (±15; glossy materials, so light tracing runs in the pass).
+    // pan (±15; glossy materials, so light tracing runs in the pass); =card: the wall lit by a
+    // sliding card (±8; every path shifted).
     let (mut d, k) = match std::env::var("REEL_PROFILE_SHOT").as_deref() {
         Ok("ball") => (shots::ball_box(31, 0.6), 8),
         Ok("glossy") => (shots::glossy_pan(31, 0.2), 15),
+        Ok("card") => (shots::bounce_card(31, 0.6), 8),
         _ => (shots::dolly_box(31, 0.6), 15),
     };
     d.render.resolution = [64, 64];

@@ -104,8 +104,9 @@ impl Bdpt<'_> {
     }
 
     /// [`Self::mis_parts`] of the path made of subpaths `cam` and `light` (the tracer's own, or
-    /// a copy with one vertex moved: [`super::shift`]). Light tracing's parts look at the
-    /// tracer's own subpaths: a moved copy is weighed only where light tracing is off.
+    /// a copy with one vertex moved: [`super::shift`]). Only light tracing's multiplicities
+    /// (`own_factor`, and the t = 1 weight) look at the tracer's own subpaths; a moved copy
+    /// reads neither.
     pub(super) fn mis_parts_of(
         &self,
         cam: &[Vertex],

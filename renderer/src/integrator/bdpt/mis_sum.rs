@@ -235,6 +235,7 @@ fn weight_sum(
                 light_tracing: true,
                 shift: None,
                 shift_buffers: Default::default(),
+                shift_cache: Default::default(),
                 first_hit: None,
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
@@ -291,6 +292,7 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
                 light_tracing: true,
                 shift: None,
                 shift_buffers: Default::default(),
+                shift_cache: Default::default(),
                 first_hit: None,
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());

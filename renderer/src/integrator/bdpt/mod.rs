@@ -65,6 +65,8 @@ pub struct Bdpt<'a> {
     shift: Option<&'a ShiftWindow<'a>>,
     /// The moved copies of the subpaths a shift weighs (kept, so a sample allocates nothing).
     shift_buffers: std::cell::RefCell<(Vec<Vertex>, Vec<Vertex>)>,
+    /// What a record's shifts share per frame of the window ([`shift::ShiftCache`]).
+    shift_cache: std::cell::RefCell<shift::ShiftCache>,
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
     first_hit: Option<(
         Option<crate::camera::CameraRay>,
@@ -88,6 +90,7 @@ impl<'a> Bdpt<'a> {
             light_tracing: true,
             shift: None,
             shift_buffers: Default::default(),
+            shift_cache: Default::default(),
             first_hit: None,
         }
     }

@@ -2,8 +2,8 @@
 //!
 //! A strategy's path z_0 … z_n (the camera subpath, then the light subpath reversed) whose one
 //! vertex that changes over the shot, B = z_k (k ≥ 2, past the first eye vertex x1, not the
-//! light end), lies on an object that moves rigidly (its transform animates, its mesh does
-//! not) is the same path in frame h once B is carried with the object: B_h = M_h B with
+//! light end), lies on an object that moves rigidly (its transform animates by rotation,
+//! translation and uniform scale, its mesh does not) is the same path in frame h once B is carried with the object: B_h = M_h B with
 //! M_h = W_h(t) W_f(t)⁻¹, every other vertex kept (a reconnection shift: z_{k−1} and z_{k+1}
 //! do not move, so the two segments at B are reconnected). The shifted estimate for h is the
 //! source's times the ratio of the shifted path's throughput to the source's over the factors
@@ -75,27 +75,48 @@ impl<'a> ShiftWindow<'a> {
         source: &FrameScene,
         frames: impl IntoIterator<Item = (usize, &'a Camera, &'a FrameScene<'a>)>,
     ) -> Self {
+        // An instance is found again in another frame by its prim path and mesh, where that
+        // pair names one instance only (an instancer's prototype with two parts of one mesh
+        // gives both the instance's path: those are not followed).
+        fn unique<'f>(
+            frame: &'f FrameScene,
+        ) -> std::collections::HashMap<(&'f str, u32), Option<u32>> {
+            let mut by_key = std::collections::HashMap::new();
+            for (j, i) in frame
+                .instances
+                .iter()
+                .enumerate()
+                .filter(|(_, i)| !i.stable)
+            {
+                by_key
+                    .entry((i.path.as_str(), i.mesh))
+                    .and_modify(|e| *e = None)
+                    .or_insert(Some(j as u32));
+            }
+            by_key
+        }
+        let own_keys = unique(source);
         let rigid: Vec<bool> = source
             .instances
             .iter()
-            .map(|i| !i.stable && source.scene.desc.meshes[i.mesh as usize].is_static())
+            .map(|i| {
+                !i.stable
+                    && source.scene.desc.meshes[i.mesh as usize].is_static()
+                    && own_keys
+                        .get(&(i.path.as_str(), i.mesh))
+                        .is_some_and(Option::is_some)
+            })
             .collect();
         let targets: Vec<ShiftTarget> = frames
             .into_iter()
             .map(|(slot, camera, frame)| {
-                let by_path: std::collections::HashMap<(&str, u32), u32> = frame
-                    .instances
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, i)| !i.stable)
-                    .map(|(j, i)| ((i.path.as_str(), i.mesh), j as u32))
-                    .collect();
+                let by_key = unique(frame);
                 let instances = source
                     .instances
                     .iter()
                     .zip(rigid.iter())
                     .map(|(i, &r)| {
-                        r.then(|| by_path.get(&(i.path.as_str(), i.mesh)).copied())
+                        r.then(|| by_key.get(&(i.path.as_str(), i.mesh)).copied().flatten())
                             .flatten()
                     })
                     .collect();
@@ -142,6 +163,44 @@ pub struct Shifted {
     /// densely than the source gives way to the target's own samples (the balance heuristic's
     /// bound on the shifted estimate).
     pub density: f64,
+}
+
+/// The map that carries a moved object from the source frame into another.
+#[derive(Clone, Copy, Debug)]
+struct Placement {
+    m: Affine3A,
+    linear: Mat3,
+    /// `linear`'s inverse transpose (normals go by it).
+    normals: Mat3,
+    det: f32,
+}
+
+/// What the shifts of one record share per frame of the window (its index in
+/// [`ShiftWindow::targets`]): the frame's view of x1, and the moved object's placement there,
+/// each made when a shift first asks for it.
+#[derive(Default)]
+pub(super) struct ShiftCache {
+    views_key: Option<[u32; 6]>,
+    placements_key: Option<(u32, u32)>,
+    views: Vec<Option<Option<crate::camera::CameraView>>>,
+    placements: Vec<Option<Option<Placement>>>,
+}
+
+impl ShiftCache {
+    /// Keeps the entries made for the same x1, lens sample and time (views), the same
+    /// instance and time (placements); forgets the others.
+    fn prepare(&mut self, targets: usize, views_key: [u32; 6], placements_key: (u32, u32)) {
+        if self.views_key != Some(views_key) || self.views.len() != targets {
+            self.views_key = Some(views_key);
+            self.views.clear();
+            self.views.resize(targets, None);
+        }
+        if self.placements_key != Some(placements_key) || self.placements.len() != targets {
+            self.placements_key = Some(placements_key);
+            self.placements.clear();
+            self.placements.resize(targets, None);
+        }
+    }
 }
 
 /// Where vertex i of a strategy's path is: the path is z_0 … z_n, the camera subpath's t
@@ -295,9 +354,23 @@ impl Bdpt<'_> {
         };
         let own = self.local_throughput(&path, k);
         let start = out.len();
-        for target in &window.targets {
-            let shifted = self
-                .shift_into(target, &path, k, own, rest, weight, u_lens)
+        let x1 = &self.camera[1];
+        let b = path.z(k)?;
+        // What the record's shifts share per frame: the frame's view of x1, and the moved
+        // object's placement there.
+        let mut cache = self.shift_cache.borrow_mut();
+        let views_key = [x1.p.x, x1.p.y, x1.p.z, u_lens.x, u_lens.y, x1.time].map(f32::to_bits);
+        let placements_key = (b.instance, b.time.to_bits());
+        cache.prepare(window.targets.len(), views_key, placements_key);
+        for (i, target) in window.targets.iter().enumerate() {
+            let view =
+                *cache.views[i].get_or_insert_with(|| target.camera.view(x1.p, u_lens, x1.time));
+            let placement = *cache.placements[i].get_or_insert_with(|| self.placement(target, b));
+            let shifted = view
+                .zip(placement)
+                .and_then(|(view, placement)| {
+                    self.shift_into(&path, k, own, (rest, weight), view, placement)
+                })
                 .unwrap_or(Shifted {
                     valid: false,
                     wi: Vec3::ZERO,
@@ -331,35 +404,58 @@ impl Bdpt<'_> {
         Some(k)
     }
 
-    /// The path shifted into `target`'s frame; `None` where that frame cannot produce it.
-    #[allow(clippy::too_many_arguments)]
+    /// The map that carries `b`'s object from the source frame into `target`'s at `b`'s
+    /// time; `None` where the object is not there or the map mirrors.
+    fn placement(&self, target: &ShiftTarget, b: &Vertex) -> Option<Placement> {
+        let j = (*target.instances.get(b.instance as usize)?)?;
+        let from = self.frame.instances[b.instance as usize].motion.at(b.time);
+        let to = target.frame.instances[j as usize].motion.at(b.time);
+        let m: Affine3A = to * from.inverse();
+        let linear = Mat3::from(m.matrix3);
+        let det = linear.determinant();
+        // A rotation, translation and uniform scale only: under another linear map a
+        // normal-mapped shading normal does not follow the surface as the target frame's own
+        // hit would make it.
+        let gram = linear.transpose() * linear;
+        let scale = gram.x_axis.x;
+        let similar = [gram.x_axis, gram.y_axis, gram.z_axis]
+            .iter()
+            .enumerate()
+            .all(|(c, col)| {
+                (0..3).all(|r| {
+                    let want = if r == c { scale } else { 0.0 };
+                    (col[r] - want).abs() <= 1e-4 * scale
+                })
+            });
+        (det > 0.0 && similar).then(|| Placement {
+            m,
+            linear,
+            normals: linear.inverse().transpose(),
+            det,
+        })
+    }
+
+    /// The path shifted into another frame of the window, seen from it as `view` sees x1, its
+    /// object moved by `placement`; `None` where that frame cannot produce it.
     fn shift_into(
         &self,
-        target: &ShiftTarget,
         path: &Path,
         k: usize,
         own: Rgb,
-        rest: Rgb,
-        weight: f32,
-        u_lens: glam::Vec2,
+        (rest, weight): (Rgb, f32),
+        view: crate::camera::CameraView,
+        placement: Placement,
     ) -> Option<Shifted> {
         let frame = self.frame;
         let (s, t) = (path.s, path.t);
         let x1 = &self.camera[1];
         let b = path.z(k)?;
-        // Target h's view of x1: its lens point, and x1's view direction there.
-        let view = target.camera.view(x1.p, u_lens, x1.time)?;
-        // B carried with its object into h.
-        let j = (*target.instances.get(b.instance as usize)?)?;
-        let from = frame.instances[b.instance as usize].motion.at(b.time);
-        let to = target.frame.instances[j as usize].motion.at(b.time);
-        let m: Affine3A = to * from.inverse();
-        let linear = Mat3::from(m.matrix3);
-        let det = linear.determinant();
-        if !(det > 0.0) {
-            return None;
-        }
-        let normals = linear.inverse().transpose();
+        let Placement {
+            m,
+            linear,
+            normals,
+            det,
+        } = placement;
         let bsdf = b.bsdf?.moved(linear, normals);
         let mut bh = b.clone();
         bh.p = m.transform_point3(b.p);
