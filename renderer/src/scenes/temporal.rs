@@ -18,17 +18,34 @@ fn frames_of(s: &mut SceneDesc, frames: usize) {
     };
 }
 
+/// Frame `i`'s place in a shot of `frames`: 0 at the first, 1 at the last.
+fn progress(i: usize, frames: usize) -> f64 {
+    if frames > 1 {
+        i as f64 / (frames - 1) as f64
+    } else {
+        0.0
+    }
+}
+
+/// Placements sliding along X through x = 0.5 at height `y` and depth `z`, `travel` metres from
+/// the first frame to the last.
+fn sliding(frames: usize, travel: f64, y: f64, z: f64) -> Animated<DAffine3> {
+    Animated::Sampled(
+        (0..frames)
+            .map(|i| {
+                let u = progress(i, frames);
+                DAffine3::from_translation(DVec3::new(0.5 + travel * (u - 0.5), y, z))
+            })
+            .collect(),
+    )
+}
+
 /// The camera at each frame: `at(u)` for u from 0 (first frame) to 1 (last) gives the eye and
 /// the point looked at.
 fn animate_camera(s: &mut SceneDesc, frames: usize, at: impl Fn(f64) -> (DVec3, DVec3)) {
     let keys = (0..frames)
         .map(|i| {
-            let u = if frames > 1 {
-                i as f64 / (frames - 1) as f64
-            } else {
-                0.0
-            };
-            let (eye, target) = at(u);
+            let (eye, target) = at(progress(i, frames));
             DAffine3::look_at_rh(eye, target, DVec3::Y).inverse()
         })
         .collect();
@@ -55,22 +72,13 @@ pub fn ball_box(frames: usize, travel: f64) -> SceneDesc {
     let mut s = dolly_box(frames, 0.1);
     let ball = s.meshes.len() as u32;
     add(&mut s, sphere("/Ball", 0.15, 12, 24), Some(0));
-    let keys = (0..frames)
-        .map(|i| {
-            let u = if frames > 1 {
-                i as f64 / (frames - 1) as f64
-            } else {
-                0.0
-            };
-            DAffine3::from_translation(DVec3::new(0.5 + travel * (u - 0.5), 0.3, 0.45))
-        })
-        .collect();
+    let keys = sliding(frames, travel, 0.3, 0.45);
     let o = s
         .objects
         .iter_mut()
         .find(|o| o.mesh == ball)
         .expect("the ball");
-    o.transform = Animated::Sampled(keys);
+    o.transform = keys;
     s
 }
 
@@ -117,11 +125,7 @@ pub fn moving_light_box(frames: usize, travel: f64) -> SceneDesc {
         l.transform = Animated::Sampled(
             (0..frames)
                 .map(|i| {
-                    let u = if frames > 1 {
-                        i as f64 / (frames - 1) as f64
-                    } else {
-                        0.0
-                    };
+                    let u = progress(i, frames);
                     DAffine3::from_translation(DVec3::new(travel * (u - 0.5), 0.0, 0.0)) * m
                 })
                 .collect(),
@@ -248,18 +252,8 @@ pub fn bounce_card(frames: usize, travel: f64) -> SceneDesc {
         Some(0),
     );
     let card = s.meshes.len() as u32 - 1;
-    let keys = (0..frames)
-        .map(|i| {
-            let u = if frames > 1 {
-                i as f64 / (frames - 1) as f64
-            } else {
-                0.0
-            };
-            DAffine3::from_translation(DVec3::new(0.5 + travel * (u - 0.5), 1.8, 0.0))
-        })
-        .collect();
     if let Some(o) = s.objects.iter_mut().find(|o| o.mesh == card) {
-        o.transform = Animated::Sampled(keys);
+        o.transform = sliding(frames, travel, 1.8, 0.0);
     }
     // A rect light emits along its local −Z: turned to face up (+Y).
     let m = DAffine3::from_translation(DVec3::new(0.5, 1.3, 1.0))
