@@ -279,6 +279,37 @@ fn two_parts_of_one_instance_are_never_mistaken_for_each_other() {
     assert!(check("two cards", &converges(&d, window(2))));
 }
 
+#[test]
+fn a_card_shot_whose_light_selection_changes_converges() {
+    // The card shot with a second light beside the key whose intensity grows 200× over the
+    // shot: light selection (by power) differs from frame to frame. A path shifted into
+    // another frame would carry MIS weights made with the source frame's selection
+    // probabilities, so such shots are not shifted (a conservative rule: on this shot the
+    // probabilities cancel in every shifted strategy's weight, and a pass that shifts anyway
+    // passes this test too), and every frame gets its own answer.
+    use renderer::scene::Animated;
+    let mut d = small(shots::bounce_card(5, 0.6));
+    let mut fill = d.lights[0].clone();
+    fill.path = "/Lights/Fill".into();
+    let glam::DVec3 { x, y, z } = fill.transform.at(0).translation;
+    fill.transform = Animated::Static(
+        glam::DAffine3::from_translation(glam::DVec3::new(x + 0.35, y, z))
+            * glam::DAffine3::from_mat3(fill.transform.at(0).matrix3),
+    );
+    let base = *fill.emission.at(0);
+    fill.emission = Animated::Sampled(
+        (0..5)
+            .map(|i| renderer::scene::LightEmission {
+                intensity: base.intensity * (0.02 + i as f32),
+                ..base
+            })
+            .collect(),
+    );
+    d.lights.push(fill);
+    assert!(!renderer::world::Scene::new(d.clone()).light_sampling_is_stable());
+    assert!(check("card, changing fill", &converges(&d, window(2))));
+}
+
 fn bits(images: &[(Vec<Rgb>, FrameStats)]) -> Vec<Vec<[u32; 3]>> {
     images
         .iter()
