@@ -392,7 +392,7 @@ pub fn render_range<E>(
         // light sampling is the same in every frame (a shifted path's weights are the target
         // frame's, computed with the source's lights).
         let shift = (per_frame && !reuse.no_shift && scene.light_sampling_is_stable()).then(|| {
-            let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (h, &cameras[h], &built[&h])));
+            let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (&cameras[h], &built[&h])));
             s.unweighted = reuse.shift_unweighted;
             s
         });

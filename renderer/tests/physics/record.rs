@@ -117,7 +117,7 @@ fn a_path_shifted_into_its_own_frame_is_the_path() {
         };
         let frame = scene.frame_for_reuse(2, &options);
         let camera = renderer::camera::Camera::new(&scene.desc, 2, options.resolution);
-        let window = ShiftWindow::new(&frame, [(0, &camera, &frame)]);
+        let window = ShiftWindow::new(&frame, [(&camera, &frame)]);
         let s = settings(IntegratorKind::Bdpt, 1, 5);
         let mut bdpt = Bdpt::for_reuse(&frame, &s);
         if !light_tracing {

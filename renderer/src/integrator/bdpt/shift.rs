@@ -48,7 +48,6 @@ pub const MAX_SHIFTED_BOUNCES: usize = 3;
 
 /// One frame of the source's window, as the shift needs it.
 pub struct ShiftTarget<'a> {
-    pub slot: usize,
     pub camera: &'a Camera,
     pub frame: &'a FrameScene<'a>,
     /// Per instance of the source frame: the same object's instance here, where it moves
@@ -70,10 +69,10 @@ pub struct ShiftWindow<'a> {
 }
 
 impl<'a> ShiftWindow<'a> {
-    /// The window of `source` over `frames` (slot, camera, scene; slot order).
+    /// The window of `source` over `frames` (camera and scene of each, in slot order).
     pub fn new(
         source: &FrameScene,
-        frames: impl IntoIterator<Item = (usize, &'a Camera, &'a FrameScene<'a>)>,
+        frames: impl IntoIterator<Item = (&'a Camera, &'a FrameScene<'a>)>,
     ) -> Self {
         // An instance is found again in another frame by its prim path and mesh, where that
         // pair names one instance only (an instancer's prototype with two parts of one mesh
@@ -109,7 +108,7 @@ impl<'a> ShiftWindow<'a> {
             .collect();
         let targets: Vec<ShiftTarget> = frames
             .into_iter()
-            .map(|(slot, camera, frame)| {
+            .map(|(camera, frame)| {
                 let by_key = unique(frame);
                 let instances = source
                     .instances
@@ -121,7 +120,6 @@ impl<'a> ShiftWindow<'a> {
                     })
                     .collect();
                 ShiftTarget {
-                    slot,
                     camera,
                     frame,
                     instances,
