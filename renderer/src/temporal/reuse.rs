@@ -403,7 +403,7 @@ impl Window<'_> {
                     if h == f {
                         continue;
                     }
-                    if !e.valid {
+                    if !e.valid() {
                         *mask |= 1 << i;
                     } else {
                         pending.push((h, e.segments[side]));

@@ -137,7 +137,7 @@ fn a_path_shifted_into_its_own_frame_is_the_path() {
                     for c in &rec.connections {
                         let Some(start) = c.shift else { continue };
                         let e = &rec.shifts[start as usize];
-                        assert!(e.valid, "pixel {x},{y}: {c:?} {e:?}");
+                        assert!(e.valid(), "pixel {x},{y}: {c:?} {e:?}");
                         assert!((e.wi - c.wi).length() < 1e-4, "{c:?} {e:?}");
                         rests.push(relative(e.rest.max_element(), c.rest.max_element()));
                         assert_eq!(e.tracing.competes(), c.tracing.competes(), "{c:?} {e:?}");

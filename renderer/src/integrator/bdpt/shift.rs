@@ -141,12 +141,11 @@ impl<'a> ShiftWindow<'a> {
 /// One connection shifted into one frame of the window.
 #[derive(Clone, Copy, Debug)]
 pub struct Shifted {
-    /// False where that frame cannot produce the path (see the module's predicate; the
-    /// segments' visibility is the splat's to test).
-    pub valid: bool,
     /// Direction from x1 toward the moved vertex.
     pub wi: Vec3,
-    /// The estimate divided by x1's BSDF, as [`super::Connection::rest`].
+    /// The estimate divided by x1's BSDF, as [`super::Connection::rest`]; 0 where that frame
+    /// cannot produce the path (see the module's predicate; the segments' visibility is the
+    /// splat's to test).
     pub rest: Rgb,
     /// The segments at the moved vertex B in that frame, each from B's neighbour on the path
     /// (the one toward x1, then the other; from B where that one is a light at infinity).
@@ -161,6 +160,13 @@ pub struct Shifted {
     /// densely than the source gives way to the target's own samples (the balance heuristic's
     /// bound on the shifted estimate).
     pub density: f64,
+}
+
+impl Shifted {
+    /// True where that frame can produce the path (its visibility aside).
+    pub fn valid(&self) -> bool {
+        self.rest.max_element() > 0.0
+    }
 }
 
 /// The map that carries a moved object from the source frame into another.
@@ -245,7 +251,7 @@ impl<'v> Path<'v> {
     }
 }
 
-/// What to do with a path's light end next to the moved vertex.
+/// The light a light vertex or an emitting surface vertex is, if any.
 fn light_of<'f>(frame: &'f FrameScene, v: &Vertex) -> Option<&'f crate::light::Light> {
     match v.kind {
         VertexKind::Light { light: Some(l) } => frame.lights.get(l as usize),
@@ -370,14 +376,13 @@ impl Bdpt<'_> {
                     self.shift_into(&path, k, own, (rest, weight), view, placement)
                 })
                 .unwrap_or(Shifted {
-                    valid: false,
                     wi: Vec3::ZERO,
                     rest: Rgb::ZERO,
                     segments: [Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0); 2],
                     tracing: LightTracing::default(),
                     density: 0.0,
                 });
-            let shifted = if window.unweighted && shifted.valid {
+            let shifted = if window.unweighted && shifted.valid() {
                 Shifted { rest, ..shifted }
             } else {
                 shifted
@@ -390,7 +395,7 @@ impl Bdpt<'_> {
         let own = window
             .own
             .and_then(|i| entries.get(i))
-            .filter(|e| e.valid && e.density > 0.0)
+            .filter(|e| e.valid() && e.density > 0.0)
             .map(|e| e.density);
         let Some(own) = own else {
             out.truncate(start);
@@ -555,7 +560,6 @@ impl Bdpt<'_> {
         let rest_h = rest * ratio * (jacobian * parts.inner_weight() / weight);
         let valid = rest_h.is_finite() && rest_h.max_element() > 0.0;
         Some(Shifted {
-            valid,
             wi,
             rest: if valid { rest_h } else { Rgb::ZERO },
             segments,
