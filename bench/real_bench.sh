@@ -6,6 +6,7 @@
 #
 # Set `root` (the repository) and `out` (the output folder, holding shot.reel) before sourcing;
 # then `equal_error_bench "K …" FLAG …`, the FLAGs given to every `reel render`.
+# REEL_REF_SPP: the samples of each reference half (default 128).
 # REEL_BIN: the reel binary to time (default: this tree's, built first); REEL_PYTHON: the
 # Python that runs the report.
 python="${REEL_PYTHON:-$root/.venv/bin/python}"
@@ -27,8 +28,9 @@ equal_error_bench() { # "windows", flags...
     echo "$name $(echo "$end - $start" | bc)" >>"$out/times.txt"
   }
   : >"$out/times.txt"
-  [ -f "$out/refa/f.0024.exr" ] || run refa --reuse off -p 128 --seed 101
-  [ -f "$out/refb/f.0024.exr" ] || run refb --reuse off -p 128 --seed 202
+  local ref_spp="${REEL_REF_SPP:-128}"
+  [ -f "$out/refa/f.0024.exr" ] || run refa --reuse off -p "$ref_spp" --seed 101
+  [ -f "$out/refb/f.0024.exr" ] || run refb --reuse off -p "$ref_spp" --seed 202
   local round spp k
   for round in 1 2; do
     for spp in 4 8 16 32 64; do run "fbf$spp" --reuse off -p "$spp" --seed $((10 + round)); done

@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball deform still light glossy] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -391,10 +391,11 @@ fn main() {
     let k_override = args
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
-    // Shot names after the mode pick a subset: dolly, ball, card, deform, still, light, glossy.
+    // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
+    // glossy.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 7] = [
+    let table: [Shot; 8] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -412,6 +413,12 @@ fn main() {
             "card",
             "wall lit by a sliding card",
             |n| shots::bounce_card(n, 0.6),
+            k.min(8),
+        ),
+        (
+            "flap",
+            "wall lit by a card sliding and bending",
+            |n| shots::flapping_card(n, 0.6, 0.15, 6),
             k.min(8),
         ),
         (

@@ -278,3 +278,55 @@ pub fn bounce_card(frames: usize, travel: f64) -> SceneDesc {
     s.render.resolution = [64, 64];
     s
 }
+
+/// [`bounce_card`] with a card that deforms instead: a grid of `cells` × `cells` squares whose
+/// points slide `travel` metres along X over the shot and bend (its edges along Z rising and
+/// falling `bend` metres against its middle), its transform still — the case the shift carries
+/// a vertex by its triangle and barycentric coordinates.
+pub fn flapping_card(frames: usize, travel: f64, bend: f32, cells: u32) -> SceneDesc {
+    let mut s = bounce_card(frames, travel);
+    let card = s
+        .objects
+        .iter()
+        .position(|o| o.path == "/Card")
+        .expect("the card");
+    let n = cells.max(1);
+    let corner = |i: u32, j: u32| {
+        let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
+        [-0.4 + 0.8 * u, 0.0, 0.1 + 1.4 * v]
+    };
+    let rest: Vec<[f32; 3]> = (0..=n)
+        .flat_map(|j| (0..=n).map(move |i| corner(i, j)))
+        .collect();
+    let mut triangles = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            let (b, c, d) = (a + 1, a + n + 2, a + n + 1);
+            // Wound as the quad of `bounce_card` (its front facing down).
+            triangles.push([a, d, c]);
+            triangles.push([a, c, b]);
+        }
+    }
+    let mut mesh = super::mesh("/Card", rest.clone(), triangles);
+    mesh.points = Animated::Sampled(
+        (0..frames)
+            .map(|f| {
+                let u = progress(f, frames);
+                let dx = (travel * (u - 0.5)) as f32;
+                let lift = bend * (std::f32::consts::TAU * u as f32).sin();
+                rest.iter()
+                    .map(|&[x, y, z]| {
+                        let e = (x / 0.4).powi(2);
+                        [x + dx, y + lift * (e - 1.0 / 3.0), z]
+                    })
+                    .collect()
+            })
+            .collect(),
+    );
+    let id = s.objects[card].mesh as usize;
+    s.meshes[id] = mesh;
+    s.objects[card].transform =
+        Animated::Static(DAffine3::from_translation(DVec3::new(0.5, 1.8, 0.0)));
+    s
+}

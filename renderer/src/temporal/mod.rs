@@ -25,10 +25,11 @@
 //! anything that changes over the shot, on glass, on the background (a stable light's shape is
 //! reused: its emission is the whole estimate), on narrow specular lobes except in frames
 //! whose whole window's camera holds still (every frame there sees them along the same
-//! direction); paths through moving lights or deforming geometry, or blocked in the target
-//! frame. A path whose one vertex past x1 that changes lies on an object that moves rigidly
-//! is reused shifted: that vertex carried with its object into the target frame, the path
-//! re-evaluated and re-weighted there ([`crate::integrator::bdpt::shift`]).
+//! direction); paths through moving lights, or blocked in the target frame. A path whose one
+//! vertex past x1 that changes lies on an object that moves or deforms is reused shifted:
+//! that vertex carried with its object (by its transform, or by its triangle and barycentric
+//! coordinates on a deforming mesh) into the target frame, the path re-evaluated and
+//! re-weighted there ([`crate::integrator::bdpt::shift`]).
 //!
 //! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
 //! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
@@ -388,7 +389,7 @@ pub fn render_range<E>(
             },
         };
         targets.open_until((f + k).min(n - 1));
-        // Paths through objects that move rigidly, shifted into the window's frames, where
+        // Paths through objects that move or deform, shifted into the window's frames, where
         // light sampling is the same in every frame (a shifted path's weights are the target
         // frame's, computed with the source's lights).
         let shift = (per_frame && !reuse.no_shift && scene.light_sampling_is_stable()).then(|| {

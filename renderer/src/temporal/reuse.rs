@@ -27,7 +27,7 @@
 //! the ones it splats to. With g alone the weight is the frame's own estimate L̂/N. Paths
 //! through anything that changes over the shot serve their own frame only (q_h = 0 for every
 //! other frame), so no frame ever sees another frame's light; but a path whose one changing
-//! vertex lies on an object that moves rigidly reaches g shifted
+//! vertex lies on an object that moves or deforms reaches g shifted
 //! ([`crate::integrator::bdpt::shift`]: that vertex carried with the object, the estimate
 //! re-evaluated for g), with [path clear in h] read as "the path shifted into h is valid and
 //! clear there", which a frame's own record asks of each neighbour as the neighbour's record

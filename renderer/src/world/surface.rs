@@ -1,8 +1,8 @@
 //! Intersection queries on a frame, and the shading data at a hit.
 
-use glam::{Vec2, Vec3};
+use glam::{Affine3A, Vec2, Vec3};
 
-use super::frame::{FrameScene, primvar_corner};
+use super::frame::{FrameScene, InstanceData, primvar_corner};
 use crate::accel::Hit;
 use crate::geometry::{Frame, Ray, Rgb, offset_origin};
 use crate::material::bsdf::Transmission;
@@ -262,23 +262,55 @@ impl<'s> FrameScene<'s> {
     /// Shading data for a mesh hit.
     pub fn surface(&self, ray: &Ray, h: &Hit) -> SurfaceHit<'s> {
         let (instance, prim) = self.resolve(h);
+        let mut s = self.surface_at(instance, prim, [h.b1, h.b2], ray.time, -ray.dir);
+        s.t = h.t;
+        s
+    }
+
+    /// The corners of triangle `prim` of instance `instance` (an index into `instances`) in
+    /// world space at `time`, as this frame places it; `None` where there is no such
+    /// triangle.
+    pub(crate) fn triangle_at(&self, instance: u32, prim: u32, time: f32) -> Option<[Vec3; 3]> {
+        let inst = self.instances.get(instance as usize)?;
+        self.corners(inst, prim, &inst.motion.at(time))
+    }
+
+    /// The corners of triangle `prim` of `inst`'s mesh placed by `m`.
+    fn corners(&self, inst: &InstanceData, prim: u32, m: &Affine3A) -> Option<[Vec3; 3]> {
+        let tri = *self.scene.desc.meshes[inst.mesh as usize]
+            .triangles
+            .get(prim as usize)?;
+        let pts = self.points[inst.mesh as usize];
+        Some(tri.map(|i| m.transform_point3(Vec3::from(pts[i as usize]))))
+    }
+
+    /// Shading data at barycentric coordinates `[b1, b2]` of triangle `prim` of instance
+    /// `instance` at `time` (`t` left 0); the normal is along `facing` where the triangle has
+    /// none (degenerate).
+    pub(crate) fn surface_at(
+        &self,
+        instance: u32,
+        prim: u32,
+        [b1, b2]: [f32; 2],
+        time: f32,
+        facing: Vec3,
+    ) -> SurfaceHit<'s> {
         let inst = &self.instances[instance as usize];
         let desc = &self.scene.desc;
         let mesh = &desc.meshes[inst.mesh as usize];
         let key = self.sample_key();
         let t = prim as usize;
-        let tri = mesh.triangles[t];
-        let m = inst.motion.at(ray.time);
-        let pts = self.points[inst.mesh as usize];
-        let p = tri.map(|i| m.transform_point3(Vec3::from(pts[i as usize])));
-        let (b1, b2) = (h.b1, h.b2);
+        let m = inst.motion.at(time);
+        let p = self
+            .corners(inst, prim, &m)
+            .expect("a triangle of the instance's mesh");
         let b0 = 1.0 - b1 - b2;
         let pos = p[0] * b0 + p[1] * b1 + p[2] * b2;
         // The wound normal; a mirroring transform keeps the authored front (as Hydra does).
         let ng =
             (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero() * m.matrix3.determinant().signum();
         let ng = if ng == Vec3::ZERO {
-            -ray.dir.normalize()
+            facing.normalize()
         } else {
             ng
         };
@@ -331,7 +363,7 @@ impl<'s> FrameScene<'s> {
             .flatten()
             .or(inst.material);
         SurfaceHit {
-            t: h.t,
+            t: 0.0,
             p: pos,
             ng,
             ns,

@@ -100,16 +100,19 @@ fn strategy_images_add_up_to_the_image() {
 
 #[test]
 fn a_path_shifted_into_its_own_frame_is_the_path() {
-    // Paths with one vertex past x1 on a moving ball are shifted into every frame of the
-    // window. Shifted into the frame that took them (the ball carried by the identity), the
+    // Paths with one vertex past x1 on a moving ball (or a deforming blob) are shifted into
+    // every frame of the window. Shifted into the frame that took them (carried by the
+    // identity), the
     // throughput ratio, the Jacobian and the recomputed MIS weight must give the recorded
     // estimate back, and the light-tracing sums the recorded ones: every density the shift
     // recomputes, at the path's own place. A Lambert ball without light tracing, and a glossy
     // one under a dome with it.
-    use renderer::scenes::temporal::{ball_box, glossy_ball_under_dome};
+    use renderer::scenes::temporal::{ball_box, deforming_box, glossy_ball_under_dome};
     for (d, light_tracing) in [
         (ball_box(5, 0.5), false),
         (glossy_ball_under_dome(5, 0.5), true),
+        // A deforming blob: carried by its triangle and barycentric coordinates.
+        (deforming_box(5, 0.6), false),
     ] {
         let scene = Scene::new(d.clone());
         let options = FrameOptions {
@@ -191,4 +194,154 @@ fn a_path_shifted_into_its_own_frame_is_the_path() {
             "{competing} of {shifted} with light tracing"
         );
     }
+}
+
+#[test]
+fn a_rigid_move_carried_by_its_surface_is_the_rigid_shift() {
+    // A moving ball twice: moved by its transform (carried by the change of transform) and
+    // with the same motion baked into its points (carried by triangle and barycentric
+    // coordinates, as a deforming mesh is). The two scenes are the same in every frame, so
+    // every path shifted into every other frame must give the same shifted estimate, density
+    // and directions both ways: the surface carry's Jacobian, shading frame and BSDF checked
+    // against the rigid one's.
+    use renderer::scene::Animated;
+    use renderer::scenes::temporal::ball_box;
+    // The ball slides, turns and grows (a Jacobian other than 1).
+    let mut rigid = ball_box(5, 0.5);
+    fn ball(d: &mut renderer::scene::SceneDesc) -> &mut renderer::scene::ObjectDesc {
+        let i = d.objects.iter().position(|o| o.path == "/Ball");
+        i.map(|i| &mut d.objects[i]).expect("the ball")
+    }
+    let o = ball(&mut rigid);
+    let keys: Vec<glam::DAffine3> = (0..5)
+        .map(|f| {
+            *o.transform.at(f)
+                * glam::DAffine3::from_rotation_y(0.3 * f as f64)
+                * glam::DAffine3::from_scale(glam::DVec3::splat(1.0 + 0.15 * f as f64))
+        })
+        .collect();
+    o.transform = Animated::Sampled(keys.clone());
+    let mut baked = rigid.clone();
+    let o = ball(&mut baked);
+    o.transform = Animated::Static(glam::DAffine3::IDENTITY);
+    let id = o.mesh as usize;
+    let mesh = &mut baked.meshes[id];
+    let rest = mesh.points.at(0).clone();
+    mesh.points = Animated::Sampled(
+        keys.iter()
+            .map(|m| {
+                rest.iter()
+                    .map(|&p| {
+                        let q = m.transform_point3(glam::DVec3::from(p.map(f64::from)));
+                        q.as_vec3().to_array()
+                    })
+                    .collect()
+            })
+            .collect(),
+    );
+    let options = FrameOptions {
+        resolution: [32, 32],
+    };
+    let s = settings(IntegratorKind::Bdpt, 1, 5);
+    let mut runs = Vec::new();
+    for d in [rigid, baked] {
+        let scene = Scene::new(d);
+        let frames: Vec<_> = (0..5).map(|f| scene.frame_for_reuse(f, &options)).collect();
+        let cameras: Vec<_> = (0..5)
+            .map(|f| renderer::camera::Camera::new(&scene.desc, f, options.resolution))
+            .collect();
+        let window = ShiftWindow::new(&frames[2], cameras.iter().zip(frames.iter()));
+        let mut bdpt = Bdpt::for_reuse(&frames[2], &s)
+            .without_light_tracing()
+            .with_shift(&window);
+        let mut rec = Record::default();
+        let mut out = Vec::new();
+        for y in 0..32 {
+            for x in 0..32 {
+                for i in 0..4 {
+                    let mut sampler = Sampler::new(x, y, i, 5, 0);
+                    let mut tile = Tile::new(UVec2::ZERO, UVec2::ONE, [32, 32], &[], &[], false);
+                    bdpt.sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut tile, &mut rec);
+                    out.push((
+                        rec.connections
+                            .iter()
+                            .map(|c| (c.rest, c.shift))
+                            .collect::<Vec<_>>(),
+                        rec.shifts.clone(),
+                    ));
+                }
+            }
+        }
+        runs.push(out);
+    }
+    let relative = |a: f32, b: f32| f64::from((a - b).abs() / b.abs().max(1e-20));
+    let (mut compared, mut rests, mut densities, mut validity) = (0, Vec::new(), Vec::new(), 0);
+    let mut jacobian_left_out = Vec::new();
+    for ((ca, sa), (cb, sb)) in runs[0].iter().zip(&runs[1]) {
+        // The same path in both scenes (a hit a float apart can send a walk elsewhere).
+        if ca.len() != cb.len() {
+            continue;
+        }
+        for (&(ra, a), &(rb, b)) in ca.iter().zip(cb) {
+            if relative(ra.max_element(), rb.max_element()) > 1e-3 {
+                continue;
+            }
+            let (Some(a), Some(b)) = (a, b) else {
+                assert_eq!(a.is_some(), b.is_some(), "shifted in one scene only");
+                continue;
+            };
+            for slot in 0..5 {
+                let (ea, eb) = (&sa[a as usize + slot], &sb[b as usize + slot]);
+                if ea.valid() != eb.valid() {
+                    validity += 1;
+                    continue;
+                }
+                if !ea.valid() {
+                    continue;
+                }
+                compared += 1;
+                assert!((ea.wi - eb.wi).length() < 1e-3, "{ea:?} {eb:?}");
+                rests.push(relative(eb.rest.max_element(), ea.rest.max_element()));
+                // What the comparison would read with the surface carry's Jacobian left
+                // out (the area ratio, here the squared ratio of the ball's scales).
+                let area = ((1.0 + 0.15 * slot as f32) / 1.3).powi(2);
+                if slot != 2 {
+                    jacobian_left_out.push(relative(
+                        eb.rest.max_element() / area,
+                        ea.rest.max_element(),
+                    ));
+                }
+                densities.push(((eb.density - ea.density) / ea.density).abs());
+            }
+        }
+    }
+    println!("{compared} shifted entries compared, {validity} valid in one scene only");
+    assert!(compared > 1000, "{compared} compared");
+    assert_eq!(validity, 0, "{validity} of {compared} disagree on validity");
+    for errors in [&mut rests, &mut densities] {
+        errors.sort_by(f64::total_cmp);
+        let n = errors.len();
+        println!(
+            "median {}, 99th percentile {}",
+            errors[n / 2],
+            errors[n * 99 / 100]
+        );
+        assert!(
+            errors[n / 2] < 1e-5,
+            "median relative error {}",
+            errors[n / 2]
+        );
+        assert!(
+            errors[n * 99 / 100] < 1e-3,
+            "99th percentile {}",
+            errors[n * 99 / 100]
+        );
+    }
+    // The comparison tells a wrong Jacobian: without it the other frames' entries are off.
+    jacobian_left_out.sort_by(f64::total_cmp);
+    let median = jacobian_left_out[jacobian_left_out.len() / 2];
+    assert!(
+        median > 0.05,
+        "without the Jacobian: median relative error {median}"
+    );
 }

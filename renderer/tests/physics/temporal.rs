@@ -240,6 +240,43 @@ fn light_bounced_off_a_moving_card_converges_when_shifted() {
 }
 
 #[test]
+fn light_bounced_off_a_deforming_card_converges_when_shifted() {
+    // The card shot with a card whose points slide and bend (its transform still): paths
+    // through it are shifted by carrying the card's vertex with its triangle and barycentric
+    // coordinates. Each frame converges to its own answer, with more effective samples than a
+    // pass that keeps those paths to their frame; a shift that ignores the card's deformation
+    // (the source's throughput and weight kept) must fail.
+    let d = small(shots::flapping_card(5, 0.6, 0.15, 6));
+    assert!(check("flapping card", &converges(&d, window(2))));
+    let variance = |reuse: Reuse| {
+        let e = &estimates(&d, reuse, 4, 8)[2];
+        let k = e.images.len() as f64;
+        (0..e.images[0].len())
+            .map(|i| {
+                let m = e.images.iter().map(|im| im[i]).sum::<f64>() / k;
+                e.images.iter().map(|im| (im[i] - m).powi(2)).sum::<f64>() / (k - 1.0)
+            })
+            .sum::<f64>()
+            / e.images[0].len() as f64
+    };
+    let kept = Reuse {
+        no_shift: true,
+        ..window(2)
+    };
+    let (shifted, own) = (variance(window(2)), variance(kept));
+    println!("variance: shifted {shifted}, kept to their frame {own}");
+    assert!(shifted < 0.5 * own, "shifted {shifted}, kept {own}");
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "flapping card, shifted unweighted",
+        &converges(&d, unweighted)
+    ));
+}
+
+#[test]
 fn two_parts_of_one_instance_are_never_mistaken_for_each_other() {
     // The card as an instancer's prototype of two parts of one mesh, side by side: both parts
     // carry the instance's prim path, so a shift cannot tell which part a moved vertex lies on
@@ -346,6 +383,7 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::deforming_box(9, 0.6),
         // Paths through a moving object shifted into the window's frames.
         shots::bounce_card(9, 0.6),
+        shots::flapping_card(9, 0.6, 0.15, 4),
     ] {
         let d = small(d);
         let k = 2;
@@ -483,11 +521,13 @@ fn a_pass_does_not_depend_on_the_thread_count() {
 fn profile_the_pass() {
     // REEL_PROFILE_SHOT=ball: the bench's moving-ball shot (±8) instead; =glossy: its glossy
     // pan (±15; glossy materials, so light tracing runs in the pass); =card: the wall lit by a
-    // sliding card (±8; every path shifted).
+    // sliding card (±8; every path shifted); =flap: the same card bending (±8; every path
+    // shifted by its surface).
     let (mut d, k) = match std::env::var("REEL_PROFILE_SHOT").as_deref() {
         Ok("ball") => (shots::ball_box(31, 0.6), 8),
         Ok("glossy") => (shots::glossy_pan(31, 0.2), 15),
         Ok("card") => (shots::bounce_card(31, 0.6), 8),
+        Ok("flap") => (shots::flapping_card(31, 0.6, 0.15, 6), 8),
         _ => (shots::dolly_box(31, 0.6), 15),
     };
     d.render.resolution = [64, 64];

@@ -45,7 +45,7 @@ pub struct Connection {
     /// `rest` is weighted without the light-tracing strategy (t = 1): the frame that reuses it
     /// multiplies in [`LightTracing::factor`] for its own camera.
     pub tracing: LightTracing,
-    /// A path through something that moves rigidly, shifted into every frame of the window
+    /// A path through something that moves or deforms, shifted into every frame of the window
     /// ([`super::shift`]): the index of its first frame's entry in [`Record::shifts`] (one
     /// per frame of the window, in slot order).
     pub shift: Option<u32>,

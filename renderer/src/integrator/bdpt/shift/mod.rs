@@ -2,14 +2,20 @@
 //!
 //! A strategy's path z_0 … z_n (the camera subpath, then the light subpath reversed) whose one
 //! vertex that changes over the shot, B = z_k (k ≥ 2, past the first eye vertex x1, not the
-//! light end), lies on an object that moves rigidly (its transform animates by rotation,
-//! translation and uniform scale, its mesh does not) is the same path in frame h once B is carried with the object: B_h = M_h B with
-//! M_h = W_h(t) W_f(t)⁻¹, every other vertex kept (a reconnection shift: z_{k−1} and z_{k+1}
-//! do not move, so the two segments at B are reconnected). The shifted estimate for h is the
-//! source's times the ratio of the shifted path's throughput to the source's over the factors
-//! B touches (the BSDFs or emission at z_{k−1}, B, z_{k+1} and the two segments, each counted
-//! as the walk or the connection counts it), times the area Jacobian of M_h at B (1 for a
-//! rigid motion), times the ratio of the strategy's MIS weight on the shifted path (as h's
+//! light end), lies on an object that moves or deforms is the same path in frame h once B is
+//! carried with the object ([`carry`]), every other vertex kept (a reconnection shift:
+//! z_{k−1} and z_{k+1} do not move, so the two segments at B are reconnected). An object that
+//! moves rigidly (its transform animates by rotation, translation and uniform scale, its mesh
+//! does not) carries B by B_h = M_h B with M_h = W_h(t) W_f(t)⁻¹; any other (its points or
+//! normals animate, or its transform shears) carries B by its triangle and barycentric
+//! coordinates onto the mesh as h poses it, shaded as h's own hit there would be. Objects
+//! whose texture coordinates or display colour animate are not carried (B's lobes, which
+//! decide whether a path is shifted, must be the same in every frame). The shifted estimate
+//! for h is the source's times the ratio of the shifted path's throughput to the source's
+//! over the factors B touches (the BSDFs or emission at z_{k−1}, B, z_{k+1} and the two
+//! segments, each counted as the walk or the connection counts it), times the area Jacobian
+//! of the carry at B (the squared scale of M_h, or the ratio of the triangle's areas in h and
+//! f), times the ratio of the strategy's MIS weight on the shifted path (as h's
 //! own sample would weigh it: h's lens, h's view of x1) to the source's. The densities stay
 //! the source's: the estimator is f_h(T x̄) |J| / p_f(x̄).
 //!
@@ -31,8 +37,13 @@
 //! the factor the splat takes the shifted estimate to h's weight with. A tracer without a
 //! [`ShiftWindow`] shifts nothing.
 
-use glam::{Affine3A, Mat3, Vec3};
+mod carry;
+mod throughput;
 
+use glam::Vec3;
+
+use self::carry::Carry;
+use self::throughput::ratio_of;
 use super::Bdpt;
 use super::mis::LightTracing;
 use super::vertex::{Vertex, VertexKind};
@@ -50,17 +61,17 @@ pub const MAX_SHIFTED_BOUNCES: usize = 3;
 pub struct ShiftTarget<'a> {
     pub camera: &'a Camera,
     pub frame: &'a FrameScene<'a>,
-    /// Per instance of the source frame: the same object's instance here, where it moves
-    /// rigidly (not stable, its mesh the same in every frame).
+    /// Per instance of the source frame: the same object's instance here, where its
+    /// vertices are carried ([`Carry`]).
     instances: Vec<Option<u32>>,
 }
 
 /// The frames of a source frame's window (its own included), in slot order.
 pub struct ShiftWindow<'a> {
     pub targets: Vec<ShiftTarget<'a>>,
-    /// Per instance of the source frame: it moves rigidly (not stable, its mesh the same in
-    /// every frame): only vertices on such instances are moved.
-    rigid: Vec<bool>,
+    /// Per instance of the source frame: how its vertices are carried into the other frames
+    /// (only vertices on carried instances are moved).
+    carry: Vec<Carry>,
     /// The source frame's place among `targets`.
     own: Option<usize>,
     /// The negative control's wrong variant: the shifted estimate keeps the source's
@@ -95,15 +106,14 @@ impl<'a> ShiftWindow<'a> {
             by_key
         }
         let own_keys = unique(source);
-        let rigid: Vec<bool> = source
+        let carry: Vec<Carry> = source
             .instances
             .iter()
             .map(|i| {
-                !i.stable
-                    && source.scene.desc.meshes[i.mesh as usize].is_static()
-                    && own_keys
-                        .get(&(i.path.as_str(), i.mesh))
-                        .is_some_and(Option::is_some)
+                let unique = own_keys
+                    .get(&(i.path.as_str(), i.mesh))
+                    .is_some_and(Option::is_some);
+                Carry::of(source, i, unique)
             })
             .collect();
         let targets: Vec<ShiftTarget> = frames
@@ -113,9 +123,10 @@ impl<'a> ShiftWindow<'a> {
                 let instances = source
                     .instances
                     .iter()
-                    .zip(rigid.iter())
-                    .map(|(i, &r)| {
-                        r.then(|| by_key.get(&(i.path.as_str(), i.mesh)).copied().flatten())
+                    .zip(carry.iter())
+                    .map(|(i, &c)| {
+                        (c != Carry::No)
+                            .then(|| by_key.get(&(i.path.as_str(), i.mesh)).copied().flatten())
                             .flatten()
                     })
                     .collect();
@@ -131,7 +142,7 @@ impl<'a> ShiftWindow<'a> {
             .position(|t: &ShiftTarget| std::ptr::eq(t.frame, source));
         Self {
             targets,
-            rigid,
+            carry,
             own,
             unweighted: false,
         }
@@ -155,7 +166,8 @@ pub struct Shifted {
     pub tracing: LightTracing,
     /// That frame's density of sampling the moved part of the path (B and the vertices
     /// after it on their subpaths, and x1's lobe toward the next vertex, as that frame's own
-    /// sample would), over the source frame's: it scales that frame's density of x1 in the
+    /// sample would), over the source frame's, both per area at the source's B (that frame's
+    /// times the carry's Jacobian): it scales that frame's density of x1 in the
     /// weights over source frames, so a shift that lands where the target samples far more
     /// densely than the source gives way to the target's own samples (the balance heuristic's
     /// bound on the shifted estimate).
@@ -169,16 +181,6 @@ impl Shifted {
     }
 }
 
-/// The map that carries a moved object from the source frame into another.
-#[derive(Clone, Copy, Debug)]
-struct Placement {
-    m: Affine3A,
-    linear: Mat3,
-    /// `linear`'s inverse transpose (normals go by it).
-    normals: Mat3,
-    det: f32,
-}
-
 /// What the shifts of one record share per frame of the window (its index in
 /// [`ShiftWindow::targets`]): the frame's view of x1, and the moved object's placement there,
 /// each made when a shift first asks for it.
@@ -187,7 +189,7 @@ pub(super) struct ShiftCache {
     views_key: Option<[u32; 6]>,
     placements_key: Option<(u32, u32)>,
     views: Vec<Option<Option<crate::camera::CameraView>>>,
-    placements: Vec<Option<Option<Placement>>>,
+    placements: Vec<Option<Option<carry::Placement>>>,
 }
 
 impl ShiftCache {
@@ -261,8 +263,8 @@ fn light_of<'f>(frame: &'f FrameScene, v: &Vertex) -> Option<&'f crate::light::L
 
 impl Bdpt<'_> {
     /// The vertex of strategy (s, t)'s path a shift moves, where the path can be shifted: the
-    /// path's one vertex that changes over the shot lies past x1 on an object that moves
-    /// rigidly, with a BSDF rough enough to re-evaluate, no delta lobe at it or its
+    /// path's one vertex that changes over the shot lies past x1 on an object that moves or
+    /// deforms and is carried ([`Carry`]), with a BSDF rough enough to re-evaluate, no delta lobe at it or its
     /// neighbours, and a light end the shift can re-evaluate next to it. A function of the
     /// path and the strategy alone (never of the subpaths past it), so a frame's own sample
     /// and a neighbour's shifted one agree on it.
@@ -301,11 +303,10 @@ impl Bdpt<'_> {
         if b.kind != VertexKind::Surface
             || b.light.is_some()
             || !rough
-            || !window
-                .rigid
+            || window
+                .carry
                 .get(b.instance as usize)
-                .copied()
-                .unwrap_or(false)
+                .is_none_or(|&c| c == Carry::No)
         {
             return None;
         }
@@ -373,7 +374,7 @@ impl Bdpt<'_> {
             let shifted = view
                 .zip(placement)
                 .and_then(|(view, placement)| {
-                    self.shift_into(&path, k, own, (rest, weight), view, placement)
+                    self.shift_into(&path, k, own, (rest, weight), view, (target, placement))
                 })
                 .unwrap_or(Shifted {
                     wi: Vec3::ZERO,
@@ -407,39 +408,8 @@ impl Bdpt<'_> {
         Some(k)
     }
 
-    /// The map that carries `b`'s object from the source frame into `target`'s at `b`'s
-    /// time; `None` where the object is not there or the map mirrors.
-    fn placement(&self, target: &ShiftTarget, b: &Vertex) -> Option<Placement> {
-        let j = (*target.instances.get(b.instance as usize)?)?;
-        let from = self.frame.instances[b.instance as usize].motion.at(b.time);
-        let to = target.frame.instances[j as usize].motion.at(b.time);
-        let m: Affine3A = to * from.inverse();
-        let linear = Mat3::from(m.matrix3);
-        let det = linear.determinant();
-        // A rotation, translation and uniform scale only: under another linear map a
-        // normal-mapped shading normal does not follow the surface as the target frame's own
-        // hit would make it.
-        let gram = linear.transpose() * linear;
-        let scale = gram.x_axis.x;
-        let similar = [gram.x_axis, gram.y_axis, gram.z_axis]
-            .iter()
-            .enumerate()
-            .all(|(c, col)| {
-                (0..3).all(|r| {
-                    let want = if r == c { scale } else { 0.0 };
-                    (col[r] - want).abs() <= 1e-4 * scale
-                })
-            });
-        (det > 0.0 && similar).then(|| Placement {
-            m,
-            linear,
-            normals: linear.inverse().transpose(),
-            det,
-        })
-    }
-
-    /// The path shifted into another frame of the window, seen from it as `view` sees x1, its
-    /// object moved by `placement`; `None` where that frame cannot produce it.
+    /// The path shifted into another frame of the window, seen from it as `view` sees x1, B
+    /// carried there by `placement`; `None` where that frame cannot produce it.
     fn shift_into(
         &self,
         path: &Path,
@@ -447,25 +417,14 @@ impl Bdpt<'_> {
         own: Rgb,
         (rest, weight): (Rgb, f32),
         view: crate::camera::CameraView,
-        placement: Placement,
+        (target, placement): (&ShiftTarget, carry::Placement),
     ) -> Option<Shifted> {
         let frame = self.frame;
         let (s, t) = (path.s, path.t);
         let x1 = &self.camera[1];
         let b = path.z(k)?;
-        let Placement {
-            m,
-            linear,
-            normals,
-            det,
-        } = placement;
-        let bsdf = b.bsdf?.moved(linear, normals);
-        let mut bh = b.clone();
-        bh.p = m.transform_point3(b.p);
-        bh.ng = (normals * b.ng).normalize_or_zero();
-        bh.ns = bsdf.frame.n;
-        bh.bsdf = Some(bsdf);
-        let jacobian = det * (normals * b.ng.normalize_or_zero()).length();
+        let prev = path.z(if k < t { k - 1 } else { k + 1 })?.p;
+        let (bh, jacobian) = self.carried(target, b, placement, prev)?;
         // The moved copy: h's lens and view of x1, B moved, the vertices whose direction
         // toward the previous one on their subpath passes through B turned toward it.
         let mut buffers = self.shift_buffers.borrow_mut();
@@ -478,8 +437,6 @@ impl Bdpt<'_> {
         cam[0].p = x1.p + view.wi * view.dist;
         cam[1].wo = view.wi;
         cam[1].pdf_fwd = view.pdf_dir * x1.ng.dot(view.wi).abs() / (view.dist * view.dist);
-        let prev = path.z(if k < t { k - 1 } else { k + 1 })?.p;
-        bh.wo = (prev - bh.p).normalize_or_zero();
         let escaped = |v: &Vertex| v.kind == (VertexKind::Light { light: None });
         // A light at infinity sampled or reached from B keeps its direction.
         let far = |v: &Vertex, from: &Vertex, to: Vec3| {
@@ -564,145 +521,8 @@ impl Bdpt<'_> {
             rest: if valid { rest_h } else { Rgb::ZERO },
             segments,
             tracing: parts.tracing,
-            density,
+            // In the source's measure at B (h's density at B_h is per h's area).
+            density: density * f64::from(jacobian),
         })
     }
-
-    /// Recomputes, in the moved copy, the stored densities the MIS weights read that B's
-    /// move (or h's view of x1) changes: B's own and those of the two vertices each side of
-    /// it on its subpath, as the walks would have stored them. Returns the product of the
-    /// recomputed forward densities (the frame's density of sampling the moved part of the
-    /// path, but for what every frame shares), `None` where one is 0 (the frame cannot
-    /// produce the path).
-    fn redo_densities(
-        &self,
-        cam: &mut [Vertex],
-        light: &mut [Vertex],
-        sampled: &mut Option<Vertex>,
-        path: &Path,
-        k: usize,
-    ) -> Option<f64> {
-        let frame = self.frame;
-        let (s, t) = (path.s, path.t);
-        let mut density = 1.0f64;
-        let mut forward = |pdf: f32| {
-            density *= f64::from(pdf);
-            (pdf > 0.0).then_some(())
-        };
-        // Camera subpath: pdf_fwd of i from i − 1 (having come from i − 2), pdf_rev of i
-        // from i + 1 (having come from i + 2); x1's BSDF density toward z_2 always (h's view).
-        if t >= 3 {
-            for i in 2..t {
-                if i == 2 || (i >= k && i <= k + 2) {
-                    let pdf = cam[i - 1].pdf(frame, Some(&cam[i - 2]), &cam[i]);
-                    forward(pdf)?;
-                    cam[i].pdf_fwd = pdf;
-                }
-            }
-            for i in 1..t.saturating_sub(2) {
-                if i + 2 >= k && i <= k {
-                    cam[i].pdf_rev = cam[i + 1].pdf(frame, Some(&cam[i + 2]), &cam[i]);
-                }
-            }
-        }
-        // Light subpath index a is z_{s+t−1−a}; B's index there:
-        if let Some(a) = (s + t - 1).checked_sub(k).filter(|&a| s >= 2 && a < s) {
-            for i in a.max(1)..s.min(a + 3) {
-                let pdf = if i == 1 {
-                    light[0].pdf_light(frame, &light[1])
-                } else {
-                    light[i - 1].pdf(frame, Some(&light[i - 2]), &light[i])
-                };
-                forward(pdf)?;
-                light[i].pdf_fwd = pdf;
-            }
-            for i in a.saturating_sub(2)..s.saturating_sub(2).min(a + 1) {
-                light[i].pdf_rev = light[i + 1].pdf(frame, Some(&light[i + 2]), &light[i]);
-            }
-        }
-        if s == 1 && k + 1 == t {
-            if let Some(y) = sampled.as_mut() {
-                y.pdf_fwd = y.pdf_light_origin(frame, &cam[t - 1]);
-                forward(y.pdf_fwd)?;
-            }
-        }
-        Some(density)
-    }
-
-    /// The product of the factors of strategy (s, t)'s estimate that vertex k touches: the
-    /// BSDFs (or emission) at k − 1, k, k + 1 (not x1's, which the splat evaluates for each
-    /// camera) and the two segments at k, each as the walks and the connection count it
-    /// (a sampled segment: the sender's cosine, the receiver's area conversion of the kept
-    /// density; the connection: both cosines over the squared distance).
-    fn local_throughput(&self, path: &Path, k: usize) -> Rgb {
-        let frame = self.frame;
-        let n = path.last();
-        let (s, t) = (path.s, path.t);
-        let z = |i: usize| path.z(i).expect("a vertex of the path");
-        let delta_point = |y: &Vertex| light_of(frame, y).is_some_and(|l| l.is_delta());
-        let mut f = Rgb::ONE;
-        for i in (k - 1)..=(k + 1) {
-            if i < 2 {
-                continue;
-            }
-            let v = z(i);
-            f *= if i < t {
-                if s == 0 && i == t - 1 {
-                    v.le(frame, z(i - 1))
-                } else {
-                    v.f(z(i + 1), false)
-                }
-            } else if i == n {
-                if s == 1 && delta_point(v) {
-                    // A point light's radiance at the point it lights, 1/d² included.
-                    let a = z(i - 1);
-                    light_of(frame, v)
-                        .and_then(|l| l.sample_li(a.p, glam::Vec2::ZERO, &frame.sphere, a.time))
-                        .map_or(Rgb::ZERO, |ls| ls.li)
-                } else {
-                    v.le(frame, z(i - 1))
-                }
-            } else {
-                v.f(z(i - 1), true)
-            };
-        }
-        for i in [k - 1, k] {
-            let (a, b) = (z(i), z(i + 1));
-            let d = b.p - a.p;
-            let d2 = d.length_squared();
-            let w = d / d2.sqrt();
-            let g = if i + 1 < t {
-                // Sampled from a by the camera walk.
-                if b.kind == (VertexKind::Light { light: None }) {
-                    a.ns.dot(w).abs()
-                } else {
-                    a.ns.dot(w).abs() * b.ng.dot(w).abs() / d2
-                }
-            } else if i + 1 == t {
-                // The connection.
-                if s == 1 {
-                    match light_of(frame, b) {
-                        Some(l) if l.is_infinite() || l.is_delta() => a.ns.dot(w).abs(),
-                        _ => a.ns.dot(w).abs() * b.ng.dot(w).abs() / d2,
-                    }
-                } else {
-                    a.ns.dot(w).abs() * b.ns.dot(w).abs() / d2
-                }
-            } else if i + 1 == n {
-                // Sampled from the light's origin.
-                b.ng.dot(w).abs() * a.ng.dot(w).abs() / d2
-            } else {
-                // Sampled from b by the light walk.
-                b.ns.dot(w).abs() * a.ng.dot(w).abs() / d2
-            };
-            f *= g;
-        }
-        f
-    }
-}
-
-/// `a / b` per channel, 0 where `b` is.
-fn ratio_of(a: Rgb, b: Rgb) -> Rgb {
-    let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
-    Rgb::new(div(a.x, b.x), div(a.y, b.y), div(a.z, b.z))
 }

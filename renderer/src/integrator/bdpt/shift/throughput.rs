@@ -1,0 +1,146 @@
+//! The parts of a strategy's estimate and MIS weight that moving one vertex changes.
+
+use super::{Path, light_of};
+use crate::geometry::Rgb;
+use crate::integrator::bdpt::Bdpt;
+use crate::integrator::bdpt::vertex::{Vertex, VertexKind};
+
+impl Bdpt<'_> {
+    /// Recomputes, in the moved copy, the stored densities the MIS weights read that B's
+    /// move (or h's view of x1) changes: B's own and those of the two vertices each side of
+    /// it on its subpath, as the walks would have stored them. Returns the product of the
+    /// recomputed forward densities (the frame's density of sampling the moved part of the
+    /// path, but for what every frame shares), `None` where one is 0 (the frame cannot
+    /// produce the path).
+    pub(super) fn redo_densities(
+        &self,
+        cam: &mut [Vertex],
+        light: &mut [Vertex],
+        sampled: &mut Option<Vertex>,
+        path: &Path,
+        k: usize,
+    ) -> Option<f64> {
+        let frame = self.frame;
+        let (s, t) = (path.s, path.t);
+        let mut density = 1.0f64;
+        let mut forward = |pdf: f32| {
+            density *= f64::from(pdf);
+            (pdf > 0.0).then_some(())
+        };
+        // Camera subpath: pdf_fwd of i from i − 1 (having come from i − 2), pdf_rev of i
+        // from i + 1 (having come from i + 2); x1's BSDF density toward z_2 always (h's view).
+        if t >= 3 {
+            for i in 2..t {
+                if i == 2 || (i >= k && i <= k + 2) {
+                    let pdf = cam[i - 1].pdf(frame, Some(&cam[i - 2]), &cam[i]);
+                    forward(pdf)?;
+                    cam[i].pdf_fwd = pdf;
+                }
+            }
+            for i in 1..t.saturating_sub(2) {
+                if i + 2 >= k && i <= k {
+                    cam[i].pdf_rev = cam[i + 1].pdf(frame, Some(&cam[i + 2]), &cam[i]);
+                }
+            }
+        }
+        // Light subpath index a is z_{s+t−1−a}; B's index there:
+        if let Some(a) = (s + t - 1).checked_sub(k).filter(|&a| s >= 2 && a < s) {
+            for i in a.max(1)..s.min(a + 3) {
+                let pdf = if i == 1 {
+                    light[0].pdf_light(frame, &light[1])
+                } else {
+                    light[i - 1].pdf(frame, Some(&light[i - 2]), &light[i])
+                };
+                forward(pdf)?;
+                light[i].pdf_fwd = pdf;
+            }
+            for i in a.saturating_sub(2)..s.saturating_sub(2).min(a + 1) {
+                light[i].pdf_rev = light[i + 1].pdf(frame, Some(&light[i + 2]), &light[i]);
+            }
+        }
+        if s == 1 && k + 1 == t {
+            if let Some(y) = sampled.as_mut() {
+                y.pdf_fwd = y.pdf_light_origin(frame, &cam[t - 1]);
+                forward(y.pdf_fwd)?;
+            }
+        }
+        Some(density)
+    }
+
+    /// The product of the factors of strategy (s, t)'s estimate that vertex k touches: the
+    /// BSDFs (or emission) at k − 1, k, k + 1 (not x1's, which the splat evaluates for each
+    /// camera) and the two segments at k, each as the walks and the connection count it
+    /// (a sampled segment: the sender's cosine, the receiver's area conversion of the kept
+    /// density; the connection: both cosines over the squared distance).
+    pub(super) fn local_throughput(&self, path: &Path, k: usize) -> Rgb {
+        let frame = self.frame;
+        let n = path.last();
+        let (s, t) = (path.s, path.t);
+        let z = |i: usize| path.z(i).expect("a vertex of the path");
+        let delta_point = |y: &Vertex| light_of(frame, y).is_some_and(|l| l.is_delta());
+        let mut f = Rgb::ONE;
+        for i in (k - 1)..=(k + 1) {
+            if i < 2 {
+                continue;
+            }
+            let v = z(i);
+            f *= if i < t {
+                if s == 0 && i == t - 1 {
+                    v.le(frame, z(i - 1))
+                } else {
+                    v.f(z(i + 1), false)
+                }
+            } else if i == n {
+                if s == 1 && delta_point(v) {
+                    // A point light's radiance at the point it lights, 1/d² included.
+                    let a = z(i - 1);
+                    light_of(frame, v)
+                        .and_then(|l| l.sample_li(a.p, glam::Vec2::ZERO, &frame.sphere, a.time))
+                        .map_or(Rgb::ZERO, |ls| ls.li)
+                } else {
+                    v.le(frame, z(i - 1))
+                }
+            } else {
+                v.f(z(i - 1), true)
+            };
+        }
+        for i in [k - 1, k] {
+            let (a, b) = (z(i), z(i + 1));
+            let d = b.p - a.p;
+            let d2 = d.length_squared();
+            let w = d / d2.sqrt();
+            let g = if i + 1 < t {
+                // Sampled from a by the camera walk.
+                if b.kind == (VertexKind::Light { light: None }) {
+                    a.ns.dot(w).abs()
+                } else {
+                    a.ns.dot(w).abs() * b.ng.dot(w).abs() / d2
+                }
+            } else if i + 1 == t {
+                // The connection.
+                if s == 1 {
+                    match light_of(frame, b) {
+                        Some(l) if l.is_infinite() || l.is_delta() => a.ns.dot(w).abs(),
+                        _ => a.ns.dot(w).abs() * b.ng.dot(w).abs() / d2,
+                    }
+                } else {
+                    a.ns.dot(w).abs() * b.ns.dot(w).abs() / d2
+                }
+            } else if i + 1 == n {
+                // Sampled from the light's origin.
+                b.ng.dot(w).abs() * a.ng.dot(w).abs() / d2
+            } else {
+                // Sampled from b by the light walk.
+                b.ns.dot(w).abs() * a.ng.dot(w).abs() / d2
+            };
+            f *= g;
+        }
+        f
+    }
+}
+
+/// `a / b` per channel, 0 where `b` is.
+pub(super) fn ratio_of(a: Rgb, b: Rgb) -> Rgb {
+    let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
+    Rgb::new(div(a.x, b.x), div(a.y, b.y), div(a.z, b.z))
+}
