@@ -201,17 +201,15 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
     assert!(!check("blob, trusting", &converges(&blob, trusting)));
 }
 
-#[test]
-fn light_bounced_off_a_moving_card_converges_when_shifted() {
-    // A wall lit only by a card sliding above the camera's view: every path to the light
-    // bounces off the card, so the pass reuses the wall's light only by shifting those paths
-    // into the other frames (the card's vertex carried with it). Each frame still gets its
-    // own answer, and more effective samples than a pass that keeps them to their own frame.
-    let d = small(shots::bounce_card(5, 0.6));
-    assert!(check("card", &converges(&d, window(2))));
-    // The middle frame's pixel variance at equal samples (mean over pixels, 8 renders).
+/// A shot whose wall is lit only by paths through one moving object, shifted (window ±2):
+/// every frame converges to its own answer; the middle frame's pixel variance at equal
+/// samples (mean over pixels, 8 renders) is less than half a pass's that keeps those paths to
+/// their frame; and the negative control, shifted paths that keep the source's throughput and
+/// weight, fails.
+fn shifts_pay_and_converge(name: &str, d: &SceneDesc) {
+    assert!(check(name, &converges(d, window(2))));
     let variance = |reuse: Reuse| {
-        let e = &estimates(&d, reuse, 4, 8)[2];
+        let e = &estimates(d, reuse, 4, 8)[2];
         let k = e.images.len() as f64;
         (0..e.images[0].len())
             .map(|i| {
@@ -226,54 +224,35 @@ fn light_bounced_off_a_moving_card_converges_when_shifted() {
         ..window(2)
     };
     let (shifted, own) = (variance(window(2)), variance(kept));
-    println!("variance: shifted {shifted}, kept to their frame {own}");
+    println!("{name} variance: shifted {shifted}, kept to their frame {own}");
     assert!(shifted < 0.5 * own, "shifted {shifted}, kept {own}");
-    // Negative control: shifted paths that keep the source's throughput and weight.
     let unweighted = Reuse {
         shift_unweighted: true,
         ..window(2)
     };
     assert!(!check(
-        "card, shifted unweighted",
-        &converges(&d, unweighted)
+        &format!("{name}, shifted unweighted"),
+        &converges(d, unweighted)
     ));
+}
+
+#[test]
+fn light_bounced_off_a_moving_card_converges_when_shifted() {
+    // A wall lit only by a card sliding above the camera's view: every path to the light
+    // bounces off the card, so the pass reuses the wall's light only by shifting those paths
+    // into the other frames (the card's vertex carried with it).
+    shifts_pay_and_converge("card", &small(shots::bounce_card(5, 0.6)));
 }
 
 #[test]
 fn light_bounced_off_a_deforming_card_converges_when_shifted() {
     // The card shot with a card whose points slide and bend (its transform still): paths
     // through it are shifted by carrying the card's vertex with its triangle and barycentric
-    // coordinates. Each frame converges to its own answer, with more effective samples than a
-    // pass that keeps those paths to their frame; a shift that ignores the card's deformation
-    // (the source's throughput and weight kept) must fail.
-    let d = small(shots::flapping_card(5, 0.6, 0.15, 6));
-    assert!(check("flapping card", &converges(&d, window(2))));
-    let variance = |reuse: Reuse| {
-        let e = &estimates(&d, reuse, 4, 8)[2];
-        let k = e.images.len() as f64;
-        (0..e.images[0].len())
-            .map(|i| {
-                let m = e.images.iter().map(|im| im[i]).sum::<f64>() / k;
-                e.images.iter().map(|im| (im[i] - m).powi(2)).sum::<f64>() / (k - 1.0)
-            })
-            .sum::<f64>()
-            / e.images[0].len() as f64
-    };
-    let kept = Reuse {
-        no_shift: true,
-        ..window(2)
-    };
-    let (shifted, own) = (variance(window(2)), variance(kept));
-    println!("variance: shifted {shifted}, kept to their frame {own}");
-    assert!(shifted < 0.5 * own, "shifted {shifted}, kept {own}");
-    let unweighted = Reuse {
-        shift_unweighted: true,
-        ..window(2)
-    };
-    assert!(!check(
-        "flapping card, shifted unweighted",
-        &converges(&d, unweighted)
-    ));
+    // coordinates.
+    shifts_pay_and_converge(
+        "flapping card",
+        &small(shots::flapping_card(5, 0.6, 0.15, 6)),
+    );
 }
 
 #[test]
