@@ -98,6 +98,22 @@ fn strategy_images_add_up_to_the_image() {
     }
 }
 
+/// Four samples of every pixel of a 32 × 32 frame through `bdpt`, each sample's pixel and
+/// record handed to `f`.
+fn each_sample(bdpt: &mut Bdpt, mut f: impl FnMut(UVec2, &Record)) {
+    let mut rec = Record::default();
+    for y in 0..32 {
+        for x in 0..32 {
+            for i in 0..4 {
+                let mut sampler = Sampler::new(x, y, i, 5, 0);
+                let mut tile = Tile::new(UVec2::ZERO, UVec2::ONE, [32, 32], &[], &[], false);
+                bdpt.sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut tile, &mut rec);
+                f(UVec2::new(x, y), &rec);
+            }
+        }
+    }
+}
+
 #[test]
 fn a_path_shifted_into_its_own_frame_is_the_path() {
     // Paths with one vertex past x1 on a moving ball (or a deforming blob) are shifted into
@@ -127,42 +143,34 @@ fn a_path_shifted_into_its_own_frame_is_the_path() {
             bdpt = bdpt.without_light_tracing();
         }
         let mut bdpt = bdpt.with_shift(&window);
-        let mut rec = Record::default();
         let (mut shifted, mut camera_side, mut light_side, mut competing) = (0, 0, 0, 0);
         let (mut rests, mut sums) = (Vec::new(), Vec::new());
         let relative = |a: f32, b: f32| f64::from((a - b).abs() / b.abs().max(1e-20));
-        for y in 0..32 {
-            for x in 0..32 {
-                for i in 0..4 {
-                    let mut sampler = Sampler::new(x, y, i, 5, 0);
-                    let mut tile = Tile::new(UVec2::ZERO, UVec2::ONE, [32, 32], &[], &[], false);
-                    bdpt.sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut tile, &mut rec);
-                    for c in &rec.connections {
-                        let Some(start) = c.shift else { continue };
-                        let e = &rec.shifts[start as usize];
-                        assert!(e.valid(), "pixel {x},{y}: {c:?} {e:?}");
-                        assert!((e.wi - c.wi).length() < 1e-4, "{c:?} {e:?}");
-                        rests.push(relative(e.rest.max_element(), c.rest.max_element()));
-                        assert_eq!(e.tracing.competes(), c.tracing.competes(), "{c:?} {e:?}");
-                        if c.tracing.competes() {
-                            competing += 1;
-                            sums.push(relative(e.tracing.at_x1, c.tracing.at_x1));
-                            if c.tracing.beyond > 0.0 {
-                                sums.push(relative(e.tracing.beyond, c.tracing.beyond));
-                            }
-                        }
-                        shifted += 1;
-                        // B inside the camera subpath, or inside the light subpath.
-                        if c.moved_segments & 0xffff != 0 {
-                            camera_side += 1;
-                        }
-                        if c.moved_segments >> 16 != 0 {
-                            light_side += 1;
-                        }
+        each_sample(&mut bdpt, |pixel, rec| {
+            for c in &rec.connections {
+                let Some(start) = c.shift else { continue };
+                let e = &rec.shifts[start as usize];
+                assert!(e.valid(), "pixel {pixel}: {c:?} {e:?}");
+                assert!((e.wi - c.wi).length() < 1e-4, "{c:?} {e:?}");
+                rests.push(relative(e.rest.max_element(), c.rest.max_element()));
+                assert_eq!(e.tracing.competes(), c.tracing.competes(), "{c:?} {e:?}");
+                if c.tracing.competes() {
+                    competing += 1;
+                    sums.push(relative(e.tracing.at_x1, c.tracing.at_x1));
+                    if c.tracing.beyond > 0.0 {
+                        sums.push(relative(e.tracing.beyond, c.tracing.beyond));
                     }
                 }
+                shifted += 1;
+                // B inside the camera subpath, or inside the light subpath.
+                if c.moved_segments & 0xffff != 0 {
+                    camera_side += 1;
+                }
+                if c.moved_segments >> 16 != 0 {
+                    light_side += 1;
+                }
             }
-        }
+        });
         // Equal to the float error of directions rebuilt from the vertices' places (the shift
         // reads a vertex's directions from its neighbours' places, the walks had the rays'),
         // which the glossy ball's lobe amplifies in light tracing's sums.
@@ -254,24 +262,16 @@ fn a_rigid_move_carried_by_its_surface_is_the_rigid_shift() {
         let mut bdpt = Bdpt::for_reuse(&frames[2], &s)
             .without_light_tracing()
             .with_shift(&window);
-        let mut rec = Record::default();
         let mut out = Vec::new();
-        for y in 0..32 {
-            for x in 0..32 {
-                for i in 0..4 {
-                    let mut sampler = Sampler::new(x, y, i, 5, 0);
-                    let mut tile = Tile::new(UVec2::ZERO, UVec2::ONE, [32, 32], &[], &[], false);
-                    bdpt.sample_for_reuse(UVec2::new(x, y), &mut sampler, &mut tile, &mut rec);
-                    out.push((
-                        rec.connections
-                            .iter()
-                            .map(|c| (c.rest, c.shift))
-                            .collect::<Vec<_>>(),
-                        rec.shifts.clone(),
-                    ));
-                }
-            }
-        }
+        each_sample(&mut bdpt, |_, rec| {
+            out.push((
+                rec.connections
+                    .iter()
+                    .map(|c| (c.rest, c.shift))
+                    .collect::<Vec<_>>(),
+                rec.shifts.clone(),
+            ));
+        });
         runs.push(out);
     }
     let relative = |a: f32, b: f32| f64::from((a - b).abs() / b.abs().max(1e-20));

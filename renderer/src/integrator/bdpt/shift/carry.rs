@@ -53,7 +53,19 @@ pub(super) struct Placement {
     rigid: Option<RigidMap>,
 }
 
-/// The map M = W_h W_f⁻¹ of a rigid motion.
+/// Where B lies on its triangle in the source frame: what the surface carries of one shifted
+/// path into every frame of the window share (made once, when the first needs it).
+pub(super) type SourceTriangle = std::cell::OnceCell<Option<OnTriangle>>;
+
+#[derive(Clone, Copy, Debug)]
+pub(super) struct OnTriangle {
+    uv: [f32; 2],
+    twice_area: f32,
+}
+
+/// The map M = W_h W_f⁻¹ of a rigid motion (kept beside the surface carry, which gives the
+/// same answer, because it is cheaper: on the sliding-card shot the pass took 12–20 % longer
+/// with every rigid vertex carried by its surface).
 #[derive(Clone, Copy, Debug)]
 struct RigidMap {
     m: Affine3A,
@@ -107,12 +119,13 @@ impl Bdpt<'_> {
     /// `b` carried into `target` by `placement`, facing `prev` (its neighbour on its own
     /// subpath, which does not move: `wo` points to it, and the BSDF takes its side as the
     /// walk's hit would), and the area Jacobian dA_h / dA_f of the carry at `b`; `None`
-    /// where the triangle vanishes in either frame.
+    /// where the triangle vanishes in either frame. `source` holds where `b` lies on its
+    /// triangle, shared by the carries of one path into every frame.
     pub(super) fn carried(
         &self,
         target: &ShiftTarget,
         b: &Vertex,
-        placement: Placement,
+        (placement, source): (Placement, &SourceTriangle),
         prev: Vec3,
     ) -> Option<(Vertex, f32)> {
         let mut bh = b.clone();
@@ -138,13 +151,15 @@ impl Bdpt<'_> {
             }
         }
         let instance = placement.instance;
-        let from = self.frame.triangle_at(b.instance, b.prim, b.time)?;
+        let OnTriangle {
+            uv,
+            twice_area: area_f,
+        } = (*source.get_or_init(|| self.on_triangle(b)))?;
         let to = target.frame.triangle_at(instance, b.prim, b.time)?;
-        let (area_f, area_h) = (twice_area(from), twice_area(to));
-        if !(area_f > 0.0 && area_h > 0.0) {
+        let area_h = twice_area(to);
+        if !(area_h > 0.0) {
             return None;
         }
-        let uv = barycentrics(from, b.p)?;
         let p = to[0] * (1.0 - uv[0] - uv[1]) + to[1] * uv[0] + to[2] * uv[1];
         let wo = (prev - p).normalize_or_zero();
         let hit = target.frame.surface_at(instance, b.prim, uv, b.time, wo);
@@ -156,6 +171,20 @@ impl Bdpt<'_> {
         bh.bsdf = Some(bsdf);
         bh.wo = wo;
         Some((bh, area_h / area_f))
+    }
+
+    /// Where `b` lies on its triangle in the source frame; `None` where the triangle has no
+    /// area or is a sliver too thin to tell.
+    fn on_triangle(&self, b: &Vertex) -> Option<OnTriangle> {
+        let from = self.frame.triangle_at(b.instance, b.prim, b.time)?;
+        let twice_area = twice_area(from);
+        if !(twice_area > 0.0) {
+            return None;
+        }
+        Some(OnTriangle {
+            uv: barycentrics(from, b.p)?,
+            twice_area,
+        })
     }
 }
 

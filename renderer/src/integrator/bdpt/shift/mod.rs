@@ -264,8 +264,8 @@ fn light_of<'f>(frame: &'f FrameScene, v: &Vertex) -> Option<&'f crate::light::L
 impl Bdpt<'_> {
     /// The vertex of strategy (s, t)'s path a shift moves, where the path can be shifted: the
     /// path's one vertex that changes over the shot lies past x1 on an object that moves or
-    /// deforms and is carried ([`Carry`]), with a BSDF rough enough to re-evaluate, no delta lobe at it or its
-    /// neighbours, and a light end the shift can re-evaluate next to it. A function of the
+    /// deforms and is carried ([`Carry`]), with a BSDF rough enough to re-evaluate, no delta
+    /// lobe at it or its neighbours, and a light end the shift can re-evaluate next to it. A function of the
     /// path and the strategy alone (never of the subpaths past it), so a frame's own sample
     /// and a neighbour's shifted one agree on it.
     fn moved_vertex(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> Option<usize> {
@@ -367,6 +367,7 @@ impl Bdpt<'_> {
         let views_key = [x1.p.x, x1.p.y, x1.p.z, u_lens.x, u_lens.y, x1.time].map(f32::to_bits);
         let placements_key = (b.instance, b.time.to_bits());
         cache.prepare(window.targets.len(), views_key, placements_key);
+        let on_triangle = carry::SourceTriangle::new();
         for (i, target) in window.targets.iter().enumerate() {
             let view =
                 *cache.views[i].get_or_insert_with(|| target.camera.view(x1.p, u_lens, x1.time));
@@ -374,7 +375,14 @@ impl Bdpt<'_> {
             let shifted = view
                 .zip(placement)
                 .and_then(|(view, placement)| {
-                    self.shift_into(&path, k, own, (rest, weight), view, (target, placement))
+                    self.shift_into(
+                        &path,
+                        k,
+                        own,
+                        (rest, weight),
+                        view,
+                        (target, placement, &on_triangle),
+                    )
                 })
                 .unwrap_or(Shifted {
                     wi: Vec3::ZERO,
@@ -417,14 +425,14 @@ impl Bdpt<'_> {
         own: Rgb,
         (rest, weight): (Rgb, f32),
         view: crate::camera::CameraView,
-        (target, placement): (&ShiftTarget, carry::Placement),
+        (target, placement, on_triangle): (&ShiftTarget, carry::Placement, &carry::SourceTriangle),
     ) -> Option<Shifted> {
         let frame = self.frame;
         let (s, t) = (path.s, path.t);
         let x1 = &self.camera[1];
         let b = path.z(k)?;
         let prev = path.z(if k < t { k - 1 } else { k + 1 })?.p;
-        let (bh, jacobian) = self.carried(target, b, placement, prev)?;
+        let (bh, jacobian) = self.carried(target, b, (placement, on_triangle), prev)?;
         // The moved copy: h's lens and view of x1, B moved, the vertices whose direction
         // toward the previous one on their subpath passes through B turned toward it.
         let mut buffers = self.shift_buffers.borrow_mut();
