@@ -25,11 +25,14 @@
 //! anything that changes over the shot, on glass, on the background (a stable light's shape is
 //! reused: its emission is the whole estimate), on narrow specular lobes except in frames
 //! whose whole window's camera holds still (every frame there sees them along the same
-//! direction); paths through moving lights, or blocked in the target frame. A path whose one
-//! vertex past x1 that changes lies on an object that moves or deforms is reused shifted:
-//! that vertex carried with its object (by its transform, or by its triangle and barycentric
-//! coordinates on a deforming mesh) into the target frame, the path re-evaluated and
-//! re-weighted there ([`crate::integrator::bdpt::shift`]).
+//! direction); paths through lights whose emission, visibility or size changes, or blocked
+//! in the target frame. A path whose one vertex past x1 that changes lies on an object that
+//! moves or deforms, or is its light end on a light that moves, is reused shifted: that vertex
+//! carried with its object (by its transform, or by its triangle and barycentric coordinates
+//! on a deforming mesh) or its light (by its place on the light's shape) into the target
+//! frame, the path re-evaluated and re-weighted there ([`crate::integrator::bdpt::shift`]).
+//! The shapes of moving lights, which the multi-frame visibility structure does not hold, are
+//! tested in each frame beside it.
 //!
 //! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
 //! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
@@ -346,6 +349,7 @@ pub fn render_range<E>(
                 first: lo,
                 stable: st,
                 moving: m,
+                lights: visibility::changing_light_shapes(&window_frames),
             },
             _ if per_frame => WindowVisibility::PerFrame {
                 first: lo,

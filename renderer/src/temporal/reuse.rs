@@ -405,7 +405,8 @@ impl Window<'_> {
                     }
                     if !e.valid() {
                         *mask |= 1 << i;
-                    } else {
+                    } else if e.segments[side].t_max > 0.0 {
+                        // (A light end's second segment is empty.)
                         pending.push((h, e.segments[side]));
                     }
                 }

@@ -389,7 +389,23 @@ mod default_window_tests {
     fn the_default_window_renders_frame_by_frame_where_reuse_only_costs() {
         assert!(window(dolly_box(9, 0.6)) >= 1);
         assert!(window(ball_box(9, 0.5)) >= 1);
-        assert_eq!(window(moving_light_box(9, 0.4)), 0);
         assert_eq!(window(glossy_pan(9, 0.2)), 0);
+        // A light that only moves: the paths it ends are shifted, the shot takes the window
+        // of moving geometry; one whose intensity changes renders frame by frame.
+        let moving = window(moving_light_box(9, 0.4));
+        assert!((1..=4).contains(&moving), "{moving}");
+        let mut dimming = dolly_box(9, 0.6);
+        for l in &mut dimming.lights {
+            let e = *l.emission.at(0);
+            l.emission = crate::scene::Animated::Sampled(
+                (0..9)
+                    .map(|i| crate::scene::LightEmission {
+                        intensity: e.intensity * (1.0 - 0.05 * i as f32),
+                        ..e
+                    })
+                    .collect(),
+            );
+        }
+        assert_eq!(window(dimming), 0);
     }
 }

@@ -22,11 +22,13 @@ pub(crate) enum WindowVisibility<'s, 'a> {
     },
     /// The multi-frame visibility structure over slots `first ..`: what never changes in
     /// `stable` (traced once per segment), what moves in `moving` (one traversal answers every
-    /// frame).
+    /// frame), and the shapes of lights that change, tested in each slot's own frame of
+    /// `lights` (empty where no such light has a shape).
     Mfvds {
         first: usize,
         stable: &'s FrameScene<'a>,
         moving: &'s Mfvds,
+        lights: Vec<&'s FrameScene<'a>>,
     },
 }
 
@@ -42,7 +44,12 @@ impl WindowVisibility<'_, '_> {
                 first,
                 stable,
                 moving,
-            } => !moves_into(moving, *first, h, ray) && stable.unoccluded(ray),
+                lights,
+            } => {
+                !moves_into(moving, *first, h, ray)
+                    && !light_blocks(lights, *first, h, ray)
+                    && stable.unoccluded(ray)
+            }
         }
     }
 
@@ -63,7 +70,14 @@ impl WindowVisibility<'_, '_> {
                 first,
                 stable,
                 moving,
+                lights,
             } => {
+                if items
+                    .iter()
+                    .any(|&(h, ref ray)| light_blocks(lights, *first, h, ray))
+                {
+                    return false;
+                }
                 let bits = items.iter().fold(0u64, |m, &(h, _)| m | 1 << (h - first));
                 let reaches_a_mover = moving
                     .cluster_bounds()
@@ -96,12 +110,14 @@ impl WindowVisibility<'_, '_> {
                 first,
                 stable,
                 moving,
+                lights,
             } => {
                 if !stable.unoccluded(ray) {
                     return frames;
                 }
                 let shift = lo - first;
-                (moving.dynamic_occluded_mask_in(ray, frames << shift) >> shift) & frames
+                let lit = lights_mask(lights, lo - first, frames, ray);
+                ((moving.dynamic_occluded_mask_in(ray, frames << shift) >> shift) | lit) & frames
             }
         }
     }
@@ -112,14 +128,21 @@ impl WindowVisibility<'_, '_> {
     pub fn blocked(&self, ray: &Ray, lo: usize, hi: usize) -> u64 {
         match self {
             Self::Static(_) => 0,
-            Self::Mfvds { first, moving, .. } => {
+            Self::Mfvds {
+                first,
+                moving,
+                lights,
+                ..
+            } => {
                 let span = hi - lo + 1;
                 let window = if span >= 64 {
                     u64::MAX
                 } else {
                     (1u64 << span) - 1
                 };
-                (moving.dynamic_occluded_mask(ray) >> (lo - first)) & window
+                ((moving.dynamic_occluded_mask(ray) >> (lo - first))
+                    | lights_mask(lights, lo - first, window, ray))
+                    & window
             }
             Self::PerFrame { .. } => (lo..=hi)
                 .filter(|&h| !self.unoccluded(h, ray))
@@ -135,9 +158,45 @@ fn moves_into(moving: &Mfvds, first: usize, h: usize, ray: &Ray) -> bool {
     moving.dynamic_occluded_mask_in(ray, bit) & bit != 0
 }
 
+/// True when a changing light's shape blocks `ray` in slot `h` (`lights` the frames of slots
+/// `first ..`, empty where no changing light has a shape).
+fn light_blocks(lights: &[&FrameScene], first: usize, h: usize, ray: &Ray) -> bool {
+    lights
+        .get(h.wrapping_sub(first))
+        .is_some_and(|f| f.a_changing_light_blocks(ray))
+}
+
+/// Of the slots `lo + i` with bit i set in `frames`, those where a changing light's shape
+/// blocks `ray` (`lights` the frames from slot `lo − offset`).
+fn lights_mask(lights: &[&FrameScene], offset: usize, frames: u64, ray: &Ray) -> u64 {
+    if lights.is_empty() {
+        return 0;
+    }
+    (0..64usize)
+        .filter(|&i| frames & (1 << i) != 0)
+        .filter(|&i| {
+            lights
+                .get(offset + i)
+                .is_some_and(|f| f.a_changing_light_blocks(ray))
+        })
+        .fold(0u64, |m, i| m | (1 << i))
+}
+
+/// The frames whose changing lights' shapes the multi-frame visibility tests frame by frame:
+/// `frames` where one has such a light, else none.
+pub(crate) fn changing_light_shapes<'s, 'a>(
+    frames: &[&'s FrameScene<'a>],
+) -> Vec<&'s FrameScene<'a>> {
+    if frames.iter().any(|f| f.has_changing_light_shapes()) {
+        frames.to_vec()
+    } else {
+        Vec::new()
+    }
+}
+
 /// The moving part of a window's frames in one multi-frame visibility structure, or `None`
-/// where something moves that it does not model (moving cut-outs, moving light shapes): then
-/// every frame is traced on its own.
+/// where something moves that it does not model (moving cut-outs): then every frame is traced
+/// on its own.
 pub(crate) fn moving_structure(frames: &[&FrameScene]) -> Option<Mfvds> {
     if frames.iter().any(|f| f.has_unmodelled_blockers()) {
         return None;

@@ -26,7 +26,10 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// 1.3–1.7× where ±3, the eighth-of-the-width rule's pick, gave 1.0–1.4×;
 /// a shot with moving geometry gets at most 4 (its per-frame visibility costs more, and
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
-/// `aovs` at the shot's resolution. One with a light that changes, or whose first frame shows
+/// `aovs` at the shot's resolution (a light that only moves counts as moving geometry: the
+/// paths it ends are shifted; on the bench's sliding light at ±4 the pass matched frame by
+/// frame at equal error, 1.0–1.1×, with 2.6× less flicker). One with a light whose emission,
+/// visibility or size changes, or whose first frame shows
 /// mostly surfaces no other frame can reuse (narrow lobes count as reusable where the camera
 /// holds still there), renders frame by frame.
 pub fn default_window(
@@ -111,14 +114,13 @@ pub fn default_window(
     (k.floor() as u32).clamp(1, cap)
 }
 
-/// True when a light moves, changes its emission or its visibility over the shot. Such a light
-/// takes every path it lights out of reuse: the pass would pay its visibility work and its
-/// camera-independent estimator for nothing (measured at 0.4× the efficiency of frame by frame
-/// on `scenes::temporal::moving_light_box`), so the default window is 0 there.
+/// True when a light changes its emission, its visibility or its size over the shot. Such a
+/// light takes every path it lights out of reuse: the pass would pay its visibility work and
+/// its camera-independent estimator for nothing (measured at 0.4× the efficiency of frame by
+/// frame on `scenes::temporal::moving_light_box` before the paths a moving light ends were
+/// shifted), so the default window is 0 there. A light that only moves does not count: the
+/// paths it ends are carried into the window's frames with it
+/// ([`crate::integrator::bdpt::shift`]), and the shot takes the window of moving geometry.
 pub fn a_light_changes(scene: &Scene) -> bool {
-    scene
-        .desc
-        .lights
-        .iter()
-        .any(|l| !(l.transform.is_static() && l.emission.is_static() && l.visible.is_static()))
+    scene.a_light_changes_beyond_moving()
 }

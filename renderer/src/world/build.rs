@@ -113,10 +113,14 @@ impl Scene {
             (Some((world, _)), true) if !self.static_shot => world.bounds(),
             _ => accel.bounds(),
         };
+        // For the pass, only the lights that are the same in every frame (one that moves would
+        // move the sphere, and with it the power of the lights at infinity).
         let bounds = lights
             .lights
             .iter()
-            .fold(geometry, |b, l| b.union(l.bounds()));
+            .zip(&lights.stable)
+            .filter(|&(_, &stable)| stable || !stable_sphere || self.static_shot)
+            .fold(geometry, |b, (l, _)| b.union(l.bounds()));
         self.add_emissive_triangles(key, frame_time, &instances, &points, &mut lights);
         let FrameLights {
             lights,
@@ -443,6 +447,32 @@ fn scene_sphere(bounds: Aabb) -> SceneSphere {
             radius: (0.5 * bounds.extent().length()).max(1e-3),
         }
     }
+}
+
+/// True when UsdLux light `l` differs between the shot's `samples` time samples in where it
+/// is alone: its emission and visibility do not animate, and placed at every sample its shape
+/// keeps its kind, area and radiance (a move by translation and rotation). Which light a sample
+/// picks, with what probability, and the density of each point on the light are then the same
+/// in every frame: a path through it can be carried into another frame
+/// ([`crate::integrator::bdpt::shift`]).
+pub(crate) fn light_only_moves(l: &crate::scene::LightDesc, samples: usize) -> bool {
+    if !(l.emission.is_static() && l.visible.is_static()) {
+        return false;
+    }
+    if l.transform.is_static() {
+        return true;
+    }
+    let Some(first) = build_light(l, 0) else {
+        return false;
+    };
+    let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * a.abs().max(b.abs());
+    (1..samples.max(1)).all(|key| {
+        build_light(l, key).is_some_and(|m| {
+            std::mem::discriminant(&m.shape) == std::mem::discriminant(&first.shape)
+                && close(m.area(), first.area())
+                && (0..3).all(|c| close(m.radiance[c], first.radiance[c]))
+        })
+    })
 }
 
 /// A UsdLux light placed at sample `key`.

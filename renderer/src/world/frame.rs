@@ -109,11 +109,12 @@ impl FrameScene<'_> {
             .collect()
     }
 
-    /// True when some instance that changes over the shot has a cut-out material, or some light
-    /// that changes has a shape rays can hit: blockers the multi-frame visibility structure does
-    /// not model (it treats every triangle as opaque and holds no light shapes).
+    /// True when some instance that changes over the shot has a cut-out material: blockers the
+    /// multi-frame visibility structure does not model (it treats every triangle as opaque).
+    /// (The shapes of lights that change are tested frame by frame beside it:
+    /// [`FrameScene::a_changing_light_blocks`].)
     pub fn has_unmodelled_blockers(&self) -> bool {
-        let cutout_mover = self.scene.has_cutouts
+        self.scene.has_cutouts
             && self.instances.iter().any(|i| {
                 !i.stable && {
                     let mesh = &self.scene.desc.meshes[i.mesh as usize];
@@ -121,8 +122,21 @@ impl FrameScene<'_> {
                         .chain(mesh.triangle_materials.iter().map(|m| m.or(i.material)))
                         .any(|m| self.scene.material(m).is_cutout())
                 }
-            });
-        cutout_mover || self.shape_lights.iter().any(|&l| !self.light_is_stable(l))
+            })
+    }
+
+    /// True when some light that changes over the shot has a shape rays can hit.
+    pub fn has_changing_light_shapes(&self) -> bool {
+        self.shape_lights.iter().any(|&l| !self.light_is_stable(l))
+    }
+
+    /// True when the shape of a light that changes over the shot, as this frame places it,
+    /// blocks `ray` (what a frame of only the stable lights, [`Scene::stable_frame`], leaves
+    /// out of [`FrameScene::unoccluded`]).
+    pub fn a_changing_light_blocks(&self, ray: &crate::geometry::Ray) -> bool {
+        self.shape_lights
+            .iter()
+            .any(|&l| !self.light_is_stable(l) && self.lights[l as usize].intersect(ray).is_some())
     }
 
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).

@@ -91,9 +91,23 @@ impl Scene {
         self.static_shot
     }
 
+    /// True when some UsdLux light changes over the shot other than by moving: its emission,
+    /// visibility or size animates (`build::light_only_moves`). A light that only moves is
+    /// carried into the other frames with the paths it ends; one that changes otherwise
+    /// serves each frame's own paths alone.
+    pub fn a_light_changes_beyond_moving(&self) -> bool {
+        let samples = self.desc.time.samples.len();
+        !self
+            .desc
+            .lights
+            .iter()
+            .all(|l| build::light_only_moves(l, samples))
+    }
+
     /// True when which light a sample picks, and with what probability, is the same in every
-    /// frame (and so is the sphere lights at infinity start from): every UsdLux light placed,
-    /// lit and shown the same, and unless nothing but the camera changes, no emissive surface
+    /// frame (and so is the sphere lights at infinity start from): every UsdLux light lit and
+    /// shown the same, and placed the same or only moved (its shape, area and radiance kept:
+    /// `build::light_only_moves`; the sphere then bounds the lights that do not move), and unless nothing but the camera changes, no emissive surface
     /// and, for a light at infinity (its power grows with the sphere it starts from), a static
     /// world to bound that sphere in every frame ([`Scene::frame_for_reuse`]). The multi-frame
     /// pass takes light tracing's MIS weights from one frame's camera to another's only then.
@@ -101,10 +115,7 @@ impl Scene {
         if self.static_shot {
             return true;
         }
-        let usdlux_static =
-            self.desc.lights.iter().all(|l| {
-                l.transform.is_static() && l.emission.is_static() && l.visible.is_static()
-            });
+        let usdlux_static = !self.a_light_changes_beyond_moving();
         let at_infinity = self.desc.lights.iter().any(|l| {
             matches!(
                 l.shape,

@@ -123,12 +123,18 @@ fn a_path_shifted_into_its_own_frame_is_the_path() {
     // estimate back, and the light-tracing sums the recorded ones: every density the shift
     // recomputes, at the path's own place. A Lambert ball without light tracing, and a glossy
     // one under a dome with it.
-    use renderer::scenes::temporal::{ball_box, deforming_box, glossy_ball_under_dome};
+    use renderer::scenes::temporal::{
+        ball_box, deforming_box, glossy_ball_under_dome, moving_light_box,
+    };
     for (d, light_tracing) in [
         (ball_box(5, 0.5), false),
         (glossy_ball_under_dome(5, 0.5), true),
         // A deforming blob: carried by its triangle and barycentric coordinates.
         (deforming_box(5, 0.6), false),
+        // A light sliding along the ceiling: the light ends of paths carried by their place
+        // on its rectangle (a camera subpath's hit on it, a light subpath's origin, a sampled
+        // light point).
+        (moving_light_box(5, 0.4), false),
     ] {
         let scene = Scene::new(d.clone());
         let options = FrameOptions {

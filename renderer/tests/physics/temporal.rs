@@ -208,16 +208,28 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
 /// weight, fails.
 fn shifts_pay_and_converge(name: &str, d: &SceneDesc) {
     assert!(check(name, &converges(d, window(2))));
+    // Over the pixels that see what the shift serves: not a light's shape, whose bright
+    // edges (served by their own frame) would swamp every other pixel's variance.
     let variance = |reuse: Reuse| {
         let e = &estimates(d, reuse, 4, 8)[2];
         let k = e.images.len() as f64;
-        (0..e.images[0].len())
-            .map(|i| {
-                let m = e.images.iter().map(|im| im[i]).sum::<f64>() / k;
-                e.images.iter().map(|im| (im[i] - m).powi(2)).sum::<f64>() / (k - 1.0)
+        let means: Vec<f64> = (0..e.images[0].len())
+            .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
+            .collect();
+        let mut sorted = means.clone();
+        sorted.sort_by(f64::total_cmp);
+        let bright = 4.0 * sorted[sorted.len() / 2];
+        let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
+        lit.iter()
+            .map(|&i| {
+                e.images
+                    .iter()
+                    .map(|im| (im[i] - means[i]).powi(2))
+                    .sum::<f64>()
+                    / (k - 1.0)
             })
             .sum::<f64>()
-            / e.images[0].len() as f64
+            / lit.len() as f64
     };
     let kept = Reuse {
         no_shift: true,
@@ -253,6 +265,52 @@ fn light_bounced_off_a_deforming_card_converges_when_shifted() {
         "flapping card",
         &small(shots::flapping_card(5, 0.6, 0.15, 6)),
     );
+}
+
+#[test]
+fn light_from_a_moving_light_converges_when_shifted() {
+    // The box lit by a rect light sliding along its ceiling: every path that a light point
+    // ends is shifted, the point carried with the light (its place on the rectangle kept).
+    let d = small(shots::moving_light_box(5, 0.4));
+    assert!(renderer::world::Scene::new(d.clone()).light_sampling_is_stable());
+    shifts_pay_and_converge("moving rect light", &d);
+    // The light as a sphere, a disk and a point (each carried by its own shape's
+    // coordinates), and turning as it slides, a little below the ceiling (a point light on
+    // it would light the ceiling by 1/d² without bound): each frame still gets its own answer.
+    use renderer::scene::{Animated, LightShape};
+    for (name, shape) in [
+        (
+            "sphere",
+            LightShape::Sphere {
+                radius: 0.08,
+                treat_as_point: false,
+            },
+        ),
+        ("disk", LightShape::Disk { radius: 0.12 }),
+        (
+            "point",
+            LightShape::Sphere {
+                radius: 0.05,
+                treat_as_point: true,
+            },
+        ),
+    ] {
+        let mut d = d.clone();
+        for l in &mut d.lights {
+            l.shape = shape.clone();
+            if let Animated::Sampled(keys) = &mut l.transform {
+                for (i, m) in keys.iter_mut().enumerate() {
+                    *m = glam::DAffine3::from_translation(glam::DVec3::new(0.0, -0.15, 0.0))
+                        * *m
+                        * glam::DAffine3::from_rotation_z(0.1 * i as f64);
+                }
+            }
+        }
+        assert!(check(
+            &format!("moving {name} light"),
+            &converges(&d, window(2))
+        ));
+    }
 }
 
 #[test]
@@ -363,6 +421,8 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         // Paths through a moving object shifted into the window's frames.
         shots::bounce_card(9, 0.6),
         shots::flapping_card(9, 0.6, 0.15, 4),
+        // Paths from a moving light shifted, its shape tested in each frame.
+        shots::moving_light_box(9, 0.4),
     ] {
         let d = small(d);
         let k = 2;
@@ -440,6 +500,23 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
         ..window(2)
     };
     assert_eq!(bits(&mfvds), again(&d, per_frame));
+    // With the light sliding along the ceiling too: its shape, which the structure does not
+    // hold, tested in each frame beside it, and paths it ends shifted.
+    let mut lit = d.clone();
+    for l in &mut lit.lights {
+        let m = *l.transform.at(0);
+        l.transform = renderer::scene::Animated::Sampled(
+            (0..5)
+                .map(|i| {
+                    glam::DAffine3::from_translation(glam::DVec3::new(0.1 * i as f64, 0.0, 0.0)) * m
+                })
+                .collect(),
+        );
+    }
+    assert_eq!(
+        bits(&render_shot(&lit, window(2), &s, 0..5, &all(&lit))),
+        again(&lit, per_frame)
+    );
     // The cameras' views of x1 eight at a time in lanes (these still pinholes) and one by
     // one: the same bits.
     let scalar_views = Reuse {
@@ -501,12 +578,14 @@ fn profile_the_pass() {
     // REEL_PROFILE_SHOT=ball: the bench's moving-ball shot (±8) instead; =glossy: its glossy
     // pan (±15; glossy materials, so light tracing runs in the pass); =card: the wall lit by a
     // sliding card (±8; every path shifted); =flap: the same card bending (±8; every path
-    // shifted by its surface).
+    // shifted by its surface); =light: the box under a light sliding along its ceiling (±4;
+    // every path its light ends shifted).
     let (mut d, k) = match std::env::var("REEL_PROFILE_SHOT").as_deref() {
         Ok("ball") => (shots::ball_box(31, 0.6), 8),
         Ok("glossy") => (shots::glossy_pan(31, 0.2), 15),
         Ok("card") => (shots::bounce_card(31, 0.6), 8),
         Ok("flap") => (shots::flapping_card(31, 0.6, 0.15, 6), 8),
+        Ok("light") => (shots::moving_light_box(31, 0.4), 4),
         _ => (shots::dolly_box(31, 0.6), 15),
     };
     d.render.resolution = [64, 64];

@@ -279,7 +279,8 @@ impl Bdpt<'_> {
         let mut moved_segments = 0u32;
         let mut link = link;
         if let Some(k) = moved {
-            for e in [k - 1, k] {
+            // (Edge k exists where B is not the light end.)
+            for e in [k - 1, k].into_iter().filter(|&e| e + 1 < s + t) {
                 if e + 1 < t {
                     moved_segments |= 1 << (e - 1);
                 } else if e + 1 == t {

@@ -173,6 +173,92 @@ impl Bdpt<'_> {
         Some((bh, area_h / area_f))
     }
 
+    /// `b`, the light end of a path on a light that moves ([`moving_light`]), carried onto
+    /// the same light in `target` by its place on the light's shape (its coordinates along a
+    /// rectangle's or disk's axes, its direction from a sphere's centre, a point light's
+    /// position), facing `prev`, with the carry's area Jacobian (1: the light keeps its area);
+    /// `None` where the light is not there, or not the same light but for its place.
+    pub(super) fn carried_light(
+        &self,
+        target: &ShiftTarget,
+        b: &Vertex,
+        prev: Vec3,
+    ) -> Option<(Vertex, f32)> {
+        use crate::light::LightShapeKind as K;
+        let l = moving_light(self.frame, b)? as usize;
+        let from = &self.frame.lights[l];
+        let to = target
+            .frame
+            .lights
+            .get(l)
+            .filter(|to| to.path == from.path && to.radiance == from.radiance)?;
+        // A flat light's side as the source vertex has it (a ray that hit it from behind).
+        let side = |n0: Vec3, n1: Vec3| if b.ng.dot(n0) < 0.0 { -n1 } else { n1 };
+        let (p, n, jacobian) = match (&from.shape, &to.shape) {
+            (
+                K::Quad {
+                    corner: c0,
+                    ex: x0,
+                    ey: y0,
+                    normal: n0,
+                    area: a0,
+                },
+                K::Quad {
+                    corner: c1,
+                    ex: x1,
+                    ey: y1,
+                    normal: n1,
+                    area: a1,
+                },
+            )
+            | (
+                K::Disk {
+                    center: c0,
+                    ex: x0,
+                    ey: y0,
+                    normal: n0,
+                    area: a0,
+                },
+                K::Disk {
+                    center: c1,
+                    ex: x1,
+                    ey: y1,
+                    normal: n1,
+                    area: a1,
+                },
+            ) => {
+                let [u, v] = barycentrics([*c0, *c0 + *x0, *c0 + *y0], b.p)?;
+                (*c1 + *x1 * u + *y1 * v, side(*n0, *n1), a1 / a0)
+            }
+            (
+                K::Sphere {
+                    center: c0,
+                    radius: r0,
+                },
+                K::Sphere {
+                    center: c1,
+                    radius: r1,
+                },
+            ) => {
+                let d = ((b.p - *c0) / *r0).normalize_or_zero();
+                (*c1 + d * *r1, d, (r1 / r0).powi(2))
+            }
+            (K::Point { .. }, K::Point { position }) => (*position, Vec3::ZERO, 1.0),
+            _ => return None,
+        };
+        // The weights read the light's densities per area from the source frame's light: the
+        // same light only where it keeps its area.
+        if !((jacobian - 1.0).abs() <= 1e-4) {
+            return None;
+        }
+        let mut bh = b.clone();
+        bh.p = p;
+        bh.ng = n;
+        bh.ns = n;
+        bh.wo = (prev - p).normalize_or_zero();
+        Some((bh, jacobian))
+    }
+
     /// Where `b` lies on its triangle in the source frame; `None` where the triangle has no
     /// area or is a sliver too thin to tell.
     fn on_triangle(&self, b: &Vertex) -> Option<OnTriangle> {
@@ -186,6 +272,26 @@ impl Bdpt<'_> {
             twice_area,
         })
     }
+}
+
+/// The light `v` lies on, where it is one the shift carries: a UsdLux light with a place
+/// (rectangle, disk, sphere or point: not one at infinity, nor an emissive triangle) that is
+/// not the same in every frame. `v` is a light subpath's origin, a light point sampled for a
+/// connection, or a camera subpath's hit on the light's shape.
+pub(super) fn moving_light(frame: &FrameScene, v: &Vertex) -> Option<u32> {
+    use crate::integrator::bdpt::vertex::VertexKind;
+    use crate::light::LightShapeKind as K;
+    let l = match v.kind {
+        VertexKind::Light { light: Some(l) } => l,
+        VertexKind::Surface if v.instance == u32::MAX && v.bsdf.is_none() => v.light?,
+        _ => return None,
+    };
+    let light = frame.lights.get(l as usize)?;
+    let placed = matches!(
+        light.shape,
+        K::Quad { .. } | K::Disk { .. } | K::Sphere { .. } | K::Point { .. }
+    );
+    (placed && !frame.light_is_stable(l)).then_some(l)
 }
 
 /// Twice the area of a triangle.

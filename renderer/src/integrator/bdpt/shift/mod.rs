@@ -1,10 +1,16 @@
-//! Shifting a path through a moving object into the other frames of a window.
+//! Shifting a path through a moving object or from a moving light into the other frames of a
+//! window.
 //!
 //! A strategy's path z_0 … z_n (the camera subpath, then the light subpath reversed) whose one
-//! vertex that changes over the shot, B = z_k (k ≥ 2, past the first eye vertex x1, not the
-//! light end), lies on an object that moves or deforms is the same path in frame h once B is
-//! carried with the object ([`carry`]), every other vertex kept (a reconnection shift:
-//! z_{k−1} and z_{k+1} do not move, so the two segments at B are reconnected). An object that
+//! vertex that changes over the shot, B = z_k (k ≥ 2, past the first eye vertex x1), lies on
+//! an object that moves or deforms (k < n), or is the light end on a light that moves (k = n)
+//! is the same path in frame h once B is carried with the object or the light ([`carry`]),
+//! every other vertex kept (a reconnection shift: z_{k−1} and z_{k+1} do not move, so the
+//! segments at B are reconnected). A light that moves (a rectangle, disk, sphere or point
+//! whose transform animates while its emission, visibility and area do not) carries B by its
+//! place on the light's shape (its coordinates along a rectangle's or disk's axes, its
+//! direction from a sphere's centre), Jacobian 1; its emission there is the source's, so the
+//! estimate changes by the geometry at B and its neighbour's BSDF toward it. An object that
 //! moves rigidly (its transform animates by rotation, translation and uniform scale, its mesh
 //! does not) carries B by B_h = M_h B with M_h = W_h(t) W_f(t)⁻¹; any other (its points or
 //! normals animate, or its transform shears) carries B by its triangle and barycentric
@@ -295,8 +301,17 @@ impl Bdpt<'_> {
                 moved = Some(i);
             }
         }
-        let k = moved.filter(|&k| k >= 2 && k < n)?;
+        let k = moved.filter(|&k| k >= 2)?;
         let b = path.z(k)?;
+        // Neighbours without a delta lobe (a delta direction would not follow B's move).
+        let plain = |v: &Vertex| {
+            v.bsdf
+                .is_none_or(|b| super::record::reusable_from_the_same_view(&b))
+        };
+        if k == n {
+            // The light end, on a light that moves ([`carry::moving_light`]).
+            return (carry::moving_light(frame, b).is_some() && plain(path.z(k - 1)?)).then_some(k);
+        }
         let rough = b
             .bsdf
             .is_some_and(|bsdf| super::record::reusable_bsdf(&bsdf) && bsdf.has_non_delta());
@@ -310,11 +325,6 @@ impl Bdpt<'_> {
         {
             return None;
         }
-        // Neighbours without a delta lobe (a delta direction would not follow B's move).
-        let plain = |v: &Vertex| {
-            v.bsdf
-                .is_none_or(|b| super::record::reusable_from_the_same_view(&b))
-        };
         if !(plain(path.z(k - 1)?) && plain(path.z(k + 1)?)) {
             return None;
         }
@@ -368,21 +378,25 @@ impl Bdpt<'_> {
         let placements_key = (b.instance, b.time.to_bits());
         cache.prepare(window.targets.len(), views_key, placements_key);
         let on_triangle = carry::SourceTriangle::new();
+        // B's neighbour that no frame moves, on its own subpath (toward the light end's
+        // neighbour where B is the light end).
+        let light_end = k == path.last();
+        let prev = path.z(if k < t || light_end { k - 1 } else { k + 1 })?.p;
         for (i, target) in window.targets.iter().enumerate() {
             let view =
                 *cache.views[i].get_or_insert_with(|| target.camera.view(x1.p, u_lens, x1.time));
-            let placement = *cache.placements[i].get_or_insert_with(|| self.placement(target, b));
+            let mut carried = |b: &Vertex| {
+                if light_end {
+                    return self.carried_light(target, b, prev);
+                }
+                let placement =
+                    (*cache.placements[i].get_or_insert_with(|| self.placement(target, b)))?;
+                self.carried(target, b, (placement, &on_triangle), prev)
+            };
             let shifted = view
-                .zip(placement)
-                .and_then(|(view, placement)| {
-                    self.shift_into(
-                        &path,
-                        k,
-                        own,
-                        (rest, weight),
-                        view,
-                        (target, placement, &on_triangle),
-                    )
+                .and_then(|view| {
+                    let bh = carried(b)?;
+                    self.shift_into(&path, k, own, (rest, weight), view, bh)
                 })
                 .unwrap_or(Shifted {
                     wi: Vec3::ZERO,
@@ -417,7 +431,8 @@ impl Bdpt<'_> {
     }
 
     /// The path shifted into another frame of the window, seen from it as `view` sees x1, B
-    /// carried there by `placement`; `None` where that frame cannot produce it.
+    /// carried there as `bh` with the carry's area Jacobian; `None` where that frame cannot
+    /// produce it.
     fn shift_into(
         &self,
         path: &Path,
@@ -425,14 +440,12 @@ impl Bdpt<'_> {
         own: Rgb,
         (rest, weight): (Rgb, f32),
         view: crate::camera::CameraView,
-        (target, placement, on_triangle): (&ShiftTarget, carry::Placement, &carry::SourceTriangle),
+        (bh, jacobian): (Vertex, f32),
     ) -> Option<Shifted> {
         let frame = self.frame;
         let (s, t) = (path.s, path.t);
         let x1 = &self.camera[1];
         let b = path.z(k)?;
-        let prev = path.z(if k < t { k - 1 } else { k + 1 })?.p;
-        let (bh, jacobian) = self.carried(target, b, (placement, on_triangle), prev)?;
         // The moved copy: h's lens and view of x1, B moved, the vertices whose direction
         // toward the previous one on their subpath passes through B turned toward it.
         let mut buffers = self.shift_buffers.borrow_mut();
@@ -458,7 +471,7 @@ impl Bdpt<'_> {
         match path.at(k) {
             At::Camera(i) => cam[i] = bh.clone(),
             At::Light(a) => light[a] = bh.clone(),
-            At::Sampled => return None,
+            At::Sampled => sampled = Some(bh.clone()),
         }
         if k + 1 < t {
             let next = &mut cam[k + 1];
@@ -512,13 +525,18 @@ impl Bdpt<'_> {
                 || (v.kind != VertexKind::Surface
                     && light_of(frame, v).is_some_and(|l| l.is_infinite()))
         };
-        let (before, moved_b, after) = (moved.z(k - 1)?, moved.z(k)?, moved.z(k + 1)?);
+        let (before, moved_b) = (moved.z(k - 1)?, moved.z(k)?);
         let segments = [
             frame.segment(before.p, before.ng, moved_b.p, moved_b.ng, moved_b.time),
-            if at_infinity(after) {
+            if k == path.last() {
+                // The light end: one segment (the second tests nothing).
+                Ray::new(moved_b.p, Vec3::Z, 0.0, moved_b.time)
+            } else if at_infinity(moved.z(k + 1)?) {
+                let after = moved.z(k + 1)?;
                 let dir = (after.p - moved_b.p).normalize_or_zero();
                 frame.spawn(moved_b.p, moved_b.ng, dir, moved_b.time)
             } else {
+                let after = moved.z(k + 1)?;
                 frame.segment(after.p, after.ng, moved_b.p, moved_b.ng, moved_b.time)
             },
         ];

@@ -58,10 +58,14 @@ impl Bdpt<'_> {
                 light[i].pdf_rev = light[i + 1].pdf(frame, Some(&light[i + 2]), &light[i]);
             }
         }
-        if s == 1 && k + 1 == t {
+        // The light point a connection samples: from B (k + 1 = t), or B itself (k = t).
+        if s == 1 && (k + 1 == t || k == t) {
             if let Some(y) = sampled.as_mut() {
                 y.pdf_fwd = y.pdf_light_origin(frame, &cam[t - 1]);
-                forward(y.pdf_fwd)?;
+                // A point light's position has no density: the same in every frame.
+                if !y.is_delta_light(frame) {
+                    forward(y.pdf_fwd)?;
+                }
             }
         }
         Some(density)
@@ -79,7 +83,7 @@ impl Bdpt<'_> {
         let z = |i: usize| path.z(i).expect("a vertex of the path");
         let delta_point = |y: &Vertex| light_of(frame, y).is_some_and(|l| l.is_delta());
         let mut f = Rgb::ONE;
-        for i in (k - 1)..=(k + 1) {
+        for i in (k - 1)..=(k + 1).min(n) {
             if i < 2 {
                 continue;
             }
@@ -92,11 +96,13 @@ impl Bdpt<'_> {
                 }
             } else if i == n {
                 if s == 1 && delta_point(v) {
-                    // A point light's radiance at the point it lights, 1/d² included.
-                    let a = z(i - 1);
-                    light_of(frame, v)
-                        .and_then(|l| l.sample_li(a.p, glam::Vec2::ZERO, &frame.sphere, a.time))
-                        .map_or(Rgb::ZERO, |ls| ls.li)
+                    // A point light's radiance at the point it lights, 1/d² included (from
+                    // the vertex, which a moved copy places where the light is in its frame).
+                    let d2 = (v.p - z(i - 1).p).length_squared();
+                    match light_of(frame, v) {
+                        Some(l) if d2 > 0.0 => l.radiance / d2,
+                        _ => Rgb::ZERO,
+                    }
                 } else {
                     v.le(frame, z(i - 1))
                 }
@@ -104,7 +110,7 @@ impl Bdpt<'_> {
                 v.f(z(i - 1), true)
             };
         }
-        for i in [k - 1, k] {
+        for i in [k - 1, k].into_iter().filter(|&i| i < n) {
             let (a, b) = (z(i), z(i + 1));
             let d = b.p - a.p;
             let d2 = d.length_squared();
