@@ -451,7 +451,8 @@ fn scene_sphere(bounds: Aabb) -> SceneSphere {
 
 /// True when UsdLux light `l` differs between the shot's `samples` time samples in where it
 /// is alone: its emission and visibility do not animate, and placed at every sample its shape
-/// keeps its kind, area and radiance (a move by translation and rotation). Which light a sample
+/// keeps its kind, area and radiance (a move by translation and rotation; not a light at
+/// infinity, whose turn changes where its light comes from). Which light a sample
 /// picks, with what probability, and the density of each point on the light are then the same
 /// in every frame: a path through it can be carried into another frame
 /// ([`crate::integrator::bdpt::shift`]).
@@ -465,6 +466,10 @@ pub(crate) fn light_only_moves(l: &crate::scene::LightDesc, samples: usize) -> b
     let Some(first) = build_light(l, 0) else {
         return false;
     };
+    // A light at infinity that turns changes where its light comes from: not carried.
+    if first.is_infinite() {
+        return false;
+    }
     let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * a.abs().max(b.abs());
     (1..samples.max(1)).all(|key| {
         build_light(l, key).is_some_and(|m| {

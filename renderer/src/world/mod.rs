@@ -45,6 +45,9 @@ pub struct Scene {
     pub(crate) has_cutouts: bool,
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
     pub(crate) static_shot: bool,
+    /// True when every UsdLux light is the same in every frame but for where it is
+    /// (`build::light_only_moves`; made once, the pass asks per frame).
+    pub(crate) lights_only_move: bool,
     /// What the renderer ignores or approximates in this scene, one line each.
     pub warnings: Vec<String>,
 }
@@ -69,6 +72,11 @@ impl Scene {
         let (static_world, in_static_world) = static_world(&desc);
         let has_cutouts = materials.iter().any(|m| m.is_cutout());
         let static_shot = static_shot(&desc, &in_static_world);
+        let samples = desc.time.samples.len();
+        let lights_only_move = desc
+            .lights
+            .iter()
+            .all(|l| build::light_only_moves(l, samples));
         let mut warnings = cache.warnings;
         warnings.extend(unsupported(&desc));
         Self {
@@ -80,6 +88,7 @@ impl Scene {
             in_static_world,
             has_cutouts,
             static_shot,
+            lights_only_move,
             warnings,
         }
     }
@@ -96,12 +105,7 @@ impl Scene {
     /// carried into the other frames with the paths it ends; one that changes otherwise
     /// serves each frame's own paths alone.
     pub fn a_light_changes_beyond_moving(&self) -> bool {
-        let samples = self.desc.time.samples.len();
-        !self
-            .desc
-            .lights
-            .iter()
-            .all(|l| build::light_only_moves(l, samples))
+        !self.lights_only_move
     }
 
     /// True when which light a sample picks, and with what probability, is the same in every

@@ -187,13 +187,12 @@ impl Bdpt<'_> {
         use crate::light::LightShapeKind as K;
         let l = moving_light(self.frame, b)? as usize;
         let from = &self.frame.lights[l];
-        let to = target
-            .frame
-            .lights
-            .get(l)
-            .filter(|to| to.path == from.path && to.radiance == from.radiance)?;
-        // A flat light's side as the source vertex has it (a ray that hit it from behind).
-        let side = |n0: Vec3, n1: Vec3| if b.ng.dot(n0) < 0.0 { -n1 } else { n1 };
+        // The same light but for its place: the tolerance of `light_only_moves`, symmetric
+        // (so f's record and h's agree on whether each can carry into the other).
+        let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * a.abs().max(b.abs());
+        let to = target.frame.lights.get(l).filter(|to| {
+            to.path == from.path && (0..3).all(|c| close(to.radiance[c], from.radiance[c]))
+        })?;
         let (p, n, jacobian) = match (&from.shape, &to.shape) {
             (
                 K::Quad {
@@ -227,8 +226,14 @@ impl Bdpt<'_> {
                     area: a1,
                 },
             ) => {
+                // A flat light's emitting side is read from its own normal (`radiance_at`),
+                // so the re-evaluation, made with the source frame's light, holds only where
+                // the light turns about its normal alone: one that tilts is not carried.
+                if !(n0.dot(*n1) >= 1.0 - 1e-5) {
+                    return None;
+                }
                 let [u, v] = barycentrics([*c0, *c0 + *x0, *c0 + *y0], b.p)?;
-                (*c1 + *x1 * u + *y1 * v, side(*n0, *n1), a1 / a0)
+                (*c1 + *x1 * u + *y1 * v, *n1, a1 / a0)
             }
             (
                 K::Sphere {
@@ -248,7 +253,7 @@ impl Bdpt<'_> {
         };
         // The weights read the light's densities per area from the source frame's light: the
         // same light only where it keeps its area.
-        if !((jacobian - 1.0).abs() <= 1e-4) {
+        if !close(jacobian, 1.0) {
             return None;
         }
         let mut bh = b.clone();
