@@ -11,7 +11,6 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${1:-${TMPDIR:-/tmp}/reel-real-dolly}"
-mkdir -p "$out"
 source "$root/bench/real_bench.sh"
-[ -f "$out/shot.reel" ] || "$reel" flatten -q "$root/bench/real_dolly/shot.usda" -o "$out/shot.reel"
+flattened_shot "$root/bench/real_dolly/shot.usda"
 equal_error_bench "8 15" --allow-missing --res 160 120

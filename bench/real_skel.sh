@@ -12,7 +12,6 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${1:-${TMPDIR:-/tmp}/reel-real-skel}"
-mkdir -p "$out"
 source "$root/bench/real_bench.sh"
-[ -f "$out/shot.reel" ] || "$reel" flatten -q "$root/bench/real_skel/shot.usda" -o "$out/shot.reel"
+flattened_shot "$root/bench/real_skel/shot.usda"
 REEL_REF_SPP="${REEL_REF_SPP:-64}" equal_error_bench 8 --res 160 90

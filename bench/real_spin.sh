@@ -15,13 +15,6 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${1:-${TMPDIR:-/tmp}/reel-real-spin}"
 shot="${2:-$root/bench/real_spin/shot.usda}"
-mkdir -p "$out"
 source "$root/bench/real_bench.sh"
-# The output folder keeps its shot's flattened file and references: refuse another shot's.
-if [ -f "$out/shot.txt" ] && [ "$(cat "$out/shot.txt")" != "$shot" ]; then
-  echo "real_spin.sh: $out holds $(cat "$out/shot.txt"), not $shot: give another OUT_DIR" >&2
-  exit 2
-fi
-echo "$shot" >"$out/shot.txt"
-[ -f "$out/shot.reel" ] || "$reel" flatten -q "$shot" -o "$out/shot.reel"
+flattened_shot "$shot"
 equal_error_bench 8 --res 280 120

@@ -171,14 +171,11 @@ impl Light {
     #[inline]
     pub fn radiance_at(&self, normal: Vec3, w: Vec3, st: Vec2) -> Rgb {
         match &self.shape {
-            LightShapeKind::Quad { normal: n, .. } | LightShapeKind::Disk { normal: n, .. } => {
-                if n.dot(w) > 0.0 {
-                    self.radiance
-                } else {
-                    Rgb::ZERO
-                }
-            }
-            LightShapeKind::Sphere { .. } => {
+            // The side is the given normal's (every caller hands the shape's own, and a path
+            // carried onto the light as another frame places it, that frame's).
+            LightShapeKind::Quad { .. }
+            | LightShapeKind::Disk { .. }
+            | LightShapeKind::Sphere { .. } => {
                 if normal.dot(w) > 0.0 {
                     self.radiance
                 } else {

@@ -173,12 +173,7 @@ fn lights_mask(lights: &[&FrameScene], offset: usize, frames: u64, ray: &Ray) ->
         return 0;
     }
     (0..64usize)
-        .filter(|&i| frames & (1 << i) != 0)
-        .filter(|&i| {
-            lights
-                .get(offset + i)
-                .is_some_and(|f| f.a_changing_light_blocks(ray))
-        })
+        .filter(|&i| frames & (1 << i) != 0 && light_blocks(lights, 0, offset + i, ray))
         .fold(0u64, |m, i| m | (1 << i))
 }
 

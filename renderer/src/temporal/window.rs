@@ -122,5 +122,5 @@ pub fn default_window(
 /// paths it ends are carried into the window's frames with it
 /// ([`crate::integrator::bdpt::shift`]), and the shot takes the window of moving geometry.
 pub fn a_light_changes(scene: &Scene) -> bool {
-    scene.a_light_changes_beyond_moving()
+    !scene.lights_only_move
 }

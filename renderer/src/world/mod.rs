@@ -46,7 +46,9 @@ pub struct Scene {
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
     pub(crate) static_shot: bool,
     /// True when every UsdLux light is the same in every frame but for where it is
-    /// (`build::light_only_moves`; made once, the pass asks per frame).
+    /// (`build::light_only_moves`; made once, the pass asks per frame). A light that only moves
+    /// is carried into the other frames with the paths it ends; one that changes otherwise
+    /// serves each frame's own paths alone.
     pub(crate) lights_only_move: bool,
     /// What the renderer ignores or approximates in this scene, one line each.
     pub warnings: Vec<String>,
@@ -100,14 +102,6 @@ impl Scene {
         self.static_shot
     }
 
-    /// True when some UsdLux light changes over the shot other than by moving: its emission,
-    /// visibility or size animates (`build::light_only_moves`). A light that only moves is
-    /// carried into the other frames with the paths it ends; one that changes otherwise
-    /// serves each frame's own paths alone.
-    pub fn a_light_changes_beyond_moving(&self) -> bool {
-        !self.lights_only_move
-    }
-
     /// True when which light a sample picks, and with what probability, is the same in every
     /// frame (and so is the sphere lights at infinity start from): every UsdLux light lit and
     /// shown the same, and placed the same or only moved (its shape, area and radiance kept:
@@ -119,7 +113,7 @@ impl Scene {
         if self.static_shot {
             return true;
         }
-        let usdlux_static = !self.a_light_changes_beyond_moving();
+        let usdlux_static = self.lights_only_move;
         let at_infinity = self.desc.lights.iter().any(|l| {
             matches!(
                 l.shape,

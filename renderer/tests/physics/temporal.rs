@@ -311,15 +311,14 @@ fn light_from_a_moving_light_converges_when_shifted() {
             &converges(&d, window(2))
         ));
     }
-    // The rect tilting as it slides: its emitting side turns, so it is not carried (its paths
-    // serve their own frame), and every frame still gets its own answer. (A convergence check
-    // only: carried anyway, with the source's emitting side, this shot's error stays within
-    // the tolerance, z 2.5 against 0.7.)
+    // The rect tilting as it slides (0.4 rad a frame): carried with its emitting side as each
+    // frame turns it, every frame gets its own answer. (Re-evaluated with the source frame's
+    // side instead, as before 2026-12-24's review, this fails: z 11, worst block 15.)
     let mut tilting = d.clone();
     for l in &mut tilting.lights {
         if let Animated::Sampled(keys) = &mut l.transform {
             for (i, m) in keys.iter_mut().enumerate() {
-                *m *= glam::DAffine3::from_rotation_x(0.15 * i as f64);
+                *m *= glam::DAffine3::from_rotation_x(0.4 * i as f64);
             }
         }
     }

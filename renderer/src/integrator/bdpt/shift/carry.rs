@@ -199,8 +199,8 @@ impl Bdpt<'_> {
                     corner: c0,
                     ex: x0,
                     ey: y0,
-                    normal: n0,
                     area: a0,
+                    ..
                 },
                 K::Quad {
                     corner: c1,
@@ -215,8 +215,8 @@ impl Bdpt<'_> {
                     center: c0,
                     ex: x0,
                     ey: y0,
-                    normal: n0,
                     area: a0,
+                    ..
                 },
                 K::Disk {
                     center: c1,
@@ -226,12 +226,6 @@ impl Bdpt<'_> {
                     area: a1,
                 },
             ) => {
-                // A flat light's emitting side is read from its own normal (`radiance_at`),
-                // so the re-evaluation, made with the source frame's light, holds only where
-                // the light turns about its normal alone: one that tilts is not carried.
-                if !(n0.dot(*n1) >= 1.0 - 1e-5) {
-                    return None;
-                }
                 let [u, v] = barycentrics([*c0, *c0 + *x0, *c0 + *y0], b.p)?;
                 (*c1 + *x1 * u + *y1 * v, *n1, a1 / a0)
             }
