@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy caustic] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -56,6 +56,9 @@ fn render(
         // `REEL_NO_SHIFT=1`: paths through moving objects serve their own frame alone (the
         // pass before the shift), for a side-by-side run.
         no_shift: std::env::var_os("REEL_NO_SHIFT").is_some(),
+        // `REEL_OWN_LENS=1`: light tracing onto each source's own lens alone (the pass before
+        // it reached the window's lenses).
+        own_lens_tracing: std::env::var_os("REEL_OWN_LENS").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();
@@ -392,10 +395,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy.
+    // glossy, caustic.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 8] = [
+    let table: [Shot; 9] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -443,6 +446,12 @@ fn main() {
             "glossy",
             "glossy box, panning camera",
             |n| shots::glossy_pan(n, 0.2),
+            k,
+        ),
+        (
+            "caustic",
+            "a glass ball's caustic, close-up dolly",
+            |n| shots::caustic_closeup(n, 0.01 * (n.max(31) - 1) as f64, false),
             k,
         ),
     ];

@@ -196,6 +196,78 @@ pub fn caustic_dolly(frames: usize, travel: f64) -> SceneDesc {
     s
 }
 
+/// A glass ball on a grey ground under a point light behind and above it, seen close up by a
+/// camera dollying `travel` metres sideways: the light the ball focuses onto the ground in
+/// front of it (a caustic that only light tracing onto the lens finds) fills a good part of
+/// the picture. A dim dome lights the rest. With `blocker`, a 0.3 m card slides 0.9 m across
+/// the light's way to the ball over the shot, its shadow crossing the caustic.
+pub fn caustic_closeup(frames: usize, travel: f64, blocker: bool) -> SceneDesc {
+    let mut s = super::empty("<caustic close-up>");
+    s.materials = vec![
+        super::lambert("/Looks/Grey", [0.6; 3]),
+        super::transport::glass("/Looks/Glass", 1.5),
+    ];
+    add(&mut s, super::ground("/Ground", 3.0), Some(0));
+    let mut ball = sphere("/Ball", 0.4, 24, 48);
+    if let Animated::Static(p) = &mut ball.points {
+        for q in p.iter_mut() {
+            q[1] += 0.4;
+        }
+    }
+    add(&mut s, ball, Some(1));
+    if blocker {
+        // Facing the bulb, halfway to the ball; `sliding` adds 0.5 to x.
+        add(
+            &mut s,
+            super::quad(
+                "/Blocker",
+                [
+                    [-0.65, 0.75, -0.6],
+                    [-0.35, 0.75, -0.6],
+                    [-0.35, 1.05, -0.6],
+                    [-0.65, 1.05, -0.6],
+                ],
+            ),
+            Some(0),
+        );
+        let card = s.meshes.len() as u32 - 1;
+        if let Some(o) = s.objects.iter_mut().find(|o| o.mesh == card) {
+            o.transform = sliding(frames, 0.9, 0.0, 0.0);
+        }
+    }
+    s.lights.push(super::light(
+        "/Bulb",
+        crate::scene::LightShape::Sphere {
+            radius: 0.0,
+            treat_as_point: true,
+        },
+        DAffine3::from_translation(DVec3::new(0.0, 1.0, -1.2)),
+        1.5,
+        false,
+    ));
+    s.lights.push(super::light(
+        "/Sky",
+        crate::scene::LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.3,
+        false,
+    ));
+    s.camera = Some(camera(
+        DVec3::new(0.0, 1.2, 2.2),
+        DVec3::new(0.0, 0.2, 0.6),
+        35.0,
+    ));
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        (
+            DVec3::new(travel * (u - 0.5), 1.2, 2.2),
+            DVec3::new(0.0, 0.2, 0.6),
+        )
+    });
+    s.render.resolution = [64, 64];
+    s
+}
+
 /// [`ball_box`] with a glossy ball (GGX, roughness 0.4) and a dome shining in through the open
 /// side: moving geometry under a light at infinity, with something that focuses light.
 pub fn glossy_ball_under_dome(frames: usize, travel: f64) -> SceneDesc {

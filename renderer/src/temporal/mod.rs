@@ -11,7 +11,10 @@
 //! densities of x1 (the source's and the target's alone; [`reuse`]) and by 1 − g's own
 //! light-tracing weight for the path. Light tracing
 //! onto the lens (t = 1) serves each frame's own camera, its weight counting the camera-side
-//! strategies as often as the window's frames sample them. The weights over source frames,
+//! strategies as often as the window's frames sample them; but a caustic (a light vertex
+//! reached through glass, on a path the same in every frame), which light tracing alone finds,
+//! is traced onto the lens of every frame of the window, its weight shared between the frames
+//! that trace the same light subpath ([`tracing`]). The weights over source frames,
 //! strategies and light tracing sum to one for every path, so each frame converges to its own
 //! frame-by-frame answer.
 //!
@@ -41,6 +44,7 @@
 
 mod reuse;
 mod topup;
+mod tracing;
 mod visibility;
 mod window;
 
@@ -216,6 +220,20 @@ pub struct Reuse {
     /// source's throughput and weight. Never set it otherwise.
     #[doc(hidden)]
     pub shift_unweighted: bool,
+    /// Light tracing onto the source's own lens alone, as before it reached every lens of the
+    /// window ([`crate::integrator::bdpt::traced`]): the baseline it is measured against.
+    pub own_lens_tracing: bool,
+    /// A deliberately wrong variant for the tests' negative controls: each source's light
+    /// tracing onto another frame's lens takes the whole weight, not its share of the
+    /// window's. Never set it otherwise.
+    #[doc(hidden)]
+    pub traced_unshared: bool,
+    /// A deliberately wrong variant for the tests' negative controls: the source's own light
+    /// tracing onto its lens takes 1 / |W| of the weight even where something that moves
+    /// blocks the subpath in its neighbours (which then cannot trace it). Never set it
+    /// otherwise.
+    #[doc(hidden)]
+    pub traced_blind_share: bool,
     /// Trace every frame of the window on its own instead of the multi-frame visibility
     /// structure: the reference it is tested against (same answers, far slower).
     pub per_frame_visibility: bool,
@@ -357,6 +375,13 @@ pub fn render_range<E>(
             },
             _ => WindowVisibility::Static(frame),
         };
+        // Light tracing's weights travel between frames only where light sampling is the
+        // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
+        // caustics then come from the camera side only). A shot of plain Lambert surfaces
+        // has no caustics: light tracing would cost without finding anything new.
+        let no_light_tracing = reuse.no_light_tracing
+            || !scene.light_sampling_is_stable()
+            || !scene.has_non_lambertian_material();
         let win = Window {
             cameras: &cameras,
             source: f,
@@ -375,13 +400,11 @@ pub fn render_range<E>(
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
             source_camera_weights: reuse.source_camera_weights,
-            // Light tracing's weights travel between frames only where light sampling is the
-            // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
-            // caustics then come from the camera side only). A shot of plain Lambert surfaces
-            // has no caustics: light tracing would cost without finding anything new.
-            no_light_tracing: reuse.no_light_tracing
-                || !scene.light_sampling_is_stable()
-                || !scene.has_non_lambertian_material(),
+            no_light_tracing,
+            traced: !no_light_tracing && !reuse.own_lens_tracing,
+            traced_unshared: reuse.traced_unshared,
+            traced_blind_share: reuse.traced_blind_share,
+            spp: settings.spp,
             power_heuristic: settings.heuristic == crate::integrator::Heuristic::Power,
             fans: !reuse.segment_visibility,
             still: still.clone(),
@@ -537,11 +560,15 @@ impl TileInputs<'_, '_> {
         if let Some(shift) = shift {
             bdpt = bdpt.with_shift(shift);
         }
+        if win.traced {
+            bdpt = bdpt.with_traced_window();
+        }
         if !aovs.is_empty() {
             bdpt = bdpt.keep_first_hit();
         }
         let mut record = Record::default();
         let mut scratch = reuse::Scratch::default();
+        let mut traced_scratch = tracing::TracedScratch::default();
         let wants_parts = win.wants_parts;
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
@@ -577,6 +604,18 @@ impl TileInputs<'_, '_> {
                                 own.aovs.add_parts(local, &leftover_parts);
                             }
                         }
+                    }
+                    if !record.traced.is_empty() {
+                        win.splat_traced(
+                            &record,
+                            frame,
+                            vis,
+                            &mut traced_scratch,
+                            &mut |s: Splat| {
+                                let parts = wants_parts.then_some(&s.parts);
+                                splats.add(s.slot as u32, s.pixel, s.value, parts);
+                            },
+                        );
                     }
                     if !record.reusable || own_alone {
                         counts.own_samples += 1;

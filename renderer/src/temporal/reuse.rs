@@ -59,6 +59,16 @@ pub(crate) struct Window<'c> {
     /// The other negative controls (see `Reuse::source_camera_weights`, `no_light_tracing`).
     pub source_camera_weights: bool,
     pub no_light_tracing: bool,
+    /// Light tracing onto every lens of the window for caustics on paths the same in every
+    /// frame ([`crate::integrator::bdpt::traced`], `super::tracing`).
+    pub traced: bool,
+    /// The negative controls' wrong variants (see `Reuse::traced_unshared`,
+    /// `traced_blind_share`).
+    pub traced_unshared: bool,
+    pub traced_blind_share: bool,
+    /// The nominal samples per pixel (light tracing's splats are normalised by the source's
+    /// mean: `light_tracing_scale` over this).
+    pub spp: u32,
     /// MIS by the power heuristic (else balance): how a record's weight is taken to another
     /// camera (`LightTracing::factor`).
     pub power_heuristic: bool,
@@ -162,7 +172,12 @@ fn settle(
 /// fan, and each segment on its own where a fan of [`FAN_MIN`] or more does not settle it;
 /// where every segment is the same (a camera that holds still), one query for all. The answers
 /// are each segment's own test's.
-fn blocked_among(vis: &WindowVisibility, lo: usize, items: &[(usize, Ray)], fans: bool) -> u64 {
+pub(super) fn blocked_among(
+    vis: &WindowVisibility,
+    lo: usize,
+    items: &[(usize, Ray)],
+    fans: bool,
+) -> u64 {
     // One segment for every frame (a camera that holds still over the window): one query
     // answers them all, the static world traced once and what moves for every frame at once.
     if fans
@@ -228,7 +243,7 @@ impl Window<'_> {
         (hi - lo + 1) as f32
     }
 
-    fn range(&self, g: usize, k: usize) -> (usize, usize) {
+    pub(super) fn range(&self, g: usize, k: usize) -> (usize, usize) {
         window_range(g, k, self.cameras.len())
     }
 
@@ -879,7 +894,7 @@ fn push(
 
 /// Moves the items whose segment `keep` accepts to the front (in no particular order);
 /// returns how many.
-fn partition_by(items: &mut [(usize, Ray)], keep: impl Fn(&Ray) -> bool) -> usize {
+pub(super) fn partition_by(items: &mut [(usize, Ray)], keep: impl Fn(&Ray) -> bool) -> usize {
     let mut n = 0;
     for j in 0..items.len() {
         if keep(&items[j].1) {

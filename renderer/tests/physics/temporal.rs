@@ -201,6 +201,31 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
     assert!(!check("blob, trusting", &converges(&blob, trusting)));
 }
 
+/// Frame `frame`'s pixel variance over `runs` renders of `desc` through the pass at `spp`
+/// (mean over the pixels that do not show a light's shape: those brighter than 4× the median,
+/// whose bright edges, served by their own frame, would swamp every other pixel's variance).
+fn pixel_variance(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32, frame: usize) -> f64 {
+    let e = &estimates(desc, reuse, spp, runs)[frame];
+    let k = e.images.len() as f64;
+    let means: Vec<f64> = (0..e.images[0].len())
+        .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
+        .collect();
+    let mut sorted = means.clone();
+    sorted.sort_by(f64::total_cmp);
+    let bright = 4.0 * sorted[sorted.len() / 2];
+    let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
+    lit.iter()
+        .map(|&i| {
+            e.images
+                .iter()
+                .map(|im| (im[i] - means[i]).powi(2))
+                .sum::<f64>()
+                / (k - 1.0)
+        })
+        .sum::<f64>()
+        / lit.len() as f64
+}
+
 /// A shot whose wall is lit only by paths through one moving object, shifted (window ±2):
 /// every frame converges to its own answer; the middle frame's pixel variance at equal
 /// samples (mean over pixels, 8 renders) is less than half a pass's that keeps those paths to
@@ -208,29 +233,7 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
 /// weight, fails.
 fn shifts_pay_and_converge(name: &str, d: &SceneDesc) {
     assert!(check(name, &converges(d, window(2))));
-    // Over the pixels that see what the shift serves: not a light's shape, whose bright
-    // edges (served by their own frame) would swamp every other pixel's variance.
-    let variance = |reuse: Reuse| {
-        let e = &estimates(d, reuse, 4, 8)[2];
-        let k = e.images.len() as f64;
-        let means: Vec<f64> = (0..e.images[0].len())
-            .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
-            .collect();
-        let mut sorted = means.clone();
-        sorted.sort_by(f64::total_cmp);
-        let bright = 4.0 * sorted[sorted.len() / 2];
-        let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
-        lit.iter()
-            .map(|&i| {
-                e.images
-                    .iter()
-                    .map(|im| (im[i] - means[i]).powi(2))
-                    .sum::<f64>()
-                    / (k - 1.0)
-            })
-            .sum::<f64>()
-            / lit.len() as f64
-    };
+    let variance = |reuse: Reuse| pixel_variance(d, reuse, 4, 8, 2);
     let kept = Reuse {
         no_shift: true,
         ..window(2)
@@ -430,6 +433,8 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::glossy_ball_under_dome(9, 0.5),
         shots::caustic_dolly(9, 0.5),
         shots::deforming_box(9, 0.6),
+        // A caustic traced onto every lens of the window, a card's shadow crossing it.
+        shots::caustic_closeup(9, 0.3, true),
         // Paths through a moving object shifted into the window's frames.
         shots::bounce_card(9, 0.6),
         shots::flapping_card(9, 0.6, 0.15, 4),
@@ -591,13 +596,15 @@ fn profile_the_pass() {
     // pan (±15; glossy materials, so light tracing runs in the pass); =card: the wall lit by a
     // sliding card (±8; every path shifted); =flap: the same card bending (±8; every path
     // shifted by its surface); =light: the box under a light sliding along its ceiling (±4;
-    // every path its light ends shifted).
+    // every path its light ends shifted); =caustic: a glass ball's caustics under a dolly
+    // (±8; light traced onto the window's lenses).
     let (mut d, k) = match std::env::var("REEL_PROFILE_SHOT").as_deref() {
         Ok("ball") => (shots::ball_box(31, 0.6), 8),
         Ok("glossy") => (shots::glossy_pan(31, 0.2), 15),
         Ok("card") => (shots::bounce_card(31, 0.6), 8),
         Ok("flap") => (shots::flapping_card(31, 0.6, 0.15, 6), 8),
         Ok("light") => (shots::moving_light_box(31, 0.4), 4),
+        Ok("caustic") => (shots::caustic_dolly(31, 0.6), 8),
         _ => (shots::dolly_box(31, 0.6), 15),
     };
     d.render.resolution = [64, 64];
@@ -615,7 +622,11 @@ fn profile_the_pass() {
         }
         (seconds, h.finalize())
     };
-    let (pass, sum) = time(window(k));
+    // REEL_OWN_LENS=1: light tracing onto each source's own lens alone.
+    let (pass, sum) = time(Reuse {
+        own_lens_tracing: std::env::var_os("REEL_OWN_LENS").is_some(),
+        ..window(k)
+    });
     let fbf = if std::env::var_os("REEL_PROFILE_PASS_ONLY").is_some() {
         0.0
     } else {
@@ -696,4 +707,75 @@ fn caustics_of_delta_lights_converge_in_the_pass() {
         ..window(2)
     };
     assert!(!check("caustic, no light tracing", &converges(&d, without)));
+}
+
+/// Per pixel of frame `frame`: the mean of `runs` renders of `desc` through `reuse` at `spp`.
+fn mean_image(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32, frame: usize) -> Vec<f64> {
+    let e = &estimates(desc, reuse, spp, runs)[frame];
+    let k = e.images.len() as f64;
+    (0..e.images[0].len())
+        .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
+        .collect()
+}
+
+#[test]
+fn caustics_traced_onto_every_lens_of_the_window_converge_and_pay() {
+    // A glass ball's caustic, which only light tracing onto the lens finds: the pass traces
+    // it onto every lens of the window, a card's shadow crossing it in some frames (the
+    // frames where the card blocks a light subpath cannot trace it). Every frame converges
+    // to its own answer...
+    for blocker in [false, true] {
+        let d = small(shots::caustic_closeup(5, 0.3, blocker));
+        assert!(check(
+            &format!("caustic, blocker {blocker}"),
+            &converges(&d, window(2))
+        ));
+    }
+    // ...the caustic's pixels (where a pass without light tracing misses a quarter of the
+    // light or more) are far less noisy than with light tracing onto each source's own lens...
+    let d = small(shots::caustic_closeup(5, 0.3, false));
+    let full = mean_image(&d, Reuse::default(), 64, 4, 2);
+    let without = Reuse {
+        no_light_tracing: true,
+        ..window(2)
+    };
+    let missing = mean_image(&d, without, 64, 4, 2);
+    let caustic: Vec<usize> = (0..full.len())
+        .filter(|&i| full[i] - missing[i] > 0.25 * full[i])
+        .collect();
+    assert!(caustic.len() >= 8, "{} caustic pixels", caustic.len());
+    let variance = |reuse: Reuse| {
+        let e = &estimates(&d, reuse, 4, 16)[2];
+        let k = e.images.len() as f64;
+        caustic
+            .iter()
+            .map(|&i| {
+                let m = e.images.iter().map(|im| im[i]).sum::<f64>() / k;
+                e.images.iter().map(|im| (im[i] - m).powi(2)).sum::<f64>() / (k - 1.0)
+            })
+            .sum::<f64>()
+            / caustic.len() as f64
+    };
+    let own_lens = Reuse {
+        own_lens_tracing: true,
+        ..window(2)
+    };
+    let (traced, own) = (variance(window(2)), variance(own_lens));
+    println!("caustic variance: traced onto the window {traced}, onto the own lens {own}");
+    assert!(traced < 0.5 * own, "traced {traced}, own lens {own}");
+    // ...and the negative control, each source's light tracing onto another lens taking the
+    // whole weight instead of its share, fails.
+    let unshared = Reuse {
+        traced_unshared: true,
+        ..window(2)
+    };
+    assert!(!check("caustic, unshared", &converges(&d, unshared)));
+    // So does the source's own share taken as 1 / |W| where the card blocks the subpath in
+    // some of its neighbours.
+    let blind = Reuse {
+        traced_blind_share: true,
+        ..window(2)
+    };
+    let d = small(shots::caustic_closeup(5, 0.3, true));
+    assert!(!check("caustic, blind share", &converges(&d, blind)));
 }

@@ -70,6 +70,18 @@ impl LightTracing {
         let f = a / (1.0 + a);
         if f.is_finite() { f } else { 1.0 }
     }
+
+    /// Light tracing's own weight, 1 / (1 + a) for [`Self::factor`]'s a (0 where it does not
+    /// compete): what the factor leaves it.
+    pub fn tracing_weight(&self, p: f32, pdf: f32, multiplicity: f32, power: bool) -> f32 {
+        if !self.competes() {
+            return 0.0;
+        }
+        let term = |x: f32| if power { x * x } else { x };
+        let a = term(multiplicity * p) * (self.at_x1 + self.beyond * term(pdf));
+        let w = 1.0 / (1.0 + a);
+        if w.is_finite() { w } else { 0.0 }
+    }
 }
 
 impl MisParts {
@@ -195,31 +207,11 @@ impl Bdpt<'_> {
         }
         // Light side: the strategies that sample more of the path from the camera (all go on
         // beyond x1).
-        let mut ri = 1.0f32;
-        for i in (0..s).rev() {
-            let v = match qs {
-                Some(q) if i == s - 1 => q,
-                _ => &light[i],
-            };
-            let rev = if i == s - 1 {
-                qs_rev.unwrap_or(0.0)
-            } else if i + 2 == s {
-                qs_minus_rev.unwrap_or(light[i].pdf_rev)
-            } else {
-                light[i].pdf_rev
-            };
-            let delta_i = i != s - 1 && v.delta;
-            let delta_light = if i > 0 {
-                light[i - 1].delta
-            } else {
-                v.is_delta_light(frame)
-            };
-            ri *= remap0(rev) / remap0(v.pdf_fwd);
-            if !delta_i && !delta_light {
-                sum += term(ri);
-                beyond += term(ri);
-            }
-        }
+        let rev = (qs_rev.unwrap_or(0.0), qs_minus_rev);
+        self.walk_light_side(light, qs, s, rev, |_, t| {
+            sum += t;
+            beyond += t;
+        });
         let mut parts = MisParts {
             sum1: 1.0 + sum,
             ..MisParts::default()
@@ -264,6 +256,80 @@ impl Bdpt<'_> {
             parts.own_factor = parts.tracing.factor(p_own, pdf_own, m, power);
         }
         parts
+    }
+}
+
+impl Bdpt<'_> {
+    /// Light tracing's terms for the lens of any camera, for strategy (s, 1) with y = the
+    /// light subpath's vertex s − 1 ([`super::traced::Traced::tracing`]): the light-side walk of
+    /// [`Bdpt::mis_parts_of`] with the camera's two densities (its area density of y, and y's
+    /// BSDF density toward the vertex before it from the lens) left out, the terms of strategy
+    /// (s − 1, 2) in `at_x1` and the rest (which also depend on the second) in `beyond`.
+    pub(super) fn traced_terms(&self, s: usize) -> LightTracing {
+        let light = &self.light;
+        let (mut at, mut beyond) = (0.0f32, 0.0f32);
+        // The camera's densities taken out: 1 for its density of y, the area conversion at the
+        // vertex before y for y's BSDF density toward it.
+        let before = light[s - 1].convert_density(1.0, &light[s - 2], self.frame);
+        self.walk_light_side(light, None, s, (1.0, Some(before)), |i, t| {
+            if i == s - 1 {
+                at += t;
+            } else {
+                beyond += t;
+            }
+        });
+        let t = LightTracing {
+            at_x1: at,
+            beyond,
+            competes: true,
+        };
+        if t.at_x1.is_finite() && t.beyond.is_finite() {
+            t
+        } else {
+            LightTracing::default()
+        }
+    }
+
+    /// The light side of a strategy's MIS walk over light subpath `light` (its vertex s − 1
+    /// replaced by `qs` where given): for i = s − 1 down to 0, the term of the strategy that
+    /// samples light vertices i … s − 1 from the camera instead, relative to this strategy's,
+    /// handed to `add(i, term)` where neither end of that connection is a delta. `rev`: the
+    /// reverse densities of vertex s − 1 (from the camera side's vertex) and of vertex s − 2
+    /// (through vertex s − 1; `None`: its stored one).
+    fn walk_light_side(
+        &self,
+        light: &[Vertex],
+        qs: Option<&Vertex>,
+        s: usize,
+        (rev_last, rev_before): (f32, Option<f32>),
+        mut add: impl FnMut(usize, f32),
+    ) {
+        let frame = self.frame;
+        let term = |x: f32| self.settings.mis_term(x);
+        let mut ri = 1.0f32;
+        for i in (0..s).rev() {
+            let v = match qs {
+                Some(q) if i == s - 1 => q,
+                _ => &light[i],
+            };
+            let rev = if i == s - 1 {
+                rev_last
+            } else if i + 2 == s {
+                rev_before.unwrap_or(light[i].pdf_rev)
+            } else {
+                light[i].pdf_rev
+            };
+            let delta_i = i != s - 1 && v.delta;
+            let delta_light = if i > 0 {
+                light[i - 1].delta
+            } else {
+                v.is_delta_light(frame)
+            };
+            ri *= remap0(rev) / remap0(v.pdf_fwd);
+            if !delta_i && !delta_light {
+                add(i, term(ri));
+            }
+        }
     }
 }
 

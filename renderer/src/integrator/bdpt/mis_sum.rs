@@ -223,20 +223,9 @@ fn weight_sum(
             let mut r = rebuild(frame, full, t);
             tamper(&mut r);
             let b = Bdpt {
-                frame,
-                settings,
                 camera: r.camera,
                 light: r.light,
-                reuse: false,
-                multiplicity: 1.0,
-                first_reusable: false,
-                still: false,
-                narrow_records: false,
-                light_tracing: true,
-                shift: None,
-                shift_buffers: Default::default(),
-                shift_cache: Default::default(),
-                first_hit: None,
+                ..Bdpt::new(frame, settings)
             };
             b.mis_weight(full.len() - t, t, r.sampled.as_ref())
         })
@@ -280,20 +269,9 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
             report.worst = report.worst.max((sum - 1.0).abs());
             let r = rebuild(&frame, &full, t);
             let b = Bdpt {
-                frame: &frame,
-                settings: &settings,
                 camera: r.camera,
                 light: r.light,
-                reuse: false,
-                multiplicity: 1.0,
-                first_reusable: false,
-                still: false,
-                narrow_records: false,
-                light_tracing: true,
-                shift: None,
-                shift_buffers: Default::default(),
-                shift_cache: Default::default(),
-                first_hit: None,
+                ..Bdpt::new(&frame, &settings)
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());
             if (w_rebuilt - w_sampled).abs() > 1e-2 {
@@ -363,6 +341,83 @@ mod tests {
             ),
         ] {
             assert_sums_to_one(name, &d);
+        }
+    }
+
+    /// On `samples` camera samples of `desc`: how many light-tracing (t = 1) paths contribute,
+    /// and at how many the weight of light tracing onto any lens ([`super::super::traced`])
+    /// differs from light tracing's own weight for the lens it was traced onto by more than
+    /// 1e-3 (relative); `wrong`: the terms' two sums swapped (the negative control).
+    fn traced_weights_off(desc: &SceneDesc, samples: u32, wrong: bool) -> (usize, usize) {
+        let scene = Scene::new(desc.clone());
+        let frame = scene.frame(
+            0,
+            &FrameOptions {
+                resolution: desc.render.resolution,
+            },
+        );
+        let settings = RenderSettings::default();
+        let power = settings.heuristic == crate::integrator::Heuristic::Power;
+        let [w, h] = frame.camera.resolution();
+        let mut bdpt = Bdpt::new(&frame, &settings);
+        let (mut paths, mut off) = (0, 0);
+        for i in 0..samples {
+            let pixel = UVec2::new(i % w, (i / w) % h);
+            let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
+            let (time, _) = bdpt.camera_subpath(pixel, &mut sampler);
+            bdpt.light_subpath(time, &mut sampler);
+            for (s, t) in bdpt.strategies().filter(|&(_, t)| t == 1) {
+                let c = bdpt.connect(s, t, time, &mut sampler);
+                if c.value == Rgb::ZERO {
+                    continue;
+                }
+                let own = bdpt.mis_weight(s, t, c.sampled.as_ref());
+                let mut tracing = bdpt.traced_terms(s);
+                if wrong {
+                    std::mem::swap(&mut tracing.at_x1, &mut tracing.beyond);
+                }
+                let traced = super::super::Traced {
+                    vertex: bdpt.light[s - 1].clone(),
+                    u_lens: glam::Vec2::splat(0.5),
+                    time,
+                    chain: (s - 1) as u8,
+                    before: (bdpt.light[s - 2].p - bdpt.light[s - 1].p).normalize_or_zero(),
+                    tracing,
+                };
+                let any = traced
+                    .onto(&frame.camera, &frame, (1.0, power))
+                    .map_or(0.0, |v| v.weight);
+                paths += 1;
+                if (any - own).abs() > 1e-3 * own.max(1e-3) {
+                    off += 1;
+                }
+            }
+        }
+        (paths, off)
+    }
+
+    #[test]
+    fn light_tracing_onto_any_lens_weighs_as_onto_its_own() {
+        // The terms the pass keeps for light tracing onto the window's lenses, evaluated for
+        // the lens a path was traced onto, give light tracing's own MIS weight there (pinhole
+        // cameras: any lens sample is the same lens point).
+        for (name, d) in [
+            ("cornell rect", scenes::cornell_box(true)),
+            ("glossy 0.1", transport::glossy_box(0.1)),
+            ("glass", transport::glass_box()),
+            ("mixed lights", transport::mixed_lights()),
+            ("smooth sphere", transport::smooth_sphere_box()),
+        ] {
+            let (paths, off) = traced_weights_off(&d, 3000, false);
+            eprintln!("{name}: {paths} light-tracing paths, {off} weights off");
+            assert!(paths > 200, "{name}: only {paths} paths");
+            assert!(off * 200 < paths, "{name}: {off} of {paths} off");
+            // Negative control: the two sums swapped.
+            let (paths, off) = traced_weights_off(&d, 3000, true);
+            assert!(
+                off * 4 > paths,
+                "{name}: swapped sums went unseen ({off} of {paths})"
+            );
         }
     }
 

@@ -19,6 +19,7 @@ mod mis;
 mod mis_sum;
 pub mod record;
 pub mod shift;
+pub mod traced;
 mod vertex;
 mod walk;
 
@@ -27,6 +28,7 @@ use glam::UVec2;
 pub use mis::{LightTracing, MisParts};
 pub use record::{Connection, Record};
 pub use shift::{ShiftWindow, Shifted};
+pub use traced::{Traced, TracedView};
 pub use vertex::{Vertex, VertexKind};
 
 use super::{RenderSettings, SampleOutput};
@@ -52,6 +54,9 @@ pub struct Bdpt<'a> {
     multiplicity: f32,
     /// Reuse mode: whether the current sample's first vertex is one other frames reuse.
     first_reusable: bool,
+    /// Reuse mode: caustic light vertices on paths the same in every frame go to every lens of
+    /// the window ([`traced`]) instead of the own lens alone.
+    traced_window: bool,
     /// Reuse mode: every camera of this frame's window sees the world as its own does (a
     /// camera that holds still), so first vertices with narrow lobes are reused here too.
     still: bool,
@@ -85,6 +90,7 @@ impl<'a> Bdpt<'a> {
             reuse: false,
             multiplicity: 1.0,
             first_reusable: false,
+            traced_window: false,
             still: false,
             narrow_records: false,
             light_tracing: true,
@@ -151,6 +157,18 @@ impl<'a> Bdpt<'a> {
         self
     }
 
+    /// Reuse mode: light tracing onto every lens of the window for caustics on paths the same
+    /// in every frame ([`traced`]): they are left in the record's [`Record::traced`], not
+    /// splatted.
+    pub fn with_traced_window(mut self) -> Self {
+        assert!(
+            self.reuse,
+            "light tracing onto a window is for a tracer in reuse mode"
+        );
+        self.traced_window = true;
+        self
+    }
+
     /// Reuse mode: the frames (the window's) whose samples a reusable first vertex gets here.
     pub fn with_multiplicity(mut self, frames: f32) -> Self {
         self.multiplicity = frames.max(1.0);
@@ -179,6 +197,14 @@ impl<'a> Bdpt<'a> {
         let mut parts = crate::aov::LightParts::default();
         let wants_parts = tile.wants_parts();
         for (s, t) in self.strategies() {
+            if t == 1
+                && let Some(r) = record.as_deref_mut()
+                && self.traces_onto_window(s)
+            {
+                self.record_light_chain(r);
+                r.traced.push(self.traced(s, time, sampler));
+                continue;
+            }
             let c = self.connect(s, t, time, sampler);
             // A record keeps the weight without light tracing: a strategy light tracing takes
             // over here may still count for another frame's camera.

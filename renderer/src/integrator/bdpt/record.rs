@@ -14,6 +14,7 @@ use glam::{Vec2, Vec3};
 use super::Bdpt;
 use super::mis::{LightTracing, MisParts};
 use super::shift::Shifted;
+use super::traced::Traced;
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::{Ray, Rgb};
 use crate::material::Bsdf;
@@ -83,6 +84,9 @@ pub struct Record {
     pub light_chain: Vec<Ray>,
     /// The shifted connections' entries ([`Connection::shift`]).
     pub shifts: Vec<Shifted>,
+    /// Caustic light vertices for every lens of the window ([`super::traced`]), whatever x1 is
+    /// (the light subpath's segments before them: `light_chain`).
+    pub traced: Vec<Traced>,
 }
 
 impl Record {
@@ -95,6 +99,7 @@ impl Record {
         self.camera_chain.clear();
         self.light_chain.clear();
         self.shifts.clear();
+        self.traced.clear();
     }
 }
 
@@ -154,6 +159,16 @@ impl Bdpt<'_> {
         }
         for w in self.camera[1..].windows(2) {
             r.camera_chain.push(self.chain_segment(&w[0], &w[1]));
+        }
+        self.record_light_chain(r);
+    }
+
+    /// Records the light subpath's segments (`Record::light_chain`) once per record, in a shot
+    /// where something changes: what a reusable record's connections and its light vertices
+    /// for the window's lenses ([`super::traced`]) are tested against in other frames.
+    pub(super) fn record_light_chain(&self, r: &mut Record) {
+        if self.frame.scene_is_static() || !r.light_chain.is_empty() {
+            return;
         }
         for w in self.light.windows(2) {
             r.light_chain.push(self.chain_segment(&w[0], &w[1]));
