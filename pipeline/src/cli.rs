@@ -200,11 +200,12 @@ pub struct RenderArgs {
     #[arg(long, value_enum, value_name = "on|off")]
     pub reuse: Option<Switch>,
     /// Frames each side a sample is reused in (at most 15; 0: frame by frame). Default:
-    /// `reel:window`, else `--handles` where given (0 when a light changes), else from the
+    /// `reel:window`, else `--handles` where given (0 when a light changes other than by
+    /// moving or by its intensity or colour), else from the
     /// screen motion of the frames the run holds: the frames over which the scene moves half
     /// the picture's width (1 to 15, and what a 16 GiB budget holds of the window's films; 4
-    /// at most with moving geometry; 0 when a light changes or a quarter of the first frame
-    /// shows surfaces no other frame can reuse). `--validate` prints it.
+    /// at most with moving geometry; 0 when such a light changes or a quarter of the first
+    /// frame shows surfaces no other frame can reuse). `--validate` prints it.
     #[arg(long, value_name = "K")]
     pub window: Option<u32>,
     /// Frames rendered on each side of the range to feed reuse, never written; without

@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy caustic] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy flicker caustic] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -59,6 +59,9 @@ fn render(
         // `REEL_OWN_LENS=1`: light tracing onto each source's own lens alone (the pass before
         // it reached the window's lenses).
         own_lens_tracing: std::env::var_os("REEL_OWN_LENS").is_some(),
+        // `REEL_NO_LIGHT_SCALING=1`: paths from a light whose emission changes serve their own
+        // frame alone (the pass before they were reused scaled).
+        no_light_scaling: std::env::var_os("REEL_NO_LIGHT_SCALING").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();
@@ -395,10 +398,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy, caustic.
+    // glossy, flicker, caustic.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 9] = [
+    let table: [Shot; 10] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -446,6 +449,12 @@ fn main() {
             "glossy",
             "glossy box, panning camera",
             |n| shots::glossy_pan(n, 0.2),
+            k,
+        ),
+        (
+            "flicker",
+            "camera dolly, a practical flickering in the box",
+            |n| shots::flicker_box(n, 0.25),
             k,
         ),
         (

@@ -109,6 +109,14 @@ fn sample_scene() -> SceneDesc {
             }),
             normalize: true,
             visible: Animated::Static(true),
+            emission_keys: Some(vec![LightEmission {
+                intensity: 12.0,
+                exposure: 0.5,
+                color: [1.0, 1.0, 0.9],
+                color_temperature: None,
+                diffuse: 1.0,
+                specular: 1.0,
+            }]),
         }],
         camera: Some(CameraDesc {
             path: "/World/Cam".into(),

@@ -247,6 +247,17 @@ fn what_moves_only_outside_a_chunk_is_stored_animated_in_it() {
             "{:?}",
             lamp.shape
         );
+        // The lamp's emission keys are the stage's (intensity 5 at frame 1, 10 at frame 2),
+        // whatever frames the run holds; the sky's, keyed with one value, animates nothing.
+        let keys: Vec<f32> = lamp
+            .emission_keys
+            .iter()
+            .flatten()
+            .map(|e| e.intensity)
+            .collect();
+        assert_eq!(keys, [5.0, 10.0]);
+        let sky = d.lights.iter().find(|l| l.path.ends_with("Sky")).unwrap();
+        assert_eq!(sky.emission_keys.as_deref(), Some(&[][..]));
         for warned in ["inputs:roughness is animated", "animated light size"] {
             assert!(
                 d.warnings.iter().any(|w| w.contains(warned)),

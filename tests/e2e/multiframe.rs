@@ -351,3 +351,38 @@ fn validate_counts_the_window_s_open_films() {
         "validate wrote something"
     );
 }
+
+#[test]
+fn a_flickering_light_is_reused_scaled_and_chunks_agree() {
+    // The demo shot with its key light flickering (its intensity keyed frame to frame): the
+    // paths it ends are the same in every frame but for its emission, so the pass reuses them
+    // scaled (`temporal::reuse`), and a farm's chunks given handles (and no `reel:window`)
+    // reuse across them and agree with the whole range bit for bit.
+    let dir = tempfile::tempdir().unwrap();
+    let flicker = |name: &str, low: f32| {
+        let keys: Vec<String> = (1..=12)
+            .map(|f| format!("{f}: {}", if f % 3 == 0 { low } else { 20.0 + f as f32 }))
+            .collect();
+        demo_override(
+            dir.path(),
+            name,
+            &format!(
+                "over \"World\"\n{{\n    over \"Key\"\n    {{\n        float inputs:intensity.timeSamples = {{ {} }}\n    }}\n}}\nover \"Render\"\n{{\n    over \"Settings\"\n    {{\n        int reel:window = None\n    }}\n}}",
+                keys.join(", ")
+            ),
+        )
+    };
+    let shot = flicker("flicker.usda", 6.0);
+    let flags = ["--handles", "2"];
+    let whole = dir.path().join("whole");
+    let log = render_shot(&shot, &whole, "3:10", &flags);
+    assert!(log.contains("multi-frame pass"), "{log}");
+    assert_eq!(read(&whole.join("f.0005.exr"))["window"], "2");
+    chunks_match(&whole, &shot, &dir.path().join("chunks"), &flags);
+    // A key that goes dark at every third frame cannot be scaled there: frame by frame.
+    let dark = flicker("dark.usda", 0.0);
+    let out = dir.path().join("dark");
+    let log = render_shot(&dark, &out, "3:6", &flags);
+    assert!(log.contains("window ±0"), "{log}");
+    assert_eq!(read(&out.join("f.0004.exr"))["window"], "0");
+}

@@ -1361,12 +1361,19 @@ class _Flattener:
         emission_attrs = [attr(n) for n in ("intensity", "exposure", "color", "colorTemperature",
                                             "enableColorTemperature", "diffuse", "specular")]
         varying = any(self.varies(a) for a in emission_attrs)
-        emissions = []
-        for t in self.times(varying):
+
+        def emission_at(t):
             temp = float(get("colorTemperature", 6500.0, t)) if get("enableColorTemperature", False, t) else None
-            emissions.append((float(get("intensity", 1.0, t)), float(get("exposure", 0.0, t)),
-                              _vec(get("color", (1, 1, 1), t), 3), temp,
-                              float(get("diffuse", 1.0, t)), float(get("specular", 1.0, t))))
+            return (float(get("intensity", 1.0, t)), float(get("exposure", 0.0, t)),
+                    _vec(get("color", (1, 1, 1), t), 3), temp,
+                    float(get("diffuse", 1.0, t)), float(get("specular", 1.0, t)))
+
+        emissions = [emission_at(t) for t in self.times(varying)]
+        # Where it animates, the emission at every authored key over the stage's whole timeline
+        # (not only the run's frames): the pass picks the light by its peak and reuses its paths
+        # only where it never goes dark, the same in every chunk.
+        stamps = sorted({t for a in emission_attrs if a for t in a.GetTimeSamples()}) if varying else []
+        emission_keys = [emission_at(t) for t in stamps]
         shape = {"type": type_name}
         if type_name == "RectLight":
             tex = get("texture:file", None)
@@ -1399,7 +1406,7 @@ class _Flattener:
         self.lights.append({
             "path": path, "shape": shape, "transform": self.world_xform(prim, xform_varying),
             "emission": _anim(emissions), "normalize": bool(get("normalize", False)),
-            "visible": self.visibility(prim, vis_varying),
+            "visible": self.visibility(prim, vis_varying), "emission_keys": emission_keys,
         })
 
     def warn_shaping(self, prim, path, get):

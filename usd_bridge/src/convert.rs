@@ -293,26 +293,36 @@ fn light(l: &Py<'_>, units: &Units) -> PyResult<LightDesc> {
         path: get(l, "path")?.extract()?,
         shape,
         transform: animated(&get(l, "transform")?, |m| Ok(units.framed(&matrix(m)?)))?,
-        emission: animated(&get(l, "emission")?, |e| {
-            let (intensity, exposure, color, temp, diffuse, specular): (
-                f32,
-                f32,
-                [f32; 3],
-                Option<f32>,
-                f32,
-                f32,
-            ) = e.extract()?;
-            Ok(LightEmission {
-                intensity,
-                exposure,
-                color,
-                color_temperature: temp,
-                diffuse,
-                specular,
-            })
-        })?,
+        emission: animated(&get(l, "emission")?, emission)?,
         normalize: get(l, "normalize")?.extract()?,
         visible: animated(&get(l, "visible")?, |v| v.extract())?,
+        emission_keys: Some(
+            get(l, "emission_keys")?
+                .try_iter()?
+                .map(|e| emission(&e?))
+                .collect::<PyResult<_>>()?,
+        ),
+    })
+}
+
+/// A UsdLux emission as the bridge writes it: (intensity, exposure, colour, temperature or
+/// None, diffuse, specular).
+fn emission(e: &Bound<'_, PyAny>) -> PyResult<LightEmission> {
+    let (intensity, exposure, color, temp, diffuse, specular): (
+        f32,
+        f32,
+        [f32; 3],
+        Option<f32>,
+        f32,
+        f32,
+    ) = e.extract()?;
+    Ok(LightEmission {
+        intensity,
+        exposure,
+        color,
+        color_temperature: temp,
+        diffuse,
+        specular,
     })
 }
 

@@ -29,12 +29,15 @@ pub struct LightSelector {
 
 impl LightSelector {
     pub fn new(lights: &[Light], sphere: &SceneSphere) -> Self {
-        let power: Vec<f32> = lights
-            .iter()
-            .map(|l| {
-                let p = luminance(l.power(sphere));
-                if p.is_finite() { p.max(0.0) } else { 0.0 }
-            })
+        Self::from_powers(lights.iter().map(|l| luminance(l.power(sphere))).collect())
+    }
+
+    /// Picks lights in proportion to `power` (one luminance per light; negative, NaN and
+    /// infinite powers count as 0).
+    pub fn from_powers(power: Vec<f32>) -> Self {
+        let power: Vec<f32> = power
+            .into_iter()
+            .map(|p| if p.is_finite() { p.max(0.0) } else { 0.0 })
             .collect();
         let total: f32 = power.iter().sum();
         let pmf: Vec<f32> = if total.is_infinite() {
@@ -46,8 +49,8 @@ impl LightSelector {
                 .collect()
         } else if !(total > 0.0) {
             // All black (or no lights): uniform, so every light can still be chosen.
-            let n = lights.len().max(1) as f32;
-            vec![1.0 / n; lights.len()]
+            let n = power.len().max(1) as f32;
+            vec![1.0 / n; power.len()]
         } else {
             power.iter().map(|p| p / total).collect()
         };

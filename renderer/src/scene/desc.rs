@@ -15,7 +15,7 @@ use super::animated::{Animated, TimeDesc};
 
 /// Version of the scene format. Bumped on any change to these types; `.reel` files of another
 /// version are refused with an error that says so.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 
 /// Index into [`SceneDesc::meshes`].
 pub type MeshId = u32;
@@ -275,6 +275,13 @@ pub struct LightDesc {
     pub emission: Animated<LightEmission>,
     pub normalize: bool,
     pub visible: Animated<bool>,
+    /// The emission at every authored key over the stage's whole timeline, whatever frames a
+    /// run holds (the bridge's; empty where it does not animate, or animates by a spline with
+    /// no keys to list). `None`: the shot's samples stand for them (a shot built in Rust holds
+    /// all of them). The multi-frame pass picks a light whose emission changes by its
+    /// brightest key, and reuses the paths it ends only if it never goes dark on them: every
+    /// chunk of a shot decides alike.
+    pub emission_keys: Option<Vec<LightEmission>>,
 }
 
 /// Light geometry, in the light's local space and metres.

@@ -132,6 +132,7 @@ pub fn light(
         }),
         normalize,
         visible: Animated::Static(true),
+        emission_keys: None,
     }
 }
 

@@ -134,6 +134,46 @@ pub fn moving_light_box(frames: usize, travel: f64) -> SceneDesc {
     s
 }
 
+/// [`dolly_box`] with a practical: a small sphere light (radius 0.04) low in the box's back
+/// left corner whose intensity flickers from frame to frame (between 0.3 and 1 of its peak, by
+/// a fixed irregular pattern), its peak power `share` of the ceiling light's. Paths it ends
+/// change every frame; the ceiling light's do not.
+pub fn flicker_box(frames: usize, share: f32) -> SceneDesc {
+    let mut s = dolly_box(frames, 0.6);
+    let ceiling = s.lights[0].clone();
+    let peak = {
+        let e = ceiling.emission.at(0);
+        let (w, h) = match ceiling.shape {
+            crate::scene::LightShape::Rect { width, height, .. } => (width, height),
+            _ => (1.0, 1.0),
+        };
+        // A Lambertian rect emits π · area · L; a sphere of radius r, 4π² r² · L.
+        let r = 0.04f32;
+        share * e.intensity * w * h / (4.0 * std::f32::consts::PI * r * r)
+    };
+    let mut bulb = super::light(
+        "/Lights/Practical",
+        crate::scene::LightShape::Sphere {
+            radius: 0.04,
+            treat_as_point: false,
+        },
+        DAffine3::from_translation(DVec3::new(0.15, 0.25, 0.2)),
+        peak,
+        false,
+    );
+    let e = *bulb.emission.at(0);
+    bulb.emission = Animated::Sampled(
+        (0..frames)
+            .map(|i| crate::scene::LightEmission {
+                intensity: peak * (0.3 + 0.7 * (((i * 7 + 3) % 11) as f32 / 10.0)),
+                ..e
+            })
+            .collect(),
+    );
+    s.lights.push(bulb);
+    s
+}
+
 /// The glossy Cornell box (GGX floor and walls of `roughness`) under a camera panning across.
 pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
     let mut s = super::transport::glossy_box(roughness);

@@ -28,8 +28,12 @@
 //! anything that changes over the shot, on glass, on the background (a stable light's shape is
 //! reused: its emission is the whole estimate), on narrow specular lobes except in frames
 //! whose whole window's camera holds still (every frame there sees them along the same
-//! direction); paths through lights whose emission, visibility or size changes, or blocked
-//! in the target frame. A path whose one vertex past x1 that changes lies on an object that
+//! direction); paths through lights whose visibility or size changes, or whose emission
+//! changes other than by a positive factor per channel, or blocked in the target frame. A path
+//! whose only change over the shot is the emission of the light it ends on (a flickering
+//! practical, a light fading up) is the same path in every frame: it is reused scaled by that
+//! light's radiance in the target frame over the source's (the pass picks such lights by
+//! their peak power over the shot, so light selection is the same in every frame). A path whose one vertex past x1 that changes lies on an object that
 //! moves or deforms, or is its light end on a light that moves, is reused shifted: that vertex
 //! carried with its object (by its transform, or by its triangle and barycentric coordinates
 //! on a deforming mesh) or its light (by its place on the light's shape) into the target
@@ -220,6 +224,14 @@ pub struct Reuse {
     /// source's throughput and weight. Never set it otherwise.
     #[doc(hidden)]
     pub shift_unweighted: bool,
+    /// Paths that end on a light whose emission alone changes serve their own frame alone, as
+    /// before they were reused scaled by the light's radiance ([`reuse`]): the baseline that
+    /// is measured against.
+    pub no_light_scaling: bool,
+    /// A deliberately wrong variant for the tests' negative controls: such paths reused
+    /// unscaled (the source's emission kept). Never set it otherwise.
+    #[doc(hidden)]
+    pub light_scaling_ignored: bool,
     /// Light tracing onto the source's own lens alone, as before it reached every lens of the
     /// window ([`crate::integrator::bdpt::traced`]): the baseline it is measured against.
     pub own_lens_tracing: bool,
@@ -301,7 +313,9 @@ pub fn render_range<E>(
         progress(d, total);
     };
     // Frame scenes by slot, built once, dropped when no window needs them.
-    let per_frame = !scene.is_static_shot() && !reuse.trust_every_path;
+    // (A shot where only the camera and the lights' emission change needs no frame but the
+    // source's: nothing moves.)
+    let per_frame = !scene.geometry_is_static() && !reuse.trust_every_path;
     let mut built: HashMap<usize, FrameScene> = HashMap::new();
     let mut samples: HashMap<usize, Vec<u32>> = HashMap::new();
     // What never changes, for the per-segment static half of the visibility queries.
@@ -401,6 +415,12 @@ pub fn render_range<E>(
             trust_every_path: reuse.trust_every_path,
             source_camera_weights: reuse.source_camera_weights,
             no_light_tracing,
+            light_scales: if reuse.no_light_scaling {
+                Vec::new()
+            } else {
+                light_scales(scene, range, frame, reuse::window_range(f, k, n))
+            },
+            light_scaling_ignored: reuse.light_scaling_ignored,
             traced: !no_light_tracing && !reuse.own_lens_tracing,
             traced_unshared: reuse.traced_unshared,
             traced_blind_share: reuse.traced_blind_share,
@@ -447,6 +467,31 @@ pub fn render_range<E>(
         targets.emit_before(last, &range.write, on_frame)?;
     }
     Ok(())
+}
+
+/// Per light of `frame` (the source's, of slot `f` in `range`): for a light whose emission
+/// alone changes, its radiance in each slot `lo ..= hi` over its radiance in the source's
+/// (`reuse::Window::light_scales`); empty for the others.
+fn light_scales(
+    scene: &Scene,
+    range: &Range,
+    frame: &FrameScene,
+    (lo, hi): (usize, usize),
+) -> Vec<Vec<Rgb>> {
+    (0..frame.lights.len() as u32)
+        .map(|l| {
+            if !frame.light_is_scaled(l) {
+                return Vec::new();
+            }
+            let own = frame.lights[l as usize].radiance;
+            // (Where a frame's radiance cannot be found, the light's paths stay unscaled,
+            // kept to their own frame.)
+            (lo..=hi)
+                .map(|h| scene.light_radiance(l, range.frames[h]).map(|r| r / own))
+                .collect::<Option<Vec<Rgb>>>()
+                .unwrap_or_default()
+        })
+        .collect()
 }
 
 /// `--reuse off`: each frame on its own, by the integrator's own driver.

@@ -66,6 +66,13 @@ pub(crate) struct Window<'c> {
     /// `traced_blind_share`).
     pub traced_unshared: bool,
     pub traced_blind_share: bool,
+    /// Per light of the source frame: for a light whose emission alone changes, its radiance
+    /// in each frame of the source's window (slots `source − k ..= source + k`, clipped) over
+    /// the source's; empty for the others (and where such paths serve their own frame alone:
+    /// `Reuse::no_light_scaling`, every light's empty).
+    pub light_scales: Vec<Vec<Rgb>>,
+    /// The negative control's wrong variant (see `Reuse::light_scaling_ignored`).
+    pub light_scaling_ignored: bool,
     /// The nominal samples per pixel (light tracing's splats are normalised by the source's
     /// mean: `light_tracing_scale` over this).
     pub spp: u32,
@@ -237,6 +244,30 @@ impl Window<'_> {
         rec.narrow && !self.still[self.source] && !self.narrow_everywhere
     }
 
+    /// True when connection `c`'s path ends on a light whose emission alone changes and the
+    /// pass reuses it scaled ([`Self::light_scale`]).
+    fn scales(&self, c: &crate::integrator::bdpt::Connection) -> bool {
+        c.scaled.is_some_and(|l| {
+            self.light_scales
+                .get(l as usize)
+                .is_some_and(|s| !s.is_empty())
+        })
+    }
+
+    /// Light `l`'s radiance in slot `g` over the source's (1 in the source's own slot, and for
+    /// a light whose emission does not change).
+    fn light_scale(&self, l: u32, g: usize) -> Rgb {
+        if g == self.source {
+            return Rgb::ONE;
+        }
+        let (lo, _) = self.range(self.source, self.k);
+        self.light_scales
+            .get(l as usize)
+            .and_then(|s| s.get(g - lo))
+            .copied()
+            .unwrap_or(Rgb::ONE)
+    }
+
     /// How many frames' samples reach a reusable point in frame `g`: its window's.
     pub fn window_frames(&self, g: usize) -> f32 {
         let (lo, hi) = self.range(g, self.k);
@@ -369,7 +400,7 @@ impl Window<'_> {
             // changes serves its own frame alone, where it is clear by construction, so its
             // masks are never read.
             let trusted = |c: &&crate::integrator::bdpt::Connection| {
-                c.stable || c.shift.is_some() || self.trust_every_path
+                c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path
             };
             let (mut used_camera, mut used_light) = (0, 0);
             for c in rec.connections.iter().filter(trusted) {
@@ -604,7 +635,8 @@ impl Window<'_> {
                 if plain_set != 0 && plain_set & (1 << i) != 0 {
                     continue;
                 }
-                let stable = c.stable || c.shift.is_some() || self.trust_every_path;
+                let stable =
+                    c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path;
                 let w = if let Some(start) = c.shift {
                     // A shifted path: the frames' densities of x1 scaled by their densities of
                     // the shifted part (relative to the source's).
@@ -705,7 +737,10 @@ impl Window<'_> {
                     c.tracing
                         .factor(view.density, pdf, g_frames(c), self.power_heuristic)
                 };
-                let v = f * c.rest * (scale * w * to_g);
+                let mut v = f * c.rest * (scale * w * to_g);
+                if let Some(l) = c.scaled.filter(|_| !self.light_scaling_ignored) {
+                    v *= self.light_scale(l, g);
+                }
                 if !v.is_finite() || v == Rgb::ZERO {
                     continue;
                 }
@@ -978,6 +1013,7 @@ mod tests {
         // that differs in one bit is another direction.
         use crate::integrator::bdpt::LightTracing;
         let c = |wi: glam::Vec3| Connection {
+            scaled: None,
             wi,
             rest: Rgb::ONE,
             bounces: 1,

@@ -22,8 +22,9 @@ use crate::integrator::bdpt::record::{reusable_bsdf, reusable_from_the_same_view
 use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
-/// come from its own scene in `built`, else from `fallback` (a static shot: every frame's
-/// geometry is the same) seen through the slot's camera. They depend on the slot's frame alone
+/// come from its own scene in `built`, else from `fallback` (a shot whose geometry is static:
+/// every frame's geometry is the same, a light's emission aside) seen through the slot's
+/// camera. They depend on the slot's frame alone
 /// (see the module's note), never on whether its neighbours' cameras hold still: a chunk's
 /// outermost handle knows nothing of the frames beyond it.
 pub(crate) fn keep_counts(
@@ -391,21 +392,31 @@ mod default_window_tests {
         assert!(window(ball_box(9, 0.5)) >= 1);
         assert_eq!(window(glossy_pan(9, 0.2)), 0);
         // A light that only moves: the paths it ends are shifted, the shot takes the window
-        // of moving geometry; one whose intensity changes renders frame by frame.
+        // of moving geometry; one whose intensity changes (the paths it ends reused scaled)
+        // that of a still world; one that goes dark, or hides, renders frame by frame.
         let moving = window(moving_light_box(9, 0.4));
         assert!((1..=4).contains(&moving), "{moving}");
-        let mut dimming = dolly_box(9, 0.6);
-        for l in &mut dimming.lights {
-            let e = *l.emission.at(0);
-            l.emission = crate::scene::Animated::Sampled(
-                (0..9)
-                    .map(|i| crate::scene::LightEmission {
-                        intensity: e.intensity * (1.0 - 0.05 * i as f32),
-                        ..e
-                    })
-                    .collect(),
-            );
+        let dimmed = |to: f32| {
+            let mut d = dolly_box(9, 0.6);
+            for l in &mut d.lights {
+                let e = *l.emission.at(0);
+                l.emission = crate::scene::Animated::Sampled(
+                    (0..9)
+                        .map(|i| crate::scene::LightEmission {
+                            intensity: e.intensity * (1.0 - (1.0 - to) * i as f32 / 8.0),
+                            ..e
+                        })
+                        .collect(),
+                );
+            }
+            d
+        };
+        assert_eq!(window(dimmed(0.6)), window(dolly_box(9, 0.6)));
+        assert_eq!(window(dimmed(0.0)), 0);
+        let mut hiding = dolly_box(9, 0.6);
+        for l in &mut hiding.lights {
+            l.visible = crate::scene::Animated::Sampled((0..9).map(|i| i < 6).collect());
         }
-        assert_eq!(window(dimming), 0);
+        assert_eq!(window(hiding), 0);
     }
 }

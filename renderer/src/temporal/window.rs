@@ -28,8 +28,9 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
 /// `aovs` at the shot's resolution (a light that only moves counts as moving geometry: the
 /// paths it ends are shifted; on the bench's sliding light at ±4 the pass matched frame by
-/// frame at equal error, 1.0–1.1×, with 2.6× less flicker). One with a light whose emission,
-/// visibility or size changes, or whose first frame shows
+/// frame at equal error, 1.0–1.1×, with 2.6× less flicker; a light whose intensity or colour
+/// alone changes moves nothing). One with a light the pass cannot follow
+/// ([`a_light_changes`]), or whose first frame shows
 /// mostly surfaces no other frame can reuse (narrow lobes count as reusable where the camera
 /// holds still there), renders frame by frame.
 pub fn default_window(
@@ -47,7 +48,7 @@ pub fn default_window(
     let [w, h] = options.resolution;
     let frame_bytes = FrameImage::bytes_estimate(w, h, aovs).max(1);
     let fits = ((FILM_BUDGET / frame_bytes).saturating_sub(1) / 2).min(u64::from(MAX_WINDOW));
-    let cap = if scene.is_static_shot() {
+    let cap = if scene.geometry_is_static() {
         MAX_WINDOW
     } else {
         4
@@ -114,13 +115,18 @@ pub fn default_window(
     (k.floor() as u32).clamp(1, cap)
 }
 
-/// True when a light changes its emission, its visibility or its size over the shot. Such a
-/// light takes every path it lights out of reuse: the pass would pay its visibility work and
-/// its camera-independent estimator for nothing (measured at 0.4× the efficiency of frame by
-/// frame on `scenes::temporal::moving_light_box` before the paths a moving light ends were
-/// shifted), so the default window is 0 there. A light that only moves does not count: the
-/// paths it ends are carried into the window's frames with it
-/// ([`crate::integrator::bdpt::shift`]), and the shot takes the window of moving geometry.
+/// True when a light changes over the shot in a way the pass cannot follow: its visibility,
+/// its size, or its emission other than by a positive factor per channel (one that goes dark),
+/// or it moves and its emission changes too. Such a light takes every path it lights out of
+/// reuse: the pass would pay its visibility work and its camera-independent estimator for
+/// nothing (measured at 0.4× the efficiency of frame by frame on
+/// `scenes::temporal::moving_light_box` before the paths a moving light ends were shifted), so
+/// the default window is 0 there. A light that only moves does not count (the paths it ends
+/// are carried into the window's frames with it, [`crate::integrator::bdpt::shift`], and the
+/// shot takes the window of moving geometry), nor one whose intensity or colour alone changes
+/// (the paths it ends are reused scaled by its radiance in each frame: on the bench's
+/// flickering practical, `scenes::temporal::flicker_box`, the pass at ±8 is 3.7–5.8× frame by
+/// frame at equal error).
 pub fn a_light_changes(scene: &Scene) -> bool {
-    !scene.lights_only_move
+    !scene.lights_sample_alike
 }

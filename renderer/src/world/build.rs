@@ -12,7 +12,7 @@ use super::Scene;
 use super::frame::{FrameOptions, FrameScene, InstanceData, primvar_corner};
 use crate::accel::{Accel, Blas, Instance, Motion};
 use crate::camera::Camera;
-use crate::geometry::{Aabb, Rgb};
+use crate::geometry::{Aabb, Rgb, luminance};
 use crate::light::select::LightSelector;
 use crate::light::{Light, LightShapeKind, MovingTriangle, SceneSphere, usdlux_radiance};
 use crate::scene::LightShape;
@@ -51,6 +51,11 @@ struct Placed {
 struct FrameLights {
     lights: Vec<Light>,
     stable: Vec<bool>,
+    /// Per UsdLux light: its emission alone changes, by a positive factor per channel
+    /// ([`emission_scales`]), and then the light as its brightest key shows it (what the pass
+    /// picks it by: the same in every frame).
+    scaled: Vec<bool>,
+    peak: Vec<Option<Light>>,
     /// (instance, triangle) of an emissive triangle → its light.
     emissive: HashMap<(u32, u32), u32>,
     /// Per instance: true when any of its triangles emits.
@@ -125,11 +130,29 @@ impl Scene {
         let FrameLights {
             lights,
             stable: stable_lights,
+            scaled: scaled_lights,
+            peak,
             emissive,
             emits,
         } = lights;
         let sphere = scene_sphere(bounds);
-        let selector = LightSelector::new(&lights, &sphere);
+        // For the pass, lights whose emission alone changes are picked by their peak power
+        // over the shot: which light a sample picks, and with what probability, is then the
+        // same in every frame (`Scene::light_sampling_is_stable`).
+        let selector = if stable_sphere && scaled_lights.contains(&true) {
+            LightSelector::from_powers(
+                lights
+                    .iter()
+                    .enumerate()
+                    .map(|(i, l)| {
+                        let by = peak.get(i).and_then(Option::as_ref).unwrap_or(l);
+                        luminance(by.power(&sphere))
+                    })
+                    .collect(),
+            )
+        } else {
+            LightSelector::new(&lights, &sphere)
+        };
         let shape_lights = lights
             .iter()
             .enumerate()
@@ -160,6 +183,7 @@ impl Scene {
             sphere,
             camera,
             stable_lights,
+            scaled_lights,
             shape_lights,
             infinite_lights,
             emissive,
@@ -331,15 +355,26 @@ impl Scene {
         let desc = &self.desc;
         let mut lights = Vec::new();
         let mut stable_lights = Vec::new();
-        for l in &desc.lights {
+        let (mut scaled, mut peak) = (Vec::new(), Vec::new());
+        for (d, l) in desc.lights.iter().enumerate() {
             if !*l.visible.at(key) {
                 continue;
             }
             let stable = l.transform.is_static() && l.emission.is_static() && l.visible.is_static();
-            if stable_only && !stable {
+            // (Where every light samples alike, one whose emission alone changes.)
+            let is_scaled = self.lights_sample_alike && self.scaled_lights[d];
+            // A frame of what never changes for the visibility queries keeps such a light: its
+            // shape does not change.
+            if stable_only && !(stable || is_scaled) {
                 continue;
             }
             if let Some(light) = build_light(l, key) {
+                peak.push(
+                    self.peak_emissions[d]
+                        .filter(|_| is_scaled)
+                        .and_then(|e| build_light_with(l, key, &e)),
+                );
+                scaled.push(is_scaled);
                 lights.push(light);
                 stable_lights.push(stable);
             }
@@ -347,6 +382,8 @@ impl Scene {
         FrameLights {
             lights,
             stable: stable_lights,
+            scaled,
+            peak,
             emissive: HashMap::new(),
             emits: Vec::new(),
         }
@@ -367,6 +404,7 @@ impl Scene {
             stable: stable_lights,
             emissive,
             emits,
+            ..
         } = frame_lights;
         emits.resize(instances.len(), false);
         for (ii, inst) in instances.iter().enumerate() {
@@ -480,10 +518,87 @@ pub(crate) fn light_only_moves(l: &crate::scene::LightDesc, samples: usize) -> b
     })
 }
 
+/// True when UsdLux light `l` changes over the shot's `samples` time samples in its emission
+/// alone, by a positive factor in every channel: placed, shaped and shown the same, its
+/// radiance positive in every channel at every sample, and its diffuse and specular multipliers
+/// fixed. A path it ends is the same path in every frame, its contribution scaled by the ratio
+/// of the light's radiance there ([`Scene::light_radiance`]).
+pub(crate) fn emission_scales(l: &crate::scene::LightDesc, samples: usize) -> bool {
+    if l.emission.is_static() || !l.transform.is_static() || !l.visible.is_static() {
+        return false;
+    }
+    // Not a light at infinity: a camera path that escapes sees every light at infinity at
+    // once, so its paths and theirs could not be told apart.
+    if matches!(
+        l.shape,
+        crate::scene::LightShape::Dome { .. } | crate::scene::LightShape::Distant { .. }
+    ) {
+        return false;
+    }
+    let keys = emission_keys(l, samples);
+    let Some(first) = keys.first().copied() else {
+        // Animated without keys the bridge could list (a spline): not followed.
+        return false;
+    };
+    keys.iter().all(|e| {
+        e.diffuse == first.diffuse
+            && e.specular == first.specular
+            && build_light_with(l, 0, e).is_some_and(|m| m.radiance.min_element() > 0.0)
+    })
+}
+
+/// The emission, among UsdLux light `l`'s keys over the shot, of the brightest radiance (by
+/// luminance): what the pass picks a light whose emission alone changes by.
+pub(crate) fn peak_emission(
+    l: &crate::scene::LightDesc,
+    samples: usize,
+) -> Option<crate::scene::LightEmission> {
+    emission_keys(l, samples)
+        .into_iter()
+        .filter_map(|e| build_light_with(l, 0, &e).map(|m| (luminance(m.radiance), e)))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, e)| e)
+}
+
+/// The emissions light `l` takes over the shot: its authored keys over the stage's whole
+/// timeline where the bridge lists them ([`crate::scene::LightDesc::emission_keys`]: the same
+/// whatever frames a run holds, so chunks agree), else its samples. (Keys outside the frames
+/// rendered count too: a light that goes dark in a pre-roll key is not followed anywhere.)
+fn emission_keys(l: &crate::scene::LightDesc, samples: usize) -> Vec<crate::scene::LightEmission> {
+    match &l.emission_keys {
+        Some(keys) => keys.clone(),
+        None => (0..samples.max(1)).map(|k| *l.emission.at(k)).collect(),
+    }
+}
+
+impl Scene {
+    /// The radiance of frame light `light` (a UsdLux light, by its index in the frame's light
+    /// list, the same in every frame where every light samples alike: no light's visibility
+    /// changes) at frame `frame_index`; `None` for a light that is not a UsdLux light.
+    pub(crate) fn light_radiance(&self, light: u32, frame_index: usize) -> Option<Rgb> {
+        let (key, _) = motion_keys(self, frame_index);
+        self.desc
+            .lights
+            .iter()
+            .filter(|l| *l.visible.at(key))
+            .filter_map(|l| build_light(l, key))
+            .nth(light as usize)
+            .map(|m| m.radiance)
+    }
+}
+
 /// A UsdLux light placed at sample `key`.
 fn build_light(l: &crate::scene::LightDesc, key: usize) -> Option<Light> {
+    build_light_with(l, key, l.emission.at(key))
+}
+
+/// UsdLux light `l` placed at sample `key`, with `emission`.
+fn build_light_with(
+    l: &crate::scene::LightDesc,
+    key: usize,
+    emission: &crate::scene::LightEmission,
+) -> Option<Light> {
     let m: Affine3A = l.transform.at(key).as_affine3a();
-    let emission = l.emission.at(key);
     let base = usdlux_radiance(emission);
     // Emission along local −Z: the normal transforms by the inverse transpose.
     let normal_of = |m: &Affine3A| {

@@ -52,6 +52,10 @@ pub struct FrameScene<'a> {
     /// static placement, emission and visibility, or an emissive triangle of a stable
     /// instance).
     pub stable_lights: Vec<bool>,
+    /// Per UsdLux light (first in `lights`): its emission alone changes over the shot, by a
+    /// positive factor per channel (`build::emission_scales`): a path it ends is reused in the
+    /// pass, scaled by its radiance there over here.
+    pub(crate) scaled_lights: Vec<bool>,
     /// Lights that rays can hit as shapes (rect, disk, sphere).
     pub(crate) shape_lights: Vec<u32>,
     /// Lights at infinity.
@@ -127,21 +131,35 @@ impl FrameScene<'_> {
 
     /// True when some light that changes over the shot has a shape rays can hit.
     pub fn has_changing_light_shapes(&self) -> bool {
-        self.shape_lights.iter().any(|&l| !self.light_is_stable(l))
+        self.shape_lights
+            .iter()
+            .any(|&l| self.light_shape_changes(l))
+    }
+
+    /// True when light `l` is placed or shown differently in some frame (one whose emission
+    /// alone changes keeps its shape: the frame of what never changes holds it).
+    fn light_shape_changes(&self, l: u32) -> bool {
+        !self.light_is_stable(l) && !self.light_is_scaled(l)
     }
 
     /// True when the shape of a light that changes over the shot, as this frame places it,
     /// blocks `ray` (what a frame of only the stable lights, [`Scene::stable_frame`], leaves
     /// out of [`FrameScene::unoccluded`]).
     pub fn a_changing_light_blocks(&self, ray: &crate::geometry::Ray) -> bool {
-        self.shape_lights
-            .iter()
-            .any(|&l| !self.light_is_stable(l) && self.lights[l as usize].intersect(ray).is_some())
+        self.shape_lights.iter().any(|&l| {
+            self.light_shape_changes(l) && self.lights[l as usize].intersect(ray).is_some()
+        })
     }
 
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
     pub fn scene_is_static(&self) -> bool {
         self.scene.static_shot
+    }
+
+    /// True when nothing but the camera and the lights' emission changes over the shot
+    /// ([`Scene::geometry_is_static`]): no segment is blocked in one frame and clear in another.
+    pub fn geometry_is_static(&self) -> bool {
+        self.scene.static_geometry
     }
 
     /// True when instance `i` (an index into `instances`) is the same in every frame.
@@ -152,6 +170,12 @@ impl FrameScene<'_> {
     /// True when light `l` is the same in every frame.
     pub fn light_is_stable(&self, l: u32) -> bool {
         self.stable_lights.get(l as usize).copied().unwrap_or(false)
+    }
+
+    /// True when light `l`'s emission alone changes over the shot, by a positive factor per
+    /// channel (its paths are reused scaled: `scaled_lights`).
+    pub fn light_is_scaled(&self, l: u32) -> bool {
+        self.scaled_lights.get(l as usize).copied().unwrap_or(false)
     }
 
     /// True when every light at infinity is the same in every frame.

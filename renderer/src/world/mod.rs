@@ -45,11 +45,19 @@ pub struct Scene {
     pub(crate) has_cutouts: bool,
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
     pub(crate) static_shot: bool,
+    /// Per UsdLux light: its emission alone changes, by a positive factor per channel
+    /// (`build::emission_scales`), and its brightest key's emission (`build::peak_emission`).
+    pub(crate) scaled_lights: Vec<bool>,
+    pub(crate) peak_emissions: Vec<Option<crate::scene::LightEmission>>,
     /// True when every UsdLux light is the same in every frame but for where it is
-    /// (`build::light_only_moves`; made once, the pass asks per frame). A light that only moves
-    /// is carried into the other frames with the paths it ends; one that changes otherwise
-    /// serves each frame's own paths alone.
-    pub(crate) lights_only_move: bool,
+    /// (`build::light_only_moves`: such a light is carried into the other frames with the
+    /// paths it ends) or its emission, which changes by a positive factor per channel alone
+    /// (`build::emission_scales`: its paths are reused scaled); with the pass's light choice
+    /// by peak power, which light a sample picks is then the same in every frame. Made once,
+    /// the pass asks per frame.
+    pub(crate) lights_sample_alike: bool,
+    /// True when nothing but the camera and the lights' emission changes over the shot.
+    pub(crate) static_geometry: bool,
     /// What the renderer ignores or approximates in this scene, one line each.
     pub warnings: Vec<String>,
 }
@@ -75,10 +83,23 @@ impl Scene {
         let has_cutouts = materials.iter().any(|m| m.is_cutout());
         let static_shot = static_shot(&desc, &in_static_world);
         let samples = desc.time.samples.len();
-        let lights_only_move = desc
+        let scaled_lights: Vec<bool> = desc
             .lights
             .iter()
-            .all(|l| build::light_only_moves(l, samples));
+            .map(|l| build::emission_scales(l, samples))
+            .collect();
+        let peak_emissions = desc
+            .lights
+            .iter()
+            .zip(&scaled_lights)
+            .map(|(l, &scaled)| scaled.then(|| build::peak_emission(l, samples)).flatten())
+            .collect();
+        let lights_sample_alike = desc
+            .lights
+            .iter()
+            .zip(&scaled_lights)
+            .all(|(l, &scaled)| scaled || build::light_only_moves(l, samples));
+        let static_geometry = static_shot_of(&desc, &in_static_world, false);
         let mut warnings = cache.warnings;
         warnings.extend(unsupported(&desc));
         Self {
@@ -90,7 +111,10 @@ impl Scene {
             in_static_world,
             has_cutouts,
             static_shot,
-            lights_only_move,
+            scaled_lights,
+            peak_emissions,
+            lights_sample_alike,
+            static_geometry,
             warnings,
         }
     }
@@ -102,10 +126,19 @@ impl Scene {
         self.static_shot
     }
 
+    /// True when nothing but the camera and the lights' emission changes over the shot: the
+    /// multi-frame pass needs no per-frame visibility beyond the camera's.
+    pub fn geometry_is_static(&self) -> bool {
+        self.static_geometry
+    }
+
     /// True when which light a sample picks, and with what probability, is the same in every
-    /// frame (and so is the sphere lights at infinity start from): every UsdLux light lit and
-    /// shown the same, and placed the same or only moved (its shape, area and radiance kept:
-    /// `build::light_only_moves`; the sphere then bounds the lights that do not move), and unless nothing but the camera changes, no emissive surface
+    /// frame (and so is the sphere lights at infinity start from): every UsdLux light shown
+    /// the same, and placed the same or only moved (its shape, area and radiance kept:
+    /// `build::light_only_moves`; the sphere then bounds the lights that do not move), its
+    /// emission fixed or changing by a positive factor per channel alone (the pass's frames
+    /// pick such lights by their peak power over the shot: `build::emission_scales`), and
+    /// unless nothing but the camera and the lights' emission changes, no emissive surface
     /// and, for a light at infinity (its power grows with the sphere it starts from), a static
     /// world to bound that sphere in every frame ([`Scene::frame_for_reuse`]). The multi-frame
     /// pass takes light tracing's MIS weights from one frame's camera to another's only then.
@@ -113,7 +146,7 @@ impl Scene {
         if self.static_shot {
             return true;
         }
-        let usdlux_static = self.lights_only_move;
+        let usdlux_static = self.lights_sample_alike;
         let at_infinity = self.desc.lights.iter().any(|l| {
             matches!(
                 l.shape,
@@ -123,7 +156,9 @@ impl Scene {
         let emissive = self.materials.iter().any(|m| m.is_emissive());
         // Lights at infinity: the pass's frames bound their sphere by the static world
         // (`Scene::frame_for_reuse`), the same in every frame.
-        usdlux_static && !emissive && (!at_infinity || self.static_world.is_some())
+        usdlux_static
+            && (!emissive || self.static_geometry)
+            && (!at_infinity || self.static_world.is_some())
     }
 
     /// True when some bound material is not plain Lambert ([`Material::is_lambertian`]):
@@ -196,6 +231,11 @@ fn static_world(desc: &SceneDesc) -> (Option<StaticWorld>, Vec<bool>) {
 
 /// See [`Scene::is_static_shot`].
 fn static_shot(desc: &SceneDesc, in_static_world: &[bool]) -> bool {
+    static_shot_of(desc, in_static_world, true)
+}
+
+/// [`static_shot`], the lights' emission counted only with `emission`.
+fn static_shot_of(desc: &SceneDesc, in_static_world: &[bool], emission: bool) -> bool {
     let points_static = |m: u32| desc.meshes.get(m as usize).is_some_and(|m| m.is_static());
     let objects = desc.objects.iter().zip(in_static_world).all(|(o, s)| {
         (*s && points_static(o.mesh)) || matches!(o.visible, Animated::Static(false))
@@ -211,10 +251,9 @@ fn static_shot(desc: &SceneDesc, in_static_world: &[bool]) -> bool {
                 })
             })
     });
-    let lights = desc
-        .lights
-        .iter()
-        .all(|l| l.transform.is_static() && l.emission.is_static() && l.visible.is_static());
+    let lights = desc.lights.iter().all(|l| {
+        l.transform.is_static() && (!emission || l.emission.is_static()) && l.visible.is_static()
+    });
     objects && instancers && lights
 }
 

@@ -371,11 +371,11 @@ fn two_parts_of_one_instance_are_never_mistaken_for_each_other() {
 #[test]
 fn a_card_shot_whose_light_selection_changes_converges() {
     // The card shot with a second light beside the key whose intensity grows 200× over the
-    // shot: light selection (by power) differs from frame to frame. A path shifted into
-    // another frame would carry MIS weights made with the source frame's selection
-    // probabilities, so such shots are not shifted (a conservative rule: on this shot the
-    // probabilities cancel in every shifted strategy's weight, and a pass that shifts anyway
-    // passes this test too), and every frame gets its own answer.
+    // shot: light selection by each frame's power would differ from frame to frame, and a
+    // path shifted into another frame would carry MIS weights made with the source frame's
+    // probabilities. The pass picks such a light by its peak power over the shot, so the
+    // selection is the same in every frame: paths through the moving card are shifted, the
+    // fill's paths reused scaled by its intensity, and every frame gets its own answer.
     use renderer::scene::Animated;
     let mut d = small(shots::bounce_card(5, 0.6));
     let mut fill = d.lights[0].clone();
@@ -395,7 +395,7 @@ fn a_card_shot_whose_light_selection_changes_converges() {
             .collect(),
     );
     d.lights.push(fill);
-    assert!(!renderer::world::Scene::new(d.clone()).light_sampling_is_stable());
+    assert!(renderer::world::Scene::new(d.clone()).light_sampling_is_stable());
     assert!(check("card, changing fill", &converges(&d, window(2))));
 }
 
@@ -435,6 +435,8 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::deforming_box(9, 0.6),
         // A caustic traced onto every lens of the window, a card's shadow crossing it.
         shots::caustic_closeup(9, 0.3, true),
+        // Paths from a flickering light reused scaled.
+        shots::flicker_box(9, 0.5),
         // Paths through a moving object shifted into the window's frames.
         shots::bounce_card(9, 0.6),
         shots::flapping_card(9, 0.6, 0.15, 4),
@@ -778,4 +780,34 @@ fn caustics_traced_onto_every_lens_of_the_window_converge_and_pay() {
     };
     let d = small(shots::caustic_closeup(5, 0.3, true));
     assert!(!check("caustic, blind share", &converges(&d, blind)));
+}
+
+#[test]
+fn paths_from_a_flickering_light_are_reused_scaled_and_converge() {
+    // A practical flickering beside the box's steady ceiling light, under a camera dolly: the
+    // paths it ends are the same in every frame but for its emission, so the pass reuses them
+    // scaled by its radiance in each frame (light choice by peak power, the same in every
+    // frame). Every frame converges to its own answer...
+    let d = small(shots::flicker_box(5, 0.5));
+    let scene = Scene::new(d.clone());
+    assert!(scene.light_sampling_is_stable() && scene.geometry_is_static());
+    assert!(!scene.is_static_shot());
+    assert!(check("flicker", &converges(&d, window(2))));
+    // ...with less variance than a pass that keeps those paths to their own frame...
+    let own = Reuse {
+        no_light_scaling: true,
+        ..window(2)
+    };
+    let (scaled, kept) = (
+        pixel_variance(&d, window(2), 4, 8, 2),
+        pixel_variance(&d, own, 4, 8, 2),
+    );
+    println!("flicker variance: scaled {scaled}, kept to their frame {kept}");
+    assert!(scaled < 0.7 * kept, "scaled {scaled}, kept {kept}");
+    // ...and the negative control, those paths reused with the source's emission, fails.
+    let unscaled = Reuse {
+        light_scaling_ignored: true,
+        ..window(2)
+    };
+    assert!(!check("flicker, unscaled", &converges(&d, unscaled)));
 }

@@ -54,6 +54,10 @@ pub struct Connection {
     /// i; bit 16 + i: light chain segment i), whose visibility the entries hold instead (and
     /// `link` is none where it moves).
     pub moved_segments: u32,
+    /// A path whose one vertex that changes over the shot is its light end, on a light whose
+    /// emission alone changes (by a positive factor per channel): the light, whose radiance in
+    /// another frame over the source's scales the path there (the pass reuses it so).
+    pub scaled: Option<u32>,
 }
 
 /// A sample's first eye vertex and what reached the camera through it.
@@ -154,7 +158,7 @@ impl Bdpt<'_> {
         r.u_lens = u_lens;
         r.p_own = v.pdf_fwd;
         r.time = v.time;
-        if frame.scene_is_static() {
+        if frame.geometry_is_static() {
             return;
         }
         for w in self.camera[1..].windows(2) {
@@ -164,10 +168,10 @@ impl Bdpt<'_> {
     }
 
     /// Records the light subpath's segments (`Record::light_chain`) once per record, in a shot
-    /// where something changes: what a reusable record's connections and its light vertices
+    /// where something moves: what a reusable record's connections and its light vertices
     /// for the window's lenses ([`super::traced`]) are tested against in other frames.
     pub(super) fn record_light_chain(&self, r: &mut Record) {
-        if self.frame.scene_is_static() || !r.light_chain.is_empty() {
+        if self.frame.geometry_is_static() || !r.light_chain.is_empty() {
             return;
         }
         for w in self.light.windows(2) {
@@ -264,7 +268,7 @@ impl Bdpt<'_> {
         let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
         let rest = Rgb::new(div(value.x, f.x), div(value.y, f.y), div(value.z, f.z));
         let wi = (next.p - first.p).normalize_or_zero();
-        let link = if s == 0 || self.frame.scene_is_static() {
+        let link = if s == 0 || self.frame.geometry_is_static() {
             None
         } else {
             let pt = &self.camera[t - 1];
@@ -305,6 +309,11 @@ impl Bdpt<'_> {
                 }
             }
         }
+        let scaled = if stable || moved.is_some() {
+            None
+        } else {
+            self.scaled_light_end(s, t, sampled)
+        };
         r.connections.push(Connection {
             wi,
             rest,
@@ -316,6 +325,34 @@ impl Bdpt<'_> {
             tracing: mis.tracing,
             shift: moved.map(|_| start),
             moved_segments,
+            scaled,
         });
+    }
+
+    /// The light strategy (s, t)'s path ends on where that light's emission alone changes
+    /// over the shot ([`FrameScene::light_is_scaled`](crate::world::FrameScene::light_is_scaled))
+    /// and every other vertex of the path is the same in every frame: the path is then the
+    /// same in every frame, its contribution scaled by the light's radiance.
+    fn scaled_light_end(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> Option<u32> {
+        let end = match s {
+            0 => self.camera.get(t.checked_sub(1)?)?,
+            1 => sampled?,
+            _ => self.light.first()?,
+        };
+        let l = match end.kind {
+            VertexKind::Light { light: Some(l) } => l,
+            VertexKind::Surface if end.bsdf.is_none() => end.light?,
+            _ => return None,
+        };
+        if !self.frame.light_is_scaled(l) {
+            return None;
+        }
+        let camera = &self.camera[1..if s == 0 { t - 1 } else { t }];
+        let light = if s >= 2 { &self.light[1..s] } else { &[][..] };
+        camera
+            .iter()
+            .chain(light)
+            .all(|v| self.stable_vertex(v))
+            .then_some(l)
     }
 }

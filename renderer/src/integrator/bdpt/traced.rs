@@ -119,8 +119,9 @@ impl Bdpt<'_> {
     /// surface before it), y connectible, on a path the same in every frame, and reused as a
     /// first vertex by any view. A function of the light subpath alone. (Where the pass traces
     /// light at all, every light at infinity is the same in every frame,
-    /// `Scene::light_sampling_is_stable`: a light subpath from one is stable exactly when a
-    /// camera path that escapes is.)
+    /// `Scene::light_sampling_is_stable`, a light at infinity never changing its emission alone
+    /// for the pass: a light subpath from one is stable exactly when a camera path that
+    /// escapes is.)
     pub(super) fn traces_onto_window(&self, s: usize) -> bool {
         if !self.traced_window || s < 3 {
             return false;

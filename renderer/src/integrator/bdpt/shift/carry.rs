@@ -290,7 +290,8 @@ pub(super) fn moving_light(frame: &FrameScene, v: &Vertex) -> Option<u32> {
         light.shape,
         K::Quad { .. } | K::Disk { .. } | K::Sphere { .. } | K::Point { .. }
     );
-    (placed && !frame.light_is_stable(l)).then_some(l)
+    // (A light whose emission alone changes is not carried: its paths are reused scaled.)
+    (placed && !frame.light_is_stable(l) && !frame.light_is_scaled(l)).then_some(l)
 }
 
 /// Twice the area of a triangle.
