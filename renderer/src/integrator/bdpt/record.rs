@@ -238,6 +238,17 @@ impl Bdpt<'_> {
         match v.kind {
             VertexKind::Camera => true,
             VertexKind::Light { light: None } => frame.infinite_lights_stable(),
+            // A light at infinity counts as a camera path's escape does (which sees every light
+            // at infinity at once): the strategies that end at infinity along one direction
+            // then share one class, reused or kept to their frame together.
+            VertexKind::Light { light: Some(l) }
+                if frame
+                    .lights
+                    .get(l as usize)
+                    .is_some_and(|x| x.is_infinite()) =>
+            {
+                frame.infinite_lights_stable()
+            }
             VertexKind::Light { light: Some(l) } => frame.light_is_stable(l),
             VertexKind::Surface => {
                 let instance_ok = v.instance == u32::MAX || frame.instance_is_stable(v.instance);
