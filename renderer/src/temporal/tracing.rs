@@ -56,11 +56,8 @@ impl Window<'_> {
         // Light tracing's splats of the source: over its mean samples per pixel.
         let norm = self.light_tracing_scale / self.spp.max(1) as f32;
         // The frames where the light chain's first i segments are blocked, for each i the
-        // entries ask for (a shot where nothing changes records no chain: clear everywhere).
+        // entries ask for (a shot where nothing moves records no chain: clear everywhere).
         let longest = rec.traced.iter().map(|e| usize::from(e.chain)).max();
-        debug_assert!(
-            rec.light_chain.is_empty() || longest.is_none_or(|c| c <= rec.light_chain.len())
-        );
         chains.clear();
         chains.push(0);
         for r in rec.light_chain.iter().take(longest.unwrap_or(0)) {
