@@ -206,15 +206,28 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
 /// whose bright edges, served by their own frame, would swamp every other pixel's variance).
 fn pixel_variance(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32, frame: usize) -> f64 {
     let e = &estimates(desc, reuse, spp, runs)[frame];
-    let k = e.images.len() as f64;
-    let means: Vec<f64> = (0..e.images[0].len())
-        .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
-        .collect();
+    let means = pixel_means(e);
     let mut sorted = means.clone();
     sorted.sort_by(f64::total_cmp);
     let bright = 4.0 * sorted[sorted.len() / 2];
     let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
-    lit.iter()
+    variance_over(e, &lit)
+}
+
+/// Per pixel: the mean of `e`'s renders.
+fn pixel_means(e: &Estimate) -> Vec<f64> {
+    let k = e.images.len() as f64;
+    (0..e.images[0].len())
+        .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
+        .collect()
+}
+
+/// The variance of `e`'s renders at each of `pixels`, mean over them.
+fn variance_over(e: &Estimate, pixels: &[usize]) -> f64 {
+    let k = e.images.len() as f64;
+    let means = pixel_means(e);
+    pixels
+        .iter()
         .map(|&i| {
             e.images
                 .iter()
@@ -223,7 +236,7 @@ fn pixel_variance(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32, frame: us
                 / (k - 1.0)
         })
         .sum::<f64>()
-        / lit.len() as f64
+        / pixels.len() as f64
 }
 
 /// A shot whose wall is lit only by paths through one moving object, shifted (window ±2):
@@ -713,11 +726,7 @@ fn caustics_of_delta_lights_converge_in_the_pass() {
 
 /// Per pixel of frame `frame`: the mean of `runs` renders of `desc` through `reuse` at `spp`.
 fn mean_image(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32, frame: usize) -> Vec<f64> {
-    let e = &estimates(desc, reuse, spp, runs)[frame];
-    let k = e.images.len() as f64;
-    (0..e.images[0].len())
-        .map(|i| e.images.iter().map(|im| im[i]).sum::<f64>() / k)
-        .collect()
+    pixel_means(&estimates(desc, reuse, spp, runs)[frame])
 }
 
 #[test]
@@ -746,18 +755,7 @@ fn caustics_traced_onto_every_lens_of_the_window_converge_and_pay() {
         .filter(|&i| full[i] - missing[i] > 0.25 * full[i])
         .collect();
     assert!(caustic.len() >= 8, "{} caustic pixels", caustic.len());
-    let variance = |reuse: Reuse| {
-        let e = &estimates(&d, reuse, 4, 16)[2];
-        let k = e.images.len() as f64;
-        caustic
-            .iter()
-            .map(|&i| {
-                let m = e.images.iter().map(|im| im[i]).sum::<f64>() / k;
-                e.images.iter().map(|im| (im[i] - m).powi(2)).sum::<f64>() / (k - 1.0)
-            })
-            .sum::<f64>()
-            / caustic.len() as f64
-    };
+    let variance = |reuse: Reuse| variance_over(&estimates(&d, reuse, 4, 16)[2], &caustic);
     let own_lens = Reuse {
         own_lens_tracing: true,
         ..window(2)
