@@ -51,10 +51,9 @@ struct Placed {
 struct FrameLights {
     lights: Vec<Light>,
     stable: Vec<bool>,
-    /// Per UsdLux light: its emission alone changes, by a positive factor per channel
-    /// ([`emission_scales`]), and then the light as its brightest key shows it (what the pass
-    /// picks it by: the same in every frame).
-    scaled: Vec<bool>,
+    /// Per UsdLux light whose emission alone changes, by a positive factor per channel
+    /// ([`emission_scales`]): the light as its brightest key shows it (what the pass picks it
+    /// by: the same in every frame); `None` for the others.
     peak: Vec<Option<Light>>,
     /// (instance, triangle) of an emissive triangle → its light.
     emissive: HashMap<(u32, u32), u32>,
@@ -130,7 +129,6 @@ impl Scene {
         let FrameLights {
             lights,
             stable: stable_lights,
-            scaled: scaled_lights,
             peak,
             emissive,
             emits,
@@ -139,6 +137,7 @@ impl Scene {
         // For the pass, lights whose emission alone changes are picked by their peak power
         // over the shot: which light a sample picks, and with what probability, is then the
         // same in every frame (`Scene::light_sampling_is_stable`).
+        let scaled_lights: Vec<bool> = peak.iter().map(Option::is_some).collect();
         let selector = if stable_sphere && scaled_lights.contains(&true) {
             LightSelector::from_powers(
                 lights
@@ -355,26 +354,22 @@ impl Scene {
         let desc = &self.desc;
         let mut lights = Vec::new();
         let mut stable_lights = Vec::new();
-        let (mut scaled, mut peak) = (Vec::new(), Vec::new());
+        let mut peak = Vec::new();
         for (d, l) in desc.lights.iter().enumerate() {
             if !*l.visible.at(key) {
                 continue;
             }
             let stable = l.transform.is_static() && l.emission.is_static() && l.visible.is_static();
             // (Where every light samples alike, one whose emission alone changes.)
-            let is_scaled = self.lights_sample_alike && self.scaled_lights[d];
+            let brightest = self.scaled_lights[d].filter(|_| self.lights_sample_alike);
+            let is_scaled = brightest.is_some();
             // A frame of what never changes for the visibility queries keeps such a light: its
             // shape does not change.
             if stable_only && !(stable || is_scaled) {
                 continue;
             }
             if let Some(light) = build_light(l, key) {
-                peak.push(
-                    self.peak_emissions[d]
-                        .filter(|_| is_scaled)
-                        .and_then(|e| build_light_with(l, key, &e)),
-                );
-                scaled.push(is_scaled);
+                peak.push(brightest.and_then(|e| build_light_with(l, key, &e)));
                 lights.push(light);
                 stable_lights.push(stable);
             }
@@ -382,7 +377,6 @@ impl Scene {
         FrameLights {
             lights,
             stable: stable_lights,
-            scaled,
             peak,
             emissive: HashMap::new(),
             emits: Vec::new(),

@@ -45,10 +45,10 @@ pub struct Scene {
     pub(crate) has_cutouts: bool,
     /// True when nothing but the camera changes over the shot (see [`Scene::is_static_shot`]).
     pub(crate) static_shot: bool,
-    /// Per UsdLux light: its emission alone changes, by a positive factor per channel
-    /// (`build::emission_scales`), and its brightest key's emission (`build::peak_emission`).
-    pub(crate) scaled_lights: Vec<bool>,
-    pub(crate) peak_emissions: Vec<Option<crate::scene::LightEmission>>,
+    /// Per UsdLux light whose emission alone changes, by a positive factor per channel
+    /// (`build::emission_scales`): its brightest key's emission (`build::peak_emission`);
+    /// `None` for the others.
+    pub(crate) scaled_lights: Vec<Option<crate::scene::LightEmission>>,
     /// True when every UsdLux light is the same in every frame but for where it is
     /// (`build::light_only_moves`: such a light is carried into the other frames with the
     /// paths it ends) or its emission, which changes by a positive factor per channel alone
@@ -83,22 +83,20 @@ impl Scene {
         let has_cutouts = materials.iter().any(|m| m.is_cutout());
         let static_shot = static_shot(&desc, &in_static_world);
         let samples = desc.time.samples.len();
-        let scaled_lights: Vec<bool> = desc
+        let scaled_lights: Vec<_> = desc
             .lights
             .iter()
-            .map(|l| build::emission_scales(l, samples))
-            .collect();
-        let peak_emissions = desc
-            .lights
-            .iter()
-            .zip(&scaled_lights)
-            .map(|(l, &scaled)| scaled.then(|| build::peak_emission(l, samples)).flatten())
+            .map(|l| {
+                build::emission_scales(l, samples)
+                    .then(|| build::peak_emission(l, samples))
+                    .flatten()
+            })
             .collect();
         let lights_sample_alike = desc
             .lights
             .iter()
             .zip(&scaled_lights)
-            .all(|(l, &scaled)| scaled || build::light_only_moves(l, samples));
+            .all(|(l, scaled)| scaled.is_some() || build::light_only_moves(l, samples));
         let static_geometry = static_shot_of(&desc, &in_static_world, false);
         let mut warnings = cache.warnings;
         warnings.extend(unsupported(&desc));
@@ -112,7 +110,6 @@ impl Scene {
             has_cutouts,
             static_shot,
             scaled_lights,
-            peak_emissions,
             lights_sample_alike,
             static_geometry,
             warnings,
