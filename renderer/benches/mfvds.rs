@@ -259,7 +259,19 @@ fn main() {
         let segments = scene.rays(RAYS, true, 4);
         let builds: Vec<(f32, Mfvds)> = [0.0, 2.0, f32::INFINITY]
             .into_iter()
-            .map(|g| (g, build(&scene, BuildOptions { max_growth: g }).0))
+            .map(|g| {
+                (
+                    g,
+                    build(
+                        &scene,
+                        BuildOptions {
+                            max_growth: g,
+                            ..Default::default()
+                        },
+                    )
+                    .0,
+                )
+            })
             .collect();
         let mut closest = vec![Vec::new(); builds.len()];
         let mut occluded = vec![Vec::new(); builds.len()];

@@ -67,6 +67,25 @@ impl Blas {
         self.triangles
     }
 
+    /// The triangles held, by the mesh's triangle index (`None` where the mesh's triangle was
+    /// left out), as their packets hold them: the same corners the queries test.
+    pub fn triangles_by_index(&self) -> Vec<Option<[Vec3; 3]>> {
+        let n = self
+            .prims
+            .iter()
+            .flatten()
+            .max()
+            .map_or(0, |&m| m as usize + 1);
+        let mut out = vec![None; n];
+        for (packet, prims) in self.packets.iter().zip(&self.prims) {
+            for (lane, &prim) in prims.iter().enumerate() {
+                // A short leaf's padding lanes repeat its last triangle.
+                out[prim as usize].get_or_insert_with(|| packet.lane(lane));
+            }
+        }
+        out
+    }
+
     /// Asks for the cache lines of packets `first..first + count`.
     #[inline(always)]
     fn prefetch(&self, first: u32, count: u32) {

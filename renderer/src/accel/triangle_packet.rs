@@ -136,6 +136,16 @@ pub fn intersect4(r: &PacketRay, p: &Triangle4, t_max: f32) -> Option<(usize, Tr
     best
 }
 
+/// Bit `i` set where lane `i`'s triangle is hit before `t_max` (each lane's answer the scalar
+/// test's).
+#[inline(always)]
+pub fn hit_lanes4(r: &PacketRay, p: &Triangle4, t_max: f32) -> u32 {
+    solve(r, p, t_max)
+        .iter()
+        .enumerate()
+        .fold(0, |m, (i, h)| m | (h.is_some() as u32) << i)
+}
+
 /// True when any of the packet's triangles is hit before `t_max`.
 #[inline(always)]
 pub fn occluded4(r: &PacketRay, p: &Triangle4, t_max: f32) -> bool {
@@ -202,6 +212,11 @@ mod tests {
                 });
             assert_eq!(best.map(|b| b.0), want.map(|w| w.0));
             assert_eq!(occluded4(&pr, &packet, t_max), want.is_some());
+            let lanes_hit = (0..4).fold(0, |m, i| {
+                let scalar = intersect(&prep, &tris[i.min(tris.len() - 1)], t_max);
+                m | (scalar.is_some() as u32) << i
+            });
+            assert_eq!(hit_lanes4(&pr, &packet, t_max), lanes_hit);
         }
         assert!(checked > 200, "only {checked} hits compared");
     }

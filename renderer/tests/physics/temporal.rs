@@ -612,7 +612,8 @@ fn profile_the_pass() {
     // sliding card (±8; every path shifted); =flap: the same card bending (±8; every path
     // shifted by its surface); =light: the box under a light sliding along its ceiling (±4;
     // every path its light ends shifted); =caustic: a glass ball's caustics under a dolly
-    // (±8; light traced onto the window's lenses).
+    // (±8; light traced onto the window's lenses); =deform: a blob rippling in the dolly box
+    // (±15; paths through it shifted by its surface).
     let (mut d, k) = match std::env::var("REEL_PROFILE_SHOT").as_deref() {
         Ok("ball") => (shots::ball_box(31, 0.6), 8),
         Ok("glossy") => (shots::glossy_pan(31, 0.2), 15),
@@ -620,6 +621,7 @@ fn profile_the_pass() {
         Ok("flap") => (shots::flapping_card(31, 0.6, 0.15, 6), 8),
         Ok("light") => (shots::moving_light_box(31, 0.4), 4),
         Ok("caustic") => (shots::caustic_dolly(31, 0.6), 8),
+        Ok("deform") => (shots::deforming_box(31, 0.15), 15),
         _ => (shots::dolly_box(31, 0.6), 15),
     };
     d.render.resolution = [64, 64];

@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use glam::Affine3A;
 
-use super::{Cluster, DynamicInstance, MAX_WINDOW, Mfvds, MfvdsError, Placement};
+use super::swept::SweptMesh;
+use super::{Cluster, DynamicInstance, MAX_WINDOW, Mfvds, MfvdsError, NO_MEMBER, Placement};
 use crate::accel::bvh::Bvh;
 use crate::accel::tlas::Accel;
 use crate::geometry::Aabb;
@@ -21,11 +22,18 @@ pub struct BuildOptions {
     /// about its own size, so a ray that enters the swept box but none of the members wastes at
     /// most about one box's worth of traversal (measured in `bench/README.md`, "mfvds").
     pub max_growth: f32,
+    /// Test a deforming object's placements in a cluster together, through one structure over
+    /// its triangles swept across them (`swept`); off, each placement's own bottom level is
+    /// traversed in turn (the same answers: the tests compare the two).
+    pub sweep_deforming: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        Self { max_growth: 2.0 }
+        Self {
+            max_growth: 2.0,
+            sweep_deforming: true,
+        }
     }
 }
 
@@ -65,6 +73,14 @@ impl Mfvds {
                 let first = placements.len() as u32;
                 let boxes: Vec<Aabb> = run.iter().map(|p| p.bounds).collect();
                 let frames = run.iter().fold(0, |m, p| m | p.frames);
+                let mut by_frame = [NO_MEMBER; MAX_WINDOW];
+                for (i, p) in run.iter().enumerate() {
+                    for (f, slot) in by_frame.iter_mut().enumerate() {
+                        if p.frames >> f & 1 == 1 {
+                            *slot = i as u8;
+                        }
+                    }
+                }
                 for p in run {
                     new_index.insert(Arc::as_ptr(p), placements.len() as u32);
                     placements.push(Placement::clone(p));
@@ -73,6 +89,12 @@ impl Mfvds {
                     first,
                     frames,
                     bvh: Bvh::build(&boxes),
+                    by_frame,
+                    swept: if options.sweep_deforming {
+                        SweptMesh::build(&placements[first as usize..])
+                    } else {
+                        None
+                    },
                 });
             }
         }

@@ -72,6 +72,7 @@
 
 pub mod build;
 pub mod query;
+mod swept;
 pub mod synthetic;
 #[cfg(test)]
 mod tests;
@@ -143,6 +144,26 @@ struct Cluster {
     /// Union of the placements' frames: a query for one frame skips clusters without it.
     frames: u64,
     bvh: Bvh,
+    /// Per frame slot: the placement (relative to `first`) that holds the frame, or
+    /// [`NO_MEMBER`]. A cluster is one object's, so each frame has at most one; a query for a
+    /// frame or two looks its placements up instead of walking the cluster's BVH (whose boxes,
+    /// for an object deforming in place, all overlap).
+    by_frame: [u8; MAX_WINDOW],
+    /// A deforming object's placements swept into one structure, where that applies (the
+    /// occlusion queries then test them together).
+    swept: Option<swept::SweptMesh>,
+}
+
+/// [`Cluster::by_frame`] of a frame the cluster does not hold.
+const NO_MEMBER: u8 = u8::MAX;
+
+impl Cluster {
+    /// The placement (index into [`Mfvds::placements`]) holding frame slot `f`, if any.
+    #[inline]
+    fn member(&self, f: usize) -> Option<u32> {
+        let m = self.by_frame[f];
+        (m != NO_MEMBER).then(|| self.first + u32::from(m))
+    }
 }
 
 /// The multi-frame visibility structure of one window of frame slots.
@@ -201,6 +222,11 @@ impl Mfvds {
     /// How many clusters the build made (for statistics and tests).
     pub fn cluster_count(&self) -> usize {
         self.clusters.len()
+    }
+
+    /// How many clusters test their placements swept together (deforming objects).
+    pub fn swept_cluster_count(&self) -> usize {
+        self.clusters.iter().filter(|c| c.swept.is_some()).count()
     }
 
     /// Each cluster's swept box (the union of its placements' boxes) and frames: a ray that

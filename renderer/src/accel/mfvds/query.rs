@@ -55,6 +55,15 @@ pub struct WindowHit {
 
 const NO_PLACEMENT: u32 = u32::MAX;
 
+/// A query for at most this many of a cluster's frames looks their placements up rather than
+/// walking the cluster's BVH.
+const LOOKED_UP: u32 = 2;
+
+/// A deforming object's swept cluster answers a query that asks for at least this many of its
+/// frames; fewer (one frame's segment from its own camera) take each placement's tighter
+/// bottom level.
+const SWEPT_FROM: u32 = 4;
+
 impl Mfvds {
     /// The closest hit along `ray` (before `ray.t_max`) in frame slot `frame`, and the frames
     /// whose closest hit differs from it.
@@ -192,39 +201,27 @@ impl Mfvds {
                     let index = self.top.indices[k as usize];
                     reached.push(index);
                     let c = &self.clusters[index as usize];
-                    if c.frames & bit == 0 {
+                    // One object's cluster holds at most one placement per frame.
+                    let Some(index) = c.member(bit.trailing_zeros() as usize) else {
+                        continue;
+                    };
+                    let p = &self.placements[index as usize];
+                    if !enters(p, world, *t_max) {
                         continue;
                     }
                     let mut prep = ObjectRay::new(*world);
-                    traverse(
-                        &c.bvh,
-                        world.org,
-                        world.inv_dir,
-                        t_max,
-                        |first, count, t_max| {
-                            for j in first..first + count {
-                                let index = c.first + c.bvh.indices[j as usize];
-                                let p = &self.placements[index as usize];
-                                if p.frames & bit == 0 || !enters(p, world, *t_max) {
-                                    continue;
-                                }
-                                let prep = prep.of(p, ray);
-                                if let Some((h, prim)) = p.blas.intersect(prep, t_max) {
-                                    best = Some(MfHit {
-                                        t: h.t,
-                                        b1: h.b1,
-                                        b2: h.b2,
-                                        prim,
-                                        surface: Surface::Dynamic {
-                                            id: p.id,
-                                            placement: index,
-                                        },
-                                    });
-                                }
-                            }
-                            false
-                        },
-                    );
+                    if let Some((h, prim)) = p.blas.intersect(prep.of(p, ray), t_max) {
+                        best = Some(MfHit {
+                            t: h.t,
+                            b1: h.b1,
+                            b2: h.b2,
+                            prim,
+                            surface: Surface::Dynamic {
+                                id: p.id,
+                                placement: index,
+                            },
+                        });
+                    }
                 }
                 false
             },
@@ -273,29 +270,48 @@ impl Mfvds {
         if c.frames & todo & !*blocked == 0 {
             return *blocked == todo;
         }
-        let mut t = t_max;
         let mut prep = ObjectRay::new(*world);
+        let open = c.frames & todo & !*blocked;
+        if let (Some(swept), true) = (&c.swept, open.count_ones() >= SWEPT_FROM) {
+            // One transform for all of them: the first placement's object-space ray is theirs.
+            let object = prep.of(&self.placements[c.first as usize], ray);
+            return swept.blocked(object, t_max, todo, skip.wrapping_sub(c.first), blocked);
+        }
+        // Each placement whose frames are still open, tested once: its frames are then
+        // decided (blocked, or clear of it).
+        let mut test = |index: u32, blocked: &mut u64| {
+            let p = &self.placements[index as usize];
+            let open = p.frames & todo & !*blocked;
+            if open == 0 || index == skip || !enters(p, world, t_max) {
+                return false;
+            }
+            if p.blas.occluded(prep.of(p, ray), t_max) {
+                *blocked |= open;
+            }
+            *blocked == todo
+        };
+        if open.count_ones() <= LOOKED_UP {
+            // A frame or two: their placements looked up.
+            let mut left = open;
+            while left != 0 {
+                let f = left.trailing_zeros() as usize;
+                left &= left - 1;
+                if let Some(index) = c.member(f) {
+                    if test(index, blocked) {
+                        return true;
+                    }
+                }
+            }
+            return *blocked == todo;
+        }
+        let mut t = t_max;
         traverse(
             &c.bvh,
             world.org,
             world.inv_dir,
             &mut t,
-            |first, count, t_max| {
-                for j in first..first + count {
-                    let index = c.first + c.bvh.indices[j as usize];
-                    let p = &self.placements[index as usize];
-                    let open = p.frames & todo & !*blocked;
-                    if open == 0 || index == skip || !enters(p, world, *t_max) {
-                        continue;
-                    }
-                    if p.blas.occluded(prep.of(p, ray), *t_max) {
-                        *blocked |= open;
-                        if *blocked == todo {
-                            return true;
-                        }
-                    }
-                }
-                false
+            |first, count, _| {
+                (first..first + count).any(|j| test(c.first + c.bvh.indices[j as usize], blocked))
             },
         );
         *blocked == todo

@@ -162,6 +162,45 @@ fn bitmasks_equal_brute_force_for_each_kind_of_animation() {
 }
 
 #[test]
+fn deforming_objects_tested_swept_answer_as_each_placement_alone() {
+    // Deforming blobs (a bottom level per frame under one transform) beside rigid and
+    // blinking objects: the swept clusters give brute force's answers, as the per-placement
+    // tests do; lanes that answer for the wrong placement's frames do not.
+    let spec = spec(
+        17,
+        0.5,
+        &[Animation::Deforming, Animation::Rigid, Animation::Blinking],
+        41,
+    );
+    let scene = Scene::generate(&spec);
+    let r = scene.rays(1500, false, 1);
+    let s = scene.rays(1500, true, 2);
+    let build = |sweep_deforming| {
+        let options = BuildOptions {
+            sweep_deforming,
+            ..Default::default()
+        };
+        Mfvds::build_with(Arc::new(scene.static_accel()), &scene.frames, options).unwrap()
+    };
+    let (swept, alone) = (build(true), build(false));
+    assert!(swept.swept_cluster_count() > 0);
+    assert_eq!(alone.swept_cluster_count(), 0);
+    for mf in [&swept, &alone] {
+        let seen = compare(mf, &scene, &r, &s, 3);
+        assert_eq!(seen.mismatches, 0, "{seen:?}");
+        assert!(seen.partial_blocked > 50, "{seen:?}");
+    }
+    let mut wrong = build(true);
+    for c in &mut wrong.clusters {
+        if let Some(sw) = &mut c.swept {
+            sw.misattribute_lanes();
+        }
+    }
+    let seen = compare(&wrong, &scene, &r, &s, 3);
+    assert!(seen.mismatches > 20, "negative control: {seen:?}");
+}
+
+#[test]
 fn fast_motion_and_every_placement_alone_or_one_cluster_per_object() {
     // Objects that cross several of their own sizes per frame, under each clustering extreme.
     let spec = SceneSpec {
@@ -176,7 +215,10 @@ fn fast_motion_and_every_placement_alone_or_one_cluster_per_object() {
         let mf = Mfvds::build_with(
             Arc::new(scene.static_accel()),
             &scene.frames,
-            BuildOptions { max_growth },
+            BuildOptions {
+                max_growth,
+                ..Default::default()
+            },
         )
         .unwrap();
         let seen = compare(&mf, &scene, &r, &s, 3);
