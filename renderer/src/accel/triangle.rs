@@ -18,6 +18,20 @@ pub struct RayPrep {
     sz: f32,
 }
 
+/// The reciprocal direction the box tests use: a component too small to invert becomes a huge
+/// value of its sign (never infinite, so a slab test never multiplies 0 by infinity).
+#[inline]
+pub fn inv_dir_of(dir: Vec3) -> Vec3A {
+    let safe = |d: f32| {
+        if d.abs() < 1e-30 {
+            1e30_f32.copysign(d)
+        } else {
+            1.0 / d
+        }
+    };
+    Vec3A::new(safe(dir.x), safe(dir.y), safe(dir.z))
+}
+
 impl RayPrep {
     #[inline]
     pub fn new(org: Vec3, dir: Vec3) -> Self {
@@ -34,16 +48,9 @@ impl RayPrep {
         if dir[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let safe = |d: f32| {
-            if d.abs() < 1e-30 {
-                1e30_f32.copysign(d)
-            } else {
-                1.0 / d
-            }
-        };
         Self {
             org: org.into(),
-            inv_dir: Vec3A::new(safe(dir.x), safe(dir.y), safe(dir.z)),
+            inv_dir: inv_dir_of(dir),
             kx,
             ky,
             kz,

@@ -79,14 +79,20 @@ impl WindowVisibility<'_, '_> {
                     return false;
                 }
                 let bits = items.iter().fold(0u64, |m, &(h, _)| m | 1 << (h - first));
-                let reaches_a_mover = moving
-                    .cluster_bounds()
-                    .any(|(b, frames)| frames & bits != 0 && fan.touches_box(&b));
-                (!reaches_a_mover
-                    || items
+                // The few movers the hull reaches, each segment tested against its frame's
+                // placements of them; many, each segment through the whole structure.
+                let clear_of_movers = match moving.clusters_near(bits, |b| fan.touches_box(b)) {
+                    Some(near) => {
+                        near.is_empty()
+                            || items
+                                .iter()
+                                .all(|(h, ray)| !moving.occluded_near(&near, ray, h - first))
+                    }
+                    None => items
                         .iter()
-                        .all(|(h, ray)| !moves_into(moving, *first, *h, ray)))
-                    && stable.unoccluded_fan(&fan, rays)
+                        .all(|(h, ray)| !moves_into(moving, *first, *h, ray)),
+                };
+                clear_of_movers && stable.unoccluded_fan(&fan, rays)
             }
         }
     }

@@ -624,7 +624,13 @@ fn profile_the_pass() {
         Ok("deform") => (shots::deforming_box(31, 0.15), 15),
         _ => (shots::dolly_box(31, 0.6), 15),
     };
-    d.render.resolution = [64, 64];
+    // REEL_PROFILE_RES=N: N × N pixels (a short run, for an instruction count under
+    // valgrind's callgrind).
+    let res = std::env::var("REEL_PROFILE_RES")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(64);
+    d.render.resolution = [res, res];
     let f = all(&d);
     // Seconds, and a checksum of the images (a change meant to be pure speed keeps it).
     let time = |reuse: Reuse| {

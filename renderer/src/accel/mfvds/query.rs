@@ -180,6 +180,55 @@ impl Mfvds {
         )
     }
 
+    /// The clusters holding a frame of `frames` whose swept box `touches` accepts (a caller's
+    /// hull around segments it will ask about), up to [`NEAR_CLUSTERS`]; `None` past that.
+    pub fn clusters_near(
+        &self,
+        frames: u64,
+        touches: impl Fn(&crate::geometry::Aabb) -> bool,
+    ) -> Option<NearClusters> {
+        let mut near = NearClusters {
+            clusters: [0; NEAR_CLUSTERS],
+            len: 0,
+        };
+        for (i, c) in self.clusters.iter().enumerate() {
+            if c.frames & frames != 0 && touches(&c.bvh.bounds()) {
+                if near.len == NEAR_CLUSTERS {
+                    return None;
+                }
+                near.clusters[near.len] = i as u32;
+                near.len += 1;
+            }
+        }
+        Some(near)
+    }
+
+    /// Whether something dynamic blocks `ray` in frame slot `frame`, asking only the clusters
+    /// of `near`: what [`Mfvds::dynamic_occluded_mask_in`] answers for that frame when `near`
+    /// holds every cluster whose swept box the segment may touch. Each cluster's placement in
+    /// the frame is looked up and its world box tested before the ray is taken into its object
+    /// space (no walk of the top BVH).
+    pub fn occluded_near(&self, near: &NearClusters, ray: &Ray, frame: usize) -> bool {
+        if frame >= self.window {
+            return false;
+        }
+        let inv = crate::accel::triangle::inv_dir_of(ray.dir);
+        let org = glam::Vec3A::from(ray.origin);
+        let mut prep: Option<ObjectRay> = None;
+        near.clusters[..near.len].iter().any(|&c| {
+            let Some(index) = self.clusters[c as usize].member(frame) else {
+                return false;
+            };
+            let p = &self.placements[index as usize];
+            if !enters_box(p, org, inv, ray.t_max) {
+                return false;
+            }
+            let prep =
+                prep.get_or_insert_with(|| ObjectRay::new(RayPrep::new(ray.origin, ray.dir)));
+            p.blas.occluded(prep.of(p, ray), ray.t_max)
+        })
+    }
+
     /// The closest dynamic hit before `*t_max` among the placements in frame `bit`; shrinks
     /// `t_max` to it. Records in `reached` every cluster whose top-level leaf the walk entered.
     fn closest_dynamic(
@@ -351,12 +400,34 @@ impl Reached {
     }
 }
 
+/// At most this many clusters in a [`NearClusters`].
+pub const NEAR_CLUSTERS: usize = 8;
+
+/// The few clusters a caller's segments may reach ([`Mfvds::clusters_near`]).
+#[derive(Clone, Copy, Debug)]
+pub struct NearClusters {
+    clusters: [u32; NEAR_CLUSTERS],
+    len: usize,
+}
+
+impl NearClusters {
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
 /// Whether the ray enters `p`'s world box before `t_max`: a leaf of a cluster's BVH holds up
 /// to eight placements, and this test is cheaper than the object-space ray it spares.
 #[inline]
 fn enters(p: &Placement, world: &RayPrep, t_max: f32) -> bool {
-    let t0 = (p.bounds.min - world.org) * world.inv_dir;
-    let t1 = (p.bounds.max - world.org) * world.inv_dir;
+    enters_box(p, world.org, world.inv_dir, t_max)
+}
+
+/// [`enters`] from the ray's origin and reciprocal direction (as [`RayPrep`] computes them).
+#[inline]
+fn enters_box(p: &Placement, org: glam::Vec3A, inv_dir: glam::Vec3A, t_max: f32) -> bool {
+    let t0 = (p.bounds.min - org) * inv_dir;
+    let t1 = (p.bounds.max - org) * inv_dir;
     let near = t0.min(t1).max_element().max(0.0);
     // Widened as the BVH's own box test is, so it never culls what that test would keep.
     let far = t0.max(t1).min_element() * 1.000_000_4;

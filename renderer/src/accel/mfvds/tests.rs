@@ -48,6 +48,8 @@ struct Seen {
     partial_blocked: usize,
     /// Query answers that disagreed with brute force.
     mismatches: usize,
+    /// Segments also asked of the clusters near them alone ([`Mfvds::occluded_near`]).
+    asked_near: usize,
 }
 
 /// Traces `rays` and `segments` through `mf` and through per-frame structures of `scene`,
@@ -96,6 +98,22 @@ fn compare(mf: &Mfvds, scene: &Scene, rays: &[Ray], segments: &[Ray], seed: u64)
         seen.mismatches +=
             usize::from(mf.dynamic_occluded_mask_in(seg, some) != dyn_occluded & some);
         seen.partial_blocked += usize::from(occluded != 0 && occluded != window_mask(w));
+        // The clusters the segment's box overlaps, asked frame by frame.
+        let end = seg.at(seg.t_max);
+        let reach = crate::geometry::Aabb {
+            min: seg.origin.min(end).into(),
+            max: seg.origin.max(end).into(),
+        };
+        let overlaps = |b: &crate::geometry::Aabb| {
+            b.min.cmple(reach.max).all() && b.max.cmpge(reach.min).all()
+        };
+        if let Some(near) = mf.clusters_near(window_mask(w), overlaps) {
+            seen.asked_near += usize::from(!near.is_empty());
+            for f in 0..w {
+                seen.mismatches +=
+                    usize::from(mf.occluded_near(&near, seg, f) != (dyn_occluded >> f & 1 == 1));
+            }
+        }
     }
     seen
 }
@@ -189,6 +207,7 @@ fn deforming_objects_tested_swept_answer_as_each_placement_alone() {
         let seen = compare(mf, &scene, &r, &s, 3);
         assert_eq!(seen.mismatches, 0, "{seen:?}");
         assert!(seen.partial_blocked > 50, "{seen:?}");
+        assert!(seen.asked_near > 50, "{seen:?}");
     }
     let mut wrong = build(true);
     for c in &mut wrong.clusters {
