@@ -34,7 +34,17 @@ fn main() {
     if args.iter().any(|a| a == "pass") {
         return multi_frame_pass();
     }
-    let spp = 16;
+    // REEL_THROUGHPUT_RUNS=1 REEL_THROUGHPUT_SPP=4: one short frame (an instruction count
+    // under valgrind's callgrind; the checksum then differs from the table's).
+    let number = |name: &str, default: u32| {
+        std::env::var(name)
+            .ok()
+            .and_then(|r| r.parse().ok())
+            .unwrap_or(default)
+            .max(1)
+    };
+    let spp = number("REEL_THROUGHPUT_SPP", 16);
+    let runs = number("REEL_THROUGHPUT_RUNS", 3) as usize;
     let resolution = [320, 240];
     for (rect, name) in [(true, "rect"), (false, "quad")] {
         if !wanted(&["rect", "quad"], name) {
@@ -55,7 +65,7 @@ fn main() {
             };
             let mut checksum = 0u64;
             let mut cpu_times = Vec::new();
-            let mut times: Vec<f64> = (0..3)
+            let mut times: Vec<f64> = (0..runs)
                 .map(|_| {
                     let (t, cpu) = (Instant::now(), process_cpu_seconds());
                     let image = render_frame_with_aovs(&frame, None, &settings, aovs, &|_, _| {});
@@ -79,10 +89,10 @@ fn main() {
                  {:.3} M samples per CPU second), image {checksum:016x}",
                 if rect { "RectLight" } else { "emissive quad" },
                 if aovs.is_empty() { "" } else { ", 4 AOVs" },
-                samples / times[1] / 1e6,
-                times[1],
+                samples / times[runs / 2] / 1e6,
+                times[runs / 2],
                 rayon::current_num_threads(),
-                samples / cpu_times[1] / 1e6,
+                samples / cpu_times[runs / 2] / 1e6,
             );
         }
     }

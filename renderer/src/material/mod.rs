@@ -195,6 +195,9 @@ pub struct Material {
     /// `opacityThreshold`; above zero the surface is a cut-out.
     opacity_threshold: f32,
     normal: Option<TextureRead>,
+    /// The lobes, where no input they depend on varies over the surface (no texture, no
+    /// primvar): found once, not at every hit.
+    constant_lobes: Option<Lobes>,
 }
 
 impl Material {
@@ -231,7 +234,31 @@ impl Material {
                 0.0
             },
             normal: desc.normal.as_ref().map(|t| cache.read(t, desc)),
+            constant_lobes: None,
         }
+        .with_constant_lobes()
+    }
+
+    /// Keeps the lobes where they are the same at every point.
+    fn with_constant_lobes(mut self) -> Self {
+        let constant = |p: &Param<f32>| matches!(p, Param::Constant(_));
+        let constant_rgb = |p: &Param<Rgb>| matches!(p, Param::Constant(_));
+        let uniform = constant_rgb(&self.diffuse)
+            && (if self.use_specular_workflow {
+                constant_rgb(&self.specular)
+            } else {
+                constant(&self.metallic)
+            })
+            && constant(&self.roughness)
+            && constant(&self.clearcoat)
+            && constant(&self.clearcoat_roughness);
+        self.constant_lobes = uniform.then(|| {
+            self.lobes_at(&ShadingContext {
+                st: glam::Vec2::ZERO,
+                display_color: None,
+            })
+        });
+        self
     }
 
     /// The material of surfaces with no binding: UsdPreviewSurface defaults with the mesh's
@@ -242,12 +269,17 @@ impl Material {
             &mut TextureCache::default(),
         );
         m.diffuse = Param::DisplayColor(Vec3::splat(0.18));
-        m
+        m.with_constant_lobes()
     }
 
     /// The BSDF lobes at a point. Inputs are clamped to their physical ranges, so any authored
     /// value gives a valid BSDF.
     pub fn lobes(&self, ctx: &ShadingContext) -> Lobes {
+        self.constant_lobes.unwrap_or_else(|| self.lobes_at(ctx))
+    }
+
+    /// [`Self::lobes`] evaluated from the inputs.
+    fn lobes_at(&self, ctx: &ShadingContext) -> Lobes {
         let clamp01 = |v: f32| {
             if v.is_finite() {
                 v.clamp(0.0, 1.0)
@@ -377,5 +409,44 @@ impl Material {
         let n = self.normal.as_ref()?.value(st).truncate();
         let n = n.normalize_or_zero();
         (n.z > 0.0).then_some(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Input, MaterialDesc};
+
+    /// A material whose lobes' inputs are constant keeps them, and they are what its inputs
+    /// give at every point; one with an input from a primvar evaluates them per point.
+    #[test]
+    fn constant_lobes_are_the_inputs_lobes_everywhere() {
+        let mut desc = MaterialDesc::preview_surface_default("/Looks/Gold");
+        desc.diffuse_color = Input::Constant([0.9, 0.6, 0.2]);
+        desc.metallic = Input::Constant(0.7);
+        desc.roughness = Input::Constant(0.35);
+        desc.clearcoat = Input::Constant(0.2);
+        let m = Material::new(&desc, &mut TextureCache::default());
+        assert!(m.constant_lobes.is_some());
+        for (st, display_color) in [
+            (Vec2::ZERO, None),
+            (Vec2::new(0.3, 0.9), Some(Rgb::new(0.1, 0.5, 0.9))),
+        ] {
+            let ctx = ShadingContext { st, display_color };
+            assert_eq!(m.lobes(&ctx), m.lobes_at(&ctx));
+        }
+        desc.roughness = Input::Primvar {
+            name: "displayColor".into(),
+            fallback: 0.5,
+        };
+        let varying = Material::new(&desc, &mut TextureCache::default());
+        assert!(varying.constant_lobes.is_none());
+        let ctx = ShadingContext {
+            st: Vec2::ZERO,
+            display_color: Some(Rgb::splat(0.9)),
+        };
+        assert_eq!(varying.lobes(&ctx).roughness, 0.9);
+        // The fallback material's diffuse colour is the mesh's displayColor.
+        assert!(Material::fallback().constant_lobes.is_none());
     }
 }

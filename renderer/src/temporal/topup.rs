@@ -18,7 +18,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::integrator::bdpt::record::{reusable_bsdf, reusable_from_the_same_view};
+use crate::integrator::bdpt::record::{reusable_lobes, reusable_with_transmission};
 use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
@@ -129,8 +129,11 @@ pub(crate) fn footprints(
                 if stable && s.light.is_some() {
                     Probe::Emitter
                 } else if stable && {
-                    let b = s.bsdf(-ray.dir.normalize());
-                    reusable_bsdf(&b) || (holds && reusable_from_the_same_view(&b))
+                    // What the BSDF there would answer, from the material alone.
+                    let ctx = s.shading_context();
+                    let transmission = s.material.transmission(&ctx);
+                    reusable_lobes(&s.material.lobes(&ctx), transmission)
+                        || (holds && reusable_with_transmission(transmission))
                 } {
                     Probe::Reusable
                 } else {

@@ -18,6 +18,7 @@ use super::traced::Traced;
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::{Ray, Rgb};
 use crate::material::Bsdf;
+use crate::material::bsdf::Lobes;
 
 /// Roughness below which a specular lobe at the first vertex is too narrow to reuse: the
 /// continuation was drawn from f's lobe around f's mirror direction, and another camera's
@@ -109,8 +110,13 @@ impl Record {
 
 /// True when a BSDF at the first vertex can be re-evaluated for another view direction.
 pub(crate) fn reusable_bsdf(b: &Bsdf) -> bool {
-    let l = &b.lobes;
-    b.transmission.weight <= 0.0
+    reusable_lobes(&b.lobes, b.transmission.weight)
+}
+
+/// [`reusable_bsdf`] of a BSDF with lobes `l` and transmission weight `transmission` (what it
+/// asks of a BSDF: the material's at the point, before any frame or direction).
+pub(crate) fn reusable_lobes(l: &Lobes, transmission: f32) -> bool {
+    reusable_with_transmission(transmission)
         && (l.f0.max_element() <= 0.0 || l.roughness >= MIN_REUSE_ROUGHNESS)
         && (l.clearcoat <= 0.0 || l.clearcoat_roughness >= MIN_REUSE_ROUGHNESS)
 }
@@ -119,7 +125,12 @@ pub(crate) fn reusable_bsdf(b: &Bsdf) -> bool {
 /// direction (one that holds still): narrow lobes too, whose re-evaluation for another view
 /// would pay nothing; not glass, whose delta part has no value to re-evaluate.
 pub(crate) fn reusable_from_the_same_view(b: &Bsdf) -> bool {
-    b.transmission.weight <= 0.0
+    reusable_with_transmission(b.transmission.weight)
+}
+
+/// [`reusable_from_the_same_view`] of a BSDF with transmission weight `transmission`.
+pub(crate) fn reusable_with_transmission(transmission: f32) -> bool {
+    transmission <= 0.0
 }
 
 /// Which cameras reuse a sample's first vertex.
