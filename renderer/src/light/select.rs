@@ -69,7 +69,9 @@ impl LightSelector {
         // fraction of u's position within its column: u stays one stratified number.
         let x = f64::from(u.max(0.0)) * n as f64;
         // The cast saturates; u ≥ 1 lands in the last column with a coin ≥ 1 (its alias).
-        let col = (x as usize).min(n - 1);
+        // (Through u32, which x86-64 converts to in a few instructions, usize in a dozen: the
+        // same column for any table of fewer than 2³² lights.)
+        let col = (x as u32 as usize).min(n - 1);
         let c = self.table[col];
         let i = if x - (col as f64) < f64::from(c.prob) {
             col

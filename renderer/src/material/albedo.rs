@@ -37,9 +37,10 @@ const ANGULAR: usize = 32;
 
 struct Tables {
     /// [roughness][μ] → (E₁, E₅)
-    e: Vec<[(f32, f32); N]>,
+    /// (Fixed sizes: a lookup's indices, clamped to the table, need no bounds checks.)
+    e: Box<[[(f32, f32); N]; N]>,
     /// [roughness] → (E₁ avg, E₅ avg)
-    avg: Vec<(f32, f32)>,
+    avg: Box<[(f32, f32); N]>,
 }
 
 /// The `(μ, roughness)` at which entry `(roughness index, μ index)` of the table is computed:
@@ -102,12 +103,14 @@ fn tables() -> &'static Tables {
         // Built on the calling thread (about 0.15 s, once per process). Not with rayon: a
         // caller outside the pool would wait on the pool while every pool thread that wants a
         // BSDF waits on this lock — a deadlock.
-        let e: Vec<[(f32, f32); N]> = (0..N)
+        let e: Box<[[(f32, f32); N]; N]> = (0..N)
             .map(|ri| {
                 let ggx = Ggx::from_roughness(node(ri, 0).1);
                 std::array::from_fn(|mi| integrate(ggx, node(ri, mi).0))
             })
-            .collect();
+            .collect::<Vec<_>>()
+            .try_into()
+            .expect("N rows");
         let avg = e
             .iter()
             .map(|row| {
@@ -116,7 +119,9 @@ fn tables() -> &'static Tables {
                     interpolant_average(|i| row[i].1 as f64) as f32,
                 )
             })
-            .collect();
+            .collect::<Vec<_>>()
+            .try_into()
+            .expect("N rows");
         Tables { e, avg }
     })
 }
@@ -124,7 +129,9 @@ fn tables() -> &'static Tables {
 /// The two nodes around `x ∈ [0, 1]` and the weight of the second.
 fn lerp_index(x: f32, n: usize) -> (usize, usize, f32) {
     let f = (x * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
-    let i = (f as usize).min(n - 2);
+    // Through u32: x86-64 converts a float to it in a few instructions, to a usize in a
+    // dozen (f is in [0, n − 1], or NaN, which both casts take to 0).
+    let i = (f as u32 as usize).min(n - 2);
     (i, i + 1, f - i as f32)
 }
 
