@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use glam::Affine3A;
+use rayon::prelude::*;
 
 use super::swept::SweptMesh;
 use super::{Cluster, DynamicInstance, MAX_WINDOW, Mfvds, MfvdsError, NO_MEMBER, Placement};
@@ -65,6 +66,8 @@ impl Mfvds {
         let mut placements = Vec::new();
         let mut clusters = Vec::new();
         let mut new_index = HashMap::new();
+        // Each cluster's placements, as indices into `placements`.
+        let mut runs_of = Vec::new();
         let mut ids: Vec<&u32> = by_id.keys().collect();
         ids.sort_unstable();
         for id in ids {
@@ -90,13 +93,17 @@ impl Mfvds {
                     frames,
                     bvh: Bvh::build(&boxes),
                     by_frame,
-                    swept: if options.sweep_deforming {
-                        SweptMesh::build(&placements[first as usize..])
-                    } else {
-                        None
-                    },
+                    swept: None,
                 });
+                runs_of.push(first as usize..placements.len());
             }
+        }
+        if options.sweep_deforming {
+            // Each cluster's sweep on its own (a window of deforming meshes sweeps many).
+            clusters
+                .par_iter_mut()
+                .zip(runs_of.par_iter())
+                .for_each(|(c, run)| c.swept = SweptMesh::build(&placements[run.clone()]));
         }
         let swept: Vec<Aabb> = clusters.iter().map(|c| c.bvh.bounds()).collect();
         let top = Bvh::build(&swept);

@@ -105,10 +105,11 @@ impl SweptMesh {
             let slot = (packets.len() / groups) as u32;
             for &t in &binary.indices[start as usize..(start + count) as usize] {
                 for g in 0..groups {
-                    let at: Vec<[Vec3; 3]> = (g * LANES..(g * LANES + LANES).min(meshes.len()))
-                        .map(|i| meshes[i][t as usize].unwrap_or([Vec3::ZERO; 3]))
-                        .collect();
-                    packets.push(Triangle4::new(&at));
+                    let lanes = (meshes.len() - g * LANES).min(LANES);
+                    let at: [[Vec3; 3]; LANES] = std::array::from_fn(|l| {
+                        meshes[g * LANES + l.min(lanes - 1)][t as usize].unwrap_or([Vec3::ZERO; 3])
+                    });
+                    packets.push(Triangle4::new(&at[..lanes]));
                 }
             }
             (slot, count)
