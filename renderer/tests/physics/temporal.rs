@@ -532,6 +532,26 @@ fn the_multi_frame_visibility_structure_answers_like_tracing_every_frame() {
         ..window(2)
     };
     assert_eq!(bits(&mfvds), again(&d, per_frame));
+    // Deforming meshes (a bottom level per frame): the blob rippling under the dolly, the
+    // flapping card under a still camera — their placements swept over their triangles,
+    // looked up frame by frame, tested near the fans of segments.
+    for deforming in [
+        small(shots::deforming_box(5, 0.15)),
+        small(shots::flapping_card(5, 0.6, 0.15, 6)),
+    ] {
+        assert_eq!(
+            bits(&render_shot(
+                &deforming,
+                window(2),
+                &s,
+                0..5,
+                &all(&deforming)
+            )),
+            again(&deforming, per_frame),
+            "{}",
+            deforming.source
+        );
+    }
     // With the light sliding along the ceiling too: its shape, which the structure does not
     // hold, tested in each frame beside it, and paths it ends shifted.
     let mut lit = d.clone();

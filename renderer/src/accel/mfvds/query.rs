@@ -8,7 +8,7 @@
 
 use glam::Affine3A;
 
-use super::{Cluster, Mfvds, Placement};
+use super::{Cluster, Mfvds, Placement, swept};
 use crate::accel::traverse::traverse;
 use crate::accel::triangle::RayPrep;
 use crate::geometry::Ray;
@@ -323,8 +323,14 @@ impl Mfvds {
         let open = c.frames & todo & !*blocked;
         if let (Some(swept), true) = (&c.swept, open.count_ones() >= SWEPT_FROM) {
             // One transform for all of them: the first placement's object-space ray is theirs.
-            let object = prep.of(&self.placements[c.first as usize], ray);
-            return swept.blocked(object, t_max, todo, skip.wrapping_sub(c.first), blocked);
+            let query = swept::SweptQuery {
+                prep: prep.of(&self.placements[c.first as usize], ray),
+                t_max,
+                todo,
+                skip: skip.wrapping_sub(c.first),
+            };
+            let enters = |p: u32| enters(&self.placements[(c.first + p) as usize], world, t_max);
+            return swept.blocked(query, enters, blocked);
         }
         // Each placement whose frames are still open, tested once: its frames are then
         // decided (blocked, or clear of it).

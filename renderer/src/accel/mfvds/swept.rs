@@ -23,13 +23,27 @@ use crate::geometry::Aabb;
 /// Placements tested together in one packet.
 const LANES: usize = 4;
 
-/// The most triangle-placements one cluster holds this way (about 150 MB of corners): a
-/// larger deforming mesh keeps its per-placement tests.
-const MAX_TRIANGLE_PLACEMENTS: usize = 1 << 22;
+/// The placement of a lane past the cluster's last.
+const NO_LANE: u32 = u32::MAX;
+
+/// The most triangle-placements one cluster holds this way (about 40 MB of corners, what
+/// its placements' own bottom levels hold in packets already): a larger deforming mesh keeps
+/// its per-placement tests.
+const MAX_TRIANGLE_PLACEMENTS: usize = 1 << 20;
 
 /// Where the swept boxes, summed over the triangles, exceed this many times the mean
 /// placement's boxes, the triangles move too far within the cluster for one sweep to pay.
 const MAX_SWEEP_GROWTH: f32 = 4.0;
+
+/// A multi-frame occlusion query of a swept cluster: the ray in the placements' object space,
+/// its reach, the frames asked about and the placement (cluster-relative) left out.
+#[derive(Clone, Copy)]
+pub(super) struct SweptQuery<'r> {
+    pub prep: &'r RayPrep,
+    pub t_max: f32,
+    pub todo: u64,
+    pub skip: u32,
+}
 
 /// The triangles of a cluster's placements, swept.
 #[derive(Debug)]
@@ -95,7 +109,7 @@ impl SweptMesh {
                     let i = g * LANES + l;
                     placements
                         .get(i)
-                        .map_or((u32::MAX, 0), |p| (i as u32, p.frames))
+                        .map_or((NO_LANE, 0), |p| (i as u32, p.frames))
                 })
             })
             .collect();
@@ -137,27 +151,29 @@ impl SweptMesh {
     /// Adds to `blocked` the frames of `todo` in which a placement other than `skip`
     /// (cluster-relative) is hit before `t_max` by the ray `prep` (in the placements' object
     /// space); true once every frame of `todo` is blocked.
+    ///
+    /// `enters(p)` says whether the ray enters placement `p`'s world box before `t_max`: a
+    /// placement it does not enter is not tested, as the per-placement query skips it (so the
+    /// answers agree even where a hit grazes the edge of that box).
     pub(super) fn blocked(
         &self,
-        prep: &RayPrep,
-        t_max: f32,
-        todo: u64,
-        skip: u32,
+        query: SweptQuery,
+        enters: impl Fn(u32) -> bool,
         blocked: &mut u64,
     ) -> bool {
         match Avx2::detect() {
-            Some(avx2) => avx2.run(|| self.blocked_with(avx2, prep, t_max, todo, skip, blocked)),
-            None => self.blocked_with(Lanes, prep, t_max, todo, skip, blocked),
+            Some(avx2) => avx2.run(|| self.blocked_with(avx2, query, enters, blocked)),
+            None => self.blocked_with(Lanes, query, enters, blocked),
         }
     }
 
-    /// Per group, the lanes still worth testing: a placement other than `skip` with a frame
-    /// of `todo` not yet blocked. Zero everywhere when nothing is left.
-    fn open_lanes(&self, todo: u64, skip: u32, blocked: u64, open: &mut [u8]) -> bool {
+    /// Per group, the lanes still worth testing: of the lanes in `entered`, a placement other
+    /// than `skip` with a frame of `todo` not yet blocked. False when nothing is left.
+    fn open_lanes(&self, q: &SweptQuery, entered: &[u8], blocked: u64, open: &mut [u8]) -> bool {
         let mut any = false;
-        for (o, lanes) in open.iter_mut().zip(&self.lanes) {
-            *o = lanes.iter().enumerate().fold(0u8, |m, (l, &(p, frames))| {
-                m | u8::from(p != skip && frames & todo & !blocked != 0) << l
+        for ((o, lanes), &e) in open.iter_mut().zip(&self.lanes).zip(entered) {
+            *o = e & lanes.iter().enumerate().fold(0u8, |m, (l, &(p, frames))| {
+                m | u8::from(p != q.skip && frames & q.todo & !blocked != 0) << l
             });
             any |= *o != 0;
         }
@@ -168,21 +184,28 @@ impl SweptMesh {
     fn blocked_with(
         &self,
         test: impl ChildTest,
-        prep: &RayPrep,
-        t_max: f32,
-        todo: u64,
-        skip: u32,
+        q: SweptQuery,
+        enters: impl Fn(u32) -> bool,
         blocked: &mut u64,
     ) -> bool {
         // A cluster holds at most a window's 64 placements: 16 groups.
-        let mut open = [0u8; 64usize.div_ceil(LANES)];
+        const GROUPS: usize = 64usize.div_ceil(LANES);
+        let todo = q.todo;
+        let mut entered = [0u8; GROUPS];
+        for (e, lanes) in entered.iter_mut().zip(&self.lanes) {
+            *e = lanes.iter().enumerate().fold(0u8, |m, (l, &(p, frames))| {
+                m | u8::from(p != NO_LANE && frames & todo != 0 && enters(p)) << l
+            });
+        }
+        let entered = &entered[..self.groups];
+        let mut open = [0u8; GROUPS];
         let open = &mut open[..self.groups];
-        if !self.open_lanes(todo, skip, *blocked, open) {
+        if !self.open_lanes(&q, entered, *blocked, open) {
             return *blocked == todo;
         }
-        let ray = BoxRay::new(prep.org, prep.inv_dir);
-        let packet_ray = PacketRay::new(prep);
-        let mut t = t_max;
+        let ray = BoxRay::new(q.prep.org, q.prep.inv_dir);
+        let packet_ray = PacketRay::new(q.prep);
+        let mut t = q.t_max;
         let groups = self.groups;
         traverse_prefetching(
             &self.bvh,
@@ -211,7 +234,7 @@ impl SweptMesh {
                                 *blocked |= self.lanes[g][l].1 & todo;
                             }
                         }
-                        if !self.open_lanes(todo, skip, *blocked, open) {
+                        if !self.open_lanes(&q, entered, *blocked, open) {
                             return true;
                         }
                     }

@@ -536,3 +536,122 @@ fn bad_windows_are_errors() {
         Err(MfvdsError::BadTransform { .. })
     ));
 }
+
+/// A grid of `n` × `n` squares in z = 0 (half-size 1), its points lifted by `lift(x, y)`;
+/// `drop` leaves out the last `drop` triangles.
+fn bent_grid(n: u32, lift: impl Fn(f32, f32) -> f32, drop: usize) -> Arc<Blas> {
+    let mut p = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (
+                2.0 * i as f32 / n as f32 - 1.0,
+                2.0 * j as f32 / n as f32 - 1.0,
+            );
+            p.push([x, y, lift(x, y)]);
+        }
+    }
+    let mut t = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            t.push([a, a + 1, a + n + 2]);
+            t.push([a, a + n + 2, a + n + 1]);
+        }
+    }
+    t.truncate(t.len() - drop);
+    Arc::new(Blas::build(&p, &t))
+}
+
+#[test]
+fn swept_lanes_holding_several_frames_and_refused_sweeps_answer_as_brute_force() {
+    // Object 1: a grid that holds still over frames 0–3 (one placement, four frames), then
+    // bends a little more each frame; object 2: a grid losing triangles from frame to frame
+    // (different triangle sets: no sweep). Both under one scaled, translated transform.
+    let w: usize = 12;
+    let still = bent_grid(6, |_, _| 0.0, 0);
+    let m = Affine3A::from_scale_rotation_translation(
+        Vec3::splat(1.3),
+        glam::Quat::from_rotation_y(0.2),
+        Vec3::new(0.1, 0.0, -2.0),
+    );
+    let frames: Vec<Vec<DynamicInstance>> = (0..w)
+        .map(|f| {
+            let bend = f.saturating_sub(3) as f32 * 0.04;
+            vec![
+                DynamicInstance {
+                    id: 1,
+                    blas: if f <= 3 {
+                        still.clone()
+                    } else {
+                        bent_grid(6, |x, y| bend * (3.0 * x + 2.0 * y).sin(), 0)
+                    },
+                    world_from_object: m,
+                },
+                DynamicInstance {
+                    id: 2,
+                    blas: bent_grid(4, |x, _| 0.1 * x * f as f32, f % 3),
+                    world_from_object: Affine3A::from_translation(Vec3::new(0.5, 0.2, -3.0)),
+                },
+            ]
+        })
+        .collect();
+    let mf = Mfvds::build(Arc::new(Accel::default()), &frames).unwrap();
+    assert_eq!(
+        mf.swept_cluster_count(),
+        1,
+        "object 1 swept, object 2 refused"
+    );
+    let per_frame: Vec<Accel> = (0..w)
+        .map(|f| {
+            let (blas, instances): (Vec<_>, Vec<_>) = frames[f]
+                .iter()
+                .enumerate()
+                .map(|(k, d)| {
+                    let inst = Instance {
+                        blas: k as u32,
+                        motion: Motion::new(vec![0.0], vec![d.world_from_object]),
+                    };
+                    (d.blas.clone(), inst)
+                })
+                .unzip();
+            Accel::build(blas, instances)
+        })
+        .collect();
+    let mut rng = super::synthetic::Rng::new(5);
+    let (mut partial, mut mismatches) = (0, 0);
+    for _ in 0..4000 {
+        let o = Vec3::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), 2.0);
+        let end = Vec3::new(
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+            rng.range(-4.5, -1.0),
+        );
+        let seg = Ray::new(o, end - o, 1.0, 0.0);
+        let expected = (0..w)
+            .filter(|&f| per_frame[f].occluded(&seg))
+            .fold(0u64, |b, f| b | 1 << f);
+        mismatches += usize::from(mf.dynamic_occluded_mask(&seg) != expected);
+        partial += usize::from(expected != 0 && expected != window_mask(w));
+        // The closest hit and the frames whose closest hit differs (its own placement left
+        // out of the blocking test: the still frames share it).
+        let ray = Ray::new(o, end - o, f32::INFINITY, 0.0);
+        let key = |h: Option<Hit>| h.map(|h| (h.instance, h.prim, h.t.to_bits()));
+        let keys: Vec<_> = (0..w).map(|f| key(per_frame[f].intersect(&ray))).collect();
+        for q in [0, 2, 7, w - 1] {
+            let got = mf.intersect(&ray, q);
+            let want = (0..w)
+                .filter(|&f| keys[f] != keys[q])
+                .fold(0u64, |b, f| b | 1 << f);
+            let hit = got.hit.map(|h| match h.surface {
+                Surface::Dynamic { id, .. } => (id - 1, h.prim, h.t.to_bits()),
+                Surface::Static { .. } => (u32::MAX, 0, 0),
+            });
+            mismatches += usize::from(got.changed != want || hit != keys[q]);
+        }
+    }
+    assert_eq!(mismatches, 0);
+    assert!(
+        partial > 100,
+        "{partial} segments blocked in some frames only"
+    );
+}
