@@ -14,8 +14,14 @@
 //!    [`Placement`] with a frame bitmask: an object whose only animation is its visibility, or
 //!    that holds still for a while, is stored and tested once for all those frames;
 //! 2. clusters each id's placements into runs of consecutive frames whose union box stays
-//!    compact ([`BuildOptions::max_growth`]), one BVH over each cluster's placements;
+//!    compact ([`BuildOptions::max_growth`]), one BVH over each cluster's placements, and
+//!    where the cluster is a deforming mesh's (one transform, the same triangles, a bottom
+//!    level per frame) also one BVH over its triangles swept across its placements, whose
+//!    packet tests answer four placements at once (`swept`, for queries over many frames);
 //! 3. builds the top BVH over the clusters' swept boxes.
+//!
+//! A query for one or two frames looks each cluster's placement in those frames up (one
+//! object's cluster holds at most one per frame) rather than walking the cluster's BVH.
 //!
 //! BVHs rather than the paper's kd-trees: the renderer's BVH is what the static world already
 //! uses, its boxes bound moving instances without splitting them (a kd-tree over instances
