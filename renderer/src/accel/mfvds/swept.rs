@@ -2,11 +2,10 @@
 //! boxes swept over the placements, each leaf's triangle held at every placement in packets of
 //! four placements (`Triangle4` lanes are placements here, not triangles).
 //!
-//! A deforming mesh is a bottom level per frame under one transform, so a segment near it was
-//! tested against every frame's bottom level in turn: one traversal each (on the bench's
-//! flapping card, 17 placements, the multi-frame queries took 30 % of the pass). Here one
-//! traversal visits the triangles whose swept box the segment enters, and each test answers
-//! four frames. Every lane is the watertight test of that triangle at that placement, bit for
+//! A deforming mesh is a bottom level per frame under one transform, so a segment asked about
+//! many frames was tested against every frame's bottom level in turn, one traversal each. Here
+//! one traversal visits the triangles whose swept box the segment enters, and each test answers
+//! four frames (the deforming blob's pass at ±15: 6 % faster; `bench/README.md`). Every lane is the watertight test of that triangle at that placement, bit for
 //! bit what the placement's own bottom level answers, and a swept box holds each placement's
 //! box of the triangle, so the frames found blocked are the same.
 
@@ -63,7 +62,10 @@ impl SweptMesh {
     /// triangles in every bottom level, within the size and growth limits.
     pub(super) fn build(placements: &[Placement]) -> Option<Self> {
         let first = placements.first()?;
-        if placements.len() < 2 || placements.iter().any(|p| p.transform != first.transform) {
+        if placements.len() < 2
+            || placements.iter().any(|p| p.transform != first.transform)
+            || first.blas.triangle_count() * placements.len() > MAX_TRIANGLE_PLACEMENTS
+        {
             return None;
         }
         let meshes: Vec<Vec<Option<[Vec3; 3]>>> = placements
