@@ -316,11 +316,11 @@ impl Mfvds {
         skip: u32,
         blocked: &mut u64,
     ) -> bool {
-        if c.frames & todo & !*blocked == 0 {
+        let open = c.frames & todo & !*blocked;
+        if open == 0 {
             return *blocked == todo;
         }
         let mut prep = ObjectRay::new(*world);
-        let open = c.frames & todo & !*blocked;
         if let (Some(swept), true) = (&c.swept, open.count_ones() >= SWEPT_FROM) {
             // One transform for all of them: the first placement's object-space ray is theirs.
             let query = swept::SweptQuery {
