@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy flicker caustic] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy flicker caustic glowcard glow glowmetal] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -62,6 +62,12 @@ fn render(
         // `REEL_NO_LIGHT_SCALING=1`: paths from a light whose emission changes serve their own
         // frame alone (the pass before they were reused scaled).
         no_light_scaling: std::env::var_os("REEL_NO_LIGHT_SCALING").is_some(),
+        // `REEL_NO_LIGHT_TRACING=1`: no light tracing in the pass (with `REEL_NO_SHIFT=1`, the
+        // pass before emissive surfaces beside moving geometry kept light sampling stable).
+        no_light_tracing: std::env::var_os("REEL_NO_LIGHT_TRACING").is_some(),
+        // `REEL_LIGHT_TRACING_ALWAYS=1`: light tracing onto the lenses even where nothing can
+        // focus light (the pass before it left such shots to the camera side).
+        light_tracing_always: std::env::var_os("REEL_LIGHT_TRACING_ALWAYS").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();
@@ -398,10 +404,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy, flicker, caustic.
+    // glossy, flicker, caustic, glowcard, glow, glowmetal.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 10] = [
+    let table: [Shot; 13] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -462,6 +468,24 @@ fn main() {
             "a glass ball's caustic, close-up dolly",
             |n| shots::caustic_closeup(n, 0.01 * (n.max(31) - 1) as f64, false),
             k,
+        ),
+        (
+            "glowcard",
+            "wall lit by a sliding card, the key a glowing panel",
+            |n| shots::bounce_card_glowing(n, 0.6),
+            k.min(8),
+        ),
+        (
+            "glow",
+            "glowing panel, glossy plastic wall, ball crossing the box",
+            |n| shots::glowing_panel_ball(n, 0.6, 0.2, 0.0),
+            k.min(8),
+        ),
+        (
+            "glowmetal",
+            "glowing panel, glossy metal wall, ball crossing the box",
+            |n| shots::glowing_panel_ball(n, 0.6, 0.2, 1.0),
+            k.min(8),
         ),
     ];
     // The camera-only shot's pass reaches below frame by frame's 128-sample error in the

@@ -280,13 +280,6 @@ impl Material {
 
     /// [`Self::lobes`] evaluated from the inputs.
     fn lobes_at(&self, ctx: &ShadingContext) -> Lobes {
-        let clamp01 = |v: f32| {
-            if v.is_finite() {
-                v.clamp(0.0, 1.0)
-            } else {
-                0.0
-            }
-        };
         let clamp_rgb = |c: Rgb| Rgb::new(clamp01(c.x), clamp01(c.y), clamp01(c.z));
         let base = clamp_rgb(self.diffuse.at(ctx));
         let (diffuse, f0) = if self.use_specular_workflow {
@@ -344,18 +337,36 @@ impl Material {
         }
     }
 
-    /// True when every point of the material is plain Lambert: no specular reflectance (a black
-    /// specularColor, or a metallic of 0 with an ior of 1), no clearcoat, no transmission. Such
-    /// surfaces focus no light (no caustics start from them).
-    pub fn is_lambertian(&self) -> bool {
-        let black_rgb = |p: &Param<Rgb>| matches!(p, Param::Constant(c) if *c == Rgb::ZERO);
-        let zero = |p: &Param<f32>| matches!(p, Param::Constant(c) if *c <= 0.0);
-        let no_specular = if self.use_specular_workflow {
-            black_rgb(&self.specular)
-        } else {
-            zero(&self.metallic) && microfacet::dielectric_f0(self.ior) <= 0.0
+    /// True when some point of the material may focus light into a caustic bright enough for
+    /// light tracing to pay: the smooth dielectric (glass), or a strong specular lobe (a normal
+    /// reflectance of 0.15 or more, about four times a plastic's: a metal, unless its base is
+    /// darker than that; an ior of about 2.3 or more; a specularColor of 0.15 or more) narrower
+    /// than perceptual `roughness`. A textured input
+    /// may take any value. A plastic's or a clearcoat's 4 % reflects too little light to
+    /// focus, and a broad lobe blurs what it reflects: camera paths find that light as well.
+    pub fn may_focus_light(&self, roughness: f32) -> bool {
+        // The largest value a parameter may take at some point.
+        let most = |p: &Param<f32>| match p {
+            Param::Constant(v) => clamp01(*v),
+            _ => 1.0,
         };
-        no_specular && zero(&self.clearcoat) && !self.may_transmit()
+        let most_rgb = |p: &Param<Rgb>| match p {
+            Param::Constant(c) => c.max_element().clamp(0.0, 1.0),
+            _ => 1.0,
+        };
+        let f0 = if self.use_specular_workflow {
+            most_rgb(&self.specular)
+        } else {
+            // lerp(f0 of the ior, diffuseColor, metallic) at its largest.
+            let m = most(&self.metallic);
+            let dielectric = microfacet::dielectric_f0(self.ior);
+            match self.metallic {
+                Param::Constant(_) => dielectric * (1.0 - m) + most_rgb(&self.diffuse) * m,
+                _ => dielectric.max(most_rgb(&self.diffuse)),
+            }
+        };
+        let narrow = !matches!(self.roughness, Param::Constant(r) if clamp01(r) >= roughness);
+        self.may_transmit() || f0 >= STRONG_REFLECTANCE && narrow
     }
 
     /// True when some point of the material can blend in the smooth dielectric (opacity below
@@ -412,6 +423,19 @@ impl Material {
     }
 }
 
+/// The normal reflectance from which a specular lobe counts as strong
+/// ([`Material::may_focus_light`]).
+const STRONG_REFLECTANCE: f32 = 0.15;
+
+/// `v` clamped to [0, 1]; 0 where it is not finite.
+fn clamp01(v: f32) -> f32 {
+    if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -448,5 +472,73 @@ mod tests {
         assert_eq!(varying.lobes(&ctx).roughness, 0.9);
         // The fallback material's diffuse colour is the mesh's displayColor.
         assert!(Material::fallback().constant_lobes.is_none());
+    }
+
+    /// Which materials may focus light: glass, and strong specular lobes (metals) narrower
+    /// than a roughness (a textured roughness may be); never plain Lambert, nor a plastic's or
+    /// a clearcoat's 4 %.
+    #[test]
+    fn materials_that_focus_light_are_told_from_the_others() {
+        let focus = |f: &dyn Fn(&mut MaterialDesc)| {
+            let mut d = MaterialDesc::preview_surface_default("/Looks/M");
+            f(&mut d);
+            Material::new(&d, &mut TextureCache::default()).may_focus_light(0.3)
+        };
+        let metal = |d: &mut MaterialDesc| d.metallic = Input::Constant(1.0);
+        assert!(!focus(&|d| {
+            d.ior = 1.0;
+            d.roughness = Input::Constant(0.0);
+        }));
+        // The default surface: a 4 % dielectric at roughness 0.5; narrow, still 4 %.
+        assert!(!focus(&|_| {}));
+        assert!(!focus(&|d| d.roughness = Input::Constant(0.05)));
+        assert!(!focus(&|d| {
+            d.clearcoat = Input::Constant(1.0);
+            d.clearcoat_roughness = Input::Constant(0.0);
+        }));
+        assert!(focus(&|d| {
+            metal(d);
+            d.roughness = Input::Constant(0.2);
+        }));
+        assert!(!focus(&|d| {
+            metal(d);
+            d.roughness = Input::Constant(0.3);
+        }));
+        assert!(focus(&|d| {
+            metal(d);
+            d.roughness = Input::Primvar {
+                name: "displayColor".into(),
+                fallback: 0.9,
+            }
+        }));
+        assert!(focus(&|d| {
+            d.ior = 3.0;
+            d.roughness = Input::Constant(0.1);
+        }));
+        // A metal of textured metallic, and a half metal over a dark base (0.04 · 0.5 + 0.1 · 0.5).
+        assert!(focus(&|d| {
+            d.metallic = Input::Primvar {
+                name: "displayColor".into(),
+                fallback: 0.0,
+            };
+            d.roughness = Input::Constant(0.1);
+        }));
+        assert!(!focus(&|d| {
+            d.diffuse_color = Input::Constant([0.1; 3]);
+            d.metallic = Input::Constant(0.5);
+            d.roughness = Input::Constant(0.1);
+        }));
+        for (specular, focuses) in [([0.9, 0.8, 0.5], true), ([0.1; 3], false)] {
+            assert_eq!(
+                focus(&|d| {
+                    d.use_specular_workflow = true;
+                    d.specular_color = Input::Constant(specular);
+                    d.roughness = Input::Constant(0.1);
+                }),
+                focuses
+            );
+        }
+        // Half transparent: the smooth dielectric.
+        assert!(focus(&|d| d.opacity = Input::Constant(0.5)));
     }
 }

@@ -158,7 +158,8 @@ pub fn camera(eye: DVec3, target: DVec3, focal_mm: f32) -> CameraDesc {
     }
 }
 
-pub(crate) fn add(scene: &mut SceneDesc, m: MeshDesc, material: Option<u32>) {
+/// Adds mesh `m` to `scene`, placed once where it is, bound to `material`.
+pub fn add(scene: &mut SceneDesc, m: MeshDesc, material: Option<u32>) {
     let id = scene.meshes.len() as u32;
     let path = m.path.clone();
     scene.meshes.push(m);

@@ -70,8 +70,14 @@ pub fn dolly_box(frames: usize, travel: f64) -> SceneDesc {
 /// `travel` metres over the shot: geometry that moves, shadows that move, walls it uncovers.
 pub fn ball_box(frames: usize, travel: f64) -> SceneDesc {
     let mut s = dolly_box(frames, 0.1);
+    add_ball(&mut s, frames, travel);
+    s
+}
+
+/// Adds [`ball_box`]'s ball (white, radius 0.15) flying `travel` metres across the box.
+fn add_ball(s: &mut SceneDesc, frames: usize, travel: f64) {
     let ball = s.meshes.len() as u32;
-    add(&mut s, sphere("/Ball", 0.15, 12, 24), Some(0));
+    add(s, sphere("/Ball", 0.15, 12, 24), Some(0));
     let keys = sliding(frames, travel, 0.3, 0.45);
     let o = s
         .objects
@@ -79,6 +85,32 @@ pub fn ball_box(frames: usize, travel: f64) -> SceneDesc {
         .find(|o| o.mesh == ball)
         .expect("the ball");
     o.transform = keys;
+}
+
+/// [`ball_box`] lit by the Cornell box's emissive ceiling panel (a mesh) instead of its rect
+/// light, its back wall glossy (GGX of perceptual `roughness`, `metallic`): a practical that is
+/// part of the set, beside geometry that moves. The panel's triangles are the same lights in
+/// every frame, so the pass shifts paths through the ball and, where the wall can focus light
+/// (a metal below the reuse roughness, 0.3: `Material::may_focus_light`), traces light onto
+/// every lens of the window.
+pub fn glowing_panel_ball(frames: usize, travel: f64, roughness: f32, metallic: f32) -> SceneDesc {
+    let mut s = cornell_box(false);
+    s.materials.push(super::transport::ggx(
+        "/Looks/Gloss",
+        [0.73; 3],
+        roughness,
+        metallic,
+    ));
+    let gloss = s.materials.len() as u32 - 1;
+    if let Some(o) = s.objects.iter_mut().find(|o| o.path == "/Box/Back") {
+        o.material = Some(gloss);
+    }
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        let x = 0.5 + 0.1 * (u - 0.5);
+        (DVec3::new(x, 0.5, 2.2), DVec3::new(0.5, 0.5, 0.0))
+    });
+    add_ball(&mut s, frames, travel);
     s
 }
 
@@ -309,7 +341,7 @@ pub fn caustic_closeup(frames: usize, travel: f64, blocker: bool) -> SceneDesc {
 }
 
 /// [`ball_box`] with a glossy ball (GGX, roughness 0.4) and a dome shining in through the open
-/// side: moving geometry under a light at infinity, with something that focuses light.
+/// side: moving geometry under a light at infinity, with something that reflects it.
 pub fn glossy_ball_under_dome(frames: usize, travel: f64) -> SceneDesc {
     let mut s = ball_box(frames, travel);
     s.materials.push(super::transport::ggx(
@@ -388,6 +420,33 @@ pub fn bounce_card(frames: usize, travel: f64) -> SceneDesc {
     ));
     frames_of(&mut s, frames);
     s.render.resolution = [64, 64];
+    s
+}
+
+/// [`bounce_card`] whose key is a glowing panel (an emissive mesh, facing up, the rect light's
+/// size, place and radiance) instead of a rect light: paths through the moving card end on
+/// emissive triangles that are the same lights in every frame.
+pub fn bounce_card_glowing(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = bounce_card(frames, travel);
+    s.lights.clear();
+    let mut glow = super::lambert("/Looks/Glow", [0.0; 3]);
+    glow.emissive_color = crate::scene::Input::Constant([400.0; 3]);
+    s.materials.push(glow);
+    let glow = s.materials.len() as u32 - 1;
+    // Wound so its normal, the side it emits from, points up (+Y).
+    add(
+        &mut s,
+        super::quad(
+            "/Lights/Panel",
+            [
+                [0.35, 1.3, 0.85],
+                [0.35, 1.3, 1.15],
+                [0.65, 1.3, 1.15],
+                [0.65, 1.3, 0.85],
+            ],
+        ),
+        Some(glow),
+    );
     s
 }
 

@@ -64,6 +64,7 @@ use crate::aov::{Aov, MotionVectors, first_hit_of};
 use crate::camera::Camera;
 use crate::film::{CryptoIds, Tile, WindowFilms, WindowSplats};
 use crate::geometry::Rgb;
+use crate::integrator::bdpt::record::MIN_REUSE_ROUGHNESS;
 use crate::integrator::bdpt::{Bdpt, Record, ShiftWindow};
 use crate::integrator::{FrameImage, IntegratorKind, RenderSettings, frame_key, tiles};
 use crate::sampling::Sampler;
@@ -188,6 +189,15 @@ pub fn reuse_blocker(
     if !cam.connectible() {
         return Some("an orthographic camera sees each point along one direction only".into());
     }
+    if !scene.light_sampling_is_stable() && scene.has_delta_caustics() {
+        // The pass then leaves light tracing out, and nothing else finds those caustics.
+        return Some(
+            "light sampling changes between frames (an emissive surface that moves, deforms \
+             or blinks, or a light that changes) while a light without size shines on glass: \
+             its caustics need light tracing, which the pass cannot weigh across frames then"
+                .into(),
+        );
+    }
     None
 }
 
@@ -210,6 +220,11 @@ pub struct Reuse {
     /// Never set it otherwise.
     #[doc(hidden)]
     pub no_light_tracing: bool,
+    /// Light tracing onto the lenses even where nothing can focus light (which the pass
+    /// otherwise leaves to the camera side: [`Scene::may_focus_light`]): for the tests of its
+    /// weights on broad glossy lobes, and for side-by-side benches.
+    #[doc(hidden)]
+    pub light_tracing_always: bool,
     /// A deliberately wrong variant for the tests' negative controls: first vertices with
     /// narrow lobes go to every frame of the window, as if every window held still, while
     /// frames whose window does not keep counting them as their own alone. Never set it
@@ -391,11 +406,14 @@ pub fn render_range<E>(
         };
         // Light tracing's weights travel between frames only where light sampling is the
         // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
-        // caustics then come from the camera side only). A shot of plain Lambert surfaces
-        // has no caustics: light tracing would cost without finding anything new.
+        // caustics then come from the camera side only). Nor where nothing can focus light
+        // (no glass, no strong specular lobe below the reuse roughness): broad lobes blur light,
+        // a plastic's 4 % reflects little, camera paths find that light as well, and light
+        // tracing onto the window's lenses would cost without paying, or even add variance
+        // (bench/README.md, temporal section, "glowing panel").
         let no_light_tracing = reuse.no_light_tracing
             || !scene.light_sampling_is_stable()
-            || !scene.has_non_lambertian_material();
+            || !(reuse.light_tracing_always || scene.may_focus_light(MIN_REUSE_ROUGHNESS));
         let win = Window {
             cameras: &cameras,
             source: f,

@@ -58,6 +58,9 @@ pub struct Scene {
     pub(crate) lights_sample_alike: bool,
     /// True when nothing but the camera and the lights' emission changes over the shot.
     pub(crate) static_geometry: bool,
+    /// True when every object and instance part that has an emissive triangle is the same in
+    /// every frame (placed, shown and shaded alike: see [`emitters_are_stable`]).
+    pub(crate) emitters_stable: bool,
     /// What the renderer ignores or approximates in this scene, one line each.
     pub warnings: Vec<String>,
 }
@@ -98,6 +101,7 @@ impl Scene {
             .zip(&scaled_lights)
             .all(|(l, scaled)| scaled.is_some() || build::light_only_moves(l, samples));
         let static_geometry = static_shot_of(&desc, &in_static_world, false);
+        let emitters_stable = emitters_are_stable(&desc, &in_static_world, &materials);
         let mut warnings = cache.warnings;
         warnings.extend(unsupported(&desc));
         Self {
@@ -112,6 +116,7 @@ impl Scene {
             scaled_lights,
             lights_sample_alike,
             static_geometry,
+            emitters_stable,
             warnings,
         }
     }
@@ -134,8 +139,9 @@ impl Scene {
     /// the same, and placed the same or only moved (its shape, area and radiance kept:
     /// `build::light_only_moves`; the sphere then bounds the lights that do not move), its
     /// emission fixed or changing by a positive factor per channel alone (the pass's frames
-    /// pick such lights by their peak power over the shot: `build::emission_scales`), and
-    /// unless nothing but the camera and the lights' emission changes, no emissive surface
+    /// pick such lights by their peak power over the shot: `build::emission_scales`), every
+    /// emissive surface on an object the same in every frame (its triangles are then the same
+    /// lights, in the same order, in every frame: moving geometry beside it changes neither)
     /// and, for a light at infinity (its power grows with the sphere it starts from), a static
     /// world to bound that sphere in every frame ([`Scene::frame_for_reuse`]). The multi-frame
     /// pass takes light tracing's MIS weights from one frame's camera to another's only then.
@@ -150,19 +156,38 @@ impl Scene {
                 crate::scene::LightShape::Dome { .. } | crate::scene::LightShape::Distant { .. }
             )
         });
-        let emissive = self.materials.iter().any(|m| m.is_emissive());
         // Lights at infinity: the pass's frames bound their sphere by the static world
         // (`Scene::frame_for_reuse`), the same in every frame.
-        usdlux_static
-            && (!emissive || self.static_geometry)
-            && (!at_infinity || self.static_world.is_some())
+        usdlux_static && self.emitters_stable && (!at_infinity || self.static_world.is_some())
     }
 
-    /// True when some bound material is not plain Lambert ([`Material::is_lambertian`]):
-    /// something can focus light, so light tracing onto the lens can find what nothing else
-    /// does. (Unbound surfaces' grey fallback, a 4 % dielectric, is not counted.)
-    pub fn has_non_lambertian_material(&self) -> bool {
-        self.materials.iter().any(|m| !m.is_lambertian())
+    /// True when some bound material may focus light into caustics through lobes narrower
+    /// than perceptual `roughness` ([`Material::may_focus_light`]): light tracing onto the
+    /// lens finds those where camera paths do poorly. (Unbound surfaces' grey fallback, a 4 %
+    /// dielectric, is not counted.)
+    pub fn may_focus_light(&self, roughness: f32) -> bool {
+        self.materials.iter().any(|m| m.may_focus_light(roughness))
+    }
+
+    /// True when a light without size (a point, or a sun of no angle) may shine on glass (a
+    /// material that may transmit): the light that glass focuses from it reaches the camera
+    /// only by light tracing onto the lens.
+    pub fn has_delta_caustics(&self) -> bool {
+        let delta = self.desc.lights.iter().any(|l| match l.shape {
+            LightShape::Sphere {
+                radius,
+                treat_as_point,
+            } => treat_as_point || !(radius > 0.0),
+            // As the light is built: a cone whose versine rounds to 0 is a direction.
+            LightShape::Distant { angle } => {
+                let half = (angle.max(0.0) * 0.5)
+                    .to_radians()
+                    .min(std::f32::consts::FRAC_PI_2);
+                !(2.0 * (0.5 * half).sin().powi(2) > 0.0)
+            }
+            _ => false,
+        });
+        delta && self.materials.iter().any(|m| m.may_transmit())
     }
 
     /// Frame `frame_index` with only what is the same in every frame of the shot (stable
@@ -226,6 +251,56 @@ fn static_world(desc: &SceneDesc) -> (Option<StaticWorld>, Vec<bool>) {
     (Some((blas, map)), is_static)
 }
 
+/// True when every object and every instance part with an emissive triangle (by its
+/// triangles' materials, or its own where they have none) is placed, shown and shaded the same
+/// in every frame: in the static world, or a part of an instancer none of whose transforms and
+/// visibilities change, on a mesh whose points and primvars are stored once. The frames'
+/// emissive-triangle lights are then the same, in the same order (`build::add_emissive_triangles`
+/// adds only emitters, instance by instance), whatever else moves, deforms or blinks.
+fn emitters_are_stable(
+    desc: &SceneDesc,
+    in_static_world: &[bool],
+    materials: &[Arc<Material>],
+) -> bool {
+    let emits = |mesh: u32, own: Option<u32>| {
+        desc.meshes.get(mesh as usize).is_some_and(|m| {
+            let emissive = |id: Option<u32>| {
+                id.and_then(|i| materials.get(i as usize))
+                    .is_some_and(|m| m.is_emissive())
+            };
+            (0..m.triangles.len())
+                .any(|t| emissive(m.triangle_materials.get(t).copied().flatten().or(own)))
+        })
+    };
+    let mesh_static = |m: u32| desc.meshes.get(m as usize).is_some_and(|m| m.is_static());
+    let objects = desc.objects.iter().zip(in_static_world).all(|(o, &s)| {
+        matches!(o.visible, Animated::Static(false))
+            || (s && mesh_static(o.mesh))
+            || !emits(o.mesh, o.material)
+    });
+    let instancers = desc.instancers.iter().all(|i| {
+        let still = i.transforms.is_static() && i.visible.is_static();
+        i.prototypes.iter().all(|p| {
+            p.parts.iter().all(|part| {
+                let stable = still
+                    && part.transform.is_static()
+                    && part.visible.is_static()
+                    && mesh_static(part.mesh);
+                // Each instance may bind its own material to a part without one.
+                let materials: Vec<Option<u32>> = if part.material.is_some() {
+                    vec![part.material]
+                } else {
+                    let mut m: Vec<Option<u32>> = i.instance_materials.clone();
+                    m.push(None);
+                    m
+                };
+                stable || materials.into_iter().all(|m| !emits(part.mesh, m))
+            })
+        })
+    });
+    objects && instancers
+}
+
 /// See [`Scene::is_static_shot`].
 fn static_shot(desc: &SceneDesc, in_static_world: &[bool]) -> bool {
     static_shot_of(desc, in_static_world, true)
@@ -286,4 +361,105 @@ fn unsupported(desc: &SceneDesc) -> Vec<String> {
         }
     }
     w
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{DAffine3, DVec3};
+
+    use super::*;
+    use crate::scene::{InstancerDesc, PrototypeDesc, PrototypePart};
+    use crate::scenes::temporal::bounce_card_glowing;
+
+    /// The card shot (its card moving) with its glowing panel as instance 0 of an instancer
+    /// placed by `transforms`, the panel's material bound by the part (`on_part`) or by the
+    /// instance.
+    fn panel_instanced(transforms: Animated<Vec<DAffine3>>, on_part: bool) -> SceneDesc {
+        let mut d = bounce_card_glowing(3, 0.6);
+        let i = d
+            .objects
+            .iter()
+            .position(|o| o.path == "/Lights/Panel")
+            .expect("the panel");
+        let o = d.objects.remove(i);
+        d.instancers.push(InstancerDesc {
+            path: "/Panels".into(),
+            prototypes: vec![PrototypeDesc {
+                path: "/Panels/Prototype".into(),
+                parts: vec![PrototypePart {
+                    mesh: o.mesh,
+                    transform: Animated::Static(DAffine3::IDENTITY),
+                    material: o.material.filter(|_| on_part),
+                    visible: Animated::Static(true),
+                }],
+            }],
+            proto_indices: vec![0],
+            transforms,
+            visible: Animated::Static(vec![true]),
+            instance_paths: vec![],
+            instance_materials: if on_part { vec![] } else { vec![o.material] },
+        });
+        d
+    }
+
+    #[test]
+    fn emitters_are_stable_where_every_emissive_instance_holds_still() {
+        let still = Animated::Static(vec![DAffine3::IDENTITY]);
+        let moving = Animated::Sampled(
+            (0..3)
+                .map(|i| {
+                    vec![DAffine3::from_translation(DVec3::new(
+                        0.01 * i as f64,
+                        0.,
+                        0.,
+                    ))]
+                })
+                .collect(),
+        );
+        for on_part in [true, false] {
+            let held = Scene::new(panel_instanced(still.clone(), on_part));
+            assert!(held.emitters_stable && held.light_sampling_is_stable());
+            let moved = Scene::new(panel_instanced(moving.clone(), on_part));
+            assert!(!moved.emitters_stable && !moved.light_sampling_is_stable());
+        }
+        // The panel's mesh placed moving but bound to a material that does not emit: nothing
+        // emissive moves.
+        let mut dark = panel_instanced(moving, false);
+        dark.instancers[0].instance_materials = vec![Some(0)];
+        assert!(Scene::new(dark).emitters_stable);
+        // The card (moving) made to glow: its triangles change place every frame.
+        let mut card = bounce_card_glowing(3, 0.6);
+        let glow = card.materials.len() as u32 - 1;
+        for o in &mut card.objects {
+            if o.path == "/Card" {
+                o.material = Some(glow);
+            }
+        }
+        assert!(!Scene::new(card).emitters_stable);
+    }
+
+    #[test]
+    fn stable_emitters_are_the_same_lights_in_every_frame() {
+        // The card shot with an object before the panel that blinks: the panel's instance
+        // index changes from frame to frame, its lights must not.
+        let mut d = bounce_card_glowing(4, 0.6);
+        let mut blink = d.objects[0].clone();
+        blink.path = "/Blink".into();
+        blink.visible = Animated::Sampled(vec![true, false, true, false]);
+        d.objects.insert(0, blink);
+        let scene = Scene::new(d);
+        assert!(scene.light_sampling_is_stable());
+        let options = FrameOptions { resolution: [8, 8] };
+        let frames: Vec<FrameScene> = (0..4).map(|f| scene.frame_for_reuse(f, &options)).collect();
+        assert_ne!(frames[0].instances.len(), frames[1].instances.len());
+        let lights = |f: &FrameScene| {
+            assert!(!f.lights.is_empty());
+            (0..f.lights.len())
+                .map(|i| format!("{:?} {}", f.lights[i], f.selector.pmf(i)))
+                .collect::<Vec<_>>()
+        };
+        for f in &frames[1..] {
+            assert_eq!(lights(f), lights(&frames[0]));
+        }
+    }
 }

@@ -1,6 +1,7 @@
 //! The multi-frame pass: every frame converges to its own frame-by-frame answer.
 
 use renderer::geometry::{Rgb, luminance};
+use renderer::integrator::bdpt::record::MIN_REUSE_ROUGHNESS;
 use renderer::integrator::{IntegratorKind, RenderSettings};
 use renderer::scene::SceneDesc;
 use renderer::scenes::temporal as shots;
@@ -115,14 +116,21 @@ fn a_camera_move_converges_to_every_frames_own_answer() {
 
 #[test]
 fn a_pan_over_glossy_walls_converges_to_every_frames_own_answer() {
-    // GGX walls rough enough to reuse: each frame's light tracing competes for paths whose
-    // first vertex reflects differently toward every camera (its weight there depends on the
-    // view through x1's BSDF density), so this checks that part of the weights too.
+    // GGX walls rough enough to reuse: each frame's light tracing (forced on: the pass leaves
+    // it out where every lobe is this broad) competes for paths whose first vertex reflects
+    // differently toward every camera (its weight there depends on the view through x1's BSDF
+    // density), so this checks that part of the weights too.
     let d = small(shots::glossy_pan(5, 0.4));
-    assert!(check("glossy", &converges(&d, window(2))));
+    assert!(!Scene::new(d.clone()).may_focus_light(MIN_REUSE_ROUGHNESS));
+    let traced = Reuse {
+        light_tracing_always: true,
+        ..window(2)
+    };
+    assert!(check("glossy", &converges(&d, traced)));
+    assert!(check("glossy, no light tracing", &converges(&d, window(2))));
     let source_weights = Reuse {
         source_camera_weights: true,
-        ..window(2)
+        ..traced
     };
     assert!(!check(
         "glossy, source camera's weights",
@@ -165,15 +173,19 @@ fn narrow_lobes_are_reused_where_the_camera_holds_still() {
 fn a_glossy_ball_moving_under_a_dome_converges_with_light_tracing() {
     // Moving geometry and a light at infinity: the pass bounds the dome's sphere by the static
     // world so light sampling is the same in every frame, and traces light onto the lens (the
-    // ball is glossy). Every frame still gets its own answer...
+    // ball is glossy; forced on, its lobe being broad). Every frame still gets its own answer...
     let d = small(shots::glossy_ball_under_dome(5, 0.5));
     let scene = Scene::new(d.clone());
-    assert!(scene.light_sampling_is_stable() && scene.has_non_lambertian_material());
-    assert!(check("dome", &converges(&d, window(2))));
+    assert!(scene.light_sampling_is_stable());
+    let traced = Reuse {
+        light_tracing_always: true,
+        ..window(2)
+    };
+    assert!(check("dome", &converges(&d, traced)));
     // ...and a pass that trusts every path (the ball's included) fails the same test.
     let trusting = Reuse {
         trust_every_path: true,
-        ..window(2)
+        ..traced
     };
     assert!(!check("dome, trusting", &converges(&d, trusting)));
 }
@@ -441,7 +453,7 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::ball_box(9, 0.5),
         shots::glossy_hold(9, 0.1, 2..9),
         shots::glossy_hold(9, 0.1, 2..5),
-        // Light tracing in the pass (a dome over moving geometry, caustics of delta lights)
+        // A dome over moving geometry, light tracing in the pass (caustics of delta lights)
         // and a deforming mesh.
         shots::glossy_ball_under_dome(9, 0.5),
         shots::caustic_dolly(9, 0.5),
@@ -455,6 +467,9 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::flapping_card(9, 0.6, 0.15, 4),
         // Paths from a moving light shifted, its shape tested in each frame.
         shots::moving_light_box(9, 0.4),
+        // Light traced from a glowing panel off a metal wall, paths through a moving ball
+        // shifted beside it.
+        shots::glowing_panel_ball(9, 0.5, 0.2, 1.0),
     ] {
         let d = small(d);
         let k = 2;
@@ -750,6 +765,37 @@ fn caustics_of_delta_lights_converge_in_the_pass() {
         ..window(2)
     };
     assert!(!check("caustic, no light tracing", &converges(&d, without)));
+    // Beside a glowing card that slides, light sampling changes between frames and the pass
+    // would have to leave light tracing out: it renders frame by frame instead. Held still,
+    // the card leaves the pass its light tracing.
+    let mut glowing = d.clone();
+    let mut glow = renderer::scenes::lambert("/Looks/Glow", [0.0; 3]);
+    glow.emissive_color = renderer::scene::Input::Constant([5.0; 3]);
+    glowing.materials.push(glow);
+    let glow = glowing.materials.len() as u32 - 1;
+    renderer::scenes::add(
+        &mut glowing,
+        renderer::scenes::quad(
+            "/Card",
+            [
+                [-1., 0.5, -1.],
+                [-0.7, 0.5, -1.],
+                [-0.7, 0.8, -1.],
+                [-1., 0.8, -1.],
+            ],
+        ),
+        Some(glow),
+    );
+    let card = glowing.objects.len() - 1;
+    let still = Scene::new(glowing.clone());
+    assert!(still.light_sampling_is_stable() && reuse_blocker(&still, &s, &o).is_none());
+    glowing.objects[card].transform = renderer::scene::Animated::Sampled(
+        (0..5)
+            .map(|i| glam::DAffine3::from_translation(glam::DVec3::new(0.05 * i as f64, 0., 0.)))
+            .collect(),
+    );
+    let sliding = Scene::new(glowing);
+    assert!(sliding.has_delta_caustics() && reuse_blocker(&sliding, &s, &o).is_some());
 }
 
 /// Per pixel of frame `frame`: the mean of `runs` renders of `desc` through `reuse` at `spp`.
@@ -836,4 +882,74 @@ fn paths_from_a_flickering_light_are_reused_scaled_and_converge() {
         ..window(2)
     };
     assert!(!check("flicker, unscaled", &converges(&d, unscaled)));
+}
+
+#[test]
+fn light_bounced_off_a_moving_card_from_a_glowing_panel_converges_when_shifted() {
+    // The card shot lit by a glowing panel (an emissive mesh) instead of a rect light. Its
+    // triangles are the same lights in every frame whatever the card does, so light sampling is
+    // the same in every frame and the card's paths are shifted, ending on the panel. (Until
+    // 2026-12-24 any emissive surface beside moving geometry kept every path to its own frame:
+    // then the variance test below fails.)
+    let d = small(shots::bounce_card_glowing(5, 0.6));
+    assert!(Scene::new(d.clone()).light_sampling_is_stable());
+    shifts_pay_and_converge("card, glowing panel", &d);
+}
+
+#[test]
+fn a_glowing_panel_beside_a_moving_ball_converges_with_light_tracing() {
+    // The box lit by its emissive ceiling panel, a ball crossing it, the back wall a glossy
+    // metal: the pass traces light from the panel onto every lens of the window and shifts
+    // paths through the ball. Every frame still gets its own answer, and a pass that trusts
+    // every path fails.
+    use renderer::scene::Animated;
+    let d = small(shots::glowing_panel_ball(5, 0.5, 0.2, 1.0));
+    let scene = Scene::new(d.clone());
+    assert!(scene.light_sampling_is_stable() && scene.may_focus_light(MIN_REUSE_ROUGHNESS));
+    assert!(check("glowing panel", &converges(&d, window(2))));
+    let trusting = Reuse {
+        trust_every_path: true,
+        ..window(2)
+    };
+    assert!(!check("glowing panel, trusting", &converges(&d, trusting)));
+    // A panel that moves, blinks or changes colour is not the same lights in every frame: the
+    // pass keeps light tracing and shifts out, and still converges. (With the plastic wall:
+    // without light tracing the metal's caustics speckle too much for this test.)
+    let d = small(shots::glowing_panel_ball(5, 0.5, 0.2, 0.0));
+    let panel = d
+        .objects
+        .iter()
+        .position(|o| o.path == "/Lights/Panel")
+        .expect("the panel");
+    let mut moving = d.clone();
+    moving.objects[panel].transform = Animated::Sampled(
+        (0..5)
+            .map(|i| glam::DAffine3::from_translation(glam::DVec3::new(0.02 * i as f64, 0.0, 0.0)))
+            .collect(),
+    );
+    let mut blinking = d.clone();
+    blinking.objects[panel].visible = Animated::Sampled(vec![true, true, false, true, true]);
+    // (The panel's emission is a constant: a mesh whose primvars change counts as changing,
+    // since an emission may read its displayColor.)
+    let mut recoloured = d.clone();
+    let mesh = recoloured.objects[panel].mesh as usize;
+    recoloured.meshes[mesh].display_color = Some(renderer::scene::Primvar {
+        interpolation: renderer::scene::Interpolation::Constant,
+        values: Animated::Sampled(
+            (0..5)
+                .map(|i| vec![[1.0, 1.0, 0.5 + 0.1 * i as f32]])
+                .collect(),
+        ),
+    });
+    for (name, shot) in [
+        ("moving", &moving),
+        ("blinking", &blinking),
+        ("recoloured", &recoloured),
+    ] {
+        assert!(
+            !Scene::new(shot.clone()).light_sampling_is_stable(),
+            "{name} panel"
+        );
+    }
+    assert!(check("moving panel", &converges(&moving, window(2))));
 }
