@@ -91,6 +91,12 @@ pub struct MeshDesc {
 }
 
 impl MeshDesc {
+    /// The material of triangle `t`: its own (a GeomSubset's), else `own`, the one bound to
+    /// the mesh's object or instance.
+    pub fn material_of(&self, t: usize, own: Option<MaterialId>) -> Option<MaterialId> {
+        self.triangle_materials.get(t).copied().flatten().or(own)
+    }
+
     /// Number of authored faces (the range of `triangle_faces`).
     pub fn face_count(&self) -> usize {
         if self.triangle_faces.is_empty() {

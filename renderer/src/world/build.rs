@@ -15,7 +15,7 @@ use crate::camera::Camera;
 use crate::geometry::{Aabb, Rgb, luminance};
 use crate::light::select::LightSelector;
 use crate::light::{Light, LightShapeKind, MovingTriangle, SceneSphere, usdlux_radiance};
-use crate::scene::LightShape;
+use crate::scene::{InstancerDesc, LightShape, PrototypePart, SceneDesc};
 
 /// Sample indices (into `time.samples`) that key a frame's motion: the samples inside the
 /// shutter, or the frame's own sample when the shutter is closed.
@@ -207,11 +207,8 @@ impl Scene {
         let mut instances = Vec::new();
         let mut object_to_instance = vec![None; desc.objects.len()];
         for (oi, o) in desc.objects.iter().enumerate() {
-            let shading_static = desc
-                .meshes
-                .get(o.mesh as usize)
-                .is_some_and(|m| m.is_static());
-            if !*o.visible.at(key) || stable_only && !(self.in_static_world[oi] && shading_static) {
+            let stable = object_is_stable(desc, &self.in_static_world, oi);
+            if !*o.visible.at(key) || stable_only && !stable {
                 continue;
             }
             object_to_instance[oi] = Some(instances.len() as u32);
@@ -226,11 +223,7 @@ impl Scene {
                     |k| *o.transform.at(k),
                     o.transform.is_static(),
                 ),
-                stable: self.in_static_world[oi]
-                    && desc
-                        .meshes
-                        .get(o.mesh as usize)
-                        .is_some_and(|m| m.is_static()),
+                stable,
             });
         }
         for ins in &desc.instancers {
@@ -253,13 +246,7 @@ impl Scene {
                         continue;
                     }
                     let is_static = ins.transforms.is_static() && part.transform.is_static();
-                    let stable = is_static
-                        && ins.visible.is_static()
-                        && part.visible.is_static()
-                        && desc
-                            .meshes
-                            .get(part.mesh as usize)
-                            .is_some_and(|m| m.is_static());
+                    let stable = part_is_stable(desc, ins, part);
                     if stable_only && !stable {
                         continue;
                     }
@@ -410,13 +397,7 @@ impl Scene {
             let motion =
                 matches!(inst.motion, Motion::Keys { .. }).then(|| Arc::new(inst.motion.clone()));
             for (t, tri) in mesh.triangles.iter().enumerate() {
-                let mat_id = mesh
-                    .triangle_materials
-                    .get(t)
-                    .copied()
-                    .flatten()
-                    .or(inst.material);
-                let material = self.material_arc(mat_id);
+                let material = self.material_arc(mesh.material_of(t, inst.material));
                 if !material.is_emissive() {
                     continue;
                 }
@@ -464,6 +445,36 @@ impl Scene {
             }
         }
     }
+}
+
+/// True when object `oi` is placed, shown and shaded the same in every frame: part of the
+/// static world, on a mesh whose points and primvars are stored once.
+pub(super) fn object_is_stable(desc: &SceneDesc, in_static_world: &[bool], oi: usize) -> bool {
+    in_static_world[oi]
+        && desc
+            .meshes
+            .get(desc.objects[oi].mesh as usize)
+            .is_some_and(|m| m.is_static())
+}
+
+/// True when `part` of instancer `ins` is placed, shown and shaded the same in every frame:
+/// none of the instancer's or the part's transforms and visibilities change, and its mesh's
+/// points and primvars are stored once.
+pub(super) fn part_is_stable(desc: &SceneDesc, ins: &InstancerDesc, part: &PrototypePart) -> bool {
+    ins.transforms.is_static()
+        && part.transform.is_static()
+        && ins.visible.is_static()
+        && part.visible.is_static()
+        && desc
+            .meshes
+            .get(part.mesh as usize)
+            .is_some_and(|m| m.is_static())
+}
+
+/// True when UsdLux light `l` has no size at some sample (a point, or a direction: a sun of no
+/// angle), as the frames build it.
+pub(super) fn light_is_delta(l: &crate::scene::LightDesc, samples: usize) -> bool {
+    (0..samples.max(1)).any(|k| build_light(l, k).is_some_and(|x| x.is_delta()))
 }
 
 /// The sphere around everything that the lights at infinity start their rays from.

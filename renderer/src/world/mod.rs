@@ -173,21 +173,12 @@ impl Scene {
     /// material that may transmit): the light that glass focuses from it reaches the camera
     /// only by light tracing onto the lens.
     pub fn has_delta_caustics(&self) -> bool {
-        let delta = self.desc.lights.iter().any(|l| match l.shape {
-            LightShape::Sphere {
-                radius,
-                treat_as_point,
-            } => treat_as_point || !(radius > 0.0),
-            // As the light is built: a cone whose versine rounds to 0 is a direction.
-            LightShape::Distant { angle } => {
-                let half = (angle.max(0.0) * 0.5)
-                    .to_radians()
-                    .min(std::f32::consts::FRAC_PI_2);
-                !(2.0 * (0.5 * half).sin().powi(2) > 0.0)
-            }
-            _ => false,
-        });
-        delta && self.materials.iter().any(|m| m.may_transmit())
+        let samples = self.desc.time.samples.len();
+        self.desc
+            .lights
+            .iter()
+            .any(|l| build::light_is_delta(l, samples))
+            && self.materials.iter().any(|m| m.may_transmit())
     }
 
     /// Frame `frame_index` with only what is the same in every frame of the shot (stable
@@ -264,37 +255,27 @@ fn emitters_are_stable(
 ) -> bool {
     let emits = |mesh: u32, own: Option<u32>| {
         desc.meshes.get(mesh as usize).is_some_and(|m| {
-            let emissive = |id: Option<u32>| {
-                id.and_then(|i| materials.get(i as usize))
+            (0..m.triangles.len()).any(|t| {
+                m.material_of(t, own)
+                    .and_then(|i| materials.get(i as usize))
                     .is_some_and(|m| m.is_emissive())
-            };
-            (0..m.triangles.len())
-                .any(|t| emissive(m.triangle_materials.get(t).copied().flatten().or(own)))
+            })
         })
     };
-    let mesh_static = |m: u32| desc.meshes.get(m as usize).is_some_and(|m| m.is_static());
-    let objects = desc.objects.iter().zip(in_static_world).all(|(o, &s)| {
+    let objects = desc.objects.iter().enumerate().all(|(oi, o)| {
         matches!(o.visible, Animated::Static(false))
-            || (s && mesh_static(o.mesh))
+            || build::object_is_stable(desc, in_static_world, oi)
             || !emits(o.mesh, o.material)
     });
     let instancers = desc.instancers.iter().all(|i| {
-        let still = i.transforms.is_static() && i.visible.is_static();
         i.prototypes.iter().all(|p| {
             p.parts.iter().all(|part| {
-                let stable = still
-                    && part.transform.is_static()
-                    && part.visible.is_static()
-                    && mesh_static(part.mesh);
                 // Each instance may bind its own material to a part without one.
-                let materials: Vec<Option<u32>> = if part.material.is_some() {
-                    vec![part.material]
-                } else {
-                    let mut m: Vec<Option<u32>> = i.instance_materials.clone();
-                    m.push(None);
-                    m
-                };
-                stable || materials.into_iter().all(|m| !emits(part.mesh, m))
+                let mut bound = vec![part.material];
+                if part.material.is_none() {
+                    bound.extend(&i.instance_materials);
+                }
+                build::part_is_stable(desc, i, part) || bound.iter().all(|&m| !emits(part.mesh, m))
             })
         })
     });
@@ -308,20 +289,16 @@ fn static_shot(desc: &SceneDesc, in_static_world: &[bool]) -> bool {
 
 /// [`static_shot`], the lights' emission counted only with `emission`.
 fn static_shot_of(desc: &SceneDesc, in_static_world: &[bool], emission: bool) -> bool {
-    let points_static = |m: u32| desc.meshes.get(m as usize).is_some_and(|m| m.is_static());
-    let objects = desc.objects.iter().zip(in_static_world).all(|(o, s)| {
-        (*s && points_static(o.mesh)) || matches!(o.visible, Animated::Static(false))
+    let objects = desc.objects.iter().enumerate().all(|(oi, o)| {
+        build::object_is_stable(desc, in_static_world, oi)
+            || matches!(o.visible, Animated::Static(false))
     });
     let instancers = desc.instancers.iter().all(|i| {
-        i.transforms.is_static()
-            && i.visible.is_static()
-            && i.prototypes.iter().all(|p| {
-                p.parts.iter().all(|part| {
-                    part.transform.is_static()
-                        && part.visible.is_static()
-                        && points_static(part.mesh)
-                })
-            })
+        i.prototypes.iter().all(|p| {
+            p.parts
+                .iter()
+                .all(|part| build::part_is_stable(desc, i, part))
+        })
     });
     let lights = desc.lights.iter().all(|l| {
         l.transform.is_static() && (!emission || l.emission.is_static()) && l.visible.is_static()

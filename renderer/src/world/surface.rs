@@ -250,13 +250,8 @@ impl<'s> FrameScene<'s> {
         let (instance, prim) = self.resolve(h);
         let inst = &self.instances[instance as usize];
         let mesh = &self.scene.desc.meshes[inst.mesh as usize];
-        let id = mesh
-            .triangle_materials
-            .get(prim as usize)
-            .copied()
-            .flatten()
-            .or(inst.material);
-        self.scene.material(id)
+        self.scene
+            .material(mesh.material_of(prim as usize, inst.material))
     }
 
     /// Shading data for a mesh hit.
@@ -356,12 +351,7 @@ impl<'s> FrameScene<'s> {
                 _ => None,
             }
         });
-        let material_id = mesh
-            .triangle_materials
-            .get(t)
-            .copied()
-            .flatten()
-            .or(inst.material);
+        let material_id = mesh.material_of(t, inst.material);
         SurfaceHit {
             t: 0.0,
             p: pos,
