@@ -68,6 +68,9 @@ fn render(
         // `REEL_LIGHT_TRACING_ALWAYS=1`: light tracing onto the lenses even where nothing can
         // focus light (the pass before it left such shots to the camera side).
         light_tracing_always: std::env::var_os("REEL_LIGHT_TRACING_ALWAYS").is_some(),
+        // `REEL_NO_LOBE_SPLIT=1`: glossy plastics' first vertices serve their own frame alone
+        // under a moving camera (the pass before their broad part was reused apart).
+        no_lobe_split: std::env::var_os("REEL_NO_LOBE_SPLIT").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();
@@ -404,10 +407,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy, flicker, caustic, glowcard, glow, glowmetal.
+    // glossy, flicker, caustic, glowcard, glow, glowmetal, plastic.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 13] = [
+    let table: [Shot; 14] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -486,6 +489,20 @@ fn main() {
             "glowing panel, glossy metal wall, ball crossing the box",
             |n| shots::glowing_panel_ball(n, 0.6, 0.2, 1.0),
             k.min(8),
+        ),
+        (
+            "plastic",
+            "glossy plastic box (roughness 0.15), panning camera",
+            |n| {
+                shots::plastic_pan(
+                    n,
+                    std::env::var("REEL_PLASTIC_R")
+                        .ok()
+                        .and_then(|v| v.parse().ok())
+                        .unwrap_or(0.15),
+                )
+            },
+            k,
         ),
     ];
     // The camera-only shot's pass reaches below frame by frame's 128-sample error in the

@@ -224,6 +224,30 @@ pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
     s
 }
 
+/// [`glossy_pan`] with every glossy surface a plastic (the block too: the metallic workflow's
+/// 4 % specular over a diffuse base): no metal or glass, nothing that focuses light, and below
+/// the reuse roughness a highlight over a diffuse base that the pass splits.
+pub fn plastic_pan(frames: usize, roughness: f32) -> SceneDesc {
+    plastic_block(glossy_pan(frames, roughness))
+}
+
+/// [`glossy_hold`] with every glossy surface a plastic ([`plastic_pan`]).
+pub fn plastic_hold(frames: usize, roughness: f32, held: std::ops::Range<usize>) -> SceneDesc {
+    plastic_block(glossy_hold(frames, roughness, held))
+}
+
+/// The glossy box's metal block made a plastic of the metal's colour (metallic 0).
+fn plastic_block(mut s: SceneDesc) -> SceneDesc {
+    let metal = s
+        .materials
+        .iter_mut()
+        .find(|m| m.path == "/Looks/Metal")
+        .expect("the glossy box's metal");
+    metal.path = "/Looks/TintedPlastic".into();
+    metal.metallic = crate::scene::Input::Constant(0.0);
+    s
+}
+
 /// The glossy Cornell box with narrow lobes (`roughness` below the reuse threshold) under a
 /// camera that holds still over the frames in `held` (indices from 0) and pans a step between
 /// every other pair of frames: a locked-off shot's glossy first hits, reused only where the

@@ -231,6 +231,14 @@ pub struct Reuse {
     /// otherwise.
     #[doc(hidden)]
     pub narrow_everywhere: bool,
+    /// First vertices whose narrow lobe lies over a diffuse base (a glossy plastic) serve
+    /// their own frame alone where the camera moves, as before their broad part was reused
+    /// apart from the highlight ([`reuse`]): the baseline that is measured against.
+    pub no_lobe_split: bool,
+    /// A deliberately wrong variant for the tests' negative controls: the split records'
+    /// narrow highlight left out of their own frame. Never set it otherwise.
+    #[doc(hidden)]
+    pub narrow_part_dropped: bool,
     /// Paths through objects that move rigidly serve their own frame alone, as they did
     /// before the shift ([`crate::integrator::bdpt::shift`]): the baseline it is measured
     /// against.
@@ -343,6 +351,19 @@ pub fn render_range<E>(
         .as_ref()
         .is_some_and(|c| c.shutter[0] != c.shutter[1]);
     let brute_force = reuse.per_frame_visibility || open_shutter;
+    // Light tracing's weights travel between frames only where light sampling is the
+    // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
+    // caustics then come from the camera side only). Nor where nothing can focus light
+    // (no glass, no strong specular lobe below the reuse roughness): broad lobes blur light,
+    // a plastic's 4 % reflects little, camera paths find that light as well, and light
+    // tracing onto the window's lenses would cost without paying, or even add variance
+    // (bench/README.md, temporal section, "glowing panel").
+    let no_light_tracing = reuse.no_light_tracing
+        || !scene.light_sampling_is_stable()
+        || !(reuse.light_tracing_always || scene.may_focus_light(MIN_REUSE_ROUGHNESS));
+    // Glossy plastics' first vertices split into a base every frame takes and a highlight
+    // their own frame keeps, in a pass without light tracing (`Bdpt::with_lobe_split`).
+    let split = no_light_tracing && !reuse.no_lobe_split;
     let mut targets = WindowFilms::new(
         aovs,
         w,
@@ -378,6 +399,7 @@ pub fn render_range<E>(
             frame,
             settings.spp,
             factor,
+            split,
         );
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
         let motion = if aovs.contains(&Aov::Motion) {
@@ -404,16 +426,6 @@ pub fn render_range<E>(
             },
             _ => WindowVisibility::Static(frame),
         };
-        // Light tracing's weights travel between frames only where light sampling is the
-        // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
-        // caustics then come from the camera side only). Nor where nothing can focus light
-        // (no glass, no strong specular lobe below the reuse roughness): broad lobes blur light,
-        // a plastic's 4 % reflects little, camera paths find that light as well, and light
-        // tracing onto the window's lenses would cost without paying, or even add variance
-        // (bench/README.md, temporal section, "glowing panel").
-        let no_light_tracing = reuse.no_light_tracing
-            || !scene.light_sampling_is_stable()
-            || !(reuse.light_tracing_always || scene.may_focus_light(MIN_REUSE_ROUGHNESS));
         let win = Window {
             cameras: &cameras,
             source: f,
@@ -433,6 +445,7 @@ pub fn render_range<E>(
             trust_every_path: reuse.trust_every_path,
             source_camera_weights: reuse.source_camera_weights,
             no_light_tracing,
+            no_lobe_split: reuse.no_lobe_split,
             light_scales: if reuse.no_light_scaling {
                 Vec::new()
             } else {
@@ -447,6 +460,7 @@ pub fn render_range<E>(
             fans: !reuse.segment_visibility,
             still: still.clone(),
             narrow_everywhere: reuse.narrow_everywhere,
+            narrow_part_dropped: reuse.narrow_part_dropped,
             lanes: if reuse.scalar_views {
                 None
             } else {
@@ -619,6 +633,12 @@ impl TileInputs<'_, '_> {
             .with_still_cameras(win.still[win.source], win.still[lo..=hi].contains(&true));
         if win.no_light_tracing {
             bdpt = bdpt.without_light_tracing();
+            // Light tracing's weights would need the split's two parts counted apart (its
+            // camera-side strategies reach x1's highlight from one frame, its base from the
+            // window's): only a pass without it splits x1's lobes.
+            if !win.no_lobe_split {
+                bdpt = bdpt.with_lobe_split(MIN_REUSE_ROUGHNESS);
+            }
         }
         if let Some(shift) = shift {
             bdpt = bdpt.with_shift(shift);

@@ -37,6 +37,7 @@ use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
 use crate::camera::{Camera, CameraView, ViewLanes};
 use crate::geometry::{Ray, Rgb, offset_origin};
+use crate::integrator::bdpt::record::MIN_REUSE_ROUGHNESS;
 use crate::integrator::bdpt::{Connection, Record};
 
 /// The window one source frame's samples are reused in.
@@ -92,6 +93,10 @@ pub(crate) struct Window<'c> {
     pub still: Vec<bool>,
     /// The negative control's wrong variant (see `Reuse::narrow_everywhere`).
     pub narrow_everywhere: bool,
+    /// No lobe split in the pass (`Reuse::no_lobe_split`; the records then have none).
+    pub no_lobe_split: bool,
+    /// The negative control's wrong variant (see `Reuse::narrow_part_dropped`).
+    pub narrow_part_dropped: bool,
 }
 
 /// What one record contributes to one target frame.
@@ -143,8 +148,9 @@ pub(crate) struct Scratch {
     /// target evaluates the first BSDF once per direction, not once per connection.
     direction: Vec<u16>,
     /// Per distinct direction, for the target at hand: the first BSDF's diffuse and specular
-    /// parts, and its density (each made when a connection first asks for it).
-    evals: Vec<Option<(Rgb, Rgb)>>,
+    /// parts (for a split record, the specular part but its narrow lobes, and those where
+    /// found), and its density (each made when a connection first asks for it).
+    evals: Vec<Option<(Rgb, Rgb, Option<Rgb>)>>,
     pdfs: Vec<Option<f32>>,
     /// A shifted connection's densities of x1 per frame, each times that frame's density of
     /// the shifted part over the source's.
@@ -241,7 +247,14 @@ impl Window<'_> {
     /// source's window does not hold still (the negative control `narrow_everywhere` keeps it
     /// in the splat).
     pub fn own_alone(&self, rec: &Record) -> bool {
-        rec.narrow && !self.still[self.source] && !self.narrow_everywhere
+        rec.narrow && !rec.split && !self.still[self.source] && !self.narrow_everywhere
+    }
+
+    /// True when target `g` takes a split record's two parts apart ([`Record::split`]): its
+    /// window does not hold still, so it takes the broad part, weighted over the window, and
+    /// (its own record) the highlight alone.
+    fn splits_for(&self, rec: &Record, g: usize) -> bool {
+        rec.split && !self.still[g] && !self.narrow_everywhere
     }
 
     /// True when connection `c`'s path ends on a light whose emission alone changes and the
@@ -296,7 +309,8 @@ impl Window<'_> {
     ) -> (Rgb, LightParts) {
         let (offered, survived) = (counts.offered, counts.survived);
         let own = self.splat_counted(rec, vis, scratch, counts, out);
-        if rec.narrow {
+        // (A split record goes to every frame of the window, whatever holds still.)
+        if rec.narrow && !rec.split {
             (counts.offered, counts.survived) = (offered, survived);
         }
         own
@@ -516,14 +530,18 @@ impl Window<'_> {
         // camera there sees x1 as theirs does): the source's own frame, where its window does
         // not, counts it as produced by itself alone (and takes it outside the splat), and no
         // other frame gives it one.
-        let own_only = rec.narrow && !self.still[f];
+        let own_only = rec.narrow && !rec.split && !self.still[f];
         for g in lo..=hi {
             if taken_outside && g == f {
                 continue;
             }
-            if rec.narrow && g != f && !self.still[g] && !self.narrow_everywhere {
+            if rec.narrow && !rec.split && g != f && !self.still[g] && !self.narrow_everywhere {
                 continue;
             }
+            // A split record's broad part goes to every frame of the window, weighted over
+            // it; its highlight to its own frame alone, as if not recorded (1 / q_own).
+            let split = self.splits_for(rec, g);
+            let highlight = g == f && !self.narrow_part_dropped;
             // Every other frame of the window is offered the record; it survives where that
             // frame sees x1 (on its film, from the same side, unoccluded).
             if g != f {
@@ -559,7 +577,9 @@ impl Window<'_> {
                 }
             };
             if g == f {
-                counts.effective += if alone {
+                // (A split record whose frame keeps its highlight counts as its own alone: the
+                // statistic stays a floor of what every part of the estimate gets.)
+                counts.effective += if alone || split {
                     1.0
                 } else {
                     (q.iter().sum::<f32>() / q_own) as f64
@@ -710,12 +730,45 @@ impl Window<'_> {
                     continue;
                 }
                 let dir = usize::from(direction[i]);
-                let (d, s) = *evals[dir].get_or_insert_with(|| {
-                    match (wo_local, wi_l, &*side_o, &sides[i]) {
-                        (Some(a), Some(b), Some(o), Some(s)) => pair.eval_split(a, o, b, s),
-                        _ => (Rgb::ZERO, Rgb::ZERO),
-                    }
+                // A split record's targets that take the broad part alone skip its narrow
+                // lobes; the others (its own frame, frames whose window holds still) also
+                // find their share. Targets that see x1 along the same direction share what
+                // was found.
+                let need_narrow = !split || highlight;
+                let entry = evals[dir].filter(|e| e.2.is_some() || !need_narrow);
+                let (d, s, n) = entry.unwrap_or_else(|| {
+                    let e = match (wo_local, wi_l, &*side_o, &sides[i]) {
+                        (Some(a), Some(b), Some(o), Some(s)) if !rec.split => {
+                            let (d, s) = pair.eval_split(a, o, b, s);
+                            (d, s, Some(Rgb::ZERO))
+                        }
+                        (Some(a), Some(b), Some(o), Some(s)) if need_narrow => {
+                            let (d, s, n) = pair.eval_split_narrow(a, o, b, s, MIN_REUSE_ROUGHNESS);
+                            (d, (s - n).max(Rgb::ZERO), Some(n))
+                        }
+                        (Some(a), Some(b), Some(o), Some(s)) => {
+                            let (d, s) = pair.eval_broad(a, o, b, s, MIN_REUSE_ROUGHNESS);
+                            (d, s, None)
+                        }
+                        _ => (Rgb::ZERO, Rgb::ZERO, Some(Rgb::ZERO)),
+                    };
+                    evals[dir] = Some(e);
+                    e
                 });
+                // (For a split record `s` is the broad specular part, `n` the narrow one.)
+                let n = n.unwrap_or(Rgb::ZERO);
+                let (s, highlight_w) = if !rec.split {
+                    (s, Rgb::ZERO)
+                } else if !split {
+                    // A target whose window holds still: the whole BSDF.
+                    (s + n, Rgb::ZERO)
+                } else if highlight {
+                    // Its own frame: the highlight at its own weight (times w below: 1 / q_own).
+                    (s, n * (1.0 / (q_own * w)))
+                } else {
+                    (s, Rgb::ZERO)
+                };
+                let s = s + highlight_w;
                 let f = (d + s) * lobes_weight;
                 // g's own light tracing competes for this path too: its weight there, from g's
                 // density of x1 and x1's density toward the next vertex seen from g.

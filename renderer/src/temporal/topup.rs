@@ -18,7 +18,9 @@ use glam::Vec2;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::integrator::bdpt::record::{reusable_lobes, reusable_with_transmission};
+use crate::integrator::bdpt::record::{
+    MIN_REUSE_ROUGHNESS, reusable_lobes, reusable_with_transmission,
+};
 use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
@@ -27,6 +29,7 @@ use crate::world::{FrameScene, Intersection};
 /// camera. They depend on the slot's frame alone
 /// (see the module's note), never on whether its neighbours' cameras hold still: a chunk's
 /// outermost handle knows nothing of the frames beyond it.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn keep_counts(
     counts: &mut HashMap<usize, Vec<u32>>,
     reach: std::ops::RangeInclusive<usize>,
@@ -35,12 +38,13 @@ pub(crate) fn keep_counts(
     fallback: &FrameScene,
     spp: u32,
     factor: u32,
+    split: bool,
 ) {
     counts.retain(|s, _| s >= reach.start());
     for s in reach {
         counts.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
-            sample_counts(scene, &cameras[s], spp, factor)
+            sample_counts(scene, &cameras[s], spp, factor, split)
         });
     }
 }
@@ -71,15 +75,19 @@ pub(crate) enum Footprint {
 
 /// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
 /// or `spp × factor` where its footprint is not all reusable or lies on a light's edge. A
-/// narrow lobe counts as not reusable: whether the frame's window holds still is not the
-/// frame's alone to know.
+/// narrow lobe counts as not reusable (whether the frame's window holds still is not the
+/// frame's alone to know), unless `split`: the pass splits narrow lobes over a diffuse base
+/// (`Record::split`), whose base every frame then reuses (their highlight too takes only the
+/// frame's own samples, as frame by frame's does: measured, more samples there cost more than
+/// they gain, bench/README.md).
 pub(crate) fn sample_counts(
     frame: &FrameScene,
     camera: &Camera,
     spp: u32,
     factor: u32,
+    split: bool,
 ) -> Vec<u32> {
-    counts_of(&footprints(frame, camera, true, false), spp, factor)
+    counts_of(&footprints(frame, camera, true, false, split), spp, factor)
 }
 
 fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
@@ -102,13 +110,15 @@ fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
 /// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
 /// anywhere in the pixel, do not stratify as the frame's own do. `holds` (only for the
 /// default window's rule, [`super::default_window`]; top-up passes false): narrow lobes count
-/// as reused ([`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]). `corners`
+/// as reused ([`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]); `split`:
+/// narrow lobes over a diffuse base do (their base is reused, [`sample_counts`]). `corners`
 /// false (the tests' negative control): the centre's probe alone.
 pub(crate) fn footprints(
     frame: &FrameScene,
     camera: &Camera,
     corners: bool,
     holds: bool,
+    split: bool,
 ) -> Vec<Footprint> {
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
@@ -132,8 +142,12 @@ pub(crate) fn footprints(
                     // What the BSDF there would answer, from the material alone.
                     let ctx = s.shading_context();
                     let transmission = s.material.transmission(&ctx);
-                    reusable_lobes(&s.material.lobes(&ctx), transmission)
+                    let lobes = s.material.lobes(&ctx);
+                    reusable_lobes(&lobes, transmission)
                         || (holds && reusable_with_transmission(transmission))
+                        || (split
+                            && reusable_with_transmission(transmission)
+                            && lobes.narrow_over_diffuse(MIN_REUSE_ROUGHNESS))
                 } {
                     Probe::Reusable
                 } else {
@@ -204,7 +218,7 @@ mod tests {
         let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        counts_of(&footprints(&frame, &camera, corners, false), 3, 4)
+        counts_of(&footprints(&frame, &camera, corners, false, false), 3, 4)
     }
 
     /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent

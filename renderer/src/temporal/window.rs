@@ -72,7 +72,8 @@ pub fn default_window(
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
     let holds = cams[0].same_view(&cams[1]);
-    let footprints = super::topup::footprints(&frame, &probe, true, holds);
+    // (Glossy plastics count as not reusable here, split or not: their highlight is not.)
+    let footprints = super::topup::footprints(&frame, &probe, true, holds, false);
     let own = super::topup::Footprint::Own;
     let unreusable = footprints.iter().filter(|&&f| f == own).count();
     if 4 * unreusable > footprints.len() {

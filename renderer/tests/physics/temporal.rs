@@ -84,8 +84,13 @@ fn window(k: u32) -> Reuse {
 /// The pass (8 samples) against frame-by-frame BDPT (24 samples), 8 renders each, on every
 /// frame of `desc`: each frame's agreement.
 fn converges(desc: &SceneDesc, reuse: Reuse) -> Vec<Agreement> {
-    let fast = estimates(desc, reuse, 8, 8);
-    let reference = estimates(desc, Reuse::default(), 24, 8);
+    converges_over(desc, reuse, 8)
+}
+
+/// [`converges`] over `runs` renders each.
+fn converges_over(desc: &SceneDesc, reuse: Reuse, runs: u32) -> Vec<Agreement> {
+    let fast = estimates(desc, reuse, 8, runs);
+    let reference = estimates(desc, Reuse::default(), 24, runs);
     fast.iter()
         .zip(&reference)
         .map(|(a, b)| agreement(a, b))
@@ -167,6 +172,48 @@ fn narrow_lobes_are_reused_where_the_camera_holds_still() {
         "glossy hold, narrow lobes everywhere",
         &converges(&d, wrong)
     ));
+}
+
+#[test]
+fn glossy_plastics_under_a_moving_camera_reuse_their_base_and_converge() {
+    // Plastic walls and block at roughness 0.1 under a panning camera: a highlight too narrow
+    // to reuse over a diffuse base, nothing that focuses light (no light tracing in the pass).
+    // The pass splits the first vertex: the base and the multiple-scattering lobe go to every
+    // frame of the window, the highlight to its own frame alone.
+    let d = small(shots::plastic_pan(5, 0.1));
+    assert!(!Scene::new(d.clone()).may_focus_light(MIN_REUSE_ROUGHNESS));
+    assert!(check("plastic", &converges(&d, window(2))));
+    // The base is reused: the middle frame's pixel variance at equal samples (no top-up
+    // samples in either) is below a pass's that keeps those first vertices to their frame.
+    let variance = |reuse: Reuse| pixel_variance(&d, reuse, 4, 8, 2);
+    let flat = Reuse {
+        topup: Some(1),
+        ..window(2)
+    };
+    let unsplit = Reuse {
+        no_lobe_split: true,
+        ..flat
+    };
+    let (split, own) = (variance(flat), variance(unsplit));
+    println!("plastic variance: split {split}, kept to their frame {own}");
+    // (Measured 0.71 of it, the Lambert walls' variance, the same in both, included; a split
+    // that reused nothing would give the same images, a ratio of 1.)
+    assert!(split < 0.85 * own, "split {split}, kept {own}");
+    // Negative control: the highlight left out of its own frame.
+    let dropped = Reuse {
+        narrow_part_dropped: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "plastic, highlight dropped",
+        &converges(&d, dropped)
+    ));
+    // A camera that holds still, then pans: frames whose window holds still take the whole
+    // BSDF from their neighbours, the others the base alone, and every frame gets its own
+    // answer. (Over 16 renders: with 8, a block of the held frames' highlight read 5.3
+    // standard errors off, split or not, the reference's heavy tail; with 40, 2.7.)
+    let h = small(shots::plastic_hold(7, 0.1, 0..5));
+    assert!(check("plastic hold", &converges_over(&h, window(2), 16)));
 }
 
 #[test]
@@ -453,6 +500,9 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::ball_box(9, 0.5),
         shots::glossy_hold(9, 0.1, 2..9),
         shots::glossy_hold(9, 0.1, 2..5),
+        // Glossy plastics split into a base every frame takes and a highlight their own frame
+        // keeps, under a camera that moves, then holds still.
+        shots::plastic_hold(9, 0.1, 2..5),
         // A dome over moving geometry, light tracing in the pass (caustics of delta lights)
         // and a deforming mesh.
         shots::glossy_ball_under_dome(9, 0.5),

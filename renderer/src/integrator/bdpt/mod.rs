@@ -65,6 +65,9 @@ pub struct Bdpt<'a> {
     narrow_records: bool,
     /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
     light_tracing: bool,
+    /// Reuse mode, without light tracing: first vertices whose lobes narrower than this
+    /// roughness lie over a diffuse base are recorded split ([`Record::split`]).
+    lobe_split: Option<f32>,
     /// Reuse mode: the frames of the window paths through moving objects are shifted into
     /// ([`shift`]).
     shift: Option<&'a ShiftWindow<'a>>,
@@ -94,6 +97,7 @@ impl<'a> Bdpt<'a> {
             still: false,
             narrow_records: false,
             light_tracing: true,
+            lobe_split: None,
             shift: None,
             shift_buffers: Default::default(),
             shift_cache: Default::default(),
@@ -139,6 +143,18 @@ impl<'a> Bdpt<'a> {
     #[doc(hidden)]
     pub fn without_light_tracing(mut self) -> Self {
         self.light_tracing = false;
+        self
+    }
+
+    /// Reuse mode without light tracing: first vertices whose lobes narrower than `roughness`
+    /// lie over a diffuse base are recorded for every frame of the window, split: their
+    /// broad part goes to every frame, their highlight to their own ([`Record::split`]).
+    pub fn with_lobe_split(mut self, roughness: f32) -> Self {
+        assert!(
+            self.reuse && !self.light_tracing,
+            "the lobe split is for a tracer in reuse mode without light tracing"
+        );
+        self.lobe_split = Some(roughness);
         self
     }
 

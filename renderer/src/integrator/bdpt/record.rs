@@ -70,6 +70,10 @@ pub struct Record {
     /// True when x1's BSDF is reused only from the same view (a narrow lobe): only frames
     /// whose window holds still take it ([`FirstVertexReuse::SameView`]).
     pub narrow: bool,
+    /// For a narrow record: x1's narrow lobes lie over a diffuse base, and the frames whose
+    /// window does not hold still take its broad part (the base, the multiple-scattering
+    /// lobe), its own frame the highlight too ([`crate::material::Paired::eval_split_narrow`]).
+    pub split: bool,
     pub p: Vec3,
     pub ng: Vec3,
     /// Unit direction from x1 toward the sample's own lens point.
@@ -98,6 +102,7 @@ impl Record {
     fn clear(&mut self) {
         self.reusable = false;
         self.narrow = false;
+        self.split = false;
         self.bsdf = None;
         self.emitted = Rgb::ZERO;
         self.connections.clear();
@@ -153,15 +158,22 @@ impl Bdpt<'_> {
         let Some(v) = self.camera.get(1) else {
             return;
         };
-        let narrow = match self.first_vertex_reuse(v) {
+        let reuse = self.first_vertex_reuse(v);
+        let split = reuse == FirstVertexReuse::SameView
+            && self.lobe_split.is_some_and(|roughness| {
+                v.bsdf
+                    .is_some_and(|b| b.lobes.narrow_over_diffuse(roughness))
+            });
+        let narrow = match reuse {
             FirstVertexReuse::None => return,
             FirstVertexReuse::AnyView => false,
-            FirstVertexReuse::SameView if self.narrow_records => true,
+            FirstVertexReuse::SameView if self.narrow_records || split => true,
             FirstVertexReuse::SameView => return,
         };
         let bsdf = v.bsdf;
         r.reusable = true;
         r.narrow = narrow;
+        r.split = split;
         r.p = v.p;
         r.ng = v.ng;
         r.wo = v.wo;
