@@ -68,9 +68,11 @@ fn render(
         // `REEL_LIGHT_TRACING_ALWAYS=1`: light tracing onto the lenses even where nothing can
         // focus light (the pass before it left such shots to the camera side).
         light_tracing_always: std::env::var_os("REEL_LIGHT_TRACING_ALWAYS").is_some(),
-        // `REEL_NO_LOBE_SPLIT=1`: glossy plastics' first vertices serve their own frame alone
-        // under a moving camera (the pass before their broad part was reused apart).
-        no_lobe_split: std::env::var_os("REEL_NO_LOBE_SPLIT").is_some(),
+        // `REEL_WEIGHTS_BY_X1=1`: weights over frames by each frame's density of x1 alone,
+        // narrow lobes kept to their frame (the pass before the weights by the whole path);
+        // `REEL_NARROW_KEPT=1`: the new weights, narrow lobes kept to their frame.
+        weights_by_x1: std::env::var_os("REEL_WEIGHTS_BY_X1").is_some(),
+        narrow_kept: std::env::var_os("REEL_NARROW_KEPT").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();
@@ -407,10 +409,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy, flicker, caustic, glowcard, glow, glowmetal, plastic.
+    // glossy, flicker, caustic, glowcard, glow, glowmetal, plastic, room.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 14] = [
+    let table: [Shot; 15] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -492,16 +494,14 @@ fn main() {
         ),
         (
             "plastic",
-            "glossy plastic box (roughness 0.15), panning camera",
-            |n| {
-                shots::plastic_pan(
-                    n,
-                    std::env::var("REEL_PLASTIC_R")
-                        .ok()
-                        .and_then(|v| v.parse().ok())
-                        .unwrap_or(0.15),
-                )
-            },
+            "glossy plastic wall and block (roughness 0.15), panning camera",
+            |n| shots::plastic_pan(n, 0.15),
+            k,
+        ),
+        (
+            "room",
+            "a room of glossy plastic (roughness 0.15), panning camera",
+            |n| shots::plastic_room(n, 0.15),
             k,
         ),
     ];

@@ -111,24 +111,6 @@ impl Lobes {
         d + s
     }
 
-    /// Which lobes are narrower than `roughness`: (the specular lobe, the clearcoat), each
-    /// only where it reflects at all.
-    fn narrow_lobes(&self, roughness: f32) -> (bool, bool) {
-        (
-            self.f0.max_element() > 0.0 && self.roughness < roughness,
-            self.clearcoat > 0.0 && self.clearcoat_roughness < roughness,
-        )
-    }
-
-    /// True when some lobe is narrower than `roughness` while a diffuse base lies under it
-    /// (a glossy plastic, lacquer, a clearcoat): the value splits into a part smooth in the
-    /// view direction, which another camera can re-evaluate, and a narrow highlight
-    /// ([`Paired::eval_split_narrow`]), which it cannot.
-    pub fn narrow_over_diffuse(&self, roughness: f32) -> bool {
-        let (spec, coat) = self.narrow_lobes(roughness);
-        (spec || coat) && self.diffuse.max_element() > 0.0
-    }
-
     /// True when there is no specular lobe at all (black `f0`, no clearcoat): plain Lambert.
     fn lambert_only(&self) -> bool {
         self.f0 == Rgb::ZERO && self.clearcoat <= 0.0
@@ -220,43 +202,8 @@ impl Lobes {
         specular_albedos: impl FnOnce() -> (Rgb, Rgb, Rgb),
         coat_albedos: impl FnOnce() -> (f32, f32),
     ) -> (Rgb, Rgb) {
-        let (d, s, _) = self.split_terms(
-            f90,
-            ms,
-            wo,
-            wi,
-            e,
-            specular_albedos,
-            coat_albedos,
-            (false, false),
-        );
-        (d, s)
-    }
-
-    /// [`Lobes::split_value`] and the part of its specular value that single-scattering
-    /// specular (under the clearcoat) and the clearcoat are: `(diffuse, specular, (single,
-    /// coat))`; the lobes `skip` names (single-scattering specular, clearcoat) left out of all
-    /// of them (but for what they leave the base: the albedos are the whole lobes').
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn split_terms(
-        &self,
-        f90: f32,
-        ms: &MultipleScattering,
-        wo: Vec3,
-        wi: Vec3,
-        e: (f32, f32),
-        specular_albedos: impl FnOnce() -> (Rgb, Rgb, Rgb),
-        coat_albedos: impl FnOnce() -> (f32, f32),
-        skip: (bool, bool),
-    ) -> (Rgb, Rgb, (Rgb, f32)) {
         // Specular: single and multiple scattering
-        let f_single = if skip.0 {
-            Rgb::ZERO
-        } else {
-            self.spec().reflect(self.f0, f90, wo, wi)
-        };
-        let f_spec = f_single + ms.eval(e.0, e.1);
+        let f_spec = self.spec().reflect(self.f0, f90, wo, wi) + ms.eval(e.0, e.1);
         // Diffuse, coupled to what the specular lobes reflect
         let f_diff = if self.diffuse.max_element() > 0.0 {
             let (so, si, sa) = specular_albedos();
@@ -266,24 +213,16 @@ impl Lobes {
             Rgb::ZERO
         };
         if self.clearcoat <= 0.0 {
-            return (f_diff, f_spec, (f_single, 0.0));
+            return (f_diff, f_spec);
         }
-        let f_coat = if skip.1 {
-            0.0
-        } else {
-            self.clearcoat
-                * self
-                    .coat()
-                    .reflect(Vec3::splat(CLEARCOAT_F0), 1.0, wo, wi)
-                    .x
-        };
+        let f_coat = self.clearcoat
+            * self
+                .coat()
+                .reflect(Vec3::splat(CLEARCOAT_F0), 1.0, wo, wi)
+                .x;
         let (co, ci) = coat_albedos();
         let under = (1.0 - co) * (1.0 - ci);
-        (
-            f_diff * under,
-            Rgb::splat(f_coat) + f_spec * under,
-            (f_single * under, f_coat),
-        )
+        (f_diff * under, Rgb::splat(f_coat) + f_spec * under)
     }
 
     /// Probabilities of choosing (clearcoat, single-scattering specular, cosine-weighted) seen
@@ -532,66 +471,6 @@ impl Paired {
             || (o.specular, i.specular, self.average),
             || (o.coat, i.coat),
         )
-    }
-
-    /// [`Paired::eval_split`] and the part of its specular value from the lobes narrower than
-    /// `roughness` (single-scattering specular, clearcoat): what another view's highlight
-    /// cannot share. The rest (the diffuse base, the multiple-scattering lobe, broader lobes)
-    /// is smooth in the view direction. The first two are [`Paired::eval_split`]'s, bit for
-    /// bit.
-    pub fn eval_split_narrow(
-        &self,
-        wo: Vec3,
-        o: &Side,
-        wi: Vec3,
-        i: &Side,
-        roughness: f32,
-    ) -> (Rgb, Rgb, Rgb) {
-        let l = &self.lobes;
-        if wo.z <= 0.0 || wi.z <= 0.0 || l.lambert_only() {
-            let (d, s) = self.eval_split(wo, o, wi, i);
-            return (d, s, Rgb::ZERO);
-        }
-        let (d, s, (single, coat)) = l.split_terms(
-            self.f90,
-            &self.ms,
-            wo,
-            wi,
-            (o.e.0, i.e.0),
-            || (o.specular, i.specular, self.average),
-            || (o.coat, i.coat),
-            (false, false),
-        );
-        let (spec_narrow, coat_narrow) = l.narrow_lobes(roughness);
-        let mut narrow = Rgb::ZERO;
-        if coat_narrow {
-            narrow += Rgb::splat(coat);
-        }
-        if spec_narrow {
-            narrow += single;
-        }
-        (d, s, narrow)
-    }
-
-    /// [`Paired::eval_split`] without the lobes narrower than `roughness`: the diffuse part,
-    /// and the specular part but for [`Paired::eval_split_narrow`]'s narrow share (not computed: the
-    /// cheaper evaluation for the frames that take only the broad part).
-    pub fn eval_broad(&self, wo: Vec3, o: &Side, wi: Vec3, i: &Side, roughness: f32) -> (Rgb, Rgb) {
-        let l = &self.lobes;
-        if wo.z <= 0.0 || wi.z <= 0.0 || l.lambert_only() {
-            return self.eval_split(wo, o, wi, i);
-        }
-        let (d, s, _) = l.split_terms(
-            self.f90,
-            &self.ms,
-            wo,
-            wi,
-            (o.e.0, i.e.0),
-            || (o.specular, i.specular, self.average),
-            || (o.coat, i.coat),
-            l.narrow_lobes(roughness),
-        );
-        (d, s)
     }
 
     /// [`Lobes::pdf_local`]`(wo, wi)`, with `o` the [`Paired::side`] of `wo`.
@@ -846,41 +725,6 @@ mod tests {
                     sp.to_array().map(f32::to_bits),
                     ps.to_array().map(f32::to_bits)
                 );
-                // The split with the narrow lobes' share: the same two parts, bit for bit, and
-                // a share that is the lobes narrower than 0.3: without a clearcoat, all the
-                // specular part but the multiple-scattering lobe (its value from the tables).
-                let (nd, ns, n) = paired.eval_split_narrow(wo, &o, wi, &i, 0.3);
-                assert_eq!(
-                    (
-                        nd.to_array().map(f32::to_bits),
-                        ns.to_array().map(f32::to_bits)
-                    ),
-                    (
-                        pd.to_array().map(f32::to_bits),
-                        ps.to_array().map(f32::to_bits)
-                    )
-                );
-                let narrow_spec = lobes.f0.max_element() > 0.0 && lobes.roughness < 0.3;
-                let narrow_coat = lobes.clearcoat > 0.0 && lobes.clearcoat_roughness < 0.3;
-                if !narrow_spec && !narrow_coat {
-                    assert_eq!(n, Rgb::ZERO);
-                } else if wo.z > 0.0 && wi.z > 0.0 {
-                    assert!(
-                        n.cmple(ns * 1.000_001 + Vec3::splat(1e-12)).all(),
-                        "{n} {ns}"
-                    );
-                    if lobes.clearcoat == 0.0 {
-                        let (f90, ms) = lobes.specular();
-                        let e = |w: Vec3| directional(w.z, lobes.roughness).0;
-                        let expected = ms.eval(e(wo), e(wi));
-                        let broad = ns - n;
-                        assert!(
-                            (broad - expected).abs().max_element()
-                                <= 1e-5 * ns.max_element() + 1e-7,
-                            "broad {broad}, multiple scattering {expected} (f90 {f90})"
-                        );
-                    }
-                }
                 let (e, pe) = (lobes.eval_local(wo, wi), paired.eval(wo, &o, wi, &i));
                 assert_eq!(
                     e.to_array().map(f32::to_bits),
@@ -916,32 +760,5 @@ mod tests {
             }
         }
         assert!(compared > 1000, "{compared} non-black pairs");
-    }
-
-    #[test]
-    fn narrow_lobes_over_a_diffuse_base_are_told_apart() {
-        let plastic = |roughness, diffuse| Lobes {
-            diffuse: Rgb::splat(diffuse),
-            f0: Rgb::splat(0.04),
-            roughness,
-            clearcoat: 0.0,
-            clearcoat_roughness: 0.5,
-        };
-        assert!(plastic(0.1, 0.5).narrow_over_diffuse(0.3));
-        // Broad enough, or no base under it (a metal), or no specular at all.
-        assert!(!plastic(0.3, 0.5).narrow_over_diffuse(0.3));
-        assert!(!plastic(0.1, 0.0).narrow_over_diffuse(0.3));
-        let lambert = Lobes {
-            f0: Rgb::ZERO,
-            ..plastic(0.1, 0.5)
-        };
-        assert!(!lambert.narrow_over_diffuse(0.3));
-        // A narrow clearcoat over a broad lobe.
-        let coated = Lobes {
-            clearcoat: 1.0,
-            clearcoat_roughness: 0.05,
-            ..plastic(0.6, 0.5)
-        };
-        assert!(coated.narrow_over_diffuse(0.3));
     }
 }

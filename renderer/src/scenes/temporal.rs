@@ -225,10 +225,23 @@ pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
 }
 
 /// [`glossy_pan`] with every glossy surface a plastic (the block too: the metallic workflow's
-/// 4 % specular over a diffuse base): no metal or glass, nothing that focuses light, and below
-/// the reuse roughness a highlight over a diffuse base that the pass splits.
+/// 4 % specular over a diffuse base): no metal or glass, nothing that focuses light (no light
+/// tracing in the pass), and below the reuse roughness narrow highlights over a diffuse base.
 pub fn plastic_pan(frames: usize, roughness: f32) -> SceneDesc {
     plastic_block(glossy_pan(frames, roughness))
+}
+
+/// [`plastic_pan`] with every surface of the box a glossy plastic of its colour at
+/// `roughness` (the walls, floor and ceiling too): a room of lacquer, nearly every pixel a
+/// highlight over a diffuse base.
+pub fn plastic_room(frames: usize, roughness: f32) -> SceneDesc {
+    let mut s = plastic_pan(frames, roughness);
+    for m in &mut s.materials {
+        m.use_specular_workflow = false;
+        m.metallic = crate::scene::Input::Constant(0.0);
+        m.roughness = crate::scene::Input::Constant(roughness);
+    }
+    s
 }
 
 /// [`glossy_hold`] with every glossy surface a plastic ([`plastic_pan`]).

@@ -231,14 +231,25 @@ pub struct Reuse {
     /// otherwise.
     #[doc(hidden)]
     pub narrow_everywhere: bool,
-    /// First vertices whose narrow lobe lies over a diffuse base (a glossy plastic) serve
-    /// their own frame alone where the camera moves, as before their broad part was reused
-    /// apart from the highlight ([`reuse`]): the baseline that is measured against.
-    pub no_lobe_split: bool,
-    /// A deliberately wrong variant for the tests' negative controls: the split records'
-    /// narrow highlight left out of their own frame. Never set it otherwise.
+    /// Paths weighed over frames by each frame's density of x1 alone, as before the weights
+    /// counted the whole path's density (its first BSDF's density toward the next vertex seen
+    /// from each frame, [`reuse`]), and first vertices with narrow lobes kept to their frame
+    /// under a moving camera: the baseline that is measured against.
+    pub weights_by_x1: bool,
+    /// First vertices with narrow lobes serve their own frame alone under a moving camera,
+    /// the weights over frames still by the whole path's density: the baseline for what
+    /// reusing them gains.
+    pub narrow_kept: bool,
+    /// A deliberately wrong variant for the tests' controls: narrow lobes reused by every
+    /// frame, weighed by the densities of x1 alone (unbiased, but another camera's samples of
+    /// a highlight then weigh as much as the target's own). Never set it otherwise.
     #[doc(hidden)]
-    pub narrow_part_dropped: bool,
+    pub narrow_by_x1: bool,
+    /// A deliberately wrong variant for the tests' negative controls: the whole path's
+    /// densities in a neighbour's weights, x1's alone in a frame's own (weights that no longer
+    /// add up to one). Never set it otherwise.
+    #[doc(hidden)]
+    pub path_weights_one_sided: bool,
     /// Paths through objects that move rigidly serve their own frame alone, as they did
     /// before the shift ([`crate::integrator::bdpt::shift`]): the baseline it is measured
     /// against.
@@ -287,6 +298,14 @@ pub struct Reuse {
 /// Default top-up factor: pixels that get no reused samples over all or part of their footprint,
 /// and pixels on the edge of a light seen directly, take 4× their own ([`topup`]).
 pub const TOPUP: u32 = 4;
+
+/// True when the pass traces light onto the window's lenses in `scene`: where light sampling is
+/// the same in every frame (light tracing's weights travel between frames only then) and
+/// something can focus light. Without it, first vertices with narrow lobes are reused by every
+/// frame ([`crate::integrator::bdpt::Bdpt::with_narrow_reuse`]).
+pub(crate) fn traces_light(scene: &Scene) -> bool {
+    scene.light_sampling_is_stable() && scene.may_focus_light(MIN_REUSE_ROUGHNESS)
+}
 
 /// Renders `range`, reusing each sample in the frames of its window, and hands each written
 /// frame to `on_frame` in order as soon as no later source can add to it.
@@ -359,11 +378,11 @@ pub fn render_range<E>(
     // tracing onto the window's lenses would cost without paying, or even add variance
     // (bench/README.md, temporal section, "glowing panel").
     let no_light_tracing = reuse.no_light_tracing
-        || !scene.light_sampling_is_stable()
-        || !(reuse.light_tracing_always || scene.may_focus_light(MIN_REUSE_ROUGHNESS));
-    // Glossy plastics' first vertices split into a base every frame takes and a highlight
-    // their own frame keeps, in a pass without light tracing (`Bdpt::with_lobe_split`).
-    let split = no_light_tracing && !reuse.no_lobe_split;
+        || !(traces_light(scene) || reuse.light_tracing_always && scene.light_sampling_is_stable());
+    // Without light tracing, first vertices with narrow lobes go to every frame of the window
+    // too, weighed by each frame's density of the whole path (`Bdpt::with_narrow_reuse`).
+    let narrow_reused =
+        no_light_tracing && !reuse.narrow_kept && (!reuse.weights_by_x1 || reuse.narrow_by_x1);
     let mut targets = WindowFilms::new(
         aovs,
         w,
@@ -399,7 +418,7 @@ pub fn render_range<E>(
             frame,
             settings.spp,
             factor,
-            split,
+            narrow_reused,
         );
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
         let motion = if aovs.contains(&Aov::Motion) {
@@ -445,7 +464,6 @@ pub fn render_range<E>(
             trust_every_path: reuse.trust_every_path,
             source_camera_weights: reuse.source_camera_weights,
             no_light_tracing,
-            no_lobe_split: reuse.no_lobe_split,
             light_scales: if reuse.no_light_scaling {
                 Vec::new()
             } else {
@@ -460,7 +478,9 @@ pub fn render_range<E>(
             fans: !reuse.segment_visibility,
             still: still.clone(),
             narrow_everywhere: reuse.narrow_everywhere,
-            narrow_part_dropped: reuse.narrow_part_dropped,
+            directional: !reuse.weights_by_x1 && !reuse.narrow_by_x1,
+            one_sided: reuse.path_weights_one_sided,
+            narrow_reused,
             lanes: if reuse.scalar_views {
                 None
             } else {
@@ -633,12 +653,9 @@ impl TileInputs<'_, '_> {
             .with_still_cameras(win.still[win.source], win.still[lo..=hi].contains(&true));
         if win.no_light_tracing {
             bdpt = bdpt.without_light_tracing();
-            // Light tracing's weights would need the split's two parts counted apart (its
-            // camera-side strategies reach x1's highlight from one frame, its base from the
-            // window's): only a pass without it splits x1's lobes.
-            if !win.no_lobe_split {
-                bdpt = bdpt.with_lobe_split(MIN_REUSE_ROUGHNESS);
-            }
+        }
+        if win.narrow_reused {
+            bdpt = bdpt.with_narrow_reuse();
         }
         if let Some(shift) = shift {
             bdpt = bdpt.with_shift(shift);

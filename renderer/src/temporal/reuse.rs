@@ -32,12 +32,20 @@
 //! re-evaluated for g), with [path clear in h] read as "the path shifted into h is valid and
 //! clear there", which a frame's own record asks of each neighbour as the neighbour's record
 //! asks it of the frame.
+//!
+//! Where x1's lobes are narrow (`Record::weighed_by_path`: glossy plastics, lacquer, reused by
+//! every frame in a pass without light tracing), a path's density in frame h also depends on
+//! h's view through x1's BSDF density toward the next vertex (for the strategies that sample
+//! that direction by the BSDF). There q_h is multiplied by ρ_h = 1 − share + share ·
+//! pdf_h(wi) / pdf_f(wi), frame h's density of the whole path over the source's
+//! ([`crate::integrator::bdpt::MisParts::share`]): any positive densities keep the weights
+//! summing to one, and these give another camera's sample of a highlight only the weight its
+//! own lobe earns (without them, a room of lacquer had fireflies: bench/README.md).
 
 use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
 use crate::camera::{Camera, CameraView, ViewLanes};
 use crate::geometry::{Ray, Rgb, offset_origin};
-use crate::integrator::bdpt::record::MIN_REUSE_ROUGHNESS;
 use crate::integrator::bdpt::{Connection, Record};
 
 /// The window one source frame's samples are reused in.
@@ -93,10 +101,15 @@ pub(crate) struct Window<'c> {
     pub still: Vec<bool>,
     /// The negative control's wrong variant (see `Reuse::narrow_everywhere`).
     pub narrow_everywhere: bool,
-    /// No lobe split in the pass (`Reuse::no_lobe_split`; the records then have none).
-    pub no_lobe_split: bool,
-    /// The negative control's wrong variant (see `Reuse::narrow_part_dropped`).
-    pub narrow_part_dropped: bool,
+    /// Weigh a path over frames by each frame's density of the whole path, its first BSDF's
+    /// density toward the next vertex seen from that frame included (else by the densities of
+    /// x1 alone: `Reuse::weights_by_x1`).
+    pub directional: bool,
+    /// First vertices with narrow lobes go to every frame of the window
+    /// (`Bdpt::with_narrow_reuse`).
+    pub narrow_reused: bool,
+    /// The negative control's wrong variant (see `Reuse::path_weights_one_sided`).
+    pub one_sided: bool,
 }
 
 /// What one record contributes to one target frame.
@@ -148,13 +161,18 @@ pub(crate) struct Scratch {
     /// target evaluates the first BSDF once per direction, not once per connection.
     direction: Vec<u16>,
     /// Per distinct direction, for the target at hand: the first BSDF's diffuse and specular
-    /// parts (for a split record, the specular part but its narrow lobes, and those where
-    /// found), and its density (each made when a connection first asks for it).
-    evals: Vec<Option<(Rgb, Rgb, Option<Rgb>)>>,
+    /// parts, and its density (each made when a connection first asks for it).
+    evals: Vec<Option<(Rgb, Rgb)>>,
     pdfs: Vec<Option<f32>>,
     /// A shifted connection's densities of x1 per frame, each times that frame's density of
     /// the shifted part over the source's.
     q_shifted: Vec<f32>,
+    /// Per distinct direction, then per frame of the window: the first BSDF's density toward
+    /// it seen from that frame's camera (for the weights by the whole path's density).
+    pdf_window: Vec<f32>,
+    /// A connection's densities of x1 per frame, each times that frame's density of the rest
+    /// of the path over the source's.
+    q_path: Vec<f32>,
 }
 
 /// The fewest segments tested as one fan: below, each on its own.
@@ -247,14 +265,7 @@ impl Window<'_> {
     /// source's window does not hold still (the negative control `narrow_everywhere` keeps it
     /// in the splat).
     pub fn own_alone(&self, rec: &Record) -> bool {
-        rec.narrow && !rec.split && !self.still[self.source] && !self.narrow_everywhere
-    }
-
-    /// True when target `g` takes a split record's two parts apart ([`Record::split`]): its
-    /// window does not hold still, so it takes the broad part, weighted over the window, and
-    /// (its own record) the highlight alone.
-    fn splits_for(&self, rec: &Record, g: usize) -> bool {
-        rec.split && !self.still[g] && !self.narrow_everywhere
+        rec.narrow && !self.still[self.source] && !self.narrow_everywhere
     }
 
     /// True when connection `c`'s path ends on a light whose emission alone changes and the
@@ -309,8 +320,7 @@ impl Window<'_> {
     ) -> (Rgb, LightParts) {
         let (offered, survived) = (counts.offered, counts.survived);
         let own = self.splat_counted(rec, vis, scratch, counts, out);
-        // (A split record goes to every frame of the window, whatever holds still.)
-        if rec.narrow && !rec.split {
+        if rec.narrow {
             (counts.offered, counts.survived) = (offered, survived);
         }
         own
@@ -336,6 +346,8 @@ impl Window<'_> {
             evals,
             pdfs,
             q_shifted,
+            pdf_window,
+            q_path,
         } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
@@ -522,6 +534,45 @@ impl Window<'_> {
             return self.own_estimate(rec, blocked, f - lo);
         }
         let own_bit = 1u64 << (f - lo);
+        // Each frame's first-BSDF density toward every distinct direction of a record whose
+        // lobes are narrow (`Record::weighed_by_path`), where some connection's path density
+        // depends on it (its direction out of x1 sampled by the BSDF: `Connection::share`):
+        // the weights over frames then count each frame's density of the whole path, not of
+        // x1 alone (module comment).
+        let span = hi - lo + 1;
+        pdf_window.clear();
+        let directional =
+            self.directional && rec.weighed_by_path && rec.connections.iter().any(path_weighted);
+        if directional && let (Some(b), Some((pair, lobes_weight))) = (bsdf.as_ref(), paired) {
+            pdf_window.resize(directions * span, 0.0);
+            let mut done = 0u64;
+            for (i, wi) in wi_local.iter().enumerate() {
+                let dir = usize::from(direction[i]);
+                // (Directions past the 64th are each their own: found again per connection.)
+                if dir < 64 && done & (1 << dir) != 0 {
+                    continue;
+                }
+                if dir < 64 {
+                    done |= 1 << dir;
+                }
+                let Some(wi) = wi else { continue };
+                for (j, v) in views.iter().enumerate() {
+                    let Some(v) = v else { continue };
+                    if let Some(wo) = b.to_local_above(v.c.wi) {
+                        pdf_window[dir * span + j] =
+                            pair.pdf(wo, &pair.side(wo), *wi) * lobes_weight;
+                    }
+                }
+            }
+        }
+        // Connection c's density of its path in slot h over the source's, its direction `dir`.
+        let rho = |c: &Connection, dir: usize, h: usize| -> f32 {
+            let own = pdf_window[dir * span + (f - lo)];
+            if !(own > 0.0) {
+                return 1.0;
+            }
+            (1.0 - c.share) + c.share * (pdf_window[dir * span + (h - lo)] / own)
+        };
         // The view direction (in the first BSDF's frame) the evaluations below were made for,
         // and the view's terms, made with the connections' (see `sides_ready`).
         let mut evaluated_for: Option<[u32; 3]> = None;
@@ -530,18 +581,14 @@ impl Window<'_> {
         // camera there sees x1 as theirs does): the source's own frame, where its window does
         // not, counts it as produced by itself alone (and takes it outside the splat), and no
         // other frame gives it one.
-        let own_only = rec.narrow && !rec.split && !self.still[f];
+        let own_only = rec.narrow && !self.still[f];
         for g in lo..=hi {
             if taken_outside && g == f {
                 continue;
             }
-            if rec.narrow && !rec.split && g != f && !self.still[g] && !self.narrow_everywhere {
+            if rec.narrow && g != f && !self.still[g] && !self.narrow_everywhere {
                 continue;
             }
-            // A split record's broad part goes to every frame of the window, weighted over
-            // it; its highlight to its own frame alone, as if not recorded (1 / q_own).
-            let split = self.splits_for(rec, g);
-            let highlight = g == f && !self.narrow_part_dropped;
             // Every other frame of the window is offered the record; it survives where that
             // frame sees x1 (on its film, from the same side, unoccluded).
             if g != f {
@@ -577,9 +624,7 @@ impl Window<'_> {
                 }
             };
             if g == f {
-                // (A split record whose frame keeps its highlight counts as its own alone: the
-                // statistic stays a floor of what every part of the estimate gets.)
-                counts.effective += if alone || split {
+                counts.effective += if alone {
                     1.0
                 } else {
                     (q.iter().sum::<f32>() / q_own) as f64
@@ -693,6 +738,25 @@ impl Window<'_> {
                 } else {
                     clear
                 };
+                // Weighed by each frame's density of the whole path where it depends on the
+                // frame's view (not for a path the source's frame serves alone).
+                let w = if directional
+                    && !alone
+                    && stable
+                    && path_weighted(c)
+                    && !(self.one_sided && g == f)
+                {
+                    let dir = usize::from(direction[i]);
+                    if g == f {
+                        q_path.clear();
+                        q_path.extend(q.iter().enumerate().map(|(j, &q)| q * rho(c, dir, lo + j)));
+                        own_weight(q_path, f - lo, neighbours, mask)
+                    } else {
+                        neighbour_weight(q_own, q[g - lo] * rho(c, dir, g), neighbours)
+                    }
+                } else {
+                    w
+                };
                 if !sides_ready {
                     sides.extend(wi_local.iter().map(|w| w.map(|w| pair.side(w))));
                     sides_ready = true;
@@ -730,45 +794,12 @@ impl Window<'_> {
                     continue;
                 }
                 let dir = usize::from(direction[i]);
-                // A split record's targets that take the broad part alone skip its narrow
-                // lobes; the others (its own frame, frames whose window holds still) also
-                // find their share. Targets that see x1 along the same direction share what
-                // was found.
-                let need_narrow = !split || highlight;
-                let entry = evals[dir].filter(|e| e.2.is_some() || !need_narrow);
-                let (d, s, n) = entry.unwrap_or_else(|| {
-                    let e = match (wo_local, wi_l, &*side_o, &sides[i]) {
-                        (Some(a), Some(b), Some(o), Some(s)) if !rec.split => {
-                            let (d, s) = pair.eval_split(a, o, b, s);
-                            (d, s, Some(Rgb::ZERO))
-                        }
-                        (Some(a), Some(b), Some(o), Some(s)) if need_narrow => {
-                            let (d, s, n) = pair.eval_split_narrow(a, o, b, s, MIN_REUSE_ROUGHNESS);
-                            (d, (s - n).max(Rgb::ZERO), Some(n))
-                        }
-                        (Some(a), Some(b), Some(o), Some(s)) => {
-                            let (d, s) = pair.eval_broad(a, o, b, s, MIN_REUSE_ROUGHNESS);
-                            (d, s, None)
-                        }
-                        _ => (Rgb::ZERO, Rgb::ZERO, Some(Rgb::ZERO)),
-                    };
-                    evals[dir] = Some(e);
-                    e
+                let (d, s) = *evals[dir].get_or_insert_with(|| {
+                    match (wo_local, wi_l, &*side_o, &sides[i]) {
+                        (Some(a), Some(b), Some(o), Some(s)) => pair.eval_split(a, o, b, s),
+                        _ => (Rgb::ZERO, Rgb::ZERO),
+                    }
                 });
-                // (For a split record `s` is the broad specular part, `n` the narrow one.)
-                let n = n.unwrap_or(Rgb::ZERO);
-                let (s, highlight_w) = if !rec.split {
-                    (s, Rgb::ZERO)
-                } else if !split {
-                    // A target whose window holds still: the whole BSDF.
-                    (s + n, Rgb::ZERO)
-                } else if highlight {
-                    // Its own frame: the highlight at its own weight (times w below: 1 / q_own).
-                    (s, n * (1.0 / (q_own * w)))
-                } else {
-                    (s, Rgb::ZERO)
-                };
-                let s = s + highlight_w;
                 let f = (d + s) * lobes_weight;
                 // g's own light tracing competes for this path too: its weight there, from g's
                 // density of x1 and x1's density toward the next vertex seen from g.
@@ -910,6 +941,16 @@ fn distinct_directions(connections: &[Connection], out: &mut Vec<u16>) -> usize 
 /// How many distinct directions of a record's connections are looked up (see
 /// [`distinct_directions`]).
 const SHARED_DIRECTIONS: usize = 16;
+
+/// True when connection `c` is weighed over frames by the whole path's density (which depends
+/// on each frame's view through x1's BSDF density toward the next vertex): a path not shifted,
+/// whose direction out of x1 some strategy samples by the BSDF, light tracing not competing
+/// for it (its weight counts the frames by x1's density alone, [`LightTracing`]).
+///
+/// [`LightTracing`]: crate::integrator::bdpt::LightTracing
+fn path_weighted(c: &Connection) -> bool {
+    c.share > 0.0 && c.shift.is_none() && !c.tracing.competes()
+}
 
 /// The frames `g − k ..= g + k` of a shot of `n` frames, clipped to it.
 pub(crate) fn window_range(g: usize, k: usize, n: usize) -> (usize, usize) {
@@ -1067,6 +1108,7 @@ mod tests {
         use crate::integrator::bdpt::LightTracing;
         let c = |wi: glam::Vec3| Connection {
             scaled: None,
+            share: 0.0,
             wi,
             rest: Rgb::ONE,
             bounces: 1,

@@ -18,9 +18,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::integrator::bdpt::record::{
-    MIN_REUSE_ROUGHNESS, reusable_lobes, reusable_with_transmission,
-};
+use crate::integrator::bdpt::record::{reusable_lobes, reusable_with_transmission};
 use crate::world::{FrameScene, Intersection};
 
 /// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
@@ -38,13 +36,13 @@ pub(crate) fn keep_counts(
     fallback: &FrameScene,
     spp: u32,
     factor: u32,
-    split: bool,
+    narrow_reused: bool,
 ) {
     counts.retain(|s, _| s >= reach.start());
     for s in reach {
         counts.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
-            sample_counts(scene, &cameras[s], spp, factor, split)
+            sample_counts(scene, &cameras[s], spp, factor, narrow_reused)
         });
     }
 }
@@ -76,18 +74,16 @@ pub(crate) enum Footprint {
 /// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
 /// or `spp × factor` where its footprint is not all reusable or lies on a light's edge. A
 /// narrow lobe counts as not reusable (whether the frame's window holds still is not the
-/// frame's alone to know), unless `split`: the pass splits narrow lobes over a diffuse base
-/// (`Record::split`), whose base every frame then reuses (their highlight too takes only the
-/// frame's own samples, as frame by frame's does: measured, more samples there cost more than
-/// they gain, bench/README.md).
+/// frame's alone to know) unless `narrow_reused`: the pass reuses narrow lobes in every frame
+/// (`Bdpt::with_narrow_reuse`, a shot-wide choice).
 pub(crate) fn sample_counts(
     frame: &FrameScene,
     camera: &Camera,
     spp: u32,
     factor: u32,
-    split: bool,
+    narrow_reused: bool,
 ) -> Vec<u32> {
-    counts_of(&footprints(frame, camera, true, false, split), spp, factor)
+    counts_of(&footprints(frame, camera, true, narrow_reused), spp, factor)
 }
 
 fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
@@ -108,17 +104,15 @@ fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
 /// finds something no other frame reuses (a moving object's silhouette covers part of it),
 /// `LightEdge` where its probes see both an emitter and something else: the edge of a light
 /// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
-/// anywhere in the pixel, do not stratify as the frame's own do. `holds` (only for the
-/// default window's rule, [`super::default_window`]; top-up passes false): narrow lobes count
-/// as reused ([`crate::integrator::bdpt::record::FirstVertexReuse::SameView`]); `split`:
-/// narrow lobes over a diffuse base do (their base is reused, [`sample_counts`]). `corners`
+/// anywhere in the pixel, do not stratify as the frame's own do. `holds`: narrow lobes count
+/// as reused (the default window's rule where the camera holds still, [`super::default_window`],
+/// and a pass that reuses them in every frame: [`sample_counts`]). `corners`
 /// false (the tests' negative control): the centre's probe alone.
 pub(crate) fn footprints(
     frame: &FrameScene,
     camera: &Camera,
     corners: bool,
     holds: bool,
-    split: bool,
 ) -> Vec<Footprint> {
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
@@ -142,12 +136,8 @@ pub(crate) fn footprints(
                     // What the BSDF there would answer, from the material alone.
                     let ctx = s.shading_context();
                     let transmission = s.material.transmission(&ctx);
-                    let lobes = s.material.lobes(&ctx);
-                    reusable_lobes(&lobes, transmission)
+                    reusable_lobes(&s.material.lobes(&ctx), transmission)
                         || (holds && reusable_with_transmission(transmission))
-                        || (split
-                            && reusable_with_transmission(transmission)
-                            && lobes.narrow_over_diffuse(MIN_REUSE_ROUGHNESS))
                 } {
                     Probe::Reusable
                 } else {
@@ -218,7 +208,7 @@ mod tests {
         let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        counts_of(&footprints(&frame, &camera, corners, false, false), 3, 4)
+        counts_of(&footprints(&frame, &camera, corners, false), 3, 4)
     }
 
     /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent

@@ -32,7 +32,8 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// alone changes moves nothing). One with a light the pass cannot follow
 /// ([`a_light_changes`]), or whose first frame shows
 /// mostly surfaces no other frame can reuse (narrow lobes count as reusable where the camera
-/// holds still there), renders frame by frame.
+/// holds still there, or where the pass reuses them: no light tracing), renders frame by
+/// frame.
 pub fn default_window(
     scene: &Scene,
     frames: &[usize],
@@ -71,9 +72,10 @@ pub fn default_window(
         .iter()
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
-    let holds = cams[0].same_view(&cams[1]);
-    // (Glossy plastics count as not reusable here, split or not: their highlight is not.)
-    let footprints = super::topup::footprints(&frame, &probe, true, holds, false);
+    // Narrow lobes count as reusable too where the pass reuses them in every frame (no light
+    // tracing in the shot).
+    let holds = cams[0].same_view(&cams[1]) || !super::traces_light(scene);
+    let footprints = super::topup::footprints(&frame, &probe, true, holds);
     let own = super::topup::Footprint::Own;
     let unreusable = footprints.iter().filter(|&&f| f == own).count();
     if 4 * unreusable > footprints.len() {

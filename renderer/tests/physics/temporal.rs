@@ -175,45 +175,56 @@ fn narrow_lobes_are_reused_where_the_camera_holds_still() {
 }
 
 #[test]
-fn glossy_plastics_under_a_moving_camera_reuse_their_base_and_converge() {
-    // Plastic walls and block at roughness 0.1 under a panning camera: a highlight too narrow
-    // to reuse over a diffuse base, nothing that focuses light (no light tracing in the pass).
-    // The pass splits the first vertex: the base and the multiple-scattering lobe go to every
-    // frame of the window, the highlight to its own frame alone.
+fn narrow_lobes_are_reused_by_every_frame_weighed_by_the_whole_path() {
+    // Glossy plastics at roughness 0.1 under a panning camera, nothing that focuses light (no
+    // light tracing in the pass): every frame of the window reuses their first vertices, each
+    // path weighed over the frames by each frame's density of the whole path (x1's BSDF
+    // density toward the next vertex seen from that frame included), and every frame gets its
+    // own answer: the plastic wall and block, a room all of glossy plastic, and a camera that
+    // holds still, then pans (the last two over 16 renders: with 8, a block of highlights read
+    // 5.1 to 5.3 standard errors off in the estimates' heavy tail, reuse or not; 2.2 to 2.9
+    // with 40).
     let d = small(shots::plastic_pan(5, 0.1));
     assert!(!Scene::new(d.clone()).may_focus_light(MIN_REUSE_ROUGHNESS));
     assert!(check("plastic", &converges(&d, window(2))));
-    // The base is reused: the middle frame's pixel variance at equal samples (no top-up
-    // samples in either) is below a pass's that keeps those first vertices to their frame.
-    let variance = |reuse: Reuse| pixel_variance(&d, reuse, 4, 8, 2);
+    let room = small(shots::plastic_room(5, 0.1));
+    assert!(check("plastic room", &converges_over(&room, window(2), 16)));
+    let held = small(shots::plastic_hold(7, 0.1, 0..5));
+    assert!(check("plastic hold", &converges_over(&held, window(2), 16)));
+    // It pays: the room's middle frame at equal samples (no top-up samples in either) has a
+    // lower pixel variance than a pass that keeps those first vertices to their frame, and far
+    // lower than the same reuse weighed by the densities of x1 alone (another camera's samples
+    // of a highlight weigh as much as the frame's own there: fireflies).
+    let variance = |reuse: Reuse| pixel_variance(&room, reuse, 4, 8, 2);
     let flat = Reuse {
         topup: Some(1),
         ..window(2)
     };
-    let unsplit = Reuse {
-        no_lobe_split: true,
+    let reused = variance(flat);
+    let kept = variance(Reuse {
+        narrow_kept: true,
         ..flat
-    };
-    let (split, own) = (variance(flat), variance(unsplit));
-    println!("plastic variance: split {split}, kept to their frame {own}");
-    // (Measured 0.71 of it, the Lambert walls' variance, the same in both, included; a split
-    // that reused nothing would give the same images, a ratio of 1.)
-    assert!(split < 0.85 * own, "split {split}, kept {own}");
-    // Negative control: the highlight left out of its own frame.
-    let dropped = Reuse {
-        narrow_part_dropped: true,
+    });
+    let by_x1 = variance(Reuse {
+        narrow_by_x1: true,
+        ..flat
+    });
+    println!("room variance: reused {reused}, kept to their frame {kept}, weighed by x1 {by_x1}");
+    assert!(reused < 0.8 * kept, "reused {reused}, kept {kept}");
+    assert!(
+        reused < 0.5 * by_x1,
+        "reused {reused}, weighed by x1 {by_x1}"
+    );
+    // Negative control: the whole path's densities in a neighbour's weights, x1's alone in a
+    // frame's own.
+    let one_sided = Reuse {
+        path_weights_one_sided: true,
         ..window(2)
     };
     assert!(!check(
-        "plastic, highlight dropped",
-        &converges(&d, dropped)
+        "plastic room, one-sided weights",
+        &converges(&room, one_sided)
     ));
-    // A camera that holds still, then pans: frames whose window holds still take the whole
-    // BSDF from their neighbours, the others the base alone, and every frame gets its own
-    // answer. (Over 16 renders: with 8, a block of the held frames' highlight read 5.3
-    // standard errors off, split or not, the reference's heavy tail; with 40, 2.7.)
-    let h = small(shots::plastic_hold(7, 0.1, 0..5));
-    assert!(check("plastic hold", &converges_over(&h, window(2), 16)));
 }
 
 #[test]
@@ -500,8 +511,8 @@ fn chunks_with_handles_are_bit_identical_to_the_whole_range() {
         shots::ball_box(9, 0.5),
         shots::glossy_hold(9, 0.1, 2..9),
         shots::glossy_hold(9, 0.1, 2..5),
-        // Glossy plastics split into a base every frame takes and a highlight their own frame
-        // keeps, under a camera that moves, then holds still.
+        // Narrow lobes reused by every frame (no light tracing), under a camera that moves,
+        // then holds still.
         shots::plastic_hold(9, 0.1, 2..5),
         // A dome over moving geometry, light tracing in the pass (caustics of delta lights)
         // and a deforming mesh.

@@ -35,6 +35,13 @@ pub struct MisParts {
     pub tracing: LightTracing,
     /// `tracing`'s factor at the own camera.
     pub own_factor: f32,
+    /// The share of the frame's strategies (light tracing left out) in the density of this
+    /// strategy's path that sample the direction out of x1 by its BSDF (the camera subpath
+    /// goes on from x1, t ≥ 3): plain densities, whatever the heuristic. Another camera's
+    /// density of the path, relative to this one's, is `1 − share + share · pdf' / pdf` for
+    /// its BSDF density `pdf'` toward the next vertex against this camera's `pdf` (what the
+    /// pass's weights over frames use, `temporal::reuse`).
+    pub share: f32,
 }
 
 /// What takes a reused strategy's weight to another camera's, where light tracing competes:
@@ -170,6 +177,8 @@ impl Bdpt<'_> {
         // camera subpath ends (at x1, or beyond it). This strategy's own term is 1.
         let mut r_t1 = 0.0f32;
         let (mut at_x1, mut beyond) = if t == 2 { (1.0f32, 0.0f32) } else { (0.0, 1.0) };
+        // The same sums of plain density ratios (for `share`).
+        let (mut at_raw, mut beyond_raw) = (at_x1, beyond);
         // Camera side: the strategies that sample more of the path from the light (the one at
         // index i keeps i camera vertices).
         let mut ri = 1.0f32;
@@ -200,20 +209,27 @@ impl Bdpt<'_> {
                 sum += term(ri);
                 if i == 2 {
                     at_x1 += term(ri);
+                    at_raw += ri;
                 } else {
                     beyond += term(ri);
+                    if i > 2 {
+                        beyond_raw += ri;
+                    }
                 }
             }
         }
         // Light side: the strategies that sample more of the path from the camera (all go on
         // beyond x1).
         let rev = (qs_rev.unwrap_or(0.0), qs_minus_rev);
-        self.walk_light_side(light, qs, s, rev, |_, t| {
+        self.walk_light_side(light, qs, s, rev, |_, t, raw| {
             sum += t;
             beyond += t;
+            beyond_raw += raw;
         });
+        let share = beyond_raw / (at_raw + beyond_raw);
         let mut parts = MisParts {
             sum1: 1.0 + sum,
+            share: if share.is_finite() { share } else { 0.0 },
             ..MisParts::default()
         };
         if self.reuse && t == 1 {
@@ -271,7 +287,7 @@ impl Bdpt<'_> {
         // The camera's densities taken out: 1 for its density of y, the area conversion at the
         // vertex before y for y's BSDF density toward it.
         let before = light[s - 1].convert_density(1.0, &light[s - 2], self.frame);
-        self.walk_light_side(light, None, s, (1.0, Some(before)), |i, t| {
+        self.walk_light_side(light, None, s, (1.0, Some(before)), |i, t, _| {
             if i == s - 1 {
                 at += t;
             } else {
@@ -293,7 +309,7 @@ impl Bdpt<'_> {
     /// The light side of a strategy's MIS walk over light subpath `light` (its vertex s − 1
     /// replaced by `qs` where given): for i = s − 1 down to 0, the term of the strategy that
     /// samples light vertices i … s − 1 from the camera instead, relative to this strategy's,
-    /// handed to `add(i, term)` where neither end of that connection is a delta. `rev`: the
+    /// handed to `add(i, term, plain ratio)` where neither end of that connection is a delta. `rev`: the
     /// reverse densities of vertex s − 1 (from the camera side's vertex) and of vertex s − 2
     /// (through vertex s − 1; `None`: its stored one).
     fn walk_light_side(
@@ -302,7 +318,7 @@ impl Bdpt<'_> {
         qs: Option<&Vertex>,
         s: usize,
         (rev_last, rev_before): (f32, Option<f32>),
-        mut add: impl FnMut(usize, f32),
+        mut add: impl FnMut(usize, f32, f32),
     ) {
         let frame = self.frame;
         let term = |x: f32| self.settings.mis_term(x);
@@ -327,7 +343,7 @@ impl Bdpt<'_> {
             };
             ri *= remap0(rev) / remap0(v.pdf_fwd);
             if !delta_i && !delta_light {
-                add(i, term(ri));
+                add(i, term(ri), ri);
             }
         }
     }

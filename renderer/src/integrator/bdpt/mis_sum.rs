@@ -421,6 +421,100 @@ mod tests {
         }
     }
 
+    /// On `samples` camera samples of `desc`: how many strategies with t ≥ 2 contribute, and
+    /// at how many [`MisParts::share`] differs by more than 1e-3 from the share of the
+    /// strategies with t ≥ 3 among those with t ≥ 2 in the balance heuristic's weights of the
+    /// rebuilt path (each strategy's weight its plain density over the sum: an independent
+    /// reading of the same densities). `heuristic`: the weights read (the power heuristic's
+    /// squares are the negative control).
+    ///
+    /// [`MisParts::share`]: super::super::MisParts::share
+    fn shares_off(
+        desc: &SceneDesc,
+        samples: u32,
+        heuristic: crate::integrator::Heuristic,
+    ) -> (usize, usize) {
+        let scene = Scene::new(desc.clone());
+        let frame = scene.frame(
+            0,
+            &FrameOptions {
+                resolution: desc.render.resolution,
+            },
+        );
+        let settings = RenderSettings::default();
+        let reading = RenderSettings {
+            heuristic,
+            ..RenderSettings::default()
+        };
+        let [w, h] = frame.camera.resolution();
+        let mut bdpt = Bdpt::new(&frame, &settings);
+        let (mut paths, mut off) = (0, 0);
+        for i in 0..samples {
+            let pixel = UVec2::new(i % w, (i / w) % h);
+            let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
+            for (s, t, full, _) in bdpt.contributing_paths(pixel, &mut sampler) {
+                if t < 2 {
+                    continue;
+                }
+                let r = rebuild(&frame, &full, t);
+                let b = Bdpt {
+                    camera: r.camera,
+                    light: r.light,
+                    ..Bdpt::new(&frame, &settings)
+                };
+                let share = b.mis_parts(s, t, r.sampled.as_ref()).share;
+                let weights: Vec<(usize, f32)> = (2..=full.len())
+                    .filter(|&t| possible(&frame, &full, t))
+                    .map(|t| {
+                        let r = rebuild(&frame, &full, t);
+                        let b = Bdpt {
+                            camera: r.camera,
+                            light: r.light,
+                            ..Bdpt::new(&frame, &reading)
+                        };
+                        (t, b.mis_weight(full.len() - t, t, r.sampled.as_ref()))
+                    })
+                    .collect();
+                let all: f32 = weights.iter().map(|&(_, w)| w).sum();
+                let beyond: f32 = weights
+                    .iter()
+                    .filter(|&&(t, _)| t >= 3)
+                    .map(|&(_, w)| w)
+                    .sum();
+                let expected = if all > 0.0 { beyond / all } else { 0.0 };
+                paths += 1;
+                if (share - expected).abs() > 1e-3 {
+                    off += 1;
+                }
+            }
+        }
+        (paths, off)
+    }
+
+    #[test]
+    fn the_share_of_strategies_through_x1s_bsdf_reads_the_path_densities() {
+        // What the pass's weights over frames scale by each frame's BSDF density at x1: the
+        // share of the path's density (light tracing left out) from strategies that sample
+        // the direction out of x1 by its BSDF.
+        use crate::integrator::Heuristic;
+        for (name, d) in [
+            ("cornell rect", scenes::cornell_box(true)),
+            ("glossy 0.1", transport::glossy_box(0.1)),
+            ("mixed lights", transport::mixed_lights()),
+        ] {
+            let (paths, off) = shares_off(&d, 2000, Heuristic::Balance);
+            eprintln!("{name}: {paths} paths, {off} shares off");
+            assert!(paths > 300, "{name}: only {paths} paths");
+            assert!(off * 100 < paths, "{name}: {off} of {paths} off");
+        }
+        // Negative control: read from the power heuristic's weights (squared densities).
+        let (paths, off) = shares_off(&transport::glossy_box(0.1), 2000, Heuristic::Power);
+        assert!(
+            off * 5 > paths,
+            "power weights went unseen ({off} of {paths})"
+        );
+    }
+
     #[test]
     fn the_sum_check_catches_missing_delta_flags() {
         // Negative control: an orthographic lens that is not marked as a delta endpoint (the

@@ -65,9 +65,9 @@ pub struct Bdpt<'a> {
     narrow_records: bool,
     /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
     light_tracing: bool,
-    /// Reuse mode, without light tracing: first vertices whose lobes narrower than this
-    /// roughness lie over a diffuse base are recorded split ([`Record::split`]).
-    lobe_split: Option<f32>,
+    /// Reuse mode, without light tracing: first vertices with narrow lobes are recorded for
+    /// every frame of the window, like broad ones ([`Bdpt::with_narrow_reuse`]).
+    narrow_reuse: bool,
     /// Reuse mode: the frames of the window paths through moving objects are shifted into
     /// ([`shift`]).
     shift: Option<&'a ShiftWindow<'a>>,
@@ -97,7 +97,7 @@ impl<'a> Bdpt<'a> {
             still: false,
             narrow_records: false,
             light_tracing: true,
-            lobe_split: None,
+            narrow_reuse: false,
             shift: None,
             shift_buffers: Default::default(),
             shift_cache: Default::default(),
@@ -146,15 +146,18 @@ impl<'a> Bdpt<'a> {
         self
     }
 
-    /// Reuse mode without light tracing: first vertices whose lobes narrower than `roughness`
-    /// lie over a diffuse base are recorded for every frame of the window, split: their
-    /// broad part goes to every frame, their highlight to their own ([`Record::split`]).
-    pub fn with_lobe_split(mut self, roughness: f32) -> Self {
+    /// Reuse mode without light tracing: first vertices with narrow lobes are recorded for
+    /// every frame of the window, like broad ones. The pass weighs every path over frames by
+    /// each frame's density of the whole path, x1's BSDF density toward the next vertex seen
+    /// from that frame's camera included, so another frame's samples count only where its lobe
+    /// samples the path as well as the target's own ([`MisParts::share`]). (With light tracing
+    /// its weight would have to count those densities too: not done, they stay narrow.)
+    pub fn with_narrow_reuse(mut self) -> Self {
         assert!(
             self.reuse && !self.light_tracing,
-            "the lobe split is for a tracer in reuse mode without light tracing"
+            "narrow reuse is for a tracer in reuse mode without light tracing"
         );
-        self.lobe_split = Some(roughness);
+        self.narrow_reuse = true;
         self
     }
 

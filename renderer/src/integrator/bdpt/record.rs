@@ -20,11 +20,14 @@ use crate::geometry::{Ray, Rgb};
 use crate::material::Bsdf;
 use crate::material::bsdf::Lobes;
 
-/// Roughness below which a specular lobe at the first vertex is too narrow to reuse: the
-/// continuation was drawn from f's lobe around f's mirror direction, and another camera's
-/// highlight lies elsewhere (the classic failure under a panning camera). Such samples serve
-/// their own frame only, and the frames that see them along the same direction (a window whose
-/// camera holds still: [`FirstVertexReuse::SameView`]).
+/// Roughness below which a specular lobe at the first vertex is narrow: the continuation was
+/// drawn from f's lobe around f's mirror direction, and another camera's highlight lies
+/// elsewhere (the classic failure under a panning camera). Where light tracing runs in the
+/// pass, such samples serve their own frame only, and the frames that see them along the same
+/// direction (a window whose camera holds still: [`FirstVertexReuse::SameView`]); without it,
+/// every frame of the window reuses them ([`Bdpt::with_narrow_reuse`]), weighted by each
+/// frame's density of the whole path (`temporal::reuse`). Light tracing also decides by it
+/// where it runs ([`crate::material::Material::may_focus_light`]).
 pub const MIN_REUSE_ROUGHNESS: f32 = 0.3;
 
 /// One strategy's contribution through the first vertex.
@@ -59,6 +62,9 @@ pub struct Connection {
     /// emission alone changes (by a positive factor per channel): the light, whose radiance in
     /// another frame over the source's scales the path there (the pass reuses it so).
     pub scaled: Option<u32>,
+    /// [`MisParts::share`]: how much of the frame's density of the path samples its direction
+    /// out of x1 by x1's BSDF (seen from the sample's own camera).
+    pub share: f32,
 }
 
 /// A sample's first eye vertex and what reached the camera through it.
@@ -70,10 +76,11 @@ pub struct Record {
     /// True when x1's BSDF is reused only from the same view (a narrow lobe): only frames
     /// whose window holds still take it ([`FirstVertexReuse::SameView`]).
     pub narrow: bool,
-    /// For a narrow record: x1's narrow lobes lie over a diffuse base, and the frames whose
-    /// window does not hold still take its broad part (the base, the multiple-scattering
-    /// lobe), its own frame the highlight too ([`crate::material::Paired::eval_split_narrow`]).
-    pub split: bool,
+    /// True when x1's lobes are narrow and every frame reuses it ([`Bdpt::with_narrow_reuse`]):
+    /// the pass weighs its paths over frames by each frame's density of the whole path
+    /// ([`Connection::share`]; broad lobes by the densities of x1, which measured the same
+    /// errors for less work).
+    pub weighed_by_path: bool,
     pub p: Vec3,
     pub ng: Vec3,
     /// Unit direction from x1 toward the sample's own lens point.
@@ -102,7 +109,7 @@ impl Record {
     fn clear(&mut self) {
         self.reusable = false;
         self.narrow = false;
-        self.split = false;
+        self.weighed_by_path = false;
         self.bsdf = None;
         self.emitted = Rgb::ZERO;
         self.connections.clear();
@@ -159,21 +166,17 @@ impl Bdpt<'_> {
             return;
         };
         let reuse = self.first_vertex_reuse(v);
-        let split = reuse == FirstVertexReuse::SameView
-            && self.lobe_split.is_some_and(|roughness| {
-                v.bsdf
-                    .is_some_and(|b| b.lobes.narrow_over_diffuse(roughness))
-            });
         let narrow = match reuse {
             FirstVertexReuse::None => return,
             FirstVertexReuse::AnyView => false,
-            FirstVertexReuse::SameView if self.narrow_records || split => true,
+            FirstVertexReuse::SameView if self.narrow_reuse => false,
+            FirstVertexReuse::SameView if self.narrow_records => true,
             FirstVertexReuse::SameView => return,
         };
         let bsdf = v.bsdf;
         r.reusable = true;
         r.narrow = narrow;
-        r.split = split;
+        r.weighed_by_path = reuse == FirstVertexReuse::SameView && self.narrow_reuse;
         r.p = v.p;
         r.ng = v.ng;
         r.wo = v.wo;
@@ -360,6 +363,7 @@ impl Bdpt<'_> {
             shift: moved.map(|_| start),
             moved_segments,
             scaled,
+            share: mis.share,
         });
     }
 
