@@ -69,10 +69,8 @@ fn render(
         // focus light (the pass before it left such shots to the camera side).
         light_tracing_always: std::env::var_os("REEL_LIGHT_TRACING_ALWAYS").is_some(),
         // `REEL_WEIGHTS_BY_X1=1`: weights over frames by each frame's density of x1 alone,
-        // narrow lobes kept to their frame (the pass before the weights by the whole path);
-        // `REEL_NARROW_KEPT=1`: the new weights, narrow lobes kept to their frame.
+        // narrow lobes kept to their frame (the pass before the weights by the whole path).
         weights_by_x1: std::env::var_os("REEL_WEIGHTS_BY_X1").is_some(),
-        narrow_kept: std::env::var_os("REEL_NARROW_KEPT").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();

@@ -236,10 +236,6 @@ pub struct Reuse {
     /// from each frame, [`reuse`]), and first vertices with narrow lobes kept to their frame
     /// under a moving camera: the baseline that is measured against.
     pub weights_by_x1: bool,
-    /// First vertices with narrow lobes serve their own frame alone under a moving camera,
-    /// the weights over frames still by the whole path's density: the baseline for what
-    /// reusing them gains.
-    pub narrow_kept: bool,
     /// A deliberately wrong variant for the tests' controls: narrow lobes reused by every
     /// frame, weighed by the densities of x1 alone (unbiased, but another camera's samples of
     /// a highlight then weigh as much as the target's own). Never set it otherwise.
@@ -299,12 +295,27 @@ pub struct Reuse {
 /// and pixels on the edge of a light seen directly, take 4× their own ([`topup`]).
 pub const TOPUP: u32 = 4;
 
-/// True when the pass traces light onto the window's lenses in `scene`: where light sampling is
-/// the same in every frame (light tracing's weights travel between frames only then) and
-/// something can focus light. Without it, first vertices with narrow lobes are reused by every
-/// frame ([`crate::integrator::bdpt::Bdpt::with_narrow_reuse`]).
-pub(crate) fn traces_light(scene: &Scene) -> bool {
-    scene.light_sampling_is_stable() && scene.may_focus_light(MIN_REUSE_ROUGHNESS)
+/// True when the pass with `reuse` traces light onto the window's lenses in `scene`. Light
+/// tracing's weights travel between frames only where light sampling is the same in every
+/// frame; elsewhere the pass leaves light tracing out (as unbiased, caustics then come from
+/// the camera side only). Nor where nothing can focus light (no glass, no strong specular lobe
+/// below the reuse roughness): broad lobes blur light, a plastic's 4 % reflects little, camera
+/// paths find that light as well, and light tracing onto the window's lenses would cost
+/// without paying, or even add variance (bench/README.md, temporal section, "glowing panel").
+fn traces_light(scene: &Scene, reuse: &Reuse) -> bool {
+    !reuse.no_light_tracing
+        && scene.light_sampling_is_stable()
+        && (reuse.light_tracing_always || scene.may_focus_light(MIN_REUSE_ROUGHNESS))
+}
+
+/// True when the pass with `reuse` reuses first vertices with narrow lobes in every frame of
+/// the window ([`crate::integrator::bdpt::Bdpt::with_narrow_reuse`]): where it traces no light
+/// ([`traces_light`]) and light sampling is the same in every frame (the weights by the whole
+/// path's density read every frame's density of the path with the source's light sampling).
+pub(crate) fn reuses_narrow_lobes(scene: &Scene, reuse: &Reuse) -> bool {
+    !traces_light(scene, reuse)
+        && scene.light_sampling_is_stable()
+        && (!reuse.weights_by_x1 || reuse.narrow_by_x1)
 }
 
 /// Renders `range`, reusing each sample in the frames of its window, and hands each written
@@ -370,19 +381,11 @@ pub fn render_range<E>(
         .as_ref()
         .is_some_and(|c| c.shutter[0] != c.shutter[1]);
     let brute_force = reuse.per_frame_visibility || open_shutter;
-    // Light tracing's weights travel between frames only where light sampling is the
-    // same in every frame; elsewhere the pass leaves light tracing out (as unbiased,
-    // caustics then come from the camera side only). Nor where nothing can focus light
-    // (no glass, no strong specular lobe below the reuse roughness): broad lobes blur light,
-    // a plastic's 4 % reflects little, camera paths find that light as well, and light
-    // tracing onto the window's lenses would cost without paying, or even add variance
-    // (bench/README.md, temporal section, "glowing panel").
-    let no_light_tracing = reuse.no_light_tracing
-        || !(traces_light(scene) || reuse.light_tracing_always && scene.light_sampling_is_stable());
-    // Without light tracing, first vertices with narrow lobes go to every frame of the window
-    // too, weighed by each frame's density of the whole path (`Bdpt::with_narrow_reuse`).
-    let narrow_reused =
-        no_light_tracing && !reuse.narrow_kept && (!reuse.weights_by_x1 || reuse.narrow_by_x1);
+    let no_light_tracing = !traces_light(scene, &reuse);
+    // Without light tracing (and with the same light sampling in every frame), first vertices
+    // with narrow lobes go to every frame of the window too, weighed by each frame's density
+    // of the whole path (`Bdpt::with_narrow_reuse`).
+    let narrow_reused = reuses_narrow_lobes(scene, &reuse);
     let mut targets = WindowFilms::new(
         aovs,
         w,

@@ -173,6 +173,8 @@ pub(crate) struct Scratch {
     /// A connection's densities of x1 per frame, each times that frame's density of the rest
     /// of the path over the source's.
     q_path: Vec<f32>,
+    /// Per distinct direction: its local direction (`None` inside: below the surface).
+    direction_wi: Vec<Option<Option<glam::Vec3>>>,
 }
 
 /// The fewest segments tested as one fan: below, each on its own.
@@ -306,8 +308,8 @@ impl Window<'_> {
     /// Returns what belongs to the sample's own pixel but could not be placed through its own
     /// view (where the visibility test fails for the source itself at a grazing point): its
     /// whole estimate and its light components, which only the source produces there
-    /// ([`Self::own_estimate`]). Records with narrow lobes are left out of the offered and
-    /// survived counts: whether a frame records them at all depends on whether a frame of
+    /// ([`Self::own_estimate`]). [`Record::narrow`] records (kept to frames whose window
+    /// holds still) are left out of the offered and survived counts: whether a frame records them at all depends on whether a frame of
     /// its window holds still, which a chunk's handle may judge otherwise than the whole
     /// range, and the statistics in a written frame's header must not differ between them.
     pub fn splat(
@@ -348,6 +350,7 @@ impl Window<'_> {
             q_shifted,
             pdf_window,
             q_path,
+            direction_wi,
         } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's
@@ -545,22 +548,20 @@ impl Window<'_> {
             self.directional && rec.weighed_by_path && rec.connections.iter().any(path_weighted);
         if directional && let (Some(b), Some((pair, lobes_weight))) = (bsdf.as_ref(), paired) {
             pdf_window.resize(directions * span, 0.0);
-            let mut done = 0u64;
+            // Each distinct direction (in the BSDF's frame), then each frame's view of x1 once.
+            direction_wi.clear();
+            direction_wi.resize(directions, None);
             for (i, wi) in wi_local.iter().enumerate() {
-                let dir = usize::from(direction[i]);
-                // (Directions past the 64th are each their own: found again per connection.)
-                if dir < 64 && done & (1 << dir) != 0 {
+                direction_wi[usize::from(direction[i])].get_or_insert(*wi);
+            }
+            for (j, v) in views.iter().enumerate() {
+                let Some(wo) = v.as_ref().and_then(|v| b.to_local_above(v.c.wi)) else {
                     continue;
-                }
-                if dir < 64 {
-                    done |= 1 << dir;
-                }
-                let Some(wi) = wi else { continue };
-                for (j, v) in views.iter().enumerate() {
-                    let Some(v) = v else { continue };
-                    if let Some(wo) = b.to_local_above(v.c.wi) {
-                        pdf_window[dir * span + j] =
-                            pair.pdf(wo, &pair.side(wo), *wi) * lobes_weight;
+                };
+                let side = pair.side(wo);
+                for (dir, wi) in direction_wi.iter().enumerate() {
+                    if let Some(Some(wi)) = wi {
+                        pdf_window[dir * span + j] = pair.pdf(wo, &side, *wi) * lobes_weight;
                     }
                 }
             }

@@ -1,7 +1,7 @@
 //! The default window: how many frames each side of a source reuse its samples. (The films of
 //! a window, the frames still receiving contributions, are [`crate::film::window`]'s.)
 
-use super::MAX_WINDOW;
+use super::{MAX_WINDOW, Reuse};
 use crate::aov::Aov;
 use crate::camera::Camera;
 use crate::film::FrameImage;
@@ -73,8 +73,8 @@ pub fn default_window(
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
     // Narrow lobes count as reusable too where the pass reuses them in every frame (no light
-    // tracing in the shot).
-    let holds = cams[0].same_view(&cams[1]) || !super::traces_light(scene);
+    // tracing in the shot, light sampling the same in every frame).
+    let holds = cams[0].same_view(&cams[1]) || super::reuses_narrow_lobes(scene, &Reuse::default());
     let footprints = super::topup::footprints(&frame, &probe, true, holds);
     let own = super::topup::Footprint::Own;
     let unreusable = footprints.iter().filter(|&&f| f == own).count();

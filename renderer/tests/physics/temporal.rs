@@ -202,7 +202,7 @@ fn narrow_lobes_are_reused_by_every_frame_weighed_by_the_whole_path() {
     };
     let reused = variance(flat);
     let kept = variance(Reuse {
-        narrow_kept: true,
+        weights_by_x1: true,
         ..flat
     });
     let by_x1 = variance(Reuse {
@@ -1013,4 +1013,16 @@ fn a_glowing_panel_beside_a_moving_ball_converges_with_light_tracing() {
         );
     }
     assert!(check("moving panel", &converges(&moving, window(2))));
+    // Nor does it reuse the plastic wall's narrow lobes there: the frames' densities of a path
+    // then differ by their light sampling too, which the weights by the whole path leave out.
+    // The moving panel's images are those of the pass before narrow lobes were reused (weights
+    // by x1), bit for bit; with the panel still, they are not.
+    let s = settings(IntegratorKind::Bdpt, 2, 3);
+    let by_x1 = Reuse {
+        weights_by_x1: true,
+        ..window(2)
+    };
+    let image_bits = |shot: &SceneDesc, r: Reuse| bits(&render_shot(shot, r, &s, 0..5, &all(shot)));
+    assert!(image_bits(&moving, window(2)) == image_bits(&moving, by_x1));
+    assert!(image_bits(&d, window(2)) != image_bits(&d, by_x1));
 }

@@ -37,10 +37,11 @@ pub struct MisParts {
     pub own_factor: f32,
     /// The share of the frame's strategies (light tracing left out) in the density of this
     /// strategy's path that sample the direction out of x1 by its BSDF (the camera subpath
-    /// goes on from x1, t ≥ 3): plain densities, whatever the heuristic. Another camera's
-    /// density of the path, relative to this one's, is `1 − share + share · pdf' / pdf` for
-    /// its BSDF density `pdf'` toward the next vertex against this camera's `pdf` (what the
-    /// pass's weights over frames use, `temporal::reuse`).
+    /// goes on from x1, t ≥ 3): plain densities, whatever the heuristic. Another camera that
+    /// samples lights as this one's frame does has a density of the path, relative to this
+    /// one's, of `p'(x1) / p(x1) · (1 − share + share · pdf' / pdf)`, `p` the cameras'
+    /// densities of x1 and `pdf` x1's BSDF densities toward the next vertex seen from each
+    /// (what the pass's weights over frames use, `temporal::reuse`).
     pub share: f32,
 }
 
@@ -226,10 +227,22 @@ impl Bdpt<'_> {
             beyond += t;
             beyond_raw += raw;
         });
-        let share = beyond_raw / (at_raw + beyond_raw);
+        // (Ratios too large for f32 mean that side takes the whole density; light tracing's
+        // own strategy, t = 1, has no share.)
+        let share = if t < 2 {
+            0.0
+        } else if beyond_raw.is_infinite() {
+            1.0
+        } else if at_raw.is_infinite() {
+            0.0
+        } else {
+            let (a, b) = (f64::from(at_raw), f64::from(beyond_raw));
+            let s = b / (a + b);
+            if s.is_finite() { s as f32 } else { 0.0 }
+        };
         let mut parts = MisParts {
             sum1: 1.0 + sum,
-            share: if share.is_finite() { share } else { 0.0 },
+            share,
             ..MisParts::default()
         };
         if self.reuse && t == 1 {
@@ -309,9 +322,9 @@ impl Bdpt<'_> {
     /// The light side of a strategy's MIS walk over light subpath `light` (its vertex s − 1
     /// replaced by `qs` where given): for i = s − 1 down to 0, the term of the strategy that
     /// samples light vertices i … s − 1 from the camera instead, relative to this strategy's,
-    /// handed to `add(i, term, plain ratio)` where neither end of that connection is a delta. `rev`: the
-    /// reverse densities of vertex s − 1 (from the camera side's vertex) and of vertex s − 2
-    /// (through vertex s − 1; `None`: its stored one).
+    /// handed to `add(i, term, plain ratio)` where neither end of that connection is a delta.
+    /// `rev`: the reverse densities of vertex s − 1 (from the camera side's vertex) and of
+    /// vertex s − 2 (through vertex s − 1; `None`: its stored one).
     fn walk_light_side(
         &self,
         light: &[Vertex],

@@ -71,10 +71,13 @@ pub struct Connection {
 #[derive(Clone, Debug, Default)]
 pub struct Record {
     /// True when other frames may reuse the sample: the first vertex is on geometry that is the
-    /// same in every frame, with a BSDF that has no delta part and no narrow lobe.
+    /// same in every frame, with a BSDF that has no delta part (and, with light tracing in the
+    /// pass, no narrow lobe, unless some frame of the window holds still: `narrow`).
     pub reusable: bool,
-    /// True when x1's BSDF is reused only from the same view (a narrow lobe): only frames
-    /// whose window holds still take it ([`FirstVertexReuse::SameView`]).
+    /// True when x1's BSDF is reused only from the same view (a narrow lobe in a pass with
+    /// light tracing): only frames whose window holds still take it
+    /// ([`FirstVertexReuse::SameView`]). A narrow lobe every frame reuses
+    /// ([`Bdpt::with_narrow_reuse`]) is not `narrow` but `weighed_by_path`.
     pub narrow: bool,
     /// True when x1's lobes are narrow and every frame reuses it ([`Bdpt::with_narrow_reuse`]):
     /// the pass weighs its paths over frames by each frame's density of the whole path
