@@ -242,9 +242,14 @@ struct Report {
     stored_off: usize,
 }
 
-/// Samples `samples` camera samples of `desc` and checks every contributing path; `tamper`
-/// changes the rebuilt subpaths before they are weighed (for the negative control).
-fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) -> Report {
+/// Frame 0 of `desc` and a tracer for it (default settings), handed to `each` with the pixel
+/// and a fresh sampler of each of `samples` camera samples (pixels in scanline order, then
+/// again with the next sample index).
+fn for_each_sample(
+    desc: &SceneDesc,
+    samples: u32,
+    mut each: impl FnMut(&FrameScene, &mut Bdpt, UVec2, &mut Sampler),
+) {
     let scene = Scene::new(desc.clone());
     let frame = scene.frame(
         0,
@@ -255,30 +260,39 @@ fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) ->
     let settings = RenderSettings::default();
     let [w, h] = frame.camera.resolution();
     let mut bdpt = Bdpt::new(&frame, &settings);
+    for i in 0..samples {
+        let pixel = UVec2::new(i % w, (i / w) % h);
+        let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
+        each(&frame, &mut bdpt, pixel, &mut sampler);
+    }
+}
+
+/// Samples `samples` camera samples of `desc` and checks every contributing path; `tamper`
+/// changes the rebuilt subpaths before they are weighed (for the negative control).
+fn check_scene(desc: &SceneDesc, samples: u32, tamper: &dyn Fn(&mut Rebuilt)) -> Report {
+    let settings = RenderSettings::default();
     let mut report = Report {
         paths: 0,
         worst: 0.0,
         stored_off: 0,
     };
-    for i in 0..samples {
-        let pixel = UVec2::new(i % w, (i / w) % h);
-        let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
-        for (s, t, full, w_sampled) in bdpt.contributing_paths(pixel, &mut sampler) {
-            let sum = weight_sum(&frame, &settings, &full, tamper);
+    for_each_sample(desc, samples, |frame, bdpt, pixel, sampler| {
+        for (s, t, full, w_sampled) in bdpt.contributing_paths(pixel, sampler) {
+            let sum = weight_sum(frame, &settings, &full, tamper);
             report.paths += 1;
             report.worst = report.worst.max((sum - 1.0).abs());
-            let r = rebuild(&frame, &full, t);
+            let r = rebuild(frame, &full, t);
             let b = Bdpt {
                 camera: r.camera,
                 light: r.light,
-                ..Bdpt::new(&frame, &settings)
+                ..Bdpt::new(frame, &settings)
             };
             let w_rebuilt = b.mis_weight(s, t, r.sampled.as_ref());
             if (w_rebuilt - w_sampled).abs() > 1e-2 {
                 report.stored_off += 1;
             }
         }
-    }
+    });
     report
 }
 
@@ -349,25 +363,13 @@ mod tests {
     /// differs from light tracing's own weight for the lens it was traced onto by more than
     /// 1e-3 (relative); `wrong`: the terms' two sums swapped (the negative control).
     fn traced_weights_off(desc: &SceneDesc, samples: u32, wrong: bool) -> (usize, usize) {
-        let scene = Scene::new(desc.clone());
-        let frame = scene.frame(
-            0,
-            &FrameOptions {
-                resolution: desc.render.resolution,
-            },
-        );
-        let settings = RenderSettings::default();
-        let power = settings.heuristic == crate::integrator::Heuristic::Power;
-        let [w, h] = frame.camera.resolution();
-        let mut bdpt = Bdpt::new(&frame, &settings);
+        let power = RenderSettings::default().heuristic == crate::integrator::Heuristic::Power;
         let (mut paths, mut off) = (0, 0);
-        for i in 0..samples {
-            let pixel = UVec2::new(i % w, (i / w) % h);
-            let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
-            let (time, _) = bdpt.camera_subpath(pixel, &mut sampler);
-            bdpt.light_subpath(time, &mut sampler);
+        for_each_sample(desc, samples, |frame, bdpt, pixel, sampler| {
+            let (time, _) = bdpt.camera_subpath(pixel, sampler);
+            bdpt.light_subpath(time, sampler);
             for (s, t) in bdpt.strategies().filter(|&(_, t)| t == 1) {
-                let c = bdpt.connect(s, t, time, &mut sampler);
+                let c = bdpt.connect(s, t, time, sampler);
                 if c.value == Rgb::ZERO {
                     continue;
                 }
@@ -385,14 +387,14 @@ mod tests {
                     tracing,
                 };
                 let any = traced
-                    .onto(&frame.camera, &frame, (1.0, power))
+                    .onto(&frame.camera, frame, (1.0, power))
                     .map_or(0.0, |v| v.weight);
                 paths += 1;
                 if (any - own).abs() > 1e-3 * own.max(1e-3) {
                     off += 1;
                 }
             }
-        }
+        });
         (paths, off)
     }
 
@@ -434,43 +436,32 @@ mod tests {
         samples: u32,
         heuristic: crate::integrator::Heuristic,
     ) -> (usize, usize) {
-        let scene = Scene::new(desc.clone());
-        let frame = scene.frame(
-            0,
-            &FrameOptions {
-                resolution: desc.render.resolution,
-            },
-        );
         let settings = RenderSettings::default();
         let reading = RenderSettings {
             heuristic,
             ..RenderSettings::default()
         };
-        let [w, h] = frame.camera.resolution();
-        let mut bdpt = Bdpt::new(&frame, &settings);
         let (mut paths, mut off) = (0, 0);
-        for i in 0..samples {
-            let pixel = UVec2::new(i % w, (i / w) % h);
-            let mut sampler = Sampler::new(pixel.x, pixel.y, i / (w * h), 17, 0);
-            for (s, t, full, _) in bdpt.contributing_paths(pixel, &mut sampler) {
+        for_each_sample(desc, samples, |frame, bdpt, pixel, sampler| {
+            for (s, t, full, _) in bdpt.contributing_paths(pixel, sampler) {
                 if t < 2 {
                     continue;
                 }
-                let r = rebuild(&frame, &full, t);
+                let r = rebuild(frame, &full, t);
                 let b = Bdpt {
                     camera: r.camera,
                     light: r.light,
-                    ..Bdpt::new(&frame, &settings)
+                    ..Bdpt::new(frame, &settings)
                 };
                 let share = b.mis_parts(s, t, r.sampled.as_ref()).share;
                 let weights: Vec<(usize, f32)> = (2..=full.len())
-                    .filter(|&t| possible(&frame, &full, t))
+                    .filter(|&t| possible(frame, &full, t))
                     .map(|t| {
-                        let r = rebuild(&frame, &full, t);
+                        let r = rebuild(frame, &full, t);
                         let b = Bdpt {
                             camera: r.camera,
                             light: r.light,
-                            ..Bdpt::new(&frame, &reading)
+                            ..Bdpt::new(frame, &reading)
                         };
                         (t, b.mis_weight(full.len() - t, t, r.sampled.as_ref()))
                     })
@@ -487,7 +478,7 @@ mod tests {
                     off += 1;
                 }
             }
-        }
+        });
         (paths, off)
     }
 
