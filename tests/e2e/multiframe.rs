@@ -185,13 +185,13 @@ fn a_camera_held_between_two_equal_keys_holds_still_for_the_pass() {
     // interpolates between two equal keys, a last bit off from frame to frame (0.3 · a +
     // 0.7 · a is not always a). The bridge reads each stretch where every attribute holds at
     // one time, so the pass sees a still camera over frames 5-12 and reuses the polished
-    // floor's narrow lobes there, and chunks agree. (The ball a polished metal: light tracing
-    // runs in the pass, so narrow lobes are reused only where the window holds still.)
+    // floor's narrow lobes there, and chunks agree. (A dim light blinks: light sampling changes
+    // between frames, so the pass reuses narrow lobes only where the window holds still.)
     let dir = tempfile::tempdir().unwrap();
     let shot = demo_override(
         dir.path(),
         "held.usda",
-        "over \"World\"\n{\n    over \"Camera\"\n    {\n        double3 xformOp:translate.timeSamples = { 1: (0.03, 1.21, 6.07), 5: (0.43, 1.23, 6.01), 12: (0.43, 1.23, 6.01) }\n        float3 xformOp:rotateXYZ.timeSamples = { 1: (-8.3, 1.7, 0.1), 12: (-8.3, 1.7, 0.1) }\n    }\n    over \"Looks\"\n    {\n        over \"Floor\"\n        {\n            over \"Surface\"\n            {\n                float inputs:roughness = 0.1\n            }\n        }\n        over \"Ball\"\n        {\n            over \"Surface\"\n            {\n                float inputs:metallic = 1\n                float inputs:roughness = 0.1\n            }\n        }\n    }\n}",
+        "over \"World\"\n{\n    over \"Camera\"\n    {\n        double3 xformOp:translate.timeSamples = { 1: (0.03, 1.21, 6.07), 5: (0.43, 1.23, 6.01), 12: (0.43, 1.23, 6.01) }\n        float3 xformOp:rotateXYZ.timeSamples = { 1: (-8.3, 1.7, 0.1), 12: (-8.3, 1.7, 0.1) }\n    }\n    over \"Looks\"\n    {\n        over \"Floor\"\n        {\n            over \"Surface\"\n            {\n                float inputs:roughness = 0.1\n            }\n        }\n    }\n    def SphereLight \"Blink\"\n    {\n        float inputs:intensity = 1\n        float inputs:radius = 0.05\n        double3 xformOp:translate = (1, 2, 1)\n        uniform token[] xformOpOrder = [\"xformOp:translate\"]\n        token visibility.timeSamples = { 1: \"inherited\", 2: \"invisible\", 3: \"inherited\", 4: \"invisible\", 5: \"inherited\", 6: \"invisible\", 7: \"inherited\", 8: \"invisible\", 9: \"inherited\", 10: \"invisible\", 11: \"inherited\", 12: \"invisible\", 13: \"inherited\", 14: \"invisible\", 15: \"inherited\", 16: \"invisible\", 17: \"inherited\", 18: \"invisible\", 19: \"inherited\", 20: \"invisible\", 21: \"inherited\", 22: \"invisible\", 23: \"inherited\", 24: \"invisible\" }\n    }\n}",
     );
     let flags = ["--window", "2", "--handles", "2"];
     let whole = whole_range(dir.path(), &shot, &flags);
@@ -208,8 +208,8 @@ fn a_camera_held_between_two_equal_keys_holds_still_for_the_pass() {
 
 #[test]
 fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
-    // The demo shot with its floor polished and its ball a polished metal (light tracing in the
-    // pass: narrow lobes are reused only by frames whose window holds still) and a camera that moves, holds still over frames 5-7, moves a step and holds
+    // The demo shot with its floor polished and a dim light that blinks (light sampling changes
+    // between frames: narrow lobes are reused only by frames whose window holds still) and a camera that moves, holds still over frames 5-7, moves a step and holds
     // still from frame 8 on. With a window of ±2 frames 10-12 reuse the floor; no frame near
     // 5-7 does, but chunk 7:10's first handle, frame 5, sees a window cut short at the chunk's
     // edge (5-7) that holds still: what it judges must not reach the written frames.
@@ -222,7 +222,7 @@ fn chunks_agree_where_a_polished_floor_is_seen_by_a_camera_that_stops() {
         dir.path(),
         "stop.usda",
         &format!(
-            "over \"World\"\n{{\n    over \"Camera\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ {} }}\n    }}\n    over \"Looks\"\n    {{\n        over \"Floor\"\n        {{\n            over \"Surface\"\n            {{\n                float inputs:roughness = 0.1\n            }}\n        }}\n        over \"Ball\"\n        {{\n            over \"Surface\"\n            {{\n                float inputs:metallic = 1\n                float inputs:roughness = 0.1\n            }}\n        }}\n    }}\n}}",
+            "over \"World\"\n{{\n    over \"Camera\"\n    {{\n        double3 xformOp:translate.timeSamples = {{ {} }}\n    }}\n    over \"Looks\"\n    {{\n        over \"Floor\"\n        {{\n            over \"Surface\"\n            {{\n                float inputs:roughness = 0.1\n            }}\n        }}\n    }}\n    def SphereLight \"Blink\"\n    {{\n        float inputs:intensity = 1\n        float inputs:radius = 0.05\n        double3 xformOp:translate = (1, 2, 1)\n        uniform token[] xformOpOrder = [\"xformOp:translate\"]\n        token visibility.timeSamples = {{ 1: \"inherited\", 2: \"invisible\", 3: \"inherited\", 4: \"invisible\", 5: \"inherited\", 6: \"invisible\", 7: \"inherited\", 8: \"invisible\", 9: \"inherited\", 10: \"invisible\", 11: \"inherited\", 12: \"invisible\", 13: \"inherited\", 14: \"invisible\", 15: \"inherited\", 16: \"invisible\", 17: \"inherited\", 18: \"invisible\", 19: \"inherited\", 20: \"invisible\", 21: \"inherited\", 22: \"invisible\", 23: \"inherited\", 24: \"invisible\" }}\n    }}\n}}",
             keys.join(", ")
         ),
     );

@@ -309,13 +309,13 @@ fn traces_light(scene: &Scene, reuse: &Reuse) -> bool {
 }
 
 /// True when the pass with `reuse` reuses first vertices with narrow lobes in every frame of
-/// the window ([`crate::integrator::bdpt::Bdpt::with_narrow_reuse`]): where it traces no light
-/// ([`traces_light`]) and light sampling is the same in every frame (the weights by the whole
-/// path's density read every frame's density of the path with the source's light sampling).
+/// the window ([`crate::integrator::bdpt::Bdpt::with_narrow_reuse`]): where light sampling is
+/// the same in every frame (the weights by the whole path's density read every frame's density
+/// of the path with the source's light sampling). Light tracing, where it runs, keeps its
+/// share of each path (its factor at the target, `LightTracing::factor`); the frames split the
+/// rest by those weights.
 pub(crate) fn reuses_narrow_lobes(scene: &Scene, reuse: &Reuse) -> bool {
-    !traces_light(scene, reuse)
-        && scene.light_sampling_is_stable()
-        && (!reuse.weights_by_x1 || reuse.narrow_by_x1)
+    scene.light_sampling_is_stable() && (!reuse.weights_by_x1 || reuse.narrow_by_x1)
 }
 
 /// Renders `range`, reusing each sample in the frames of its window, and hands each written

@@ -33,8 +33,8 @@
 //! clear there", which a frame's own record asks of each neighbour as the neighbour's record
 //! asks it of the frame.
 //!
-//! Where x1's lobes are narrow (`Record::weighed_by_path`: glossy plastics, lacquer, reused by
-//! every frame in a pass without light tracing), a path's density in frame h also depends on
+//! Where x1's lobes are narrow (`Record::weighed_by_path`: glossy plastics, lacquer, polished
+//! metals, reused by every frame where light sampling is the same in every frame), a path's density in frame h also depends on
 //! h's view through x1's BSDF density toward the next vertex (for the strategies that sample
 //! that direction by the BSDF). There q_h is multiplied by ρ_h = 1 − share + share ·
 //! pdf_h(wi) / pdf_f(wi), frame h's density of the whole path over the source's
@@ -944,13 +944,12 @@ fn distinct_directions(connections: &[Connection], out: &mut Vec<u16>) -> usize 
 const SHARED_DIRECTIONS: usize = 16;
 
 /// True when connection `c` is weighed over frames by the whole path's density (which depends
-/// on each frame's view through x1's BSDF density toward the next vertex): a path not shifted,
-/// whose direction out of x1 some strategy samples by the BSDF, light tracing not competing
-/// for it (its weight counts the frames by x1's density alone, [`LightTracing`]).
-///
-/// [`LightTracing`]: crate::integrator::bdpt::LightTracing
+/// on each frame's view through x1's BSDF density toward the next vertex): a path not shifted
+/// (a shifted path's entries carry their own densities), whose direction out of x1 some
+/// strategy samples by the BSDF. Where light tracing competes for it, the target's light
+/// tracing keeps its factor and the frames split the rest.
 fn path_weighted(c: &Connection) -> bool {
-    c.share > 0.0 && c.shift.is_none() && !c.tracing.competes()
+    c.share > 0.0 && c.shift.is_none()
 }
 
 /// The frames `g − k ..= g + k` of a shot of `n` frames, clipped to it.

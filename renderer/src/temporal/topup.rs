@@ -397,7 +397,15 @@ mod default_window_tests {
     fn the_default_window_renders_frame_by_frame_where_reuse_only_costs() {
         assert!(window(dolly_box(9, 0.6)) >= 1);
         assert!(window(ball_box(9, 0.5)) >= 1);
-        assert_eq!(window(glossy_pan(9, 0.2)), 0);
+        // Glossy walls and block narrower than the reuse roughness: reused by every frame
+        // (weighed by the whole path's density), so the pan takes a window; the same box all
+        // of glass is a picture no other frame reuses: frame by frame.
+        assert!(window(glossy_pan(9, 0.2)) >= 1);
+        let mut glass = glossy_pan(9, 0.2);
+        for m in &mut glass.materials {
+            m.opacity = crate::scene::Input::Constant(0.0);
+        }
+        assert_eq!(window(glass), 0);
         // A light that only moves: the paths it ends are shifted, the shot takes the window
         // of moving geometry; one whose intensity changes (the paths it ends reused scaled)
         // that of a still world; one that goes dark, or hides, renders frame by frame.

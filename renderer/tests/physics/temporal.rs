@@ -149,13 +149,17 @@ fn narrow_lobes_are_reused_where_the_camera_holds_still() {
     // that holds still for five frames, then pans: frames whose whole window holds still (the
     // first three) reuse them, the others keep them to themselves, and every frame gets its
     // own answer.
-    let d = small(shots::glossy_hold(7, 0.1, 0..5));
-    assert!(check("glossy hold", &converges(&d, window(2))));
+    // (Plastic walls and block, and a dim second light that blinks: light sampling changes
+    // between frames, so the pass traces no light and cannot weigh narrow lobes by the whole
+    // path; it keeps them to frames whose window holds still.)
+    let d = with_blinking_light(small(shots::plastic_hold(7, 0.1, 0..5)));
+    assert!(!Scene::new(d.clone()).light_sampling_is_stable());
+    assert!(check("glossy hold", &converges_over(&d, window(2), 16)));
     // The held frame's window reuses its glossy walls: more effective samples than the same
     // frame of a shot whose camera moves from the start.
     let s = settings(IntegratorKind::Bdpt, 4, 3);
     let effective = |held| {
-        let d = small(shots::glossy_hold(5, 0.1, held));
+        let d = with_blinking_light(small(shots::plastic_hold(5, 0.1, held)));
         render_shot(&d, window(2), &s, 0..5, &all(&d))[0]
             .1
             .effective_spp()
@@ -172,6 +176,22 @@ fn narrow_lobes_are_reused_where_the_camera_holds_still() {
         "glossy hold, narrow lobes everywhere",
         &converges(&d, wrong)
     ));
+}
+
+/// `d` with a second light, a copy of its first at a twentieth of its power, shown in every
+/// other frame: which light a sample picks, and with what probability, changes between frames.
+fn with_blinking_light(mut d: SceneDesc) -> SceneDesc {
+    use renderer::scene::Animated;
+    let mut blink = d.lights[0].clone();
+    blink.path = "/Lights/Blink".into();
+    let e = *blink.emission.at(0);
+    blink.emission = Animated::Static(renderer::scene::LightEmission {
+        intensity: 0.05 * e.intensity,
+        ..e
+    });
+    blink.visible = Animated::Sampled((0..d.time.frames.len()).map(|i| i % 2 == 0).collect());
+    d.lights.push(blink);
+    d
 }
 
 #[test]

@@ -65,8 +65,8 @@ pub struct Bdpt<'a> {
     narrow_records: bool,
     /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
     light_tracing: bool,
-    /// Reuse mode, without light tracing: first vertices with narrow lobes are recorded for
-    /// every frame of the window, like broad ones ([`Bdpt::with_narrow_reuse`]).
+    /// Reuse mode: first vertices with narrow lobes are recorded for every frame of the window,
+    /// like broad ones ([`Bdpt::with_narrow_reuse`]).
     narrow_reuse: bool,
     /// Reuse mode: the frames of the window paths through moving objects are shifted into
     /// ([`shift`]).
@@ -146,17 +146,14 @@ impl<'a> Bdpt<'a> {
         self
     }
 
-    /// Reuse mode without light tracing: first vertices with narrow lobes are recorded for
-    /// every frame of the window, like broad ones. The pass weighs every path over frames by
+    /// Reuse mode: first vertices with narrow lobes are recorded for every frame of the window,
+    /// like broad ones. The pass weighs every path over frames by
     /// each frame's density of the whole path, x1's BSDF density toward the next vertex seen
     /// from that frame's camera included, so another frame's samples count only where its lobe
-    /// samples the path as well as the target's own ([`MisParts::share`]). (With light tracing
-    /// its weight would have to count those densities too: not done, they stay narrow.)
+    /// samples the path as well as the target's own ([`MisParts::share`]). Light tracing, where
+    /// it runs, counts the window's frames for such a vertex ([`Bdpt::reused_here`]).
     pub fn with_narrow_reuse(mut self) -> Self {
-        assert!(
-            self.reuse && !self.light_tracing,
-            "narrow reuse is for a tracer in reuse mode without light tracing"
-        );
+        assert!(self.reuse, "narrow reuse is for a tracer in reuse mode");
         self.narrow_reuse = true;
         self
     }

@@ -22,11 +22,11 @@ use crate::material::bsdf::Lobes;
 
 /// Roughness below which a specular lobe at the first vertex is narrow: the continuation was
 /// drawn from f's lobe around f's mirror direction, and another camera's highlight lies
-/// elsewhere (the classic failure under a panning camera). Where light tracing runs in the
-/// pass, such samples serve their own frame only, and the frames that see them along the same
-/// direction (a window whose camera holds still: [`FirstVertexReuse::SameView`]); without it,
-/// every frame of the window reuses them ([`Bdpt::with_narrow_reuse`]), weighted by each
-/// frame's density of the whole path (`temporal::reuse`). Light tracing also decides by it
+/// elsewhere (the classic failure under a panning camera). Where light sampling is the same in
+/// every frame, every frame of the window reuses such samples ([`Bdpt::with_narrow_reuse`]),
+/// weighted by each frame's density of the whole path (`temporal::reuse`); elsewhere they
+/// serve their own frame only, and the frames that see them along the same direction (a window
+/// whose camera holds still: [`FirstVertexReuse::SameView`]). Light tracing also decides by it
 /// where it runs ([`crate::material::Material::may_focus_light`]).
 pub const MIN_REUSE_ROUGHNESS: f32 = 0.3;
 
@@ -71,11 +71,12 @@ pub struct Connection {
 #[derive(Clone, Debug, Default)]
 pub struct Record {
     /// True when other frames may reuse the sample: the first vertex is on geometry that is the
-    /// same in every frame, with a BSDF that has no delta part (and, with light tracing in the
-    /// pass, no narrow lobe, unless some frame of the window holds still: `narrow`).
+    /// same in every frame, with a BSDF that has no delta part (and, where light sampling
+    /// changes between frames, no narrow lobe, unless some frame of the window holds still:
+    /// `narrow`).
     pub reusable: bool,
-    /// True when x1's BSDF is reused only from the same view (a narrow lobe in a pass with
-    /// light tracing): only frames whose window holds still take it
+    /// True when x1's BSDF is reused only from the same view (a narrow lobe where light
+    /// sampling changes between frames): only frames whose window holds still take it
     /// ([`FirstVertexReuse::SameView`]). A narrow lobe every frame reuses
     /// ([`Bdpt::with_narrow_reuse`]) is not `narrow` but `weighed_by_path`.
     pub narrow: bool,
@@ -231,7 +232,7 @@ impl Bdpt<'_> {
         match self.first_vertex_reuse(v) {
             FirstVertexReuse::None => false,
             FirstVertexReuse::AnyView => true,
-            FirstVertexReuse::SameView => self.still,
+            FirstVertexReuse::SameView => self.still || self.narrow_reuse,
         }
     }
 
