@@ -34,9 +34,9 @@
 //! asks it of the frame.
 //!
 //! Where x1's lobes are narrow (`Record::weighed_by_path`: glossy plastics, lacquer, polished
-//! metals, reused by every frame where light sampling is the same in every frame), a path's density in frame h also depends on
-//! h's view through x1's BSDF density toward the next vertex (for the strategies that sample
-//! that direction by the BSDF). There q_h is multiplied by ρ_h = 1 − share + share ·
+//! metals, reused by every frame where light sampling is the same in every frame), a path's
+//! density in frame h also depends on h's view through x1's BSDF density toward the next
+//! vertex (for the strategies that sample that direction by the BSDF). There q_h is multiplied by ρ_h = 1 − share + share ·
 //! pdf_h(wi) / pdf_f(wi), frame h's density of the whole path over the source's
 //! ([`crate::integrator::bdpt::MisParts::share`]): any positive densities keep the weights
 //! summing to one, and these give another camera's sample of a highlight only the weight its
@@ -309,8 +309,8 @@ impl Window<'_> {
     /// view (where the visibility test fails for the source itself at a grazing point): its
     /// whole estimate and its light components, which only the source produces there
     /// ([`Self::own_estimate`]). [`Record::narrow`] records (kept to frames whose window
-    /// holds still) are left out of the offered and survived counts: whether a frame records them at all depends on whether a frame of
-    /// its window holds still, which a chunk's handle may judge otherwise than the whole
+    /// holds still) are left out of the offered and survived counts: whether a frame records
+    /// them at all depends on whether a frame of its window holds still, which a chunk's handle may judge otherwise than the whole
     /// range, and the statistics in a written frame's header must not differ between them.
     pub fn splat(
         &self,

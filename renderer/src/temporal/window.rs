@@ -72,8 +72,8 @@ pub fn default_window(
         .iter()
         .map(|&i| Camera::new(&scene.desc, i, options.resolution))
         .collect();
-    // Narrow lobes count as reusable too where the pass reuses them in every frame (no light
-    // tracing in the shot, light sampling the same in every frame).
+    // Narrow lobes count as reusable too where the pass reuses them in every frame (light
+    // sampling the same in every frame).
     let holds = cams[0].same_view(&cams[1]) || super::reuses_narrow_lobes(scene, &Reuse::default());
     let footprints = super::topup::footprints(&frame, &probe, true, holds);
     let own = super::topup::Footprint::Own;

@@ -41,7 +41,8 @@ pub struct MisParts {
     /// samples lights as this one's frame does has a density of the path, relative to this
     /// one's, of `p'(x1) / p(x1) · (1 − share + share · pdf' / pdf)`, `p` the cameras'
     /// densities of x1 and `pdf` x1's BSDF densities toward the next vertex seen from each
-    /// (what the pass's weights over frames use, `temporal::reuse`).
+    /// (what the pass's weights over frames use, `temporal::reuse`; found in reuse mode only,
+    /// 0 otherwise).
     pub share: f32,
 }
 
@@ -228,8 +229,8 @@ impl Bdpt<'_> {
             beyond_raw += raw;
         });
         // (Ratios too large for f32 mean that side takes the whole density; light tracing's
-        // own strategy, t = 1, has no share.)
-        let share = if t < 2 {
+        // own strategy, t = 1, has no share; only the pass's records read it.)
+        let share = if !self.reuse || t < 2 {
             0.0
         } else if beyond_raw.is_infinite() {
             1.0

@@ -451,7 +451,7 @@ mod tests {
                 let b = Bdpt {
                     camera: r.camera,
                     light: r.light,
-                    ..Bdpt::new(frame, &settings)
+                    ..Bdpt::for_reuse(frame, &settings)
                 };
                 let share = b.mis_parts(s, t, r.sampled.as_ref()).share;
                 let weights: Vec<(usize, f32)> = (2..=full.len())
