@@ -134,11 +134,12 @@ impl<'f> FrameJob<'f> {
             self.wants_parts,
         );
         let mut tracer = self.tracer();
+        let mut sampler = Sampler::for_pixel(origin.x, origin.y, self.settings.seed, 0);
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
                 let pixel = UVec2::new(x, y);
                 let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
-                let mut sampler = Sampler::for_pixel(x, y, self.settings.seed, self.frame_key);
+                sampler.move_to_pixel(x, y, self.settings.seed, self.frame_key);
                 for i in 0..self.settings.spp {
                     sampler.set_sample(i);
                     let sample = self.sample(&mut tracer, pixel, &mut sampler, &mut tile);

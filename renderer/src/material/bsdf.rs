@@ -602,6 +602,19 @@ impl Bsdf {
         ) * self.lobes_weight()
     }
 
+    /// [`Bsdf::pdf`]`(a, b)` and `(b, a)` of two directions [`Bsdf::to_local_above`] gave
+    /// (`None`: below the geometric surface, where both are 0), bit for bit.
+    pub fn pdfs_local(&self, a: Option<Vec3>, b: Option<Vec3>) -> (f32, f32) {
+        let (Some(a), Some(b)) = (a, b) else {
+            return (0.0, 0.0);
+        };
+        let w = self.lobes_weight();
+        (
+            self.lobes.pdf_local_terms(&self.terms, a, b) * w,
+            self.lobes.pdf_local_terms(&self.terms, b, a) * w,
+        )
+    }
+
     /// Samples a world direction: the dielectric with its weight, else the lobes.
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         let t = self.transmission;

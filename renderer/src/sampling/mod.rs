@@ -59,6 +59,19 @@ impl Sampler {
         }
     }
 
+    /// Moves this sampler to pixel `(x, y)` at sample 0, as [`Sampler::for_pixel`] would make
+    /// it, keeping its buffers (a tile's pixels then allocate nothing).
+    pub fn move_to_pixel(&mut self, x: u32, y: u32, seed: u32, frame_key: u32) {
+        self.seed = sobol::hash_combine(
+            sobol::hash_combine(sobol::hash_combine(seed, x), y),
+            frame_key,
+        );
+        self.reversed_index = 0;
+        self.dim = 0;
+        self.known_2d = 0;
+        self.known_1d = 0;
+    }
+
     /// Starts sample `index` of the same pixel (at dimension 0).
     pub fn set_sample(&mut self, index: u32) {
         self.reversed_index = index.reverse_bits();
@@ -130,6 +143,31 @@ mod tests {
                 assert_eq!(kept.next_1d(), sobol::sobol_1d(i, seed));
                 let next = sobol::hash_combine(fresh.seed, d + 1);
                 assert_eq!(kept.next_2d(), Vec2::from(sobol::sobol_2d(i, next)));
+            }
+        }
+    }
+
+    #[test]
+    fn a_sampler_moved_to_another_pixel_draws_what_a_fresh_one_does() {
+        // Seeds of the first pixel's dimensions must not survive the move.
+        let mut moved = Sampler::for_pixel(3, 7, 11, 13);
+        for d in 0..200 {
+            moved.start_dimension(d);
+            moved.next_2d();
+            moved.next_1d();
+        }
+        for (x, y, key) in [(4u32, 7u32, 13u32), (3, 7, 14), (0, 0, 13)] {
+            moved.move_to_pixel(x, y, 11, key);
+            let mut fresh = Sampler::for_pixel(x, y, 11, key);
+            for i in [0u32, 3] {
+                moved.set_sample(i);
+                fresh.set_sample(i);
+                for d in [0u32, 1, 5, 127, 128, 150] {
+                    moved.start_dimension(d);
+                    fresh.start_dimension(d);
+                    assert_eq!(moved.next_2d(), fresh.next_2d());
+                    assert_eq!(moved.next_1d(), fresh.next_1d());
+                }
             }
         }
     }

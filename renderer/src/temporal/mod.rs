@@ -673,6 +673,7 @@ impl TileInputs<'_, '_> {
         let mut scratch = reuse::Scratch::default();
         let mut traced_scratch = tracing::TracedScratch::default();
         let wants_parts = win.wants_parts;
+        let mut sampler = Sampler::for_pixel(origin.x, origin.y, settings.seed, 0);
         for y in origin.y..origin.y + size.y {
             for x in origin.x..origin.x + size.x {
                 let local = ((y - origin.y) * size.x + (x - origin.x)) as usize;
@@ -680,7 +681,7 @@ impl TileInputs<'_, '_> {
                     c[(y * frame.camera.resolution()[0] + x) as usize]
                 });
                 let (key, _) = sequence.draw(0, settings.spp, taken);
-                let mut sampler = Sampler::for_pixel(x, y, settings.seed, key);
+                sampler.move_to_pixel(x, y, settings.seed, key);
                 for i in 0..taken {
                     let (_, index) = sequence.draw(i, settings.spp, taken);
                     sampler.set_sample(index);

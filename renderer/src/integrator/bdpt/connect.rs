@@ -4,7 +4,7 @@
 use glam::{Vec2, Vec3};
 
 use super::Bdpt;
-use super::mis::MisParts;
+use super::mis::{Ends, MisParts};
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::Rgb;
 use crate::sampling::Sampler;
@@ -43,6 +43,7 @@ impl Bdpt<'_> {
         }
         let mut sampled = None;
         let mut raster = None;
+        let mut ends = Ends::default();
         let l = if s == 0 {
             // The camera subpath reached a light on its own.
             let pt = &self.camera[t - 1];
@@ -71,7 +72,9 @@ impl Bdpt<'_> {
             v.ng = c.forward;
             v.ns = c.forward;
             v.time = time;
-            let mut l = qs.beta * qs.f(&v, true) * v.beta;
+            let (f, end) = qs.link_end(s.checked_sub(2).map(|i| &self.light[i]), &v, true);
+            ends.q = end;
+            let mut l = qs.beta * f * v.beta;
             if qs.on_surface() {
                 l *= c.wi.dot(qs.ns).abs();
             }
@@ -121,7 +124,9 @@ impl Bdpt<'_> {
             );
             v.time = time;
             v.pdf_fwd = v.pdf_light_origin(frame, pt);
-            let mut l = pt.beta * pt.f(&v, false) * v.beta;
+            let (f, end) = pt.link_end(Some(&self.camera[t - 2]), &v, false);
+            ends.p = end;
+            let mut l = pt.beta * f * v.beta;
             if pt.on_surface() {
                 l *= ls.wi.dot(pt.ns).abs();
             }
@@ -144,7 +149,10 @@ impl Bdpt<'_> {
             if !(qs.connectible(frame) && pt.connectible(frame)) {
                 return none;
             }
-            let mut l = qs.beta * qs.f(pt, true) * pt.f(qs, false) * pt.beta;
+            let (fq, end_q) = qs.link_end(Some(&self.light[s - 2]), pt, true);
+            let (fp, end_p) = pt.link_end(Some(&self.camera[t - 2]), qs, false);
+            ends = Ends { q: end_q, p: end_p };
+            let mut l = qs.beta * fq * fp * pt.beta;
             if l != Rgb::ZERO {
                 let d = qs.p - pt.p;
                 let d2 = d.length_squared();
@@ -169,7 +177,7 @@ impl Bdpt<'_> {
         if l == Rgb::ZERO || !l.is_finite() {
             return none;
         }
-        let mis = self.mis_parts(s, t, sampled.as_ref());
+        let mis = self.mis_parts_with(&self.camera, &self.light, s, t, sampled.as_ref(), ends);
         let w = mis.own_weight();
         Contribution {
             value: l * w,

@@ -13,7 +13,15 @@
 //! every frame still add up to one on every path.
 
 use super::Bdpt;
-use super::vertex::Vertex;
+use super::vertex::{LinkEnd, Vertex};
+
+/// The ends of the connection a strategy's weight is for, where [`Vertex::link_end`] made
+/// them ([`Bdpt::mis_parts_with`]): the light subpath's (qs) and the camera subpath's (pt).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Ends {
+    pub q: Option<LinkEnd>,
+    pub p: Option<LinkEnd>,
+}
 
 /// Zero densities (delta events) count as 1 in the ratios.
 fn remap0(x: f32) -> f32 {
@@ -120,6 +128,7 @@ impl Bdpt<'_> {
     }
 
     /// The parts of strategy (s, t)'s MIS weight ([`MisParts`]).
+    #[cfg(test)]
     pub(super) fn mis_parts(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> MisParts {
         self.mis_parts_of(&self.camera, &self.light, s, t, sampled)
     }
@@ -135,6 +144,20 @@ impl Bdpt<'_> {
         s: usize,
         t: usize,
         sampled: Option<&Vertex>,
+    ) -> MisParts {
+        self.mis_parts_with(cam, light, s, t, sampled, Ends::default())
+    }
+
+    /// [`Self::mis_parts_of`], with the BSDF directions the connection's ends already found
+    /// (`ends`, [`Vertex::link_end`]): the same weights, bit for bit.
+    pub(super) fn mis_parts_with(
+        &self,
+        cam: &[Vertex],
+        light: &[Vertex],
+        s: usize,
+        t: usize,
+        sampled: Option<&Vertex>,
+        ends: Ends,
     ) -> MisParts {
         let none = MisParts {
             sum1: 1.0,
@@ -158,18 +181,27 @@ impl Bdpt<'_> {
         let qs_minus = (s > 1).then(|| &light[s - 2]);
         let pt_minus = (t > 1).then(|| &cam[t - 2]);
 
-        // Reverse densities of the vertices around the connection.
-        let pt_rev = match qs {
-            Some(q) => q.pdf(frame, qs_minus, pt),
-            None => pt_minus.map_or(0.0, |pm| pt.pdf_light_origin(frame, pm)),
+        // Reverse densities of the vertices around the connection: each end's BSDF densities
+        // toward the other end and back, from its `LinkEnd` where the connection made one.
+        let q_pdfs = ends.q.zip(qs).map(|(e, q)| e.pdfs(q));
+        let p_pdfs = ends.p.map(|e| e.pdfs(pt));
+        let pt_rev = match (qs, q_pdfs) {
+            (Some(q), Some((toward, _))) => q.convert_density(toward, pt, frame),
+            (Some(q), None) => q.pdf(frame, qs_minus, pt),
+            (None, _) => pt_minus.map_or(0.0, |pm| pt.pdf_light_origin(frame, pm)),
         };
-        let pt_minus_rev = pt_minus.map(|pm| match qs {
-            Some(q) => pt.pdf(frame, Some(q), pm),
-            None => pt.pdf_light(frame, pm),
+        let pt_minus_rev = pt_minus.map(|pm| match (qs, p_pdfs) {
+            (Some(_), Some((_, back))) => pt.convert_density(back, pm, frame),
+            (Some(q), None) => pt.pdf(frame, Some(q), pm),
+            (None, _) => pt.pdf_light(frame, pm),
         });
-        let qs_rev = qs.map(|q| pt.pdf(frame, pt_minus, q));
-        let qs_minus_rev = match (qs, qs_minus) {
-            (Some(q), Some(qm)) => Some(q.pdf(frame, Some(pt), qm)),
+        let qs_rev = qs.map(|q| match p_pdfs {
+            Some((toward, _)) => pt.convert_density(toward, q, frame),
+            None => pt.pdf(frame, pt_minus, q),
+        });
+        let qs_minus_rev = match (qs, qs_minus, q_pdfs) {
+            (Some(q), Some(qm), Some((_, back))) => Some(q.convert_density(back, qm, frame)),
+            (Some(q), Some(qm), None) => Some(q.pdf(frame, Some(pt), qm)),
             _ => None,
         };
 
@@ -261,7 +293,13 @@ impl Bdpt<'_> {
         // x1 is cam[1]; light tracing competes where the lens can be connected to.
         if r_t1 > 0.0 && self.frame.camera.connectible() {
             let p_own = cam[1].pdf_fwd;
-            let pdf_own = first_vertex_density(cam, light, s, t, sampled);
+            // (Every strategy with t ≥ 3 of the tracer's own subpaths shares it; a moved copy
+            // of them, `shift`'s, finds its own.)
+            let pdf_own = if t >= 3 && std::ptr::eq(cam, self.camera.as_slice()) {
+                self.first_to_x2.pdf(&cam[1], &cam[2])
+            } else {
+                first_vertex_density(cam, light, s, t, sampled)
+            };
             let t1 = term(r_t1);
             parts.tracing = LightTracing {
                 at_x1: at_x1 / (t1 * term(p_own)),

@@ -507,6 +507,75 @@ mod tests {
     }
 
     #[test]
+    fn a_connection_s_ends_weigh_as_its_vertices_densities_do() {
+        // `connect` hands the MIS weights the BSDF directions its ends found (`link_end`): the
+        // weights, and the ends' values, must be those of the vertices' own densities to the
+        // bit, frame by frame and in reuse mode (light tracing's terms, the share).
+        use super::super::MisParts;
+        use super::super::mis::Ends;
+        let (mut compared, mut swapped_off) = (0, 0);
+        for d in [
+            scenes::cornell_box(true),
+            transport::glossy_box(0.1),
+            transport::mixed_lights(),
+            transport::glass_box(),
+            transport::thin_lens_box(),
+            transport::smooth_sphere_box(),
+        ] {
+            for reuse in [false, true] {
+                for_each_sample(&d, 600, |frame, _, pixel, sampler| {
+                    let settings = RenderSettings::default();
+                    let mut tracer = if reuse {
+                        Bdpt::for_reuse(frame, &settings)
+                    } else {
+                        Bdpt::new(frame, &settings)
+                    };
+                    let bdpt = &mut tracer;
+                    let (time, _) = bdpt.camera_subpath(pixel, sampler);
+                    bdpt.light_subpath(time, sampler);
+                    for (s, t) in bdpt.strategies() {
+                        let c = bdpt.connect(s, t, time, sampler);
+                        if c.value == Rgb::ZERO && c.inner == Rgb::ZERO {
+                            continue;
+                        }
+                        let own = bdpt.mis_parts(s, t, c.sampled.as_ref());
+                        let bits = |m: &MisParts| {
+                            [m.sum1, m.share, m.own_factor].map(f32::to_bits).to_vec()
+                        };
+                        assert_eq!(bits(&c.mis), bits(&own), "({s}, {t})");
+                        assert_eq!(c.mis.tracing, own.tracing, "({s}, {t})");
+                        compared += 1;
+                        if s >= 2 && t >= 2 {
+                            let (qs, pt) = (&bdpt.light[s - 1], &bdpt.camera[t - 1]);
+                            let (fq, q) = qs.link_end(Some(&bdpt.light[s - 2]), pt, true);
+                            let (fp, p) = pt.link_end(Some(&bdpt.camera[t - 2]), qs, false);
+                            let rgb = |v: Rgb| v.to_array().map(f32::to_bits);
+                            assert_eq!(rgb(fq), rgb(qs.f(pt, true)));
+                            assert_eq!(rgb(fp), rgb(pt.f(qs, false)));
+                            // Negative control: each end's two directions exchanged.
+                            let ends = Ends {
+                                q: q.map(|e| e.swapped()),
+                                p: p.map(|e| e.swapped()),
+                            };
+                            let (cam, light) = (&bdpt.camera, &bdpt.light);
+                            let wrong = bdpt.mis_parts_with(cam, light, s, t, None, ends);
+                            if (wrong.sum1 - own.sum1).abs() > 1e-3 * own.sum1 {
+                                swapped_off += 1;
+                            }
+                        }
+                    }
+                });
+            }
+        }
+        eprintln!("{compared} weights compared, {swapped_off} off with the ends swapped");
+        assert!(compared > 5000, "only {compared} weights compared");
+        assert!(
+            swapped_off > 300,
+            "swapped ends went unseen ({swapped_off})"
+        );
+    }
+
+    #[test]
     fn the_sum_check_catches_missing_delta_flags() {
         // Negative control: an orthographic lens that is not marked as a delta endpoint (the
         // bug this check was written for) leaves the t = 1 strategy in every denominator.

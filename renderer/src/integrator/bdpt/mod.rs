@@ -75,6 +75,9 @@ pub struct Bdpt<'a> {
     shift_buffers: std::cell::RefCell<(Vec<Vertex>, Vec<Vertex>)>,
     /// What a record's shifts share per frame of the window ([`shift::ShiftCache`]).
     shift_cache: std::cell::RefCell<shift::ShiftCache>,
+    /// Reuse mode, per sample: the first vertex's BSDF value and density toward the second
+    /// camera vertex, which every strategy that goes on from x1 (t ≥ 3) shares ([`FirstToX2`]).
+    first_to_x2: FirstToX2,
     /// When kept ([`Bdpt::keep_first_hit`]): the last sample's camera ray and what it hit.
     first_hit: Option<(
         Option<crate::camera::CameraRay>,
@@ -101,6 +104,7 @@ impl<'a> Bdpt<'a> {
             shift: None,
             shift_buffers: Default::default(),
             shift_cache: Default::default(),
+            first_to_x2: FirstToX2::default(),
             first_hit: None,
         }
     }
@@ -200,6 +204,7 @@ impl<'a> Bdpt<'a> {
         tile: &mut Tile,
         mut record: Option<&mut Record>,
     ) -> SampleOutput {
+        self.first_to_x2 = FirstToX2::default();
         let (time, u_lens) = self.camera_subpath(pixel, sampler);
         self.light_subpath(time, sampler);
         if let Some(r) = record.as_deref_mut() {
@@ -325,5 +330,41 @@ impl<'a> Bdpt<'a> {
             "sample_for_reuse needs a tracer made by Bdpt::for_reuse"
         );
         self.sample(pixel, sampler, tile, Some(record))
+    }
+}
+
+/// The first camera vertex's BSDF value and density toward the second, found once per sample
+/// when first asked for: every strategy whose camera subpath goes on from x1 (t ≥ 3) leaves it
+/// toward the same vertex, and in reuse mode each such strategy's record and light-tracing
+/// terms need both. The values are those of [`Vertex::f`] and of [`crate::material::Bsdf::pdf`]
+/// on the same directions, bit for bit.
+#[derive(Default)]
+struct FirstToX2 {
+    f: std::cell::Cell<Option<Rgb>>,
+    pdf: std::cell::Cell<Option<f32>>,
+}
+
+impl FirstToX2 {
+    /// `first.f(x2, false)`.
+    fn f(&self, first: &Vertex, x2: &Vertex) -> Rgb {
+        if let Some(f) = self.f.get() {
+            return f;
+        }
+        let f = first.f(x2, false);
+        self.f.set(Some(f));
+        f
+    }
+
+    /// `first`'s BSDF density (solid angle) toward `x2` seen from `first.wo` (0 without a
+    /// BSDF).
+    fn pdf(&self, first: &Vertex, x2: &Vertex) -> f32 {
+        if let Some(p) = self.pdf.get() {
+            return p;
+        }
+        let p = first.bsdf.as_ref().map_or(0.0, |b| {
+            b.pdf(first.wo, (x2.p - first.p).normalize_or_zero())
+        });
+        self.pdf.set(Some(p));
+        p
     }
 }

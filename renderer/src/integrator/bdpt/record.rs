@@ -305,7 +305,11 @@ impl Bdpt<'_> {
             r.emitted += value;
             return;
         };
-        let f = first.f(next, false);
+        let f = if t >= 3 {
+            self.first_to_x2.f(first, next)
+        } else {
+            first.f(next, false)
+        };
         let div = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
         let rest = Rgb::new(div(value.x, f.x), div(value.y, f.y), div(value.z, f.z));
         let wi = (next.p - first.p).normalize_or_zero();

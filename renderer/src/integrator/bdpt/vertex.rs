@@ -124,6 +124,39 @@ impl Vertex {
         }
     }
 
+    /// [`Vertex::f`] toward `other` for a connection from this surface vertex, reached from
+    /// `prev` on its own subpath, and what the connection's MIS weights read of its BSDF
+    /// ([`LinkEnd`]): the two directions, in the BSDF's frame, whose densities
+    /// [`LinkEnd::pdfs`] gives. `None` for any other vertex (the weights then ask
+    /// [`Vertex::pdf`]).
+    pub fn link_end(
+        &self,
+        prev: Option<&Vertex>,
+        other: &Vertex,
+        importance: bool,
+    ) -> (Rgb, Option<LinkEnd>) {
+        let Some(bsdf) = &self.bsdf else {
+            return (Rgb::ZERO, None);
+        };
+        if self.kind != VertexKind::Surface {
+            return (self.f(other, importance), None);
+        }
+        let wi = (other.p - self.p).normalize_or_zero();
+        let toward = bsdf.to_local_above(wi);
+        // `Bsdf::eval` is the local value where both directions lie above the surface.
+        let f = match (bsdf.to_local_above(self.wo), toward) {
+            (Some(o), Some(i)) => bsdf.eval_local(o, i),
+            _ => Rgb::ZERO,
+        };
+        let f = if importance {
+            f * shading_correction(bsdf, self.wo, wi)
+        } else {
+            f
+        };
+        let back = prev.and_then(|p| bsdf.to_local_above((p.p - self.p).normalize_or_zero()));
+        (f, Some(LinkEnd { toward, back }))
+    }
+
     /// Converts a solid-angle density at this vertex toward `next` into `next`'s area measure.
     pub fn convert_density(&self, pdf: f32, next: &Vertex, frame: &FrameScene) -> f32 {
         if next.is_infinite_light(frame) {
@@ -223,6 +256,36 @@ impl Vertex {
         match self.light_index() {
             Some(l) => frame.lights[l as usize].radiance_at(self.ng, w, self.st),
             None => Rgb::ZERO,
+        }
+    }
+}
+
+/// One end of a connection (a surface vertex with a BSDF): the directions toward the other end
+/// and back toward the vertex before it on its own subpath, in its BSDF's frame (`None` where
+/// one lies below the geometric surface, or there is no vertex before). Made once with the
+/// connection's value ([`Vertex::link_end`]) for the MIS weights, which need both densities.
+#[derive(Clone, Copy, Debug)]
+pub struct LinkEnd {
+    toward: Option<Vec3>,
+    back: Option<Vec3>,
+}
+
+impl LinkEnd {
+    /// The solid-angle densities of `v`'s BSDF (this end's vertex) toward the other end having
+    /// come from the vertex before, and toward the vertex before having come from the other
+    /// end: the answers [`Vertex::pdf`] converts to area measure, bit for bit.
+    pub fn pdfs(&self, v: &Vertex) -> (f32, f32) {
+        v.bsdf
+            .as_ref()
+            .map_or((0.0, 0.0), |b| b.pdfs_local(self.back, self.toward))
+    }
+
+    /// The two directions exchanged (the tests' negative control).
+    #[cfg(test)]
+    pub fn swapped(self) -> Self {
+        Self {
+            toward: self.back,
+            back: self.toward,
         }
     }
 }
