@@ -172,7 +172,10 @@ pub fn sobol_2d_of_reversed(reversed_index: u32, [shuffle, sx, sy]: [u32; 3]) ->
     let r = laine_karras(reversed_index, shuffle);
     let x = laine_karras(r.reverse_bits(), sx);
     let y = laine_karras(reversed_sobol1(r), sy);
-    [to_unit(x.reverse_bits()), to_unit(y.reverse_bits())]
+    // Both coordinates reversed in one 64-bit reversal (baseline x86-64 has no bit-reversal
+    // instruction: a reversal is a dozen instructions, of either width).
+    let both = (u64::from(x) | u64::from(y) << 32).reverse_bits();
+    [to_unit((both >> 32) as u32), to_unit(both as u32)]
 }
 
 /// Point `index` of a 1D Owen-scrambled sequence with scramble `seed`.
