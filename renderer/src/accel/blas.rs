@@ -6,7 +6,7 @@ use glam::Vec3;
 
 use super::avx2::Avx2;
 use super::bvh::Bvh;
-use super::fan::Fan;
+use super::fan::{Fan, Touched};
 use super::triangle::{RayPrep, TriHit};
 use super::triangle_packet::{PacketRay, Triangle4, intersect4, occluded4};
 use super::wide_bvh::{BoxRay, ChildTest, Lanes, WideBvh, traverse_prefetching};
@@ -124,6 +124,28 @@ impl Blas {
                     .any(|p| (0..4).any(|lane| fan.touches_triangle(&p.lane(lane))))
             },
         )
+    }
+
+    /// Adds to `touched` every packet of triangles that may touch a segment of `fan` (object
+    /// space), as `instance`'s; false where they do not all fit (see [`Touched`]).
+    pub fn fan_touched(&self, fan: &Fan, instance: u32, touched: &mut Touched) -> bool {
+        self.bvh.visit(
+            |b| fan.touches_box(b),
+            |planes| fan.touches_boxes(planes),
+            |first, count| {
+                (first..first + count).any(|k| {
+                    let p = &self.packets[k as usize];
+                    (0..4).any(|lane| fan.touches_triangle(&p.lane(lane)))
+                        && !touched.push(instance, k)
+                })
+            },
+        )
+    }
+
+    /// True when packet `k` holds a triangle before `t_max` along `prep`: the test
+    /// [`Self::occluded`] makes of it in a leaf.
+    pub fn packet_occludes(&self, prep: &RayPrep, k: u32, t_max: f32) -> bool {
+        occluded4(&PacketRay::new(prep), &self.packets[k as usize], t_max)
     }
 
     /// [`Self::intersect`] with the box test `test`.

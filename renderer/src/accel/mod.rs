@@ -13,8 +13,9 @@
 //!   built once per shot, deforming ones per frame.
 //! - [`tlas`]: the top level over instances with their transforms (and motion keys), and the
 //!   world-space `intersect` / `occluded` queries.
-//! - [`fan`]: shaft culling for a fan of segments from one point: one traversal answers that
-//!   none of them is blocked (the multi-frame pass's views of a first vertex from every camera).
+//! - [`fan`]: shaft culling for a fan of segments from one point: one traversal finds the few
+//!   triangles any of them can meet, against which each is then tested alone (the multi-frame
+//!   pass's views of a first vertex from every camera).
 //! - [`mfvds`]: multi-frame visibility: one query answers for every frame of a window of frames.
 
 mod avx2;
@@ -33,5 +34,5 @@ mod tests;
 
 pub use crate::geometry::Motion;
 pub use blas::Blas;
-pub use fan::Fan;
+pub use fan::{Fan, Touched};
 pub use tlas::{Accel, Hit, Instance};

@@ -402,17 +402,20 @@ fn a_closed_room_around_small_triangles_leaks_nothing_and_matches_brute_force() 
 /// those said clear with a blocked segment (each segment's own any-hit test is the truth); with
 /// `wrong`, the fan is built over the first and last ends only (a hull that misses the others).
 /// Distances are in units of `scale`; a third of the fans from surfaces leave them grazing.
+/// Also, of the fans whose touched packets fit ([`Accel::fan_touched`]): how many, the segments
+/// whose answer against those packets alone differs from their own test, and the same with the
+/// last touched packet left out (the negative control).
 fn fans(
     accel: &Accel,
     placed: &[(&Mesh, Affine3A)],
     rng: &mut Rng,
     wrong: bool,
     scale: f32,
-) -> [u32; 3] {
+) -> [u32; 6] {
     const FANS: usize = 12_000;
-    use super::Fan;
+    use super::{Fan, Touched};
     use crate::geometry::offset_origin;
-    let mut counts = [0u32; 3];
+    let mut counts = [0u32; 6];
     for k in 0..FANS {
         let mut dir = rng.dir();
         let apex = if k % 10 == 0 {
@@ -467,10 +470,23 @@ fn fans(
         } else {
             tips
         };
-        let clear = Fan::new(apex, &hull).is_some_and(|f| accel.fan_clear(&f, 0.0));
+        let fan = Fan::new(apex, &hull);
+        let clear = fan.is_some_and(|f| accel.fan_clear(&f, 0.0));
         counts[0] += clear as u32;
         counts[1] += blocked as u32;
         counts[2] += (clear && blocked) as u32;
+        let mut touched = Touched::default();
+        if let Some(f) = fan
+            && accel.fan_touched(&f, 0.0, &mut touched)
+        {
+            counts[3] += 1;
+            let fewer = touched.without_last();
+            for r in &rays {
+                let own = accel.occluded(r);
+                counts[4] += (accel.occluded_among(r, &touched) != own) as u32;
+                counts[5] += (accel.occluded_among(r, &fewer) != own) as u32;
+            }
+        }
     }
     counts
 }
@@ -517,16 +533,25 @@ fn a_fan_said_clear_has_no_blocked_segment() {
             .collect(),
     );
     for (accel, placed) in [(&single, &placements[..1]), (&instanced, &placements[..])] {
-        let [clear, blocked, wrong] = fans(accel, placed, &mut rng, false, 1.0);
-        println!("{clear} of 12000 fans clear, {blocked} blocked");
+        let [clear, blocked, wrong, settled, off, off_fewer] =
+            fans(accel, placed, &mut rng, false, 1.0);
+        println!(
+            "{clear} of 12000 fans clear, {blocked} blocked; {settled} settled by their \
+             touched packets, {off} answers off ({off_fewer} with one packet left out)"
+        );
         assert_eq!(wrong, 0, "fans said clear with a segment blocked");
+        // Each segment tested against the packets its fan touched answers as its own test:
+        // on fans that are clear and on fans with blocked segments.
+        assert_eq!(off, 0, "segments answered otherwise by their fan's packets");
+        assert!(settled > clear + 1200, "settled {settled}, clear {clear}");
+        assert!(off_fewer > 0, "a packet left out went unseen");
         // Both answers are common, so the check means something.
         assert!(
             clear > 1200 && blocked > 2400,
             "clear {clear}, blocked {blocked}"
         );
         // Negative control: a hull over the first and last ends only misses segments between.
-        let [_, _, wrong] = fans(accel, placed, &mut rng, true, 1.0);
+        let [_, _, wrong, ..] = fans(accel, placed, &mut rng, true, 1.0);
         println!("the wrong hull: {wrong} fans said clear with a segment blocked");
         assert!(wrong > 0, "the wrong hull was never caught");
     }
@@ -570,7 +595,7 @@ fn fans_stay_exact_at_any_scale_and_far_from_the_origin() {
                 },
             ],
         );
-        let [clear, blocked, wrong] = fans(
+        let [clear, blocked, wrong, _, off, _] = fans(
             &baked,
             &[(&world, Affine3A::IDENTITY)],
             &mut rng,
@@ -585,7 +610,13 @@ fn fans_stay_exact_at_any_scale_and_far_from_the_origin() {
             clear > 600 && blocked > 1200,
             "clear {clear}, blocked {blocked}"
         );
-        let [clear, _, wrong] = fans(&instanced, &[(&closed, m)], &mut rng, false, scale);
+        assert_eq!(off, 0, "scale {scale}, shift {shift}: answers off");
+        let [clear, _, wrong, _, off, _] =
+            fans(&instanced, &[(&closed, m)], &mut rng, false, scale);
+        assert_eq!(
+            off, 0,
+            "scale {scale}, shift {shift}: answers off, instanced"
+        );
         assert_eq!(
             wrong, 0,
             "scale {scale}, shift {shift}: said clear with a segment blocked"

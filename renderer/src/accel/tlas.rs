@@ -8,7 +8,7 @@ use glam::{Affine3A, Vec3};
 
 use super::blas::Blas;
 use super::bvh::Bvh;
-use super::fan::Fan;
+use super::fan::{Fan, Touched};
 use super::triangle::RayPrep;
 use super::wide_bvh::{BoxRay, WideBvh, traverse};
 use crate::geometry::{Aabb, Motion, Ray};
@@ -174,6 +174,45 @@ impl Accel {
             |planes| fan.touches_boxes(planes),
             |first, count| (first..first + count).any(|k| !instance_clear(self.order[k as usize])),
         )
+    }
+
+    /// Fills `touched` with the packets of triangles that may touch a segment of `fan` (world
+    /// space) at `time`, each instance the hull reaches tested with the fan taken into its
+    /// object space; false where they do not all fit (the segments then need their own
+    /// tests). The segments' answers then come from [`Accel::occluded_among`].
+    pub fn fan_touched(&self, fan: &Fan, time: f32, touched: &mut Touched) -> bool {
+        touched.clear();
+        let instance_fits = |id: u32, touched: &mut Touched| {
+            let blas = &self.blas[self.instances[id as usize].blas as usize];
+            if self.identity[id as usize] {
+                return blas.fan_touched(fan, id, touched);
+            }
+            let m = self.instances[id as usize].motion.inverse_at(time);
+            fan.mapped(|p| m.transform_point3(p))
+                .is_some_and(|f| blas.fan_touched(&f, id, touched))
+        };
+        if let [_] = self.instances.as_slice() {
+            return instance_fits(0, touched);
+        }
+        self.top.visit(
+            |b| fan.touches_box(b),
+            |planes| fan.touches_boxes(planes),
+            |first, count| {
+                (first..first + count).any(|k| !instance_fits(self.order[k as usize], touched))
+            },
+        )
+    }
+
+    /// [`Accel::occluded`] of a segment of the fan that filled `touched`
+    /// ([`Accel::fan_touched`]): no other triangle can meet it, so its test against those
+    /// packets alone, each as its leaf would test it, is the whole answer.
+    pub fn occluded_among(&self, ray: &Ray, touched: &Touched) -> bool {
+        let world = RayPrep::new(ray.origin, ray.dir);
+        touched.pairs().iter().any(|&(id, k)| {
+            let prep = self.object_ray(id, ray, &world);
+            self.blas[self.instances[id as usize].blas as usize]
+                .packet_occludes(&prep, k, ray.t_max)
+        })
     }
 
     /// `ray` (prepared as `world`) in the object space of instance `id`.

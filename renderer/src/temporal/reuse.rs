@@ -181,10 +181,7 @@ pub(crate) struct Scratch {
 const FAN_MIN: usize = 4;
 
 /// Takes the view of each `(h, segment)` of `items` (segments from one origin) out of `views`
-/// (indexed `h − lo`) where the segment is blocked in slot h: the whole fan at once where
-/// nothing may block it, else each half as a fan, and each segment on its own where a fan of
-/// [`FAN_MIN`] or more does not settle it; where every segment is the same (a camera that holds
-/// still), one query for all. The answers are each segment's own test's.
+/// (indexed `h − lo`) where the segment is blocked in slot h ([`blocked_among`]).
 fn settle(
     vis: &WindowVisibility,
     lo: usize,
@@ -201,10 +198,11 @@ fn settle(
 }
 
 /// The frames (bit h − lo) in which each `(h, segment)` of `items` (segments from one origin)
-/// is blocked in slot h: the whole fan at once where nothing may block it, else each half as a
-/// fan, and each segment on its own where a fan of [`FAN_MIN`] or more does not settle it;
-/// where every segment is the same (a camera that holds still), one query for all. The answers
-/// are each segment's own test's.
+/// is blocked in slot h: the whole fan at once where it settles them (few triangles come near
+/// it: each segment is tested against those alone), else each half as a fan, and each segment
+/// on its own where a fan of [`FAN_MIN`] or more does not settle it; where every segment is the
+/// same (a camera that holds still), one query for all. The answers are each segment's own
+/// test's.
 pub(super) fn blocked_among(
     vis: &WindowVisibility,
     lo: usize,
@@ -222,8 +220,12 @@ pub(super) fn blocked_among(
         return vis.blocked_in(first, lo, frames);
     }
     if fans && items.len() >= FAN_MIN {
-        if vis.unoccluded_fan(items) {
-            return 0;
+        if let Some(blocked) = vis.blocked_fan(items) {
+            return items
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| blocked & (1 << i) != 0)
+                .fold(0u64, |m, (_, &(h, _))| m | 1 << (h - lo));
         }
         if items.len() >= 2 * FAN_MIN {
             let (a, b) = items.split_at(items.len() / 2);

@@ -53,46 +53,43 @@ impl WindowVisibility<'_, '_> {
         }
     }
 
-    /// True when every segment of `items` (slot, ray: one origin, one time) is unblocked in
-    /// its slot, as [`Self::unoccluded`] answers each; `false` where one may be blocked (test
-    /// each then). What never moves is tested once for the whole fan
-    /// ([`FrameScene::unoccluded_fan`]), what moves segment by segment only where the fan
-    /// reaches a moving cluster's swept box.
-    pub fn unoccluded_fan(&self, items: &[(usize, Ray)]) -> bool {
+    /// Which segments of `items` (slot, ray: one origin, one time, at most 64) are blocked in
+    /// their slot (bit i for the i-th), as [`Self::unoccluded`] answers each; `None` where the
+    /// fan cannot settle them (test each then). What never moves is tested as one fan
+    /// ([`FrameScene::blocked_fan`]), what moves segment by segment only where the fan reaches
+    /// a moving cluster's swept box.
+    pub fn blocked_fan(&self, items: &[(usize, Ray)]) -> Option<u64> {
         let rays = items.iter().map(|(_, r)| r);
-        let Some(fan) = Fan::of_segments(rays.clone()) else {
-            return false;
-        };
+        let fan = Fan::of_segments(rays.clone())?;
         match self {
-            Self::Static(f) => f.unoccluded_fan(&fan, rays),
-            Self::PerFrame { .. } => false,
+            Self::Static(f) => f.blocked_fan(&fan, rays),
+            Self::PerFrame { .. } => None,
             Self::Mfvds {
                 first,
                 stable,
                 moving,
                 lights,
             } => {
-                if items
-                    .iter()
-                    .any(|&(h, ref ray)| light_blocks(lights, *first, h, ray))
-                {
-                    return false;
-                }
+                let mut blocked = stable.blocked_fan(&fan, rays)?;
                 let bits = items.iter().fold(0u64, |m, &(h, _)| m | 1 << (h - first));
                 // The few movers the hull reaches, each segment tested against its frame's
                 // placements of them; many, each segment through the whole structure.
-                let clear_of_movers = match moving.clusters_near(bits, |b| fan.touches_box(b)) {
-                    Some(near) => {
-                        near.is_empty()
-                            || items
-                                .iter()
-                                .all(|(h, ray)| !moving.occluded_near(&near, ray, h - first))
+                let near = moving.clusters_near(bits, |b| fan.touches_box(b));
+                for (i, &(h, ref ray)) in items.iter().enumerate() {
+                    if blocked & (1 << i) != 0 {
+                        continue;
                     }
-                    None => items
-                        .iter()
-                        .all(|(h, ray)| !moves_into(moving, *first, *h, ray)),
-                };
-                clear_of_movers && stable.unoccluded_fan(&fan, rays)
+                    let moved = match &near {
+                        Some(near) => {
+                            !near.is_empty() && moving.occluded_near(near, ray, h - first)
+                        }
+                        None => moves_into(moving, *first, h, ray),
+                    };
+                    if moved || light_blocks(lights, *first, h, ray) {
+                        blocked |= 1 << i;
+                    }
+                }
+                Some(blocked)
             }
         }
     }

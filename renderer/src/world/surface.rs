@@ -169,29 +169,44 @@ impl<'s> FrameScene<'s> {
         false
     }
 
-    /// True when nothing blocks any of `rays`' segments, the segments of `fan`
-    /// ([`crate::accel::Fan::of_segments`]), as [`Self::unoccluded`] answers each of them;
-    /// `false` where one may be blocked (then each needs its own test). One traversal for the
-    /// whole fan ([`crate::accel::fan`]).
-    pub fn unoccluded_fan<'r>(
+    /// Which of `rays`' segments, the segments of `fan` ([`crate::accel::Fan::of_segments`]),
+    /// something blocks (bit i for the i-th), as [`Self::unoccluded`] answers each of them;
+    /// `None` where the fan cannot settle them (then each needs its own test). One traversal
+    /// for the whole fan finds the few triangles any of them can meet
+    /// ([`crate::accel::Accel::fan_touched`]); each segment is tested against those alone.
+    pub fn blocked_fan<'r>(
         &self,
         fan: &crate::accel::Fan,
         rays: impl Iterator<Item = &'r Ray> + Clone,
-    ) -> bool {
-        let Some(first) = rays.clone().next() else {
-            return true;
-        };
+    ) -> Option<u64> {
+        let first = rays.clone().next()?;
         if self.scene.has_cutouts {
-            return false;
+            return None;
         }
+        let mut touched = crate::accel::Touched::default();
+        if !self.accel.fan_touched(fan, first.time, &mut touched) {
+            return None;
+        }
+        let mut blocked = 0u64;
         // A light's shape blocks too: each segment tested where the fan reaches its box.
-        let lights_clear = self.shape_lights.iter().all(|&li| {
+        for &li in &self.shape_lights {
             let light = &self.lights[li as usize];
             let b = light.bounds();
-            (!b.is_empty() && !fan.touches_box(&b))
-                || rays.clone().all(|r| light.intersect(r).is_none())
-        });
-        lights_clear && self.accel.fan_clear(fan, first.time)
+            if !b.is_empty() && !fan.touches_box(&b) {
+                continue;
+            }
+            for (i, r) in rays.clone().enumerate() {
+                if light.intersect(r).is_some() {
+                    blocked |= 1 << i;
+                }
+            }
+        }
+        for (i, r) in rays.enumerate() {
+            if blocked & (1 << i) == 0 && self.accel.occluded_among(r, &touched) {
+                blocked |= 1 << i;
+            }
+        }
+        Some(blocked)
     }
 
     /// The rest of `ray` beyond the cut-out hole it hit at `s`: from just behind the surface,
