@@ -344,7 +344,9 @@ impl Lobes {
         if wo.z <= 0.0 {
             return None;
         }
-        let weights = self.lobe_weights_with(t, wo);
+        // `wo`'s table lookups once, for the lobe choice, the density and the value.
+        let o = self.side_with(t, wo);
+        let weights = o.weights;
         let [pc, ps, pcos] = weights;
         if pc + ps + pcos <= 0.0 {
             return None;
@@ -365,7 +367,58 @@ impl Lobes {
         if !(pdf > 0.0) {
             return None;
         }
-        Some((wi, self.eval_local_terms(t, wo, wi), pdf))
+        Some((wi, self.eval_local_side(t, wo, &o, wi), pdf))
+    }
+
+    /// [`Paired::side`] of `w`, with the lobes' [`LobeTerms`]: the same values.
+    fn side_with(&self, t: &LobeTerms, w: Vec3) -> Side {
+        if self.lambert_only() {
+            return Side {
+                e: (0.0, 0.0),
+                specular: Rgb::ZERO,
+                coat: 0.0,
+                weights: self.lobe_weights(w),
+            };
+        }
+        let e = directional(w.z, self.roughness);
+        let specular = self.specular_albedo(t.f90, &t.ms, e);
+        let coat = self.coat_albedo(w.z);
+        let weights = self.weights_from(t.f90, &t.ms, e, specular, coat);
+        Side {
+            e,
+            specular,
+            coat,
+            weights,
+        }
+    }
+
+    /// [`Lobes::eval_local_terms`]`(wo, wi)` with `o` the [`Lobes::side_with`] of `wo`: the
+    /// same value, `wo`'s lookups not repeated.
+    fn eval_local_side(&self, t: &LobeTerms, wo: Vec3, o: &Side, wi: Vec3) -> Rgb {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let (d, s) = if self.lambert_only() {
+            (self.diffuse * FRAC_1_PI, Rgb::ZERO)
+        } else {
+            let ei = directional(wi.z, self.roughness);
+            self.split_value(
+                t.f90,
+                &t.ms,
+                wo,
+                wi,
+                (o.e.0, ei.0),
+                || {
+                    (
+                        o.specular,
+                        self.specular_albedo(t.f90, &t.ms, ei),
+                        t.average,
+                    )
+                },
+                || (o.coat, self.coat_albedo(wi.z)),
+            )
+        };
+        d + s
     }
 
     /// Albedo-like reflectance used for the albedo AOV and light-path heuristics.
@@ -570,9 +623,15 @@ impl Bsdf {
         }
         let (wo, wi) = (self.frame.to_local(wo), self.frame.to_local(wi));
         let w = self.lobes_weight();
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return (Rgb::ZERO * w, 0.0 * w);
+        }
+        // `wo`'s table lookups once, for the value and the density.
+        let (l, t) = (&self.lobes, &self.terms);
+        let o = l.side_with(t, wo);
         (
-            self.lobes.eval_local_terms(&self.terms, wo, wi) * w,
-            self.lobes.pdf_local_terms(&self.terms, wo, wi) * w,
+            l.eval_local_side(t, wo, &o, wi) * w,
+            l.pdf_with(o.weights, wo, wi) * w,
         )
     }
 
