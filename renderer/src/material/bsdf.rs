@@ -828,6 +828,21 @@ mod tests {
                     ours.map(|(w, f, p)| (w.to_array(), f.to_array(), p.to_bits())),
                     theirs.map(|(w, f, p)| (w.to_array(), f.to_array(), p.to_bits()))
                 );
+                // A sample's value and density (which share `wo`'s lookups) are the one-call
+                // methods' for its direction; so are next-event estimation's.
+                if let Some((wi, f, p)) = theirs {
+                    assert_eq!(
+                        f.to_array().map(f32::to_bits),
+                        lobes.eval_local(wo, wi).to_array().map(f32::to_bits)
+                    );
+                    assert_eq!(p.to_bits(), lobes.pdf_local(wo, wi).to_bits());
+                }
+                let (f, p) = bsdf.eval_pdf(wo, wi);
+                assert_eq!(
+                    f.to_array().map(f32::to_bits),
+                    bsdf.eval_local(wo, wi).to_array().map(f32::to_bits)
+                );
+                assert_eq!(p.to_bits(), bsdf.pdf_local(wo, wi).to_bits());
                 compared += (e != Rgb::ZERO) as u32;
             }
         }
