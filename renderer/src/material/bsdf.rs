@@ -371,6 +371,7 @@ impl Lobes {
     }
 
     /// [`Paired::side`] of `w`, with the lobes' [`LobeTerms`]: the same values.
+    #[inline(always)]
     fn side_with(&self, t: &LobeTerms, w: Vec3) -> Side {
         if self.lambert_only() {
             return Side {
@@ -394,6 +395,7 @@ impl Lobes {
 
     /// [`Lobes::eval_local_terms`]`(wo, wi)` with `o` the [`Lobes::side_with`] of `wo`: the
     /// same value, `wo`'s lookups not repeated.
+    #[inline(always)]
     fn eval_local_side(&self, t: &LobeTerms, wo: Vec3, o: &Side, wi: Vec3) -> Rgb {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Rgb::ZERO;
