@@ -19,8 +19,9 @@
 //! surface it leaves; the test is conservative, so most of them miss every segment). The same
 //! traversal then collects the packets of triangles it could not rule out ([`Touched`], at
 //! most [`MAX_TOUCHED`]: `Accel::fan_touched`): no other triangle can meet a segment of the fan,
-//! so each segment's own occlusion test is its test against those packets alone, each as its
-//! leaf would test it (`Accel::occluded_among`). On the real shader-ball dolly half the fans
+//! so a segment those packets leave clear is clear (`Accel::occluded_among`: each tested as its
+//! leaf would test it), and only a segment they block takes its own traversal, which decides
+//! at rounding scale. On the real shader-ball dolly half the fans
 //! touched something and all but 0.7 % of their segments were clear: the segments then each
 //! cost a few packet tests instead of a traversal. Only where more packets are touched does the
 //! caller test the segments one by one. The visibility answers, and the images, are those of
@@ -39,8 +40,8 @@ pub const MAX_FAN: usize = 32;
 pub const MAX_TOUCHED: usize = 16;
 
 /// The packets of triangles a fan may touch, by instance (`Accel::fan_touched`): the only ones
-/// any of its segments can hit, so each segment's own occlusion test is its test against these
-/// alone (`Accel::occluded_among`), the same answer for a fraction of a traversal's cost.
+/// any of its segments can hit, so a segment these leave clear is clear
+/// (`Accel::occluded_among`), for a fraction of a traversal's cost.
 #[derive(Clone, Copy, Debug)]
 pub struct Touched {
     /// (instance, packet) pairs; the first `len` hold.

@@ -544,7 +544,10 @@ fn a_fan_said_clear_has_no_blocked_segment() {
         // on fans that are clear and on fans with blocked segments.
         assert_eq!(off, 0, "segments answered otherwise by their fan's packets");
         assert!(settled > clear + 1200, "settled {settled}, clear {clear}");
-        assert!(off_fewer > 0, "a packet left out went unseen");
+        assert!(
+            off_fewer > 1000,
+            "a packet left out went unseen ({off_fewer})"
+        );
         // Both answers are common, so the check means something.
         assert!(
             clear > 1200 && blocked > 2400,

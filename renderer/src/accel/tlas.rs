@@ -203,9 +203,11 @@ impl Accel {
         )
     }
 
-    /// [`Accel::occluded`] of a segment of the fan that filled `touched`
-    /// ([`Accel::fan_touched`]): no other triangle can meet it, so its test against those
-    /// packets alone, each as its leaf would test it, is the whole answer.
+    /// Whether a segment of the fan that filled `touched` ([`Accel::fan_touched`]) meets one
+    /// of those packets, each tested as its leaf would test it. No other triangle can meet the
+    /// segment, so `false` is [`Accel::occluded`]'s answer; `true` is too but for hits at
+    /// rounding scale on a box's face, which the traversal's box tests may cull (confirm with
+    /// [`Accel::occluded`] where it matters).
     pub fn occluded_among(&self, ray: &Ray, touched: &Touched) -> bool {
         let world = RayPrep::new(ray.origin, ray.dir);
         touched.pairs().iter().any(|&(id, k)| {

@@ -201,8 +201,14 @@ impl<'s> FrameScene<'s> {
                 }
             }
         }
+        // A segment clear of the touched packets is clear (no other triangle can meet it); one
+        // they block is confirmed by its own traversal, which alone decides at rounding scale
+        // (a hit at a leaf box's face that the box test culls). Few segments are blocked.
         for (i, r) in rays.enumerate() {
-            if blocked & (1 << i) == 0 && self.accel.occluded_among(r, &touched) {
+            if blocked & (1 << i) == 0
+                && self.accel.occluded_among(r, &touched)
+                && self.accel.occluded(r)
+            {
                 blocked |= 1 << i;
             }
         }

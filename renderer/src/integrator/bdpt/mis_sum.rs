@@ -544,6 +544,21 @@ mod tests {
                         };
                         assert_eq!(bits(&c.mis), bits(&own), "({s}, {t})");
                         assert_eq!(c.mis.tracing, own.tracing, "({s}, {t})");
+                        // A copy of the subpaths finds x1's density toward x2 itself (the
+                        // tracer keeps it per sample for its own): the same weights.
+                        let copy = Bdpt {
+                            camera: bdpt.camera.clone(),
+                            light: bdpt.light.clone(),
+                            ..if reuse {
+                                Bdpt::for_reuse(frame, &settings)
+                            } else {
+                                Bdpt::new(frame, &settings)
+                            }
+                        };
+                        let (cam, light) = (&copy.camera, &copy.light);
+                        let found = copy.mis_parts_of(cam, light, s, t, c.sampled.as_ref());
+                        assert_eq!(bits(&found), bits(&own), "({s}, {t}), copied");
+                        assert_eq!(found.tracing, own.tracing, "({s}, {t}), copied");
                         compared += 1;
                         if s >= 2 && t >= 2 {
                             let (qs, pt) = (&bdpt.light[s - 1], &bdpt.camera[t - 1]);

@@ -204,7 +204,6 @@ impl<'a> Bdpt<'a> {
         tile: &mut Tile,
         mut record: Option<&mut Record>,
     ) -> SampleOutput {
-        self.first_to_x2 = FirstToX2::default();
         let (time, u_lens) = self.camera_subpath(pixel, sampler);
         self.light_subpath(time, sampler);
         if let Some(r) = record.as_deref_mut() {

@@ -30,6 +30,8 @@ impl<'a> Bdpt<'a> {
         pixel: UVec2,
         sampler: &mut Sampler,
     ) -> (f32, glam::Vec2) {
+        // A new camera subpath: what its first vertex's BSDF answered for the last is stale.
+        self.first_to_x2 = super::FirstToX2::default();
         let frame = self.frame;
         let (cam, u_lens) = crate::integrator::path::camera_ray(frame, pixel, sampler);
         let time = cam.ray.time;
