@@ -373,6 +373,13 @@ impl Lobes {
     /// [`Paired::side`] of `w`, with the lobes' [`LobeTerms`]: the same values.
     #[inline(always)]
     fn side_with(&self, t: &LobeTerms, w: Vec3) -> Side {
+        self.side_from(t.f90, &t.ms, w)
+    }
+
+    /// The [`Side`] of `w` for these lobes with grazing reflectance `f90` and
+    /// multiple-scattering lobe `ms` (their [`LobeTerms`]' or their [`Paired`]'s).
+    #[inline(always)]
+    fn side_from(&self, f90: f32, ms: &MultipleScattering, w: Vec3) -> Side {
         if self.lambert_only() {
             return Side {
                 e: (0.0, 0.0),
@@ -382,9 +389,9 @@ impl Lobes {
             };
         }
         let e = directional(w.z, self.roughness);
-        let specular = self.specular_albedo(t.f90, &t.ms, e);
+        let specular = self.specular_albedo(f90, ms, e);
         let coat = self.coat_albedo(w.z);
-        let weights = self.weights_from(t.f90, &t.ms, e, specular, coat);
+        let weights = self.weights_from(f90, ms, e, specular, coat);
         Side {
             e,
             specular,
@@ -481,25 +488,7 @@ impl Lobes {
 impl Paired {
     /// The terms of local direction `w` (either side of a pair).
     pub fn side(&self, w: Vec3) -> Side {
-        let l = &self.lobes;
-        if l.lambert_only() {
-            return Side {
-                e: (0.0, 0.0),
-                specular: Rgb::ZERO,
-                coat: 0.0,
-                weights: l.lobe_weights(w),
-            };
-        }
-        let e = directional(w.z, l.roughness);
-        let specular = l.specular_albedo(self.f90, &self.ms, e);
-        let coat = l.coat_albedo(w.z);
-        let weights = l.weights_from(self.f90, &self.ms, e, specular, coat);
-        Side {
-            e,
-            specular,
-            coat,
-            weights,
-        }
+        self.lobes.side_from(self.f90, &self.ms, w)
     }
 
     /// [`Lobes::eval_local`]`(wo, wi)`, with `o` and `i` their [`Paired::side`]s.
