@@ -177,7 +177,7 @@ impl Bdpt<'_> {
         if l == Rgb::ZERO || !l.is_finite() {
             return none;
         }
-        let mis = self.mis_parts_with(&self.camera, &self.light, s, t, sampled.as_ref(), ends);
+        let mis = self.mis_parts_of(&self.camera, &self.light, s, t, sampled.as_ref(), ends);
         let w = mis.own_weight();
         Contribution {
             value: l * w,

@@ -16,7 +16,7 @@ use super::Bdpt;
 use super::vertex::{LinkEnd, Vertex};
 
 /// The ends of the connection a strategy's weight is for, where [`Vertex::link_end`] made
-/// them ([`Bdpt::mis_parts_with`]): the light subpath's (qs) and the camera subpath's (pt).
+/// them ([`Bdpt::mis_parts_of`]): the light subpath's (qs) and the camera subpath's (pt).
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Ends {
     pub q: Option<LinkEnd>,
@@ -130,27 +130,15 @@ impl Bdpt<'_> {
     /// The parts of strategy (s, t)'s MIS weight ([`MisParts`]).
     #[cfg(test)]
     pub(super) fn mis_parts(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> MisParts {
-        self.mis_parts_of(&self.camera, &self.light, s, t, sampled)
+        self.mis_parts_of(&self.camera, &self.light, s, t, sampled, Ends::default())
     }
 
     /// [`Self::mis_parts`] of the path made of subpaths `cam` and `light` (the tracer's own, or
     /// a copy with one vertex moved: [`super::shift`]). Only light tracing's multiplicities
     /// (`own_factor`, and the t = 1 weight) look at the tracer's own subpaths; a moved copy
-    /// reads neither.
+    /// reads neither. `ends`: the BSDF directions the connection's ends already found
+    /// ([`Vertex::link_end`]; `Ends::default()` where none did): the same weights, bit for bit.
     pub(super) fn mis_parts_of(
-        &self,
-        cam: &[Vertex],
-        light: &[Vertex],
-        s: usize,
-        t: usize,
-        sampled: Option<&Vertex>,
-    ) -> MisParts {
-        self.mis_parts_with(cam, light, s, t, sampled, Ends::default())
-    }
-
-    /// [`Self::mis_parts_of`], with the BSDF directions the connection's ends already found
-    /// (`ends`, [`Vertex::link_end`]): the same weights, bit for bit.
-    pub(super) fn mis_parts_with(
         &self,
         cam: &[Vertex],
         light: &[Vertex],

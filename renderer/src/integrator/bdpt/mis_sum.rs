@@ -556,7 +556,14 @@ mod tests {
                             }
                         };
                         let (cam, light) = (&copy.camera, &copy.light);
-                        let found = copy.mis_parts_of(cam, light, s, t, c.sampled.as_ref());
+                        let found = copy.mis_parts_of(
+                            cam,
+                            light,
+                            s,
+                            t,
+                            c.sampled.as_ref(),
+                            Ends::default(),
+                        );
                         assert_eq!(bits(&found), bits(&own), "({s}, {t}), copied");
                         assert_eq!(found.tracing, own.tracing, "({s}, {t}), copied");
                         compared += 1;
@@ -573,7 +580,7 @@ mod tests {
                                 p: p.map(|e| e.swapped()),
                             };
                             let (cam, light) = (&bdpt.camera, &bdpt.light);
-                            let wrong = bdpt.mis_parts_with(cam, light, s, t, None, ends);
+                            let wrong = bdpt.mis_parts_of(cam, light, s, t, None, ends);
                             if (wrong.sum1 - own.sum1).abs() > 1e-3 * own.sum1 {
                                 swapped_off += 1;
                             }

@@ -509,6 +509,7 @@ impl Bdpt<'_> {
             s,
             t,
             sampled.as_ref(),
+            super::mis::Ends::default(),
         );
         let moved = Path {
             cam,
