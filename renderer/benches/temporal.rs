@@ -71,6 +71,10 @@ fn render(
         // `REEL_WEIGHTS_BY_X1=1`: weights over frames by each frame's density of x1 alone,
         // narrow lobes kept to their frame (the pass before the weights by the whole path).
         weights_by_x1: std::env::var_os("REEL_WEIGHTS_BY_X1").is_some(),
+        // `REEL_UNNORMALISED=1`: reused estimates added as they are, pixels not divided by
+        // what their samples weigh together (the pass before it, but for the order light traced
+        // onto other frames' lenses is summed in).
+        unnormalised: std::env::var_os("REEL_UNNORMALISED").is_some(),
         ..Reuse::default()
     };
     let mut out = Vec::new();

@@ -60,8 +60,13 @@ pub struct AovFilm {
     pub tie_keys: Vec<Vec<u32>>,
     /// Per pixel: the light-tracing splats of the light components (whole image only).
     pub splats: Vec<LightParts>,
-    /// Per pixel: light components that arrive already normalised (the multi-frame pass's).
+    /// Per pixel: light components of camera samples that arrive already divided by what
+    /// produced them (the multi-frame pass's; scaled as the beauty's by
+    /// [`AovFilm::scale_received`]).
     pub estimates: Vec<LightParts>,
+    /// Per pixel: light components of light traced onto the lens from other frames' light
+    /// subpaths (the multi-frame pass's), added as they are.
+    pub traced: Vec<LightParts>,
     pub counts: Vec<u32>,
 }
 
@@ -88,6 +93,7 @@ impl AovFilm {
             tie_keys: vec![Vec::new(); aovs.len()],
             splats: Vec::new(),
             estimates: Vec::new(),
+            traced: Vec::new(),
             counts: vec![0; pixels],
         }
     }
@@ -148,33 +154,26 @@ impl AovFilm {
 
     /// Adds light-tracing splats of the light components, `(pixel, parts)` (whole image).
     pub fn add_splats(&mut self, splats: &[(u32, LightParts)]) {
-        if splats.is_empty() {
-            return;
-        }
-        if self.splats.is_empty() {
-            self.splats = vec![LightParts::default(); self.counts.len()];
-        }
-        for (i, p) in splats {
-            let s = &mut self.splats[*i as usize];
-            for c in 0..4 {
-                s.0[c] += p.0[c];
-            }
-        }
+        add_parts_to(&mut self.splats, self.counts.len(), splats);
     }
 
-    /// Adds light components already divided by what produced them, `(pixel, parts)`.
+    /// Adds camera samples' light components already divided by what produced them,
+    /// `(pixel, parts)`.
     pub fn add_estimates(&mut self, estimates: &[(u32, LightParts)]) {
-        if estimates.is_empty() {
-            return;
-        }
-        if self.estimates.is_empty() {
-            self.estimates = vec![LightParts::default(); self.counts.len()];
-        }
-        for (i, p) in estimates {
-            let s = &mut self.estimates[*i as usize];
-            for c in 0..4 {
-                s.0[c] += p.0[c];
-            }
+        add_parts_to(&mut self.estimates, self.counts.len(), estimates);
+    }
+
+    /// Adds the light components of light traced onto the lens from other frames' light
+    /// subpaths, `(pixel, parts)`, as they are.
+    pub fn add_traced(&mut self, traced: &[(u32, LightParts)]) {
+        add_parts_to(&mut self.traced, self.counts.len(), traced);
+    }
+
+    /// Scales each pixel's received light components by `scale`, as the beauty's
+    /// ([`super::Film::received_scale`]).
+    pub fn scale_received(&mut self, scale: &[f32]) {
+        for (e, &s) in self.estimates.iter_mut().zip(scale) {
+            *e = e.scaled(s);
         }
     }
 
@@ -245,9 +244,11 @@ impl AovFilm {
                 *o += v / n;
             }
         }
-        if let (Some(p), Some(e)) = (aov.light_part(), self.estimates.get(i)) {
-            for (o, v) in out.iter_mut().zip(e.0[p].to_array()) {
-                *o += v;
+        for added in [&self.estimates, &self.traced] {
+            if let (Some(p), Some(e)) = (aov.light_part(), added.get(i)) {
+                for (o, v) in out.iter_mut().zip(e.0[p].to_array()) {
+                    *o += v;
+                }
             }
         }
         if matches!(aov, Aov::N | Aov::Neye) {
@@ -257,5 +258,21 @@ impl AovFilm {
             }
         }
         out
+    }
+}
+
+/// Adds `(pixel, parts)` to `buffer`, made for `pixels` pixels when it is still empty.
+fn add_parts_to(buffer: &mut Vec<LightParts>, pixels: usize, add: &[(u32, LightParts)]) {
+    if add.is_empty() {
+        return;
+    }
+    if buffer.is_empty() {
+        *buffer = vec![LightParts::default(); pixels];
+    }
+    for (i, p) in add {
+        let s = &mut buffer[*i as usize];
+        for c in 0..4 {
+            s.0[c] += p.0[c];
+        }
     }
 }

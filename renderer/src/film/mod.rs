@@ -7,11 +7,13 @@
 //! - [`aov`]: [`AovFilm`], per-pixel AOV accumulation of a tile or an image, and the
 //!   [`CryptoIds`] that name a frame's ids.
 //! - this module: [`Film`], the beauty of one image (per-pixel sums of camera samples, a buffer
-//!   for light-tracing splats, and one for estimates that arrive already normalised: the
-//!   multi-frame pass's contributions, divided by the densities of the samples every source
-//!   frame took where it saw the point), and [`FrameImage`], what an image of a frame is (the
-//!   beauty, the strategy images, the AOVs), with [`FrameImage::merge_tile`], the one merge of
-//!   a finished tile that the frame driver and the multi-frame pass both use.
+//!   for light-tracing splats, and the multi-frame pass's estimates: camera samples of every
+//!   frame of the window, each divided by the densities of the samples every source frame took
+//!   where it saw the point, with what they weigh as samples of the pixel, [`Received`], by
+//!   which each pixel is divided once every source is in), and [`FrameImage`], what an image
+//!   of a frame is (the beauty, the strategy images, the AOVs), with
+//!   [`FrameImage::merge_tile`], the one merge of a finished tile that the frame driver and the
+//!   multi-frame pass both use.
 //! - [`window`]: [`WindowFilms`], the frames a multi-frame pass still adds to (the films a disk
 //!   cache would hold), and [`WindowSplats`], a tile's contributions to them.
 //!
@@ -49,8 +51,46 @@ pub struct Film {
     pub splats: Vec<Rgb>,
     /// Samples per pixel the splats are normalised by.
     pub spp: u32,
-    /// Per pixel, contributions already divided by what produced them (added as they are).
+    /// Per pixel, the multi-frame pass's reused camera samples (the frame's own and other
+    /// frames'), each already divided by what produced it; what they weigh as samples of the
+    /// pixel is in `received` until [`Film::settle_received`] divides them by it.
     pub estimates: Vec<Rgb>,
+    /// Per pixel, what the `estimates`' samples weigh together and how many of them are the
+    /// frame's own (empty outside the multi-frame pass, and once settled).
+    pub received: Vec<Received>,
+    /// Per pixel, estimates of light traced onto this frame's lens from other frames' light
+    /// subpaths, added as they are (empty until one arrives).
+    pub traced: Vec<Rgb>,
+}
+
+/// What a pixel of a multi-frame pass's frame has received as reused camera samples: their
+/// weights summed, each the weight its estimate carries as a sample of this pixel (its weight
+/// over source frames times the target camera's density of the point: `temporal::reuse`),
+/// and how many of them are the frame's own samples (which the pixel's own count holds too).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Received {
+    pub weight: f32,
+    pub own: u32,
+}
+
+impl Received {
+    /// What the pixel's received estimates are scaled by, the pixel having taken `count` own
+    /// samples and its footprint being `all_reused` or not (see [`Film::received_scale`]):
+    /// where it is, the share of its own samples that went through the reuse (the others it
+    /// took whole, each 1 / `count` of its sums) over what the received samples weigh
+    /// together; elsewhere, and where they weigh nothing (nothing received, or the baseline
+    /// that adds them as they are), 1.
+    pub fn scale(&self, count: u32, all_reused: bool) -> f32 {
+        if !all_reused || !(self.weight > 0.0) || !self.weight.is_finite() {
+            return 1.0;
+        }
+        let reused = if count == 0 {
+            1.0
+        } else {
+            self.own.min(count) as f32 / count as f32
+        };
+        reused / self.weight
+    }
 }
 
 impl Film {
@@ -65,7 +105,77 @@ impl Film {
             splats: vec![Rgb::ZERO; n],
             spp,
             estimates: vec![Rgb::ZERO; n],
+            received: Vec::new(),
+            traced: Vec::new(),
         }
+    }
+
+    /// Adds a multi-frame pass's camera-sample estimate to pixel `i`: `value` already divided
+    /// by what produced it, `weight` what it weighs as a sample of the pixel, `own` whether
+    /// it is one of the frame's own samples.
+    pub fn receive(&mut self, i: usize, value: Rgb, weight: f32, own: u32) {
+        if self.received.is_empty() {
+            self.received = vec![Received::default(); self.sums.len()];
+        }
+        self.estimates[i] += value;
+        let r = &mut self.received[i];
+        r.weight += weight;
+        r.own += own;
+    }
+
+    /// Adds light traced onto the lens from another frame's light subpath to pixel `i`, as it
+    /// is.
+    pub fn receive_traced(&mut self, i: usize, value: Rgb) {
+        if self.traced.is_empty() {
+            self.traced = vec![Rgb::ZERO; self.sums.len()];
+        }
+        self.traced[i] += value;
+    }
+
+    /// Per pixel, what its received estimates are scaled by once every sample is in
+    /// ([`Received::scale`]; `None`: the film is not a multi-frame pass's, or is settled).
+    /// `all_reused`: per pixel, whether every probe of its footprint (through the frame's own
+    /// camera, `temporal::topup`) found something the window's frames reuse; a pixel it does
+    /// not name is not.
+    ///
+    /// Why: a reused estimate lands in the pixel where the target frame sees its point, so how
+    /// many samples of each other frame a pixel receives is random, and with it the sum of
+    /// their weights. Over the part of the pixel whose points the window reuses, that sum's
+    /// expectation is the part's area (the weights over source frames add up to one for every
+    /// point, and a camera's density of the point integrates to one over its pixel), but on the
+    /// real shader-ball dolly it varies by 6 % from pixel to pixel, which was 40 % of the
+    /// pass's squared error. So in a pixel whose footprint is all reused the received
+    /// estimates are divided by their weights' sum (a ratio estimator, as a film's
+    /// reconstruction filter divides by its weights) and scaled by the reused part's area as
+    /// the frame's own samples measure it, the share of them that went through the reuse
+    /// (there exactly one but where something between the probes is not reused). Consistent,
+    /// not unbiased: the bias falls with the samples like the ratio's variance. Pixels on a
+    /// silhouette against the background or something only their own frame serves keep the
+    /// estimates as they are (unbiased): there the own samples' share would measure the
+    /// reused part's area far less well than the weights of every frame's samples do (a lit
+    /// wall's edge against a black sky: the frame's own coverage noise). The choice is made
+    /// from the frame's own probes, never from the samples, so it biases nothing.
+    pub fn received_scale(&self, all_reused: &[bool]) -> Option<Vec<f32>> {
+        if self.received.is_empty() {
+            return None;
+        }
+        Some(
+            self.received
+                .iter()
+                .zip(&self.counts)
+                .enumerate()
+                .map(|(i, (r, &n))| r.scale(n, all_reused.get(i).copied().unwrap_or(false)))
+                .collect(),
+        )
+    }
+
+    /// Scales each pixel's received estimates by `scale` ([`Film::received_scale`]) and forgets
+    /// what it received: the film then reads as any other.
+    pub fn settle_received(&mut self, scale: &[f32]) {
+        for (e, &k) in self.estimates.iter_mut().zip(scale) {
+            *e *= k;
+        }
+        self.received = Vec::new();
     }
 
     /// Adds a finished tile.
@@ -84,10 +194,12 @@ impl Film {
         }
     }
 
-    /// The rendered radiance of pixel `i`: the camera samples' mean plus the splats per sample.
+    /// The rendered radiance of pixel `i`: the camera samples' mean plus the splats per sample
+    /// (a multi-frame pass's frame once settled: [`FrameImage::settle_received`]).
     pub fn pixel(&self, i: usize) -> Rgb {
         let n = self.counts[i].max(1) as f32;
-        self.sums[i] / n + self.splats[i] / self.spp.max(1) as f32 + self.estimates[i]
+        let traced = self.traced.get(i).copied().unwrap_or(Rgb::ZERO);
+        self.sums[i] / n + self.splats[i] / self.spp.max(1) as f32 + self.estimates[i] + traced
     }
 
     /// Coverage of pixel `i` in [0, 1].
@@ -114,16 +226,21 @@ pub struct FrameImage {
 impl FrameImage {
     /// About how many bytes an open `width × height` frame with `aovs` holds (no strategy
     /// images), from its buffers' layout: the beauty's sums, counts, coverage, splats and
-    /// estimates; each averaged or nearest AOV's value; each id or Cryptomatte AOV's per-pixel
-    /// list, counted at one id a pixel (its heap part the allocator's smallest chunk); the
-    /// light components' estimates where any is asked for. What bounds the multi-frame pass's
-    /// default window (`temporal::default_window`). At 1080p with all 16 AOVs it says 1.05 GB a
-    /// frame; measured (`reel render` of the demo shot at 1920 × 1080, peak resident memory at
-    /// windows ±2 and ±4), the four more open films took 0.63 GB each: a window's films not yet
-    /// reached by their own frame hold no ids, and the sky holds none.
+    /// estimates, and what the estimates weigh ([`Received`]); each averaged or nearest AOV's
+    /// value; each id or Cryptomatte AOV's per-pixel list, counted at one id a pixel (its heap
+    /// part the allocator's smallest chunk); the light components' estimates where any is
+    /// asked for. Not counted: the buffers of light traced onto the lens from other frames'
+    /// light subpaths, made only where the pass traces caustics onto the window's lenses (12
+    /// bytes a pixel, 60 with light components). What bounds the multi-frame pass's default
+    /// window (`temporal::default_window`). At 1080p with all 16 AOVs it says 1.07 GB a frame
+    /// (1.05 before the weights were kept); measured (`reel render` of the demo shot at 1920 ×
+    /// 1080, peak resident memory at windows ±2 and ±4), the four more open films took 0.63 GB
+    /// each: a window's films not yet reached by their own frame hold no ids, and the sky holds
+    /// none.
     pub fn bytes_estimate(width: u32, height: u32, aovs: &[Aov]) -> u64 {
         use std::mem::size_of;
-        let beauty = 3 * size_of::<Rgb>() + size_of::<u32>() + size_of::<f32>();
+        let beauty =
+            3 * size_of::<Rgb>() + size_of::<u32>() + size_of::<f32>() + size_of::<Received>();
         let per_aov: usize = aovs
             .iter()
             .map(|a| match a.reduce() {
@@ -178,6 +295,18 @@ impl FrameImage {
     pub fn merge_tiles<'t>(&mut self, tiles: impl IntoIterator<Item = &'t Tile>) {
         for tile in tiles {
             self.merge_tile(tile);
+        }
+    }
+
+    /// Settles a multi-frame pass's frame once every source has added to it: the received
+    /// estimates, of the beauty and of the light components, of each pixel `all_reused` names
+    /// divided by what they weigh together ([`Film::received_scale`]). The samples the frame
+    /// took whole and the light-tracing splats keep their own normalisation. A frame that
+    /// received nothing is left as it is.
+    pub fn settle_received(&mut self, all_reused: &[bool]) {
+        if let Some(scale) = self.film.received_scale(all_reused) {
+            self.aovs.scale_received(&scale);
+            self.film.settle_received(&scale);
         }
     }
 

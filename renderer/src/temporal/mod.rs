@@ -16,7 +16,10 @@
 //! is traced onto the lens of every frame of the window, its weight shared between the frames
 //! that trace the same light subpath ([`tracing`]). The weights over source frames,
 //! strategies and light tracing sum to one for every path, so each frame converges to its own
-//! frame-by-frame answer.
+//! frame-by-frame answer. What each pixel receives is then divided by what it weighs together
+//! (whose expectation is the reused part's area; dividing by it takes out the noise of how
+//! many samples of each other frame land in the pixel) and scaled by that part's area as the
+//! frame's own samples measure it ([`crate::film::Film::received_scale`]).
 //!
 //! Sources are processed in time order; target g's film receives sources g − K ..= g + K in
 //! that order, each source's tiles in tile order: a frame's pixels do not depend on the thread
@@ -246,6 +249,16 @@ pub struct Reuse {
     /// add up to one). Never set it otherwise.
     #[doc(hidden)]
     pub path_weights_one_sided: bool,
+    /// Each pixel's reused estimates added as they are, not divided by what they weigh
+    /// together (`film::Film::received_scale`): the baseline that is measured against
+    /// (unbiased, noisier: how many samples of each other frame a pixel receives is random).
+    pub unnormalised: bool,
+    /// A deliberately wrong variant for the tests' negative controls: what a reused estimate
+    /// weighs as a sample of its pixel takes the source camera's density of the point, not the
+    /// target's (so what a pixel's samples weigh together no longer measures the area of its
+    /// reused part). Never set it otherwise.
+    #[doc(hidden)]
+    pub received_source_density: bool,
     /// Paths through objects that move rigidly serve their own frame alone, as they did
     /// before the shift ([`crate::integrator::bdpt::shift`]): the baseline it is measured
     /// against.
@@ -370,7 +383,7 @@ pub fn render_range<E>(
     // source's: nothing moves.)
     let per_frame = !scene.geometry_is_static() && !reuse.trust_every_path;
     let mut built: HashMap<usize, FrameScene> = HashMap::new();
-    let mut samples: HashMap<usize, Vec<u32>> = HashMap::new();
+    let mut samples: HashMap<usize, topup::OwnSamples> = HashMap::new();
     // What never changes, for the per-segment static half of the visibility queries.
     let stable = per_frame.then(|| scene.stable_frame(range.frames[0], options));
     // The MFVDS places moving instances at their frame's time code: with an open shutter they
@@ -452,7 +465,8 @@ pub fn render_range<E>(
             cameras: &cameras,
             source: f,
             k,
-            light_tracing_scale: samples.get(&f).map_or(1.0, |c| {
+            light_tracing_scale: samples.get(&f).map_or(1.0, |s| {
+                let c = &s.counts;
                 let mean = c.iter().map(|&n| f64::from(n)).sum::<f64>() / c.len().max(1) as f64;
                 if mean > 0.0 {
                     (f64::from(settings.spp) / mean) as f32
@@ -461,7 +475,7 @@ pub fn render_range<E>(
                 }
             }),
             slot_samples: (0..cameras.len())
-                .map(|h| samples.get(&h).map(Vec::as_slice))
+                .map(|h| samples.get(&h).map(|s| s.counts.as_slice()))
                 .collect(),
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
@@ -483,6 +497,8 @@ pub fn render_range<E>(
             narrow_everywhere: reuse.narrow_everywhere,
             directional: !reuse.weights_by_x1 && !reuse.narrow_by_x1,
             one_sided: reuse.path_weights_one_sided,
+            unnormalised: reuse.unnormalised,
+            received_source_density: reuse.received_source_density,
             narrow_reused,
             lanes: if reuse.scalar_views {
                 None
@@ -519,7 +535,8 @@ pub fn render_range<E>(
         } else {
             (f + 1).saturating_sub(k)
         };
-        targets.emit_before(last, &range.write, on_frame)?;
+        let all_reused = |slot: usize| samples.get(&slot).map(|s| s.all_reused.as_slice());
+        targets.emit_before(last, &range.write, &all_reused, on_frame)?;
     }
     Ok(())
 }
@@ -700,7 +717,16 @@ impl TileInputs<'_, '_> {
                         let (leftover, leftover_parts) =
                             win.splat(&record, vis, &mut scratch, &mut counts, &mut |s: Splat| {
                                 let parts = wants_parts.then_some(&s.parts);
-                                splats.add(s.slot as u32, s.pixel, s.value, parts);
+                                let own_frame = s.slot == win.source;
+                                let weight = if win.unnormalised { 0.0 } else { s.weight };
+                                splats.add(
+                                    s.slot as u32,
+                                    s.pixel,
+                                    s.value,
+                                    parts,
+                                    weight,
+                                    own_frame,
+                                );
                             });
                         if !own_alone {
                             own.film.add(x, y, leftover, out.alpha);
@@ -717,7 +743,7 @@ impl TileInputs<'_, '_> {
                             &mut traced_scratch,
                             &mut |s: Splat| {
                                 let parts = wants_parts.then_some(&s.parts);
-                                splats.add(s.slot as u32, s.pixel, s.value, parts);
+                                splats.add_traced(s.slot as u32, s.pixel, s.value, parts);
                             },
                         );
                     }

@@ -33,6 +33,15 @@
 //! clear there", which a frame's own record asks of each neighbour as the neighbour's record
 //! asks it of the frame.
 //!
+//! Each estimate also says what it weighs as a sample of its pixel, `p_g(x1)` times its weight
+//! over frames for a point that emits one (`Splat::weight`), and the film divides what each
+//! pixel received by the sum of those, scaled by the share of the frame's own samples that
+//! went through the reuse ([`crate::film::Film::received_scale`]). The sum's expectation is
+//! the area of the pixel's reused part, but how many samples of each other frame land in a
+//! pixel is random: dividing by it takes out noise that was 40 % of the pass's squared error
+//! on the real shader-ball dolly (a ratio estimator: consistent, its bias falling with the
+//! samples).
+//!
 //! Where x1's lobes are narrow (`Record::weighed_by_path`: glossy plastics, lacquer, polished
 //! metals, reused by every frame where light sampling is the same in every frame), a path's
 //! density in frame h also depends on h's view through x1's BSDF density toward the next
@@ -110,6 +119,10 @@ pub(crate) struct Window<'c> {
     pub narrow_reused: bool,
     /// The negative control's wrong variant (see `Reuse::path_weights_one_sided`).
     pub one_sided: bool,
+    /// Pixels not divided by what their samples weigh (see `Reuse::unnormalised`).
+    pub unnormalised: bool,
+    /// The negative control's wrong variant (see `Reuse::received_source_density`).
+    pub received_source_density: bool,
 }
 
 /// What one record contributes to one target frame.
@@ -118,6 +131,10 @@ pub(crate) struct Splat {
     pub pixel: u32,
     pub value: Rgb,
     pub parts: LightParts,
+    /// What the estimate weighs as a sample of its pixel (a camera sample's: its weight over
+    /// source frames times the target camera's density of x1; the film divides each pixel by
+    /// their sum, [`crate::film::Film::received_scale`]). Light traced onto a lens: 0.
+    pub weight: f32,
 }
 
 /// Per-source counts for the pass's statistics.
@@ -636,12 +653,19 @@ impl Window<'_> {
             }
             let wo = view.c.wi;
             let scale = view.density * self.cameras[g].exposure() / own_exposure;
+            // What the estimate weighs as a sample of g's pixel: its weight over frames for a
+            // point that emits one (the weights of a path clear everywhere).
+            let sample_weight = if self.received_source_density {
+                q_own / views[f - lo].as_ref().map_or(1.0, |v| v.n) * clear
+            } else {
+                view.density * clear
+            };
             let mut value = rec.emitted * (scale * clear);
             let mut parts = LightParts::default();
             let mut cached: Option<(u64, f32)> = None;
             let Some(bsdf) = bsdf.as_ref() else {
                 // A light's shape: its emission is the whole estimate.
-                push(self, g, view, value, parts, counts, out);
+                push(self, g, view, (value, sample_weight), parts, counts, out);
                 continue;
             };
             let wo_local = bsdf.to_local_above(wo);
@@ -836,7 +860,7 @@ impl Window<'_> {
                     parts.add(c.bounces, crate::material::bsdf::diffuse_share_of(d, s), v);
                 }
             }
-            push(self, g, view, value, parts, counts, out);
+            push(self, g, view, (value, sample_weight), parts, counts, out);
         }
         (Rgb::ZERO, LightParts::default())
     }
@@ -1002,7 +1026,7 @@ fn push(
     win: &Window,
     g: usize,
     view: &View,
-    value: Rgb,
+    (value, weight): (Rgb, f32),
     parts: LightParts,
     counts: &mut ReuseCounts,
     out: &mut impl FnMut(Splat),
@@ -1020,6 +1044,7 @@ fn push(
         pixel: y as u32 * w + x as u32,
         value,
         parts,
+        weight,
     });
 }
 

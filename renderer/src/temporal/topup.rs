@@ -21,15 +21,24 @@ use crate::camera::Camera;
 use crate::integrator::bdpt::record::{reusable_lobes, reusable_with_transmission};
 use crate::world::{FrameScene, Intersection};
 
-/// Keeps `counts` (by slot) for the slots of `reach` and drops those below it; a slot's counts
-/// come from its own scene in `built`, else from `fallback` (a shot whose geometry is static:
-/// every frame's geometry is the same, a light's emission aside) seen through the slot's
-/// camera. They depend on the slot's frame alone
-/// (see the module's note), never on whether its neighbours' cameras hold still: a chunk's
-/// outermost handle knows nothing of the frames beyond it.
+/// A frame's own samples, by pixel: how many it takes, and where its footprint is all on
+/// what the window's frames reuse ([`Footprint::all_reused`], where the film divides what the
+/// pixel receives by what it weighs: [`crate::film::Film::received_scale`]).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct OwnSamples {
+    pub counts: Vec<u32>,
+    pub all_reused: Vec<bool>,
+}
+
+/// Keeps the own samples (by slot) of the slots of `reach` and drops those below it; a
+/// slot's come from its own scene in `built`, else from `fallback` (a shot whose geometry is
+/// static: every frame's geometry is the same, a light's emission aside) seen through the
+/// slot's camera. They depend on the slot's frame alone (see the module's note), never on
+/// whether its neighbours' cameras hold still: a chunk's outermost handle knows nothing of
+/// the frames beyond it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn keep_counts(
-    counts: &mut HashMap<usize, Vec<u32>>,
+    samples: &mut HashMap<usize, OwnSamples>,
     reach: std::ops::RangeInclusive<usize>,
     cameras: &[Camera],
     built: &HashMap<usize, FrameScene>,
@@ -38,11 +47,15 @@ pub(crate) fn keep_counts(
     factor: u32,
     narrow_reused: bool,
 ) {
-    counts.retain(|s, _| s >= reach.start());
+    samples.retain(|s, _| s >= reach.start());
     for s in reach {
-        counts.entry(s).or_insert_with(|| {
+        samples.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
-            sample_counts(scene, &cameras[s], spp, factor, narrow_reused)
+            let footprints = footprints(scene, &cameras[s], true, narrow_reused);
+            OwnSamples {
+                counts: counts_of(&footprints, spp, factor),
+                all_reused: footprints.iter().map(|f| f.all_reused()).collect(),
+            }
         });
     }
 }
@@ -50,9 +63,12 @@ pub(crate) fn keep_counts(
 /// What a probe ray from the camera finds first, for the top-up rule.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Probe {
-    /// Something another frame's samples can land on: a stable surface with a BSDF another view
-    /// can re-evaluate, or the background.
+    /// A stable surface with a BSDF another view can re-evaluate: another frame's samples can
+    /// land on it.
     Reusable,
+    /// The background: the same from every frame and cheap, but taken whole by the frame's
+    /// own samples (no record to reuse).
+    Background,
     /// A stable light's shape: reused, but seen directly it is far brighter than its
     /// surroundings.
     Emitter,
@@ -60,42 +76,48 @@ enum Probe {
     Own,
 }
 
-/// What a pixel's footprint shows, for the top-up rule.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Footprint {
-    /// Only what other frames' samples reuse: the frame's own samples suffice.
-    Reused,
+/// What a pixel's probes found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Footprint {
+    /// Something only the frame's own samples serve, in whole or in part (moving, deforming,
+    /// glass, a narrow lobe).
+    pub own: bool,
+    /// A stable light's shape.
+    pub emitter: bool,
+    /// A stable surface other frames' samples land on.
+    pub surface: bool,
+    /// The background.
+    pub background: bool,
+}
+
+impl Footprint {
     /// The edge of a light seen directly: reused, but it takes more samples.
-    LightEdge,
-    /// In whole or in part something only the frame's own samples serve.
-    Own,
+    pub fn light_edge(self) -> bool {
+        !self.own && self.emitter && (self.surface || self.background)
+    }
+
+    /// Only what other frames' samples reuse, or the background: the frame's own samples
+    /// suffice.
+    pub fn reused(self) -> bool {
+        !self.own && !self.light_edge()
+    }
+
+    /// Every probe on something the window's frames reuse (no background, which the frame's
+    /// own samples take whole, and nothing only they serve).
+    pub fn all_reused(self) -> bool {
+        !self.own && !self.background
+    }
 }
 
-/// Per pixel of `frame` (seen through `camera`, its own), the camera samples it takes: `spp`,
-/// or `spp × factor` where its footprint is not all reusable or lies on a light's edge. A
-/// narrow lobe counts as not reusable (whether the frame's window holds still is not the
-/// frame's alone to know) unless `narrow_reused`: the pass reuses narrow lobes in every frame
-/// (`Bdpt::with_narrow_reuse`, a shot-wide choice).
-pub(crate) fn sample_counts(
-    frame: &FrameScene,
-    camera: &Camera,
-    spp: u32,
-    factor: u32,
-    narrow_reused: bool,
-) -> Vec<u32> {
-    counts_of(&footprints(frame, camera, true, narrow_reused), spp, factor)
-}
-
+/// Per pixel, the camera samples it takes from its `footprints` (probed through the frame's
+/// own camera): `spp`, or `spp × factor` where its footprint is not all reusable or lies on a
+/// light's edge. A narrow lobe counts as not reusable (whether the frame's window holds still
+/// is not the frame's alone to know) unless the pass reuses narrow lobes in every frame
+/// (`Bdpt::with_narrow_reuse`, a shot-wide choice: [`keep_counts`]'s `narrow_reused`).
 fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
     footprints
         .iter()
-        .map(|&f| {
-            if f == Footprint::Reused {
-                spp
-            } else {
-                spp * factor.max(1)
-            }
-        })
+        .map(|&f| if f.reused() { spp } else { spp * factor.max(1) })
         .collect()
 }
 
@@ -106,7 +128,7 @@ fn counts_of(footprints: &[Footprint], spp: u32, factor: u32) -> Vec<u32> {
 /// seen directly, whose coverage noise dominates the pixel and which reused samples, landing
 /// anywhere in the pixel, do not stratify as the frame's own do. `holds`: narrow lobes count
 /// as reused (the default window's rule where the camera holds still, [`super::default_window`],
-/// and a pass that reuses them in every frame: [`sample_counts`]). `corners`
+/// and a pass that reuses them in every frame: [`keep_counts`]). `corners`
 /// false (the tests' negative control): the centre's probe alone.
 pub(crate) fn footprints(
     frame: &FrameScene,
@@ -121,8 +143,7 @@ pub(crate) fn footprints(
             .generate_ray(Vec2::new(x, y), Vec2::splat(0.5), time)
             .ray;
         match frame.intersect(&ray) {
-            // The background is the same from every frame, and cheap: no more samples.
-            None => Probe::Reusable,
+            None => Probe::Background,
             Some(Intersection::Light { light, .. }) if frame.light_is_stable(light) => {
                 Probe::Emitter
             }
@@ -173,12 +194,11 @@ pub(crate) fn footprints(
                     c(1, 1),
                 ];
                 let has = |p: Probe| probes.contains(&Some(p));
-                if has(Probe::Own) {
-                    Footprint::Own
-                } else if has(Probe::Emitter) && has(Probe::Reusable) {
-                    Footprint::LightEdge
-                } else {
-                    Footprint::Reused
+                Footprint {
+                    own: has(Probe::Own),
+                    emitter: has(Probe::Emitter),
+                    surface: has(Probe::Reusable),
+                    background: has(Probe::Background),
                 }
             })
         })

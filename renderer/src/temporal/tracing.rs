@@ -137,6 +137,7 @@ impl Window<'_> {
                     pixel: py as u32 * width + px as u32,
                     value,
                     parts,
+                    weight: 0.0,
                 });
             }
         }

@@ -10,7 +10,7 @@ use crate::world::{FrameOptions, Scene};
 /// The most bytes the open films of a default window may hold: 2K + 1 frames of
 /// [`FrameImage::bytes_estimate`] each. A fixed budget, not a share of this machine's memory,
 /// so the same shot picks the same window on every machine (the images then agree): at 1080p
-/// with all 16 AOVs (1.05 GB a frame) it allows ±7; with the beauty alone, or at 720p with
+/// with all 16 AOVs (1.07 GB a frame) it allows ±7; with the beauty alone, or at 720p with
 /// every AOV, ±15. `--window K` sets any window.
 pub const FILM_BUDGET: u64 = 16 << 30;
 
@@ -76,8 +76,7 @@ pub fn default_window(
     // sampling the same in every frame).
     let holds = cams[0].same_view(&cams[1]) || super::reuses_narrow_lobes(scene, &Reuse::default());
     let footprints = super::topup::footprints(&frame, &probe, true, holds);
-    let own = super::topup::Footprint::Own;
-    let unreusable = footprints.iter().filter(|&&f| f == own).count();
+    let unreusable = footprints.iter().filter(|f| f.own).count();
     if 4 * unreusable > footprints.len() {
         return 0;
     }

@@ -329,6 +329,34 @@ fn variance_over(e: &Estimate, pixels: &[usize]) -> f64 {
         / pixels.len() as f64
 }
 
+/// What each pixel of the pass receives, divided by what it weighs together
+/// (`Film::received_scale`): on the camera dolly (every pixel's footprint reused) the middle
+/// frame's pixel variance at equal samples is lower than the pass's that adds reused estimates
+/// as they are (`Reuse::unnormalised`, the baseline: unbiased, but how many samples of each
+/// other frame a pixel receives is random). That every frame still converges to its own answer
+/// the other tests of the pass check (they run with it); the negative control here, weights
+/// that take the source camera's density of the point instead of the target's, fails to.
+#[test]
+fn pixels_divided_by_what_their_samples_weigh_have_less_noise() {
+    let dolly = small(shots::dolly_box(5, 0.6));
+    let unnormalised = Reuse {
+        unnormalised: true,
+        ..window(2)
+    };
+    let divided = pixel_variance(&dolly, window(2), 4, 8, 2);
+    let added = pixel_variance(&dolly, unnormalised, 4, 8, 2);
+    println!("dolly variance: divided {divided}, added as they are {added}");
+    assert!(divided < 0.8 * added, "divided {divided}, added {added}");
+    let wrong = Reuse {
+        received_source_density: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "dolly, the source's density",
+        &converges(&dolly, wrong)
+    ));
+}
+
 /// A shot whose wall is lit only by paths through one moving object, shifted (window ±2):
 /// every frame converges to its own answer; the middle frame's pixel variance at equal
 /// samples (mean over pixels, 8 renders) is less than half a pass's that keeps those paths to
