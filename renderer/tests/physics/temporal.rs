@@ -343,17 +343,27 @@ fn pixels_divided_by_what_their_samples_weigh_have_less_noise() {
         unnormalised: true,
         ..window(2)
     };
-    let divided = pixel_variance(&dolly, window(2), 4, 8, 2);
-    let added = pixel_variance(&dolly, unnormalised, 4, 8, 2);
-    println!("dolly variance: divided {divided}, added as they are {added}");
-    assert!(divided < 0.8 * added, "divided {divided}, added {added}");
     let wrong = Reuse {
         received_source_density: true,
         ..window(2)
     };
+    pays_and_wrong_fails("dolly, divided", &dolly, unnormalised, 0.8, wrong);
+}
+
+/// The pass with window ±2 on `d`: its middle frame's pixel variance at equal samples (4 spp,
+/// mean over pixels, 8 renders) is below `ratio` times `baseline`'s, and the negative control
+/// `wrong` fails to converge.
+fn pays_and_wrong_fails(name: &str, d: &SceneDesc, baseline: Reuse, ratio: f64, wrong: Reuse) {
+    let variance = |reuse: Reuse| pixel_variance(d, reuse, 4, 8, 2);
+    let (pass, base) = (variance(window(2)), variance(baseline));
+    println!("{name} variance: the pass {pass}, the baseline {base}");
+    assert!(
+        pass < ratio * base,
+        "{name}: the pass {pass}, the baseline {base}"
+    );
     assert!(!check(
-        "dolly, the source's density",
-        &converges(&dolly, wrong)
+        &format!("{name}, wrong variant"),
+        &converges(d, wrong)
     ));
 }
 
@@ -364,22 +374,15 @@ fn pixels_divided_by_what_their_samples_weigh_have_less_noise() {
 /// weight, fails.
 fn shifts_pay_and_converge(name: &str, d: &SceneDesc) {
     assert!(check(name, &converges(d, window(2))));
-    let variance = |reuse: Reuse| pixel_variance(d, reuse, 4, 8, 2);
     let kept = Reuse {
         no_shift: true,
         ..window(2)
     };
-    let (shifted, own) = (variance(window(2)), variance(kept));
-    println!("{name} variance: shifted {shifted}, kept to their frame {own}");
-    assert!(shifted < 0.5 * own, "shifted {shifted}, kept {own}");
     let unweighted = Reuse {
         shift_unweighted: true,
         ..window(2)
     };
-    assert!(!check(
-        &format!("{name}, shifted unweighted"),
-        &converges(d, unweighted)
-    ));
+    pays_and_wrong_fails(name, d, kept, 0.5, unweighted);
 }
 
 #[test]
