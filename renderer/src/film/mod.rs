@@ -84,11 +84,8 @@ impl Received {
         if !all_reused || !(self.weight > 0.0) || !self.weight.is_finite() {
             return 1.0;
         }
-        let reused = if count == 0 {
-            1.0
-        } else {
-            self.own.min(count) as f32 / count as f32
-        };
+        // (Every pixel of a pass's frame takes at least one own sample.)
+        let reused = self.own.min(count) as f32 / count.max(1) as f32;
         reused / self.weight
     }
 }
