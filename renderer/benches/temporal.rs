@@ -56,6 +56,9 @@ fn render(
         // `REEL_NO_SHIFT=1`: paths through moving objects serve their own frame alone (the
         // pass before the shift), for a side-by-side run.
         no_shift: std::env::var_os("REEL_NO_SHIFT").is_some(),
+        // `REEL_FIRST_KEPT=1`: first vertices on moving objects serve their own frame alone
+        // (the pass before they were carried with their object).
+        first_kept: std::env::var_os("REEL_FIRST_KEPT").is_some(),
         // `REEL_OWN_LENS=1`: light tracing onto each source's own lens alone (the pass before
         // it reached the window's lenses).
         own_lens_tracing: std::env::var_os("REEL_OWN_LENS").is_some(),

@@ -87,6 +87,32 @@ fn add_ball(s: &mut SceneDesc, frames: usize, travel: f64) {
     o.transform = keys;
 }
 
+/// [`dolly_box`] with a large ball (radius 0.3, white) in the middle of the box, sliding
+/// `travel` metres sideways and turning a sixteenth of a turn about the vertical over the shot:
+/// a moving object that fills much of the frame, its first hits carried with it.
+pub fn big_ball_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = dolly_box(frames, 0.1);
+    let ball = s.meshes.len() as u32;
+    add(&mut s, sphere("/BigBall", 0.3, 16, 32), Some(0));
+    let keys = (0..frames)
+        .map(|i| {
+            let u = progress(i, frames);
+            let turn = glam::DQuat::from_rotation_y(std::f64::consts::FRAC_PI_8 * u);
+            DAffine3::from_rotation_translation(
+                turn,
+                DVec3::new(0.5 + travel * (u - 0.5), 0.35, 0.5),
+            )
+        })
+        .collect();
+    let o = s
+        .objects
+        .iter_mut()
+        .find(|o| o.mesh == ball)
+        .expect("the ball");
+    o.transform = Animated::Sampled(keys);
+    s
+}
+
 /// [`ball_box`] lit by the Cornell box's emissive ceiling panel (a mesh) instead of its rect
 /// light, its back wall glossy (GGX of perceptual `roughness`, `metallic`): a practical that is
 /// part of the set, beside geometry that moves. The panel's triangles are the same lights in

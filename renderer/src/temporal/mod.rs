@@ -27,8 +27,14 @@
 //! frames of the whole range. The films alive are the 2K + 1 targets of the current source,
 //! held by a [`WindowFilms`] ([`crate::film::window`]); [`window`] picks the default K.
 //!
+//! A first hit on an object that moves or deforms is reused carried with its object: x1 placed
+//! where each frame poses it, seen from that frame's lens, every strategy through it shifted
+//! with x1 as the moved vertex ([`crate::integrator::bdpt::shift`]; strategies the shift does
+//! not move serve their own frame).
+//!
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
-//! anything that changes over the shot, on glass, on the background (a stable light's shape is
+//! lights that change, on moving objects whose texture coordinates or colours animate or
+//! whose lobes are narrow, on glass, on the background (a stable light's shape is
 //! reused: its emission is the whole estimate), on narrow specular lobes except in frames
 //! whose whole window's camera holds still (every frame there sees them along the same
 //! direction); paths through lights whose visibility or size changes, or whose emission
@@ -263,6 +269,10 @@ pub struct Reuse {
     /// before the shift ([`crate::integrator::bdpt::shift`]): the baseline it is measured
     /// against.
     pub no_shift: bool,
+    /// First vertices on objects that move or deform serve their own frame alone, as they
+    /// did before they were carried with their object ([`reuse`]'s `carried`): the baseline
+    /// that is measured against.
+    pub first_kept: bool,
     /// A deliberately wrong variant for the tests' negative controls: shifted paths keep the
     /// source's throughput and weight. Never set it otherwise.
     #[doc(hidden)]
@@ -513,6 +523,7 @@ pub fn render_range<E>(
         let shift = (per_frame && !reuse.no_shift && scene.light_sampling_is_stable()).then(|| {
             let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (&cameras[h], &built[&h])));
             s.unweighted = reuse.shift_unweighted;
+            s.first_kept = reuse.first_kept;
             s
         });
         let crypto = CryptoIds::new(frame, aovs);

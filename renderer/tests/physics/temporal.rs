@@ -405,6 +405,36 @@ fn light_bounced_off_a_deforming_card_converges_when_shifted() {
 }
 
 #[test]
+fn first_vertices_on_a_moving_object_are_carried_with_it() {
+    // A large ball sliding and turning in the middle of the box: the samples that land on it
+    // are reused by the other frames with x1 carried with the ball (its BSDF turned with it),
+    // every strategy through it shifted. Every frame converges to its own answer; the ball's
+    // pixels in the middle frame have less than 0.8 of the variance of a pass that keeps
+    // those samples to their frame (its own samples alone, four times as many: the top-up);
+    // and the negative control, shifted paths that keep the source's throughput and weight,
+    // fails.
+    let d = small(shots::big_ball_box(5, 0.3));
+    assert!(check("big ball", &converges(&d, window(2))));
+    let kept = Reuse {
+        first_kept: true,
+        ..window(2)
+    };
+    // The ball's pixels (it covers the middle of the frame in every frame).
+    let ball: Vec<usize> = (9..15)
+        .flat_map(|y| (9..15).map(move |x| y * 24 + x))
+        .collect();
+    let variance = |reuse: Reuse| variance_over(&estimates(&d, reuse, 4, 8)[2], &ball);
+    let (pass, base) = (variance(window(2)), variance(kept));
+    println!("big ball variance: carried {pass}, kept to its frame {base}");
+    assert!(pass < 0.8 * base, "carried {pass}, kept {base}");
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    assert!(!check("big ball, unweighted", &converges(&d, unweighted)));
+}
+
+#[test]
 fn light_from_a_moving_light_converges_when_shifted() {
     // The box lit by a rect light sliding along its ceiling: every path that a light point
     // ends is shifted, the point carried with the light (its place on the rectangle kept).

@@ -70,6 +70,13 @@ pub struct LightTracing {
 }
 
 impl LightTracing {
+    /// Light tracing not competing (the default).
+    pub const NONE: LightTracing = LightTracing {
+        at_x1: 0.0,
+        beyond: 0.0,
+        competes: false,
+    };
+
     /// True when light tracing competes (else the factor is 1).
     pub fn competes(&self) -> bool {
         self.competes

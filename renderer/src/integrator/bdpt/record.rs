@@ -13,7 +13,7 @@ use glam::{Vec2, Vec3};
 
 use super::Bdpt;
 use super::mis::{LightTracing, MisParts};
-use super::shift::Shifted;
+use super::shift::{CarriedFirst, Shifted};
 use super::traced::Traced;
 use super::vertex::{Vertex, VertexKind};
 use crate::geometry::{Ray, Rgb};
@@ -104,6 +104,10 @@ pub struct Record {
     pub light_chain: Vec<Ray>,
     /// The shifted connections' entries ([`Connection::shift`]).
     pub shifts: Vec<Shifted>,
+    /// Where x1 lies on an object that moves or deforms (the record is then `reusable`
+    /// through the shift alone): x1 carried into each frame of the window, in slot order
+    /// ([`Bdpt::carry_first`]); empty where x1 is the same in every frame.
+    pub carried: Vec<Option<CarriedFirst>>,
     /// Caustic light vertices for every lens of the window ([`super::traced`]), whatever x1 is
     /// (the light subpath's segments before them: `light_chain`).
     pub traced: Vec<Traced>,
@@ -120,6 +124,7 @@ impl Record {
         self.camera_chain.clear();
         self.light_chain.clear();
         self.shifts.clear();
+        self.carried.clear();
         self.traced.clear();
     }
 }
@@ -171,6 +176,8 @@ impl Bdpt<'_> {
         };
         let reuse = self.first_vertex_reuse(v);
         let narrow = match reuse {
+            // x1 on an object that moves: reused where the shift carries it.
+            FirstVertexReuse::None if self.carry_first(u_lens, &mut r.carried) => false,
             FirstVertexReuse::None => return,
             FirstVertexReuse::AnyView => false,
             FirstVertexReuse::SameView if self.narrow_reuse => false,
@@ -331,7 +338,7 @@ impl Bdpt<'_> {
                 t,
                 sampled,
                 (rest, mis.inner_weight()),
-                r.u_lens,
+                (r.u_lens, &r.carried),
                 &mut r.shifts,
             )
         } else {
@@ -344,7 +351,8 @@ impl Bdpt<'_> {
         let mut link = link;
         if let Some(k) = moved {
             // (Edge k exists where B is not the light end.)
-            for e in [k - 1, k].into_iter().filter(|&e| e + 1 < s + t) {
+            // (Edge 0, the lens's to x1, is in no chain.)
+            for e in [k - 1, k].into_iter().filter(|&e| e >= 1 && e + 1 < s + t) {
                 if e + 1 < t {
                     moved_segments |= 1 << (e - 1);
                 } else if e + 1 == t {

@@ -116,9 +116,10 @@ impl Bdpt<'_> {
         })
     }
 
-    /// `b` carried into `target` by `placement`, facing `prev` (its neighbour on its own
-    /// subpath, which does not move: `wo` points to it, and the BSDF takes its side as the
-    /// walk's hit would), and the area Jacobian dA_h / dA_f of the carry at `b`; `None`
+    /// `b` carried into `target` by `placement`, facing `prev` of where it lands (its
+    /// neighbour on its own subpath, which does not move, or for a first vertex the target's
+    /// lens point seen from there: `wo` points to it, and the BSDF takes its side as the
+    /// walk's hit would; `None`: that frame cannot see it), and the area Jacobian dA_h / dA_f of the carry at `b`; `None`
     /// where the triangle vanishes in either frame. `source` holds where `b` lies on its
     /// triangle, shared by the carries of one path into every frame.
     pub(super) fn carried(
@@ -126,7 +127,7 @@ impl Bdpt<'_> {
         target: &ShiftTarget,
         b: &Vertex,
         (placement, source): (Placement, &SourceTriangle),
-        prev: Vec3,
+        prev: impl Fn(Vec3) -> Option<Vec3>,
     ) -> Option<(Vertex, f32)> {
         let mut bh = b.clone();
         if let Some(RigidMap {
@@ -138,7 +139,7 @@ impl Bdpt<'_> {
         {
             let bsdf = b.bsdf?.moved(linear, normals);
             let p = m.transform_point3(b.p);
-            let wo = (prev - p).normalize_or_zero();
+            let wo = (prev(p)? - p).normalize_or_zero();
             // Where the move turns the surface's other side to `prev`, the target's own hit
             // takes that side: carried by its surface then.
             if bsdf.ng.dot(wo) >= 0.0 {
@@ -161,7 +162,7 @@ impl Bdpt<'_> {
             return None;
         }
         let p = to[0] * (1.0 - uv[0] - uv[1]) + to[1] * uv[0] + to[2] * uv[1];
-        let wo = (prev - p).normalize_or_zero();
+        let wo = (prev(p)? - p).normalize_or_zero();
         let hit = target.frame.surface_at(instance, b.prim, uv, b.time, wo);
         let bsdf = hit.bsdf(wo);
         bh.p = hit.p;

@@ -2,11 +2,14 @@
 //! window.
 //!
 //! A strategy's path z_0 … z_n (the camera subpath, then the light subpath reversed) whose one
-//! vertex that changes over the shot, B = z_k (k ≥ 2, past the first eye vertex x1), lies on
-//! an object that moves or deforms (k < n), or is the light end on a light that moves (k = n)
-//! is the same path in frame h once B is carried with the object or the light ([`carry`]),
-//! every other vertex kept (a reconnection shift: z_{k−1} and z_{k+1} do not move, so the
-//! segments at B are reconnected). A light that moves (a rectangle, disk, sphere or point
+//! vertex that changes over the shot, B = z_k (k ≥ 1), lies on an object that moves or
+//! deforms (k < n), or is the light end on a light that moves (k = n) is the same path in
+//! frame h once B is carried with the object or the light ([`carry`]), every other vertex
+//! kept (a reconnection shift: z_{k−1} and z_{k+1} do not move, so the segments at B are
+//! reconnected). Where B is the first eye vertex x1 itself (k = 1), its neighbour toward the
+//! camera is frame h's lens, which sees x1 where h poses it: the record carries x1 into every
+//! frame once ([`Bdpt::carry_first`], [`CarriedFirst`]) and every shifted strategy through it
+//! reads that, and the splat evaluates x1's BSDF as h poses it (`temporal::reuse`). A light that moves (a rectangle, disk, sphere or point
 //! whose transform animates while its emission, visibility and area do not) carries B by its
 //! place on the light's shape (its coordinates along a rectangle's or disk's axes, its
 //! direction from a sphere's centre), Jacobian 1; its emission there is the source's, so the
@@ -83,6 +86,8 @@ pub struct ShiftWindow<'a> {
     /// The negative control's wrong variant: the shifted estimate keeps the source's
     /// throughput and weight (B's move ignored but for visibility). Never set it otherwise.
     pub unweighted: bool,
+    /// First vertices are never carried ([`Bdpt::carry_first`]): the baseline.
+    pub first_kept: bool,
 }
 
 impl<'a> ShiftWindow<'a> {
@@ -151,8 +156,23 @@ impl<'a> ShiftWindow<'a> {
             carry,
             own,
             unweighted: false,
+            first_kept: false,
         }
     }
+}
+
+/// A first vertex x1 on an object the shift carries, placed in one frame of the window: the
+/// moved vertex of every strategy through it that is shifted (k = 1), and where that frame's
+/// splat sees it.
+#[derive(Clone, Debug)]
+pub struct CarriedFirst {
+    /// x1 as that frame poses it (its BSDF there), facing that frame's lens point: `wo` and
+    /// `pdf_fwd` are that frame's view's.
+    pub vertex: Vertex,
+    /// That frame's camera's view of it, at the sample's lens position and time.
+    pub view: crate::camera::CameraView,
+    /// The carry's area Jacobian dA_h / dA_f at x1.
+    pub jacobian: f32,
 }
 
 /// One connection shifted into one frame of the window.
@@ -181,6 +201,20 @@ pub struct Shifted {
 }
 
 impl Shifted {
+    /// A frame that cannot produce the path.
+    const INVALID: Shifted = Shifted {
+        wi: Vec3::ZERO,
+        rest: Rgb::ZERO,
+        segments: [Ray {
+            origin: Vec3::ZERO,
+            dir: Vec3::Z,
+            t_max: 0.0,
+            time: 0.0,
+        }; 2],
+        tracing: LightTracing::NONE,
+        density: 0.0,
+    };
+
     /// True where that frame can produce the path (its visibility aside).
     pub fn valid(&self) -> bool {
         self.rest.max_element() > 0.0
@@ -301,7 +335,9 @@ impl Bdpt<'_> {
                 moved = Some(i);
             }
         }
-        let k = moved.filter(|&k| k >= 2)?;
+        // x1 itself (k = 1) where the record carries it ([`Bdpt::carry_first`]): its
+        // neighbours are the lens, which the splat sees x1 from, and z_2.
+        let k = moved?;
         let b = path.z(k)?;
         // Neighbours without a delta lobe (a delta direction would not follow B's move).
         let plain = |v: &Vertex| {
@@ -346,16 +382,79 @@ impl Bdpt<'_> {
         Some(k)
     }
 
+    /// x1 carried into every frame of the window (in its order) onto `out`, where it lies
+    /// on an object the shift carries, is no light, and has lobes another view can
+    /// re-evaluate (and no delta one): `None` for a frame where the object is absent or its
+    /// camera does not see x1 there. False (and `out` empty) where x1 is not carried.
+    pub(crate) fn carry_first(
+        &self,
+        u_lens: glam::Vec2,
+        out: &mut Vec<Option<CarriedFirst>>,
+    ) -> bool {
+        out.clear();
+        let (Some(window), Some(x1)) = (self.shift, self.camera.get(1)) else {
+            return false;
+        };
+        if window.first_kept {
+            return false;
+        }
+        let carried = window
+            .carry
+            .get(x1.instance as usize)
+            .is_some_and(|&c| c != Carry::No);
+        let rough = x1
+            .bsdf
+            .is_some_and(|b| super::record::reusable_bsdf(&b) && b.has_non_delta());
+        if x1.kind != VertexKind::Surface
+            || x1.light.is_some()
+            || !carried
+            || !rough
+            || self.stable_vertex(x1)
+        {
+            return false;
+        }
+        let on_triangle = carry::SourceTriangle::new();
+        let time = x1.time;
+        for (i, target) in window.targets.iter().enumerate() {
+            let lens = |p: Vec3| {
+                target
+                    .camera
+                    .view(p, u_lens, time)
+                    .map(|v| p + v.wi * v.dist)
+            };
+            let moved = if window.own == Some(i) {
+                Some((x1.clone(), 1.0))
+            } else {
+                self.placement(target, x1)
+                    .and_then(|placement| self.carried(target, x1, (placement, &on_triangle), lens))
+            };
+            out.push(moved.and_then(|(mut vertex, jacobian)| {
+                let view = target.camera.view(vertex.p, u_lens, time)?;
+                vertex.wo = view.wi;
+                vertex.pdf_fwd =
+                    view.pdf_dir * vertex.ng.dot(view.wi).abs() / (view.dist * view.dist);
+                Some(CarriedFirst {
+                    vertex,
+                    view,
+                    jacobian,
+                })
+            }));
+        }
+        true
+    }
+
     /// Strategy (s, t)'s path shifted into every frame of the window (in its order), pushed
     /// onto `out`, where the path can be shifted: the moved vertex's index then. `rest` and
-    /// `weight` are the source's (`Connection::rest`, the weight without light tracing).
+    /// `weight` are the source's (`Connection::rest`, the weight without light tracing);
+    /// `carried`: x1 in every frame of the window where x1 itself moves (the record's
+    /// [`Bdpt::carry_first`]), else empty.
     pub(super) fn shift_strategy(
         &self,
         s: usize,
         t: usize,
         sampled: Option<&Vertex>,
         (rest, weight): (Rgb, f32),
-        u_lens: glam::Vec2,
+        (u_lens, carried): (glam::Vec2, &[Option<CarriedFirst>]),
         out: &mut Vec<Shifted>,
     ) -> Option<usize> {
         let k = self.moved_vertex(s, t, sampled)?;
@@ -383,6 +482,23 @@ impl Bdpt<'_> {
         let light_end = k == path.last();
         let prev = path.z(if k < t || light_end { k - 1 } else { k + 1 })?.p;
         for (i, target) in window.targets.iter().enumerate() {
+            if k == 1 {
+                // x1 carried: the record placed it in every frame, with that frame's view.
+                let shifted = carried
+                    .get(i)
+                    .and_then(Option::as_ref)
+                    .and_then(|c| {
+                        let moved = (c.vertex.clone(), c.jacobian);
+                        self.shift_into(&path, k, own, (rest, weight), c.view, moved)
+                    })
+                    .unwrap_or(Shifted::INVALID);
+                out.push(if window.unweighted && shifted.valid() {
+                    Shifted { rest, ..shifted }
+                } else {
+                    shifted
+                });
+                continue;
+            }
             let view =
                 *cache.views[i].get_or_insert_with(|| target.camera.view(x1.p, u_lens, x1.time));
             let mut carried = |b: &Vertex| {
@@ -391,20 +507,14 @@ impl Bdpt<'_> {
                 }
                 let placement =
                     (*cache.placements[i].get_or_insert_with(|| self.placement(target, b)))?;
-                self.carried(target, b, (placement, &on_triangle), prev)
+                self.carried(target, b, (placement, &on_triangle), |_| Some(prev))
             };
             let shifted = view
                 .and_then(|view| {
                     let bh = carried(b)?;
                     self.shift_into(&path, k, own, (rest, weight), view, bh)
                 })
-                .unwrap_or(Shifted {
-                    wi: Vec3::ZERO,
-                    rest: Rgb::ZERO,
-                    segments: [Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0); 2],
-                    tracing: LightTracing::default(),
-                    density: 0.0,
-                });
+                .unwrap_or(Shifted::INVALID);
             let shifted = if window.unweighted && shifted.valid() {
                 Shifted { rest, ..shifted }
             } else {
@@ -455,6 +565,8 @@ impl Bdpt<'_> {
         light.clear();
         light.extend_from_slice(&self.light[..s.min(self.light.len())]);
         let mut sampled = path.sampled.cloned();
+        // x1 as that frame has it: the source's, or carried there (k = 1).
+        let x1 = if k == 1 { &bh } else { x1 };
         cam[0].p = x1.p + view.wi * view.dist;
         cam[1].wo = view.wi;
         cam[1].pdf_fwd = view.pdf_dir * x1.ng.dot(view.wi).abs() / (view.dist * view.dist);
@@ -469,6 +581,11 @@ impl Bdpt<'_> {
             .sampled
             .is_some_and(|y| light_of(frame, y).is_some_and(|l| l.is_infinite()));
         match path.at(k) {
+            At::Camera(1) => {
+                let (wo, pdf_fwd) = (cam[1].wo, cam[1].pdf_fwd);
+                cam[1] = bh.clone();
+                (cam[1].wo, cam[1].pdf_fwd) = (wo, pdf_fwd);
+            }
             At::Camera(i) => cam[i] = bh.clone(),
             At::Light(a) => light[a] = bh.clone(),
             At::Sampled => sampled = Some(bh.clone()),
@@ -527,20 +644,30 @@ impl Bdpt<'_> {
                     && light_of(frame, v).is_some_and(|l| l.is_infinite()))
         };
         let (before, moved_b) = (moved.z(k - 1)?, moved.z(k)?);
-        let segments = [
-            frame.segment(before.p, before.ng, moved_b.p, moved_b.ng, moved_b.time),
-            if k == path.last() {
-                // The light end: one segment (the second tests nothing).
-                Ray::new(moved_b.p, Vec3::Z, 0.0, moved_b.time)
-            } else if at_infinity(moved.z(k + 1)?) {
-                let after = moved.z(k + 1)?;
+        let toward_next = || -> Option<Ray> {
+            let after = moved.z(k + 1)?;
+            Some(if at_infinity(after) {
                 let dir = (after.p - moved_b.p).normalize_or_zero();
                 frame.spawn(moved_b.p, moved_b.ng, dir, moved_b.time)
             } else {
-                let after = moved.z(k + 1)?;
                 frame.segment(after.p, after.ng, moved_b.p, moved_b.ng, moved_b.time)
-            },
-        ];
+            })
+        };
+        let none = Shifted::INVALID.segments[0];
+        let segments = if k == 1 {
+            // x1 carried: its segment toward the lens is the splat's to test.
+            [toward_next()?, none]
+        } else {
+            [
+                frame.segment(before.p, before.ng, moved_b.p, moved_b.ng, moved_b.time),
+                if k == path.last() {
+                    // The light end: one segment (the second tests nothing).
+                    Ray::new(moved_b.p, Vec3::Z, 0.0, moved_b.time)
+                } else {
+                    toward_next()?
+                },
+            ]
+        };
         let rest_h = rest * ratio * (jacobian * parts.inner_weight() / weight);
         let valid = rest_h.is_finite() && rest_h.max_element() > 0.0;
         Some(Shifted {

@@ -73,7 +73,7 @@ impl Bdpt<'_> {
 
     /// The product of the factors of strategy (s, t)'s estimate that vertex k touches: the
     /// BSDFs (or emission) at k − 1, k, k + 1 (not x1's, which the splat evaluates for each
-    /// camera) and the two segments at k, each as the walks and the connection count it
+    /// camera) and the two segments at k past x1, each as the walks and the connection count it
     /// (a sampled segment: the sender's cosine, the receiver's area conversion of the kept
     /// density; the connection: both cosines over the squared distance).
     pub(super) fn local_throughput(&self, path: &Path, k: usize) -> Rgb {
@@ -110,7 +110,8 @@ impl Bdpt<'_> {
                 v.f(z(i - 1), true)
             };
         }
-        for i in [k - 1, k].into_iter().filter(|&i| i < n) {
+        // (Not the lens's segment to x1, where x1 moves: the splat's view of it.)
+        for i in [k - 1, k].into_iter().filter(|&i| i >= 1 && i < n) {
             let (a, b) = (z(i), z(i + 1));
             let d = b.p - a.p;
             let d2 = d.length_squared();

@@ -51,6 +51,8 @@
 //! summing to one, and these give another camera's sample of a highlight only the weight its
 //! own lobe earns (without them, a room of lacquer had fireflies: bench/README.md).
 
+mod carried;
+
 use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
 use crate::camera::{Camera, CameraView, ViewLanes};
@@ -339,6 +341,9 @@ impl Window<'_> {
         counts: &mut ReuseCounts,
         out: &mut impl FnMut(Splat),
     ) -> (Rgb, LightParts) {
+        if !rec.carried.is_empty() {
+            return self.splat_carried(rec, vis, scratch, counts, out);
+        }
         let (offered, survived) = (counts.offered, counts.survived);
         let own = self.splat_counted(rec, vis, scratch, counts, out);
         if rec.narrow {
@@ -438,79 +443,7 @@ impl Window<'_> {
                 .iter()
                 .map(|v| v.as_ref().map_or(0.0, |v| v.n * v.density)),
         );
-        // Frames (bit h − lo) in which each connection's path is blocked: the chains' masks
-        // once, then each connection's own segments.
-        blocked.clear();
-        if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
-            blocked.resize(rec.connections.len(), 0);
-        } else {
-            // Only the segments some stable connection uses: a path through something that
-            // changes serves its own frame alone, where it is clear by construction, so its
-            // masks are never read.
-            let trusted = |c: &&crate::integrator::bdpt::Connection| {
-                c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path
-            };
-            let (mut used_camera, mut used_light) = (0, 0);
-            for c in rec.connections.iter().filter(trusted) {
-                used_camera = used_camera.max(c.camera_segments as usize);
-                used_light = used_light.max(c.light_segments as usize);
-            }
-            chains.clear();
-            chains.extend(
-                rec.camera_chain[..used_camera.min(rec.camera_chain.len())]
-                    .iter()
-                    .chain(&rec.light_chain[..used_light.min(rec.light_chain.len())])
-                    .map(|r| vis.blocked(r, lo, hi)),
-            );
-            let (cm, lm) = chains.split_at(used_camera.min(rec.camera_chain.len()));
-            blocked.extend(rec.connections.iter().map(|c| {
-                if !trusted(&c) {
-                    return 0;
-                }
-                let moved = c.moved_segments;
-                let chain = cm[..c.camera_segments as usize]
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, _)| moved & (1 << i) == 0)
-                    .chain(
-                        lm[..c.light_segments as usize]
-                            .iter()
-                            .enumerate()
-                            .filter(|(i, _)| moved & (1 << (16 + i)) == 0),
-                    )
-                    .fold(0, |m, (_, b)| m | b);
-                chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
-            }));
-        }
-        // A shifted path is blocked where its frame's entry is not valid or one of its moved
-        // segments is blocked in that frame (whatever blocks it there, static or moving); in
-        // its own frame it is clear by construction.
-        for (c, mask) in rec.connections.iter().zip(blocked.iter_mut()) {
-            let Some(start) = c.shift else { continue };
-            let entries = &rec.shifts[start as usize..][..hi - lo + 1];
-            for side in 0..2 {
-                // Each side's segments from one vertex, the same in every frame (the moved
-                // one's neighbour), where they share an origin: tested as fans.
-                pending.clear();
-                for (i, e) in entries.iter().enumerate() {
-                    let h = lo + i;
-                    if h == f {
-                        continue;
-                    }
-                    if !e.valid() {
-                        *mask |= 1 << i;
-                    } else if e.segments[side].t_max > 0.0 {
-                        // (A light end's second segment is empty.)
-                        pending.push((h, e.segments[side]));
-                    }
-                }
-                while let Some(&(_, first)) = pending.first() {
-                    let n = partition_by(pending, |r| r.origin == first.origin);
-                    *mask |= blocked_among(vis, lo, &pending[..n], self.fans);
-                    pending.drain(..n);
-                }
-            }
-        }
+        self.blocked_paths(rec, vis, (lo, hi), chains, pending, blocked);
         wi_local.clear();
         sides.clear();
         let directions = distinct_directions(&rec.connections, direction);
@@ -867,6 +800,95 @@ impl Window<'_> {
 }
 
 impl Window<'_> {
+    /// Per connection of `rec`, the frames of slots `lo ..= hi` (bit h − lo) in which its
+    /// path is blocked, into `blocked`: the chains' masks once, then each connection's own
+    /// segments; a shifted path where its frame's entry is not valid or one of its moved
+    /// segments is blocked there.
+    fn blocked_paths(
+        &self,
+        rec: &Record,
+        vis: &WindowVisibility,
+        (lo, hi): (usize, usize),
+        chains: &mut Vec<u64>,
+        pending: &mut Vec<(usize, Ray)>,
+        blocked: &mut Vec<u64>,
+    ) {
+        let f = self.source;
+        // Frames (bit h − lo) in which each connection's path is blocked: the chains' masks
+        // once, then each connection's own segments.
+        blocked.clear();
+        if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
+            blocked.resize(rec.connections.len(), 0);
+        } else {
+            // Only the segments some stable connection uses: a path through something that
+            // changes serves its own frame alone, where it is clear by construction, so its
+            // masks are never read.
+            let trusted = |c: &&crate::integrator::bdpt::Connection| {
+                c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path
+            };
+            let (mut used_camera, mut used_light) = (0, 0);
+            for c in rec.connections.iter().filter(trusted) {
+                used_camera = used_camera.max(c.camera_segments as usize);
+                used_light = used_light.max(c.light_segments as usize);
+            }
+            chains.clear();
+            chains.extend(
+                rec.camera_chain[..used_camera.min(rec.camera_chain.len())]
+                    .iter()
+                    .chain(&rec.light_chain[..used_light.min(rec.light_chain.len())])
+                    .map(|r| vis.blocked(r, lo, hi)),
+            );
+            let (cm, lm) = chains.split_at(used_camera.min(rec.camera_chain.len()));
+            blocked.extend(rec.connections.iter().map(|c| {
+                if !trusted(&c) {
+                    return 0;
+                }
+                let moved = c.moved_segments;
+                let chain = cm[..c.camera_segments as usize]
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| moved & (1 << i) == 0)
+                    .chain(
+                        lm[..c.light_segments as usize]
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| moved & (1 << (16 + i)) == 0),
+                    )
+                    .fold(0, |m, (_, b)| m | b);
+                chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
+            }));
+        }
+        // A shifted path is blocked where its frame's entry is not valid or one of its moved
+        // segments is blocked in that frame (whatever blocks it there, static or moving); in
+        // its own frame it is clear by construction.
+        for (c, mask) in rec.connections.iter().zip(blocked.iter_mut()) {
+            let Some(start) = c.shift else { continue };
+            let entries = &rec.shifts[start as usize..][..hi - lo + 1];
+            for side in 0..2 {
+                // Each side's segments from one vertex, the same in every frame (the moved
+                // one's neighbour), where they share an origin: tested as fans.
+                pending.clear();
+                for (i, e) in entries.iter().enumerate() {
+                    let h = lo + i;
+                    if h == f {
+                        continue;
+                    }
+                    if !e.valid() {
+                        *mask |= 1 << i;
+                    } else if e.segments[side].t_max > 0.0 {
+                        // (A light end's second segment is empty.)
+                        pending.push((h, e.segments[side]));
+                    }
+                }
+                while let Some(&(_, first)) = pending.first() {
+                    let n = partition_by(pending, |r| r.origin == first.origin);
+                    *mask |= blocked_among(vis, lo, &pending[..n], self.fans);
+                    pending.drain(..n);
+                }
+            }
+        }
+    }
+
     /// The record's whole estimate for its own pixel, where its own frame does not see x1
     /// under the predicate every frame's weights use (a grazing point whose segment to the
     /// lens the visibility test finds blocked): every frame then counts the source as not
