@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball card flap deform still light glossy flicker caustic glowcard glow glowmetal] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card flap deform still light glossy flicker caustic glowcard glow glowmetal] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -414,10 +414,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy, flicker, caustic, glowcard, glow, glowmetal, plastic, room.
+    // glossy, flicker, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 15] = [
+    let table: [Shot; 16] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -429,6 +429,12 @@ fn main() {
             "ball",
             "ball crossing the box",
             |n| shots::ball_box(n, 0.6),
+            k.min(8),
+        ),
+        (
+            "bigball",
+            "a big ball sliding and turning in the box",
+            |n| shots::big_ball_box(n, 0.3),
             k.min(8),
         ),
         (

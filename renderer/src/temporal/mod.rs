@@ -42,8 +42,9 @@
 //! whose only change over the shot is the emission of the light it ends on (a flickering
 //! practical, a light fading up) is the same path in every frame: it is reused scaled by that
 //! light's radiance in the target frame over the source's (the pass picks such lights by
-//! their peak power over the shot, so light selection is the same in every frame). A path whose one vertex past x1 that changes lies on an object that
-//! moves or deforms, or is its light end on a light that moves, is reused shifted: that vertex
+//! their peak power over the shot, so light selection is the same in every frame). A path
+//! whose one vertex that changes (x1 included) lies on an object that moves or deforms, or
+//! is its light end on a light that moves, is reused shifted: that vertex
 //! carried with its object (by its transform, or by its triangle and barycentric coordinates
 //! on a deforming mesh) or its light (by its place on the light's shape) into the target
 //! frame, the path re-evaluated and re-weighted there ([`crate::integrator::bdpt::shift`]).
@@ -409,6 +410,11 @@ pub fn render_range<E>(
     // with narrow lobes go to every frame of the window too, weighed by each frame's density
     // of the whole path (`Bdpt::with_narrow_reuse`).
     let narrow_reused = reuses_narrow_lobes(scene, &reuse);
+    // Paths through objects that move or deform, shifted into the window's frames, where
+    // light sampling is the same in every frame (a shifted path's weights are the target
+    // frame's, computed with the source's lights); first hits on them carried too.
+    let shifts = per_frame && !reuse.no_shift && scene.light_sampling_is_stable();
+    let carries_first = shifts && !reuse.first_kept;
     let mut targets = WindowFilms::new(
         aovs,
         w,
@@ -444,7 +450,7 @@ pub fn render_range<E>(
             frame,
             settings.spp,
             factor,
-            narrow_reused,
+            (narrow_reused, carries_first),
         );
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
         let motion = if aovs.contains(&Aov::Motion) {
@@ -517,10 +523,7 @@ pub fn render_range<E>(
             },
         };
         targets.open_until((f + k).min(n - 1));
-        // Paths through objects that move or deform, shifted into the window's frames, where
-        // light sampling is the same in every frame (a shifted path's weights are the target
-        // frame's, computed with the source's lights).
-        let shift = (per_frame && !reuse.no_shift && scene.light_sampling_is_stable()).then(|| {
+        let shift = shifts.then(|| {
             let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (&cameras[h], &built[&h])));
             s.unweighted = reuse.shift_unweighted;
             s.first_kept = reuse.first_kept;

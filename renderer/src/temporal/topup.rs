@@ -45,13 +45,13 @@ pub(crate) fn keep_counts(
     fallback: &FrameScene,
     spp: u32,
     factor: u32,
-    narrow_reused: bool,
+    (narrow_reused, carries_first): (bool, bool),
 ) {
     samples.retain(|s, _| s >= reach.start());
     for s in reach {
         samples.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
-            let footprints = footprints(scene, &cameras[s], true, narrow_reused);
+            let footprints = footprints(scene, &cameras[s], true, (narrow_reused, carries_first));
             OwnSamples {
                 counts: counts_of(&footprints, spp, factor),
                 all_reused: footprints.iter().map(|f| f.all_reused()).collect(),
@@ -63,8 +63,8 @@ pub(crate) fn keep_counts(
 /// What a probe ray from the camera finds first, for the top-up rule.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Probe {
-    /// A stable surface with a BSDF another view can re-evaluate: another frame's samples can
-    /// land on it.
+    /// A surface with a BSDF another view can re-evaluate, stable or carried with its moving
+    /// object: another frame's samples can land on it.
     Reusable,
     /// The background: the same from every frame and cheap, but taken whole by the frame's
     /// own samples (no record to reuse).
@@ -103,7 +103,7 @@ impl Footprint {
     }
 
     /// Every probe on something the window's frames reuse (no background, which the frame's
-    /// own samples take whole, and nothing only they serve).
+    /// own samples take whole, and nothing only they serve), still or carried.
     pub fn all_reused(self) -> bool {
         !self.own && !self.background
     }
@@ -134,8 +134,13 @@ pub(crate) fn footprints(
     frame: &FrameScene,
     camera: &Camera,
     corners: bool,
-    holds: bool,
+    (holds, carries): (bool, bool),
 ) -> Vec<Footprint> {
+    let carried = if carries {
+        crate::integrator::bdpt::ShiftWindow::carried_instances(frame)
+    } else {
+        Vec::new()
+    };
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
     let probe = |x: f32, y: f32| {
@@ -160,6 +165,14 @@ pub(crate) fn footprints(
                     reusable_lobes(&s.material.lobes(&ctx), transmission)
                         || (holds && reusable_with_transmission(transmission))
                 } {
+                    Probe::Reusable
+                } else if s.light.is_none() && carried.get(s.instance as usize) == Some(&true) && {
+                    let ctx = s.shading_context();
+                    let transmission = s.material.transmission(&ctx);
+                    reusable_lobes(&s.material.lobes(&ctx), transmission)
+                } {
+                    // On an object that moves or deforms, whose first hits the pass carries
+                    // with it (`Bdpt::carry_first`): other frames' samples land on it too.
                     Probe::Reusable
                 } else {
                     Probe::Own
@@ -228,7 +241,7 @@ mod tests {
         let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        counts_of(&footprints(&frame, &camera, corners, false), 3, 4)
+        counts_of(&footprints(&frame, &camera, corners, (false, false)), 3, 4)
     }
 
     /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent

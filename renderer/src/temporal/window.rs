@@ -75,7 +75,7 @@ pub fn default_window(
     // Narrow lobes count as reusable too where the pass reuses them in every frame (light
     // sampling the same in every frame).
     let holds = cams[0].same_view(&cams[1]) || super::reuses_narrow_lobes(scene, &Reuse::default());
-    let footprints = super::topup::footprints(&frame, &probe, true, holds);
+    let footprints = super::topup::footprints(&frame, &probe, true, (holds, false));
     let unreusable = footprints.iter().filter(|f| f.own).count();
     if 4 * unreusable > footprints.len() {
         return 0;

@@ -408,13 +408,33 @@ fn light_bounced_off_a_deforming_card_converges_when_shifted() {
 fn first_vertices_on_a_moving_object_are_carried_with_it() {
     // A large ball sliding and turning in the middle of the box: the samples that land on it
     // are reused by the other frames with x1 carried with the ball (its BSDF turned with it),
-    // every strategy through it shifted. Every frame converges to its own answer; the ball's
-    // pixels in the middle frame have less than 0.8 of the variance of a pass that keeps
-    // those samples to their frame (its own samples alone, four times as many: the top-up);
-    // and the negative control, shifted paths that keep the source's throughput and weight,
-    // fails.
+    // every strategy through it shifted. Every frame converges to its own answer, and so it
+    // does with the ball growing by a third as it slides (the carry's area Jacobian, 1 for a
+    // rigid move, in every density and in what each estimate weighs as a sample of its pixel:
+    // left out of the latter, the ratio the film divides by is off by the growth, worst block
+    // 8.4, z 3.2 in the first frame). At equal own samples (one top-up), the ball's pixels in
+    // the middle frame have less than half the variance of a pass that keeps those samples to
+    // their frame (measured 0.37 … 0.42 of it, turning 0 … 1.6 rad over the shot; a still ball
+    // reused as static geometry 0.33). The negative control, shifted paths that keep the
+    // source's throughput and weight, fails.
     let d = small(shots::big_ball_box(5, 0.3));
     assert!(check("big ball", &converges(&d, window(2))));
+    let mut growing = d.clone();
+    let ball = growing
+        .objects
+        .iter_mut()
+        .find(|o| o.path == "/BigBall")
+        .expect("the ball");
+    if let renderer::scene::Animated::Sampled(keys) = &mut ball.transform {
+        for (i, m) in keys.iter_mut().enumerate() {
+            *m *= glam::DAffine3::from_scale(glam::DVec3::splat(1.0 + 0.3 * i as f64 / 4.0));
+        }
+    }
+    assert!(check("growing ball", &converges(&growing, window(2))));
+    let one = |reuse: Reuse| Reuse {
+        topup: Some(1),
+        ..reuse
+    };
     let kept = Reuse {
         first_kept: true,
         ..window(2)
@@ -423,10 +443,10 @@ fn first_vertices_on_a_moving_object_are_carried_with_it() {
     let ball: Vec<usize> = (9..15)
         .flat_map(|y| (9..15).map(move |x| y * 24 + x))
         .collect();
-    let variance = |reuse: Reuse| variance_over(&estimates(&d, reuse, 4, 8)[2], &ball);
+    let variance = |reuse: Reuse| variance_over(&estimates(&d, one(reuse), 4, 8)[2], &ball);
     let (pass, base) = (variance(window(2)), variance(kept));
     println!("big ball variance: carried {pass}, kept to its frame {base}");
-    assert!(pass < 0.8 * base, "carried {pass}, kept {base}");
+    assert!(pass < 0.5 * base, "carried {pass}, kept {base}");
     let unweighted = Reuse {
         shift_unweighted: true,
         ..window(2)

@@ -34,6 +34,7 @@ impl Window<'_> {
             chains,
             blocked,
             q_shifted,
+            q_carried,
             ..
         } = scratch;
         let f = self.source;
@@ -48,6 +49,13 @@ impl Window<'_> {
             views
                 .iter()
                 .map(|v| v.as_ref().map_or(0.0, |v| v.n * v.density)),
+        );
+        // Per the source's area at x1: what weighs the estimate as a sample of a pixel.
+        q_carried.clear();
+        q_carried.extend(
+            q.iter()
+                .zip(&rec.carried)
+                .map(|(&q, c)| c.as_ref().map_or(0.0, |c| q * c.jacobian)),
         );
         self.blocked_paths(rec, vis, (lo, hi), chains, pending, blocked);
         let q_own = q[f - lo];
@@ -73,12 +81,12 @@ impl Window<'_> {
             // The weight of a path clear in every frame, with the densities of x1 alone:
             // what the estimate weighs as a sample of g's pixel.
             let clear = if g == f {
-                own_weight(q, f - lo, neighbours, 0)
+                own_weight(q_carried, f - lo, neighbours, 0)
             } else {
-                neighbour_weight(q_own, q[g - lo], neighbours)
+                neighbour_weight(q_own, q_carried[g - lo], neighbours)
             };
             if g == f {
-                counts.effective += (q.iter().sum::<f32>() / q_own) as f64;
+                counts.effective += (q_carried.iter().sum::<f32>() / q_own) as f64;
                 counts.own_samples += 1;
             }
             let wo = view.c.wi;
@@ -140,7 +148,7 @@ impl Window<'_> {
                 self,
                 g,
                 view,
-                (value, view.density * clear),
+                (value, view.density * x1.jacobian * clear),
                 parts,
                 counts,
                 out,

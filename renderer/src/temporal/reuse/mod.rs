@@ -186,6 +186,9 @@ pub(crate) struct Scratch {
     /// A shifted connection's densities of x1 per frame, each times that frame's density of
     /// the shifted part over the source's.
     q_shifted: Vec<f32>,
+    /// A carried x1's densities per frame, each times its carry's area Jacobian (every frame's
+    /// density per the source's area at x1).
+    q_carried: Vec<f32>,
     /// Per distinct direction, then per frame of the window: the first BSDF's density toward
     /// it seen from that frame's camera (for the weights by the whole path's density).
     pdf_window: Vec<f32>,
@@ -375,6 +378,7 @@ impl Window<'_> {
             pdf_window,
             q_path,
             direction_wi,
+            ..
         } = scratch;
         let bsdf = rec.bsdf;
         // The side of x1 the sample saw: the BSDF's (it reflects only there) or, on a light's

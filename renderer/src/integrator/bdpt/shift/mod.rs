@@ -9,8 +9,9 @@
 //! reconnected). Where B is the first eye vertex x1 itself (k = 1), its neighbour toward the
 //! camera is frame h's lens, which sees x1 where h poses it: the record carries x1 into every
 //! frame once ([`Bdpt::carry_first`], [`CarriedFirst`]) and every shifted strategy through it
-//! reads that, and the splat evaluates x1's BSDF as h poses it (`temporal::reuse`). A light that moves (a rectangle, disk, sphere or point
-//! whose transform animates while its emission, visibility and area do not) carries B by its
+//! reads that, and the splat evaluates x1's BSDF as h poses it (`temporal::reuse`). A light
+//! that moves (a rectangle, disk, sphere or point whose transform animates while its
+//! emission, visibility and area do not) carries B by its
 //! place on the light's shape (its coordinates along a rectangle's or disk's axes, its
 //! direction from a sphere's centre), Jacobian 1; its emission there is the source's, so the
 //! estimate changes by the geometry at B and its neighbour's BSDF toward it. An object that
@@ -91,31 +92,29 @@ pub struct ShiftWindow<'a> {
 }
 
 impl<'a> ShiftWindow<'a> {
+    /// Per instance of `frame`: true where a shift carries its vertices into other frames
+    /// (an object that moves or deforms, found again by its prim path and mesh, whose
+    /// texture coordinates and colours hold still).
+    pub fn carried_instances(frame: &FrameScene) -> Vec<bool> {
+        let own_keys = unique_instances(frame);
+        frame
+            .instances
+            .iter()
+            .map(|i| {
+                let unique = own_keys
+                    .get(&(i.path.as_str(), i.mesh))
+                    .is_some_and(Option::is_some);
+                Carry::of(frame, i, unique) != Carry::No
+            })
+            .collect()
+    }
+
     /// The window of `source` over `frames` (camera and scene of each, in slot order).
     pub fn new(
         source: &FrameScene,
         frames: impl IntoIterator<Item = (&'a Camera, &'a FrameScene<'a>)>,
     ) -> Self {
-        // An instance is found again in another frame by its prim path and mesh, where that
-        // pair names one instance only (an instancer's prototype with two parts of one mesh
-        // gives both the instance's path: those are not followed).
-        fn unique<'f>(
-            frame: &'f FrameScene,
-        ) -> std::collections::HashMap<(&'f str, u32), Option<u32>> {
-            let mut by_key = std::collections::HashMap::new();
-            for (j, i) in frame
-                .instances
-                .iter()
-                .enumerate()
-                .filter(|(_, i)| !i.stable)
-            {
-                by_key
-                    .entry((i.path.as_str(), i.mesh))
-                    .and_modify(|e| *e = None)
-                    .or_insert(Some(j as u32));
-            }
-            by_key
-        }
+        let unique = unique_instances;
         let own_keys = unique(source);
         let carry: Vec<Carry> = source
             .instances
@@ -159,6 +158,27 @@ impl<'a> ShiftWindow<'a> {
             first_kept: false,
         }
     }
+}
+
+/// The moving instances of `frame` by prim path and mesh: an instance is found again in
+/// another frame by that pair, where it names one instance only (an instancer's prototype with
+/// two parts of one mesh gives both the instance's path: those are not followed).
+fn unique_instances<'f>(
+    frame: &'f FrameScene,
+) -> std::collections::HashMap<(&'f str, u32), Option<u32>> {
+    let mut by_key = std::collections::HashMap::new();
+    for (j, i) in frame
+        .instances
+        .iter()
+        .enumerate()
+        .filter(|(_, i)| !i.stable)
+    {
+        by_key
+            .entry((i.path.as_str(), i.mesh))
+            .and_modify(|e| *e = None)
+            .or_insert(Some(j as u32));
+    }
+    by_key
 }
 
 /// A first vertex x1 on an object the shift carries, placed in one frame of the window: the
@@ -303,11 +323,12 @@ fn light_of<'f>(frame: &'f FrameScene, v: &Vertex) -> Option<&'f crate::light::L
 
 impl Bdpt<'_> {
     /// The vertex of strategy (s, t)'s path a shift moves, where the path can be shifted: the
-    /// path's one vertex that changes over the shot lies past x1 on an object that moves or
-    /// deforms and is carried ([`Carry`]), with a BSDF rough enough to re-evaluate, no delta
-    /// lobe at it or its neighbours, and a light end the shift can re-evaluate next to it. A function of the
-    /// path and the strategy alone (never of the subpaths past it), so a frame's own sample
-    /// and a neighbour's shifted one agree on it.
+    /// path's one vertex that changes over the shot (x1 itself included, which the record
+    /// carries: [`Bdpt::carry_first`]) lies on an object that moves or deforms and is carried
+    /// ([`Carry`]), with a BSDF rough enough to re-evaluate, no delta lobe at it or its
+    /// neighbours, and a light end the shift can re-evaluate next to it; or it is a light end
+    /// on a light that moves. A function of the path and the strategy alone (never of the
+    /// subpaths past it), so a frame's own sample and a neighbour's shifted one agree on it.
     fn moved_vertex(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> Option<usize> {
         let window = self.shift?;
         if t < 2 {
