@@ -49,7 +49,11 @@
 //! on a deforming mesh) or its light (by its place on the light's shape) into the target
 //! frame, the path re-evaluated and re-weighted there ([`crate::integrator::bdpt::shift`]).
 //! The shapes of moving lights, which the multi-frame visibility structure does not hold, are
-//! tested in each frame beside it.
+//! tested in each frame beside it. A stable path whose connection segment only something that
+//! moves blocks in its own frame (a shadow ray into the moving ball's shadow) is recorded as if
+//! clear and goes to the frames that find that segment clear; so every frame's weights count
+//! a frame as producing a path wherever that frame's subpaths are clear, whatever blocks the
+//! connection there ([`crate::integrator::bdpt::Connection::source_blocked`]).
 //!
 //! Whether each frame of the window sees x1 is one segment per camera, tested as fans first
 //! ([`crate::accel::fan`]: one traversal clears all of them where nothing comes near their
@@ -274,6 +278,17 @@ pub struct Reuse {
     /// did before they were carried with their object ([`reuse`]'s `carried`): the baseline
     /// that is measured against.
     pub first_kept: bool,
+    /// A stable path whose connection segment something that moves blocks in the sample's
+    /// own frame is dropped there, as before such paths went to the frames that find that
+    /// segment clear ([`crate::integrator::bdpt::Connection::source_blocked`]): the baseline
+    /// that is measured against.
+    pub blocked_dropped: bool,
+    /// A deliberately wrong variant for the tests' negative controls: blocked connections go
+    /// to the frames that find them clear, but every frame's weights still count a frame whose
+    /// connection segment is blocked as not producing the path (so such paths are counted
+    /// twice over). Never set it otherwise.
+    #[doc(hidden)]
+    pub blocked_weighed_as_dropped: bool,
     /// A deliberately wrong variant for the tests' negative controls: shifted paths keep the
     /// source's throughput and weight. Never set it otherwise.
     #[doc(hidden)]
@@ -414,6 +429,10 @@ pub fn render_range<E>(
     // light sampling is the same in every frame (a shifted path's weights are the target
     // frame's, computed with the source's lights); first hits on them carried too.
     let shifts = per_frame && !reuse.no_shift && scene.light_sampling_is_stable();
+    // Stable paths whose connection segment something that moves blocks in their frame,
+    // kept for the frames that find it clear (not in shots with cut-outs, whose blockers the
+    // multi-frame visibility structure does not model).
+    let blocked_kept = per_frame && !reuse.blocked_dropped && !scene.has_cutouts;
     let carries_first = shifts && !reuse.first_kept;
     let mut targets = WindowFilms::new(
         aovs,
@@ -495,6 +514,8 @@ pub fn render_range<E>(
                 .collect(),
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
+            blocked_offered: blocked_kept,
+            weighs_dropped: reuse.blocked_weighed_as_dropped,
             source_camera_weights: reuse.source_camera_weights,
             no_light_tracing,
             light_scales: if reuse.no_light_scaling {
@@ -532,6 +553,7 @@ pub fn render_range<E>(
         let crypto = CryptoIds::new(frame, aovs);
         let inputs = TileInputs {
             frame,
+            stable: stable.as_ref(),
             shift: shift.as_ref(),
             sequence: Sequence::of(frame.time, frame_key(frame, settings), settings),
             win: &win,
@@ -623,6 +645,8 @@ struct TileResult {
 /// What every tile of a source frame shares.
 struct TileInputs<'t, 'a> {
     frame: &'t FrameScene<'a>,
+    /// What never changes over the shot (`None` where the geometry does not change).
+    stable: Option<&'t FrameScene<'a>>,
     shift: Option<&'t ShiftWindow<'t>>,
     sequence: Sequence,
     win: &'t Window<'t>,
@@ -662,6 +686,7 @@ impl TileInputs<'_, '_> {
     fn render(&self, origin: UVec2, size: UVec2) -> TileResult {
         let TileInputs {
             frame,
+            stable,
             shift,
             sequence,
             win,
@@ -693,6 +718,9 @@ impl TileInputs<'_, '_> {
         }
         if let Some(shift) = shift {
             bdpt = bdpt.with_shift(shift);
+        }
+        if let Some(stable) = stable.filter(|_| win.blocked_offered) {
+            bdpt = bdpt.with_blocked_kept(stable);
         }
         if win.traced {
             bdpt = bdpt.with_traced_window();

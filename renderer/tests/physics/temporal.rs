@@ -455,6 +455,41 @@ fn first_vertices_on_a_moving_object_are_carried_with_it() {
 }
 
 #[test]
+fn light_a_moving_object_blocks_in_one_frame_goes_to_the_frames_it_does_not() {
+    // The ball crossing the box, its shadow sliding over the floor: light to the floor that
+    // the ball blocks in the sample's frame is recorded as if clear
+    // (`Connection::source_blocked`) and goes to the frames whose ball is elsewhere, so each
+    // frame counts a neighbour as producing such a path wherever the neighbour's subpaths are
+    // clear. Every frame converges (`moving_geometry_and_lights_are_never_reused_stale`); at
+    // equal samples the floor the shadow crosses, in the middle frame, has less than 0.85 of
+    // the variance of the pass that drops those paths (measured 0.74 over 16 renders; locally
+    // 0.3 … 0.6 in the shadow, the rest of the frame unchanged). The negative control, such
+    // paths offered while the weights still count a frame they are blocked in as not
+    // producing them, fails (worst block 9 … 13).
+    let d = small(shots::ball_box(5, 0.5));
+    let floor: Vec<usize> = (18..21)
+        .flat_map(|y| (4..22).map(move |x| y * 24 + x))
+        .collect();
+    let one = |reuse: Reuse| Reuse {
+        topup: Some(1),
+        ..reuse
+    };
+    let variance = |reuse: Reuse| variance_over(&estimates(&d, one(reuse), 4, 16)[2], &floor);
+    let dropped = Reuse {
+        blocked_dropped: true,
+        ..window(2)
+    };
+    let (pass, base) = (variance(window(2)), variance(dropped));
+    println!("floor variance: offered {pass}, dropped {base}");
+    assert!(pass < 0.85 * base, "offered {pass}, dropped {base}");
+    let wrong = Reuse {
+        blocked_weighed_as_dropped: true,
+        ..window(2)
+    };
+    assert!(!check("ball, counted twice", &converges(&d, wrong)));
+}
+
+#[test]
 fn light_from_a_moving_light_converges_when_shifted() {
     // The box lit by a rect light sliding along its ceiling: every path that a light point
     // ends is shifted, the point carried with the light (its place on the rectangle kept).

@@ -20,6 +20,11 @@ pub(super) struct Contribution {
     pub raster: Option<Vec2>,
     /// The connected vertex of an s = 1 or t = 1 strategy.
     pub sampled: Option<Vertex>,
+    /// In reuse mode: the connection's segment is blocked in this frame only by something
+    /// that changes over the shot ([`Bdpt::with_blocked_kept`]). `value` is
+    /// then 0 (the frame's own estimate) and `inner` the path's as if clear, for the frames of
+    /// the window that find it clear.
+    pub blocked: bool,
 }
 
 impl Bdpt<'_> {
@@ -37,7 +42,20 @@ impl Bdpt<'_> {
             mis: MisParts::default(),
             raster: None,
             sampled: None,
+            blocked: false,
         };
+        // Where a blocked connection is kept for the frames that find it clear: a path the
+        // same in every frame, blocked by nothing that never changes. (Never by whether this
+        // frame's window holds still, which a chunk's handle may judge otherwise than the
+        // whole range: what a record holds depends on the path alone.)
+        let keeps_blocked = |ray: &crate::geometry::Ray, sampled: Option<&Vertex>| {
+            self.reuse
+                && self
+                    .keeps_blocked
+                    .is_some_and(|stable| stable.unoccluded(ray))
+                && self.path_is_stable(s, t, sampled)
+        };
+        let mut blocked = false;
         if t > 1 && s != 0 && self.camera[t - 1].kind == (VertexKind::Light { light: None }) {
             return none;
         }
@@ -137,7 +155,11 @@ impl Bdpt<'_> {
                     frame.segment(pt.p, pt.ng, ls.point, ls.normal, time)
                 };
                 if !frame.unoccluded(&ray) {
-                    l = Rgb::ZERO;
+                    if keeps_blocked(&ray, Some(&v)) {
+                        blocked = true;
+                    } else {
+                        l = Rgb::ZERO;
+                    }
                 }
             }
             sampled = Some(v);
@@ -168,7 +190,11 @@ impl Bdpt<'_> {
                 if l != Rgb::ZERO {
                     let ray = frame.segment(pt.p, pt.ng, qs.p, qs.ng, time);
                     if !frame.unoccluded(&ray) {
-                        l = Rgb::ZERO;
+                        if keeps_blocked(&ray, None) {
+                            blocked = true;
+                        } else {
+                            l = Rgb::ZERO;
+                        }
                     }
                 }
             }
@@ -180,7 +206,7 @@ impl Bdpt<'_> {
         let mis = self.mis_parts_of(&self.camera, &self.light, s, t, sampled.as_ref(), ends);
         let w = mis.own_weight();
         Contribution {
-            value: l * w,
+            value: if blocked { Rgb::ZERO } else { l * w },
             inner: if self.reuse {
                 l * mis.inner_weight()
             } else {
@@ -189,6 +215,7 @@ impl Bdpt<'_> {
             mis,
             raster,
             sampled,
+            blocked,
         }
     }
 }

@@ -54,6 +54,10 @@ pub struct Bdpt<'a> {
     multiplicity: f32,
     /// Reuse mode: whether the current sample's first vertex is one other frames reuse.
     first_reusable: bool,
+    /// Reuse mode: what never changes over the shot, where connections blocked here only by
+    /// something that changes are recorded for the frames that find them clear
+    /// ([`Bdpt::with_blocked_kept`]).
+    keeps_blocked: Option<&'a FrameScene<'a>>,
     /// Reuse mode: caustic light vertices on paths the same in every frame go to every lens of
     /// the window ([`traced`]) instead of the own lens alone.
     traced_window: bool,
@@ -96,6 +100,7 @@ impl<'a> Bdpt<'a> {
             reuse: false,
             multiplicity: 1.0,
             first_reusable: false,
+            keeps_blocked: None,
             traced_window: false,
             still: false,
             narrow_records: false,
@@ -167,6 +172,20 @@ impl<'a> Bdpt<'a> {
     pub fn with_still_cameras(mut self, still: bool, narrow_records: bool) -> Self {
         self.still = still;
         self.narrow_records = narrow_records || still;
+        self
+    }
+
+    /// Reuse mode: a stable path whose connection segment only something that changes over
+    /// the shot blocks in this frame (`stable`, a frame of what never changes
+    /// ([`crate::world::Scene::stable_frame`]), finds it clear, as the multi-frame visibility
+    /// query of a recorded segment assumes) is recorded as if clear
+    /// ([`Connection::source_blocked`]), for the frames of the window that find it clear.
+    pub fn with_blocked_kept(mut self, stable: &'a FrameScene<'a>) -> Self {
+        assert!(
+            self.reuse,
+            "blocked connections are kept for a tracer in reuse mode"
+        );
+        self.keeps_blocked = Some(stable);
         self
     }
 
@@ -265,7 +284,7 @@ impl<'a> Bdpt<'a> {
                 parts.add((s + t - 2) as u32, share, c.value);
             }
             if let Some(r) = record.as_deref_mut().filter(|r| r.reusable) {
-                self.record_strategy(r, s, t, c.sampled.as_ref(), c.inner, &c.mis);
+                self.record_strategy(r, s, t, c.sampled.as_ref(), (c.inner, c.blocked), &c.mis);
             }
         }
         let hit = self

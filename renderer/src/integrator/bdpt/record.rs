@@ -65,6 +65,12 @@ pub struct Connection {
     /// [`MisParts::share`]: how much of the frame's density of the path samples its direction
     /// out of x1 by x1's BSDF (seen from the sample's own camera).
     pub share: f32,
+    /// The connection's segment (`link`) is blocked in the sample's own frame by something
+    /// that changes over the shot: `rest` is the path's as if it were clear, for the frames
+    /// of the window that find it so (the frame itself takes nothing from it). Only for a
+    /// stable path whose frames generate it whatever blocks that segment (its subpaths'
+    /// segments clear), so each frame's density of it leaves out that segment's visibility.
+    pub source_blocked: bool,
 }
 
 /// A sample's first eye vertex and what reached the camera through it.
@@ -301,12 +307,17 @@ impl Bdpt<'_> {
         s: usize,
         t: usize,
         sampled: Option<&Vertex>,
-        value: Rgb,
+        (value, blocked): (Rgb, bool),
         mis: &MisParts,
     ) {
         let first = &self.camera[1];
         let next = self.next_after_first(s, t, sampled);
         let stable = self.path_is_stable(s, t, sampled);
+        // A connection blocked here is kept only for a stable path with a segment to test in
+        // the other frames (and never shifted).
+        if blocked && (!stable || s == 0) {
+            return;
+        }
         let Some(next) = next else {
             // x1 itself is stable (or the record would not be reusable).
             r.emitted += value;
@@ -331,6 +342,9 @@ impl Bdpt<'_> {
             };
             q.map(|q| self.chain_segment(pt, q))
         };
+        if blocked && link.is_none() {
+            return;
+        }
         let start = r.shifts.len() as u32;
         let moved = if !stable && !r.narrow {
             self.shift_strategy(
@@ -380,6 +394,7 @@ impl Bdpt<'_> {
             moved_segments,
             scaled,
             share: mis.share,
+            source_blocked: blocked,
         });
     }
 

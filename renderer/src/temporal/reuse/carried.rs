@@ -35,6 +35,7 @@ impl Window<'_> {
             blocked,
             q_shifted,
             q_carried,
+            walk_blocked,
             ..
         } = scratch;
         let f = self.source;
@@ -57,7 +58,7 @@ impl Window<'_> {
                 .zip(&rec.carried)
                 .map(|(&q, c)| c.as_ref().map_or(0.0, |c| q * c.jacobian)),
         );
-        self.blocked_paths(rec, vis, (lo, hi), chains, pending, blocked);
+        self.blocked_paths(rec, vis, (lo, hi), chains, pending, (blocked, walk_blocked));
         let q_own = q[f - lo];
 
         if !(q_own > 0.0) {

@@ -76,6 +76,14 @@ pub(crate) struct Window<'c> {
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
     pub trust_every_path: bool,
+    /// Every frame records the stable paths whose connection segment something that moves
+    /// blocks there ([`Connection::source_blocked`], `Bdpt::with_blocked_kept`), so a frame's
+    /// density of a path leaves out that segment's visibility: the weights count a frame as
+    /// producing the path unless a subpath segment is blocked there (else the baseline,
+    /// `Reuse::blocked_dropped`: any segment).
+    pub blocked_offered: bool,
+    /// The negative control's wrong variant (see `Reuse::blocked_weighed_as_dropped`).
+    pub weighs_dropped: bool,
     /// The other negative controls (see `Reuse::source_camera_weights`, `no_light_tracing`).
     pub source_camera_weights: bool,
     pub no_light_tracing: bool,
@@ -172,7 +180,10 @@ pub(crate) struct Scratch {
     /// Per connection: its direction in the first BSDF's frame (`None` below the surface).
     wi_local: Vec<Option<glam::Vec3>>,
     chains: Vec<u64>,
+    /// Per connection: the frames (bit h − lo) its path is blocked in, and those a segment of
+    /// its subpaths is blocked in (its connection segment left out).
     blocked: Vec<u64>,
+    walk_blocked: Vec<u64>,
     /// Per connection: its direction's terms for the first BSDF's paired evaluation.
     sides: Vec<Option<crate::material::Side>>,
     /// Per connection: the index of its direction among the record's distinct ones (every
@@ -378,6 +389,7 @@ impl Window<'_> {
             pdf_window,
             q_path,
             direction_wi,
+            walk_blocked,
             ..
         } = scratch;
         let bsdf = rec.bsdf;
@@ -447,7 +459,7 @@ impl Window<'_> {
                 .iter()
                 .map(|v| v.as_ref().map_or(0.0, |v| v.n * v.density)),
         );
-        self.blocked_paths(rec, vis, (lo, hi), chains, pending, blocked);
+        self.blocked_paths(rec, vis, (lo, hi), chains, pending, (blocked, walk_blocked));
         wi_local.clear();
         sides.clear();
         let directions = distinct_directions(&rec.connections, direction);
@@ -472,7 +484,11 @@ impl Window<'_> {
             rec.connections
                 .iter()
                 .enumerate()
-                .filter(|(_, c)| (c.stable || self.trust_every_path) && !c.tracing.competes())
+                .filter(|(_, c)| {
+                    (c.stable || self.trust_every_path)
+                        && !c.tracing.competes()
+                        && !c.source_blocked
+                })
                 .fold(0u64, |set, (i, _)| set | 1 << i)
         } else {
             0
@@ -630,11 +646,19 @@ impl Window<'_> {
             } else if any_blocked & window_bits == 0 {
                 candidates
             } else {
-                blocked
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, mask)| candidates & (1 << i) != 0 && mask & window_bits == 0)
-                    .fold(0u64, |set, (i, _)| set | 1 << i)
+                // Clear at both ends of the reuse (with blocked connections offered: a frame
+                // counts as producing the path where its subpaths are clear, and g takes it
+                // where its connection is clear too).
+                let gate = |i: usize| {
+                    if self.blocked_offered && !self.weighs_dropped {
+                        (walk_blocked[i] & window_bits) | (blocked[i] & target_bit) == 0
+                    } else {
+                        blocked[i] & window_bits == 0
+                    }
+                };
+                (0..blocked.len())
+                    .filter(|&i| candidates & (1 << i) != 0 && gate(i))
+                    .fold(0u64, |set, i| set | 1 << i)
             };
             if plain_set != 0 {
                 let (sum, sum_parts) = match plain_cache {
@@ -666,6 +690,17 @@ impl Window<'_> {
                 }
                 let stable =
                     c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path;
+                // The frames counted as not producing the path: where it is blocked (with
+                // blocked connections offered, for an unshifted one: where a segment of its
+                // subpaths is).
+                let offered = self.blocked_offered
+                    && (c.stable || self.trust_every_path)
+                    && c.shift.is_none();
+                let weigh = if offered && !self.weighs_dropped {
+                    walk_blocked[i]
+                } else {
+                    mask
+                };
                 let w = if let Some(start) = c.shift {
                     // A shifted path: the frames' densities of x1 scaled by their densities of
                     // the shifted part (relative to the source's).
@@ -681,26 +716,33 @@ impl Window<'_> {
                         let q_g = q[g - lo] * entries[g - lo].density as f32;
                         neighbour_weight(q_own, q_g, neighbours)
                     }
-                } else if !stable || mask != 0 {
-                    // A path blocked at either end of the reuse is not this record's to give.
-                    if !stable && g != f || mask & (target_bit | own_bit) != 0 {
+                } else {
+                    // A path blocked at either end of the reuse is not this record's to give
+                    // (with blocked connections offered: a subpath segment blocked at either
+                    // end, or the connection in g); nor one blocked in its own frame to it.
+                    let gives = if offered {
+                        walk_blocked[i] & (target_bit | own_bit) == 0 && mask & target_bit == 0
+                    } else {
+                        mask & (target_bit | own_bit) == 0
+                    };
+                    if !stable && g != f || !gives || g == f && c.source_blocked {
                         continue;
                     }
                     if !stable {
                         // Only the frame itself produces this path.
                         1.0 / q_own
-                    } else {
+                    } else if weigh != 0 {
                         match cached {
-                            Some((m, w)) if m == mask => w,
+                            Some((m, w)) if m == weigh => w,
                             _ => {
-                                let w = weight(mask);
-                                cached = Some((mask, w));
+                                let w = weight(weigh);
+                                cached = Some((weigh, w));
                                 w
                             }
                         }
+                    } else {
+                        clear
                     }
-                } else {
-                    clear
                 };
                 // Weighed by each frame's density of the whole path where it depends on the
                 // frame's view (not for a path the source's frame serves alone).
@@ -714,7 +756,7 @@ impl Window<'_> {
                     if g == f {
                         q_path.clear();
                         q_path.extend(q.iter().enumerate().map(|(j, &q)| q * rho(c, dir, lo + j)));
-                        own_weight(q_path, f - lo, neighbours, mask)
+                        own_weight(q_path, f - lo, neighbours, weigh)
                     } else {
                         neighbour_weight(q_own, q[g - lo] * rho(c, dir, g), neighbours)
                     }
@@ -804,10 +846,17 @@ impl Window<'_> {
 }
 
 impl Window<'_> {
+    /// Whether other frames may take `c`'s path (the same in every frame, shifted, or scaled
+    /// by its light), so its masks are read.
+    fn trusted(&self, c: &Connection) -> bool {
+        c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path
+    }
+
     /// Per connection of `rec`, the frames of slots `lo ..= hi` (bit h − lo) in which its
     /// path is blocked, into `blocked`: the chains' masks once, then each connection's own
     /// segments; a shifted path where its frame's entry is not valid or one of its moved
-    /// segments is blocked there.
+    /// segments is blocked there. Into `walk_blocked`, those a segment of its subpaths is
+    /// blocked in (its connection segment left out).
     fn blocked_paths(
         &self,
         rec: &Record,
@@ -815,21 +864,33 @@ impl Window<'_> {
         (lo, hi): (usize, usize),
         chains: &mut Vec<u64>,
         pending: &mut Vec<(usize, Ray)>,
-        blocked: &mut Vec<u64>,
+        (blocked, walk_blocked): (&mut Vec<u64>, &mut Vec<u64>),
     ) {
         let f = self.source;
         // Frames (bit h − lo) in which each connection's path is blocked: the chains' masks
         // once, then each connection's own segments.
         blocked.clear();
+        walk_blocked.clear();
         if rec.camera_chain.is_empty() && rec.light_chain.is_empty() {
-            blocked.resize(rec.connections.len(), 0);
+            // No chain recorded (geometry that does not change, or a camera subpath that ends
+            // at x1 with at most a light point): each link is still tested (a next-event
+            // estimate from x1 past something that moves).
+            for c in &rec.connections {
+                blocked.push(match &c.link {
+                    Some(r)
+                        if self.trusted(c) && c.camera_segments == 0 && c.light_segments == 0 =>
+                    {
+                        vis.blocked(r, lo, hi)
+                    }
+                    _ => 0,
+                });
+                walk_blocked.push(0);
+            }
         } else {
             // Only the segments some stable connection uses: a path through something that
             // changes serves its own frame alone, where it is clear by construction, so its
             // masks are never read.
-            let trusted = |c: &&crate::integrator::bdpt::Connection| {
-                c.stable || c.shift.is_some() || self.scales(c) || self.trust_every_path
-            };
+            let trusted = |c: &&Connection| self.trusted(c);
             let (mut used_camera, mut used_light) = (0, 0);
             for c in rec.connections.iter().filter(trusted) {
                 used_camera = used_camera.max(c.camera_segments as usize);
@@ -843,9 +904,11 @@ impl Window<'_> {
                     .map(|r| vis.blocked(r, lo, hi)),
             );
             let (cm, lm) = chains.split_at(used_camera.min(rec.camera_chain.len()));
-            blocked.extend(rec.connections.iter().map(|c| {
+            for c in &rec.connections {
                 if !trusted(&c) {
-                    return 0;
+                    blocked.push(0);
+                    walk_blocked.push(0);
+                    continue;
                 }
                 let moved = c.moved_segments;
                 let chain = cm[..c.camera_segments as usize]
@@ -859,8 +922,9 @@ impl Window<'_> {
                             .filter(|(i, _)| moved & (1 << (16 + i)) == 0),
                     )
                     .fold(0, |m, (_, b)| m | b);
-                chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi))
-            }));
+                blocked.push(chain | c.link.as_ref().map_or(0, |r| vis.blocked(r, lo, hi)));
+                walk_blocked.push(chain);
+            }
         }
         // A shifted path is blocked where its frame's entry is not valid or one of its moved
         // segments is blocked in that frame (whatever blocks it there, static or moving); in
@@ -913,7 +977,7 @@ impl Window<'_> {
             self.window_frames(self.source)
         };
         for (c, mask) in rec.connections.iter().zip(blocked) {
-            if mask & (1 << own) != 0 {
+            if mask & (1 << own) != 0 || c.source_blocked {
                 continue;
             }
             // Light tracing counts the camera-side strategies once on a path that changes over
@@ -1172,6 +1236,7 @@ mod tests {
             tracing: LightTracing::default(),
             shift: None,
             moved_segments: 0,
+            source_blocked: false,
         };
         let x = glam::Vec3::X;
         let nudged = glam::Vec3::new(f32::from_bits(1.0f32.to_bits() + 1), 0.0, 0.0);
