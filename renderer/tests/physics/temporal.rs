@@ -462,7 +462,7 @@ fn light_a_moving_object_blocks_in_one_frame_goes_to_the_frames_it_does_not() {
     // frame counts a neighbour as producing such a path wherever the neighbour's subpaths are
     // clear. Every frame converges (`moving_geometry_and_lights_are_never_reused_stale`); at
     // equal samples the floor the shadow crosses, in the middle frame, has less than 0.85 of
-    // the variance of the pass that drops those paths (measured 0.74 over 16 renders; locally
+    // the variance of the pass that drops those paths (measured 0.73 over 16 renders; locally
     // 0.3 … 0.6 in the shadow, the rest of the frame unchanged). The negative control, such
     // paths offered while the weights still count a frame they are blocked in as not
     // producing them, fails (worst block 9 … 13).

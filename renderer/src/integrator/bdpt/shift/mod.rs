@@ -96,17 +96,7 @@ impl<'a> ShiftWindow<'a> {
     /// (an object that moves or deforms, found again by its prim path and mesh, whose
     /// texture coordinates and colours hold still).
     pub fn carried_instances(frame: &FrameScene) -> Vec<bool> {
-        let own_keys = unique_instances(frame);
-        frame
-            .instances
-            .iter()
-            .map(|i| {
-                let unique = own_keys
-                    .get(&(i.path.as_str(), i.mesh))
-                    .is_some_and(Option::is_some);
-                Carry::of(frame, i, unique) != Carry::No
-            })
-            .collect()
+        carries(frame).into_iter().map(|c| c != Carry::No).collect()
     }
 
     /// The window of `source` over `frames` (camera and scene of each, in slot order).
@@ -115,17 +105,7 @@ impl<'a> ShiftWindow<'a> {
         frames: impl IntoIterator<Item = (&'a Camera, &'a FrameScene<'a>)>,
     ) -> Self {
         let unique = unique_instances;
-        let own_keys = unique(source);
-        let carry: Vec<Carry> = source
-            .instances
-            .iter()
-            .map(|i| {
-                let unique = own_keys
-                    .get(&(i.path.as_str(), i.mesh))
-                    .is_some_and(Option::is_some);
-                Carry::of(source, i, unique)
-            })
-            .collect();
+        let carry = carries(source);
         let targets: Vec<ShiftTarget> = frames
             .into_iter()
             .map(|(camera, frame)| {
@@ -158,6 +138,21 @@ impl<'a> ShiftWindow<'a> {
             first_kept: false,
         }
     }
+}
+
+/// How a shift carries each instance of `frame` into the other frames.
+fn carries(frame: &FrameScene) -> Vec<Carry> {
+    let keys = unique_instances(frame);
+    frame
+        .instances
+        .iter()
+        .map(|i| {
+            let unique = keys
+                .get(&(i.path.as_str(), i.mesh))
+                .is_some_and(Option::is_some);
+            Carry::of(frame, i, unique)
+        })
+        .collect()
 }
 
 /// The moving instances of `frame` by prim path and mesh: an instance is found again in
