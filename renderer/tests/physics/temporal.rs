@@ -404,6 +404,17 @@ fn light_bounced_off_a_deforming_card_converges_when_shifted() {
     );
 }
 
+/// The variance of `pixels` in the middle frame of a five-frame `desc` over `runs` renders of
+/// the pass at 4 samples with one top-up (every pixel the same own samples, whatever
+/// `reuse` counts as reused).
+fn middle_frame_variance(desc: &SceneDesc, reuse: Reuse, pixels: &[usize], runs: u32) -> f64 {
+    let one = Reuse {
+        topup: Some(1),
+        ..reuse
+    };
+    variance_over(&estimates(desc, one, 4, runs)[2], pixels)
+}
+
 #[test]
 fn first_vertices_on_a_moving_object_are_carried_with_it() {
     // A large ball sliding and turning in the middle of the box: the samples that land on it
@@ -431,10 +442,6 @@ fn first_vertices_on_a_moving_object_are_carried_with_it() {
         }
     }
     assert!(check("growing ball", &converges(&growing, window(2))));
-    let one = |reuse: Reuse| Reuse {
-        topup: Some(1),
-        ..reuse
-    };
     let kept = Reuse {
         first_kept: true,
         ..window(2)
@@ -443,7 +450,7 @@ fn first_vertices_on_a_moving_object_are_carried_with_it() {
     let ball: Vec<usize> = (9..15)
         .flat_map(|y| (9..15).map(move |x| y * 24 + x))
         .collect();
-    let variance = |reuse: Reuse| variance_over(&estimates(&d, one(reuse), 4, 8)[2], &ball);
+    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &ball, 8);
     let (pass, base) = (variance(window(2)), variance(kept));
     println!("big ball variance: carried {pass}, kept to its frame {base}");
     assert!(pass < 0.5 * base, "carried {pass}, kept {base}");
@@ -470,11 +477,7 @@ fn light_a_moving_object_blocks_in_one_frame_goes_to_the_frames_it_does_not() {
     let floor: Vec<usize> = (18..21)
         .flat_map(|y| (4..22).map(move |x| y * 24 + x))
         .collect();
-    let one = |reuse: Reuse| Reuse {
-        topup: Some(1),
-        ..reuse
-    };
-    let variance = |reuse: Reuse| variance_over(&estimates(&d, one(reuse), 4, 16)[2], &floor);
+    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &floor, 16);
     let dropped = Reuse {
         blocked_dropped: true,
         ..window(2)

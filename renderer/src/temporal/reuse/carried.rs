@@ -102,14 +102,8 @@ impl Window<'_> {
                     // Each frame's density of x1 times its density of the moved part of the
                     // path (relative to the source's).
                     let entries = &rec.shifts[start as usize..][..hi - lo + 1];
-                    let w = if g == f {
-                        q_shifted.clear();
-                        q_shifted.extend(q.iter().zip(entries).map(|(&q, e)| q * e.density as f32));
-                        own_weight(q_shifted, f - lo, neighbours, mask)
-                    } else {
-                        let q_g = q[g - lo] * entries[g - lo].density as f32;
-                        neighbour_weight(q_own, q_g, neighbours)
-                    };
+                    let w =
+                        shifted_weight(q, entries, (f - lo, g - lo), (neighbours, mask), q_shifted);
                     if g == f {
                         (c.wi, c.rest, c.tracing, w)
                     } else {

@@ -57,7 +57,7 @@ use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
 use crate::camera::{Camera, CameraView, ViewLanes};
 use crate::geometry::{Ray, Rgb, offset_origin};
-use crate::integrator::bdpt::{Connection, Record};
+use crate::integrator::bdpt::{Connection, Record, Shifted};
 
 /// The window one source frame's samples are reused in.
 pub(crate) struct Window<'c> {
@@ -708,14 +708,7 @@ impl Window<'_> {
                         continue;
                     }
                     let entries = &rec.shifts[start as usize..][..hi - lo + 1];
-                    if g == f {
-                        q_shifted.clear();
-                        q_shifted.extend(q.iter().zip(entries).map(|(&q, e)| q * e.density as f32));
-                        own_weight(q_shifted, f - lo, neighbours, mask)
-                    } else {
-                        let q_g = q[g - lo] * entries[g - lo].density as f32;
-                        neighbour_weight(q_own, q_g, neighbours)
-                    }
+                    shifted_weight(q, entries, (f - lo, g - lo), (neighbours, mask), q_shifted)
                 } else {
                     // A path blocked at either end of the reuse is not this record's to give
                     // (with blocked connections offered: a subpath segment blocked at either
@@ -1078,6 +1071,27 @@ pub(crate) fn window_range(g: usize, k: usize, n: usize) -> (usize, usize) {
 /// target's window's frames but itself.
 fn neighbour_weight(q_source: f32, q_target: f32, neighbours: f32) -> f32 {
     1.0 / (neighbours * q_source + q_target)
+}
+
+/// The pairwise weight of a shifted path (over the target's density, as
+/// [`neighbour_weight`] and [`own_weight`]) for the target at window index `g` from the source
+/// at `own`: each frame's density of x1 (`q`) times its entry's density of the moved part of
+/// the path relative to the source's ([`Shifted::density`]), `mask` the frames it is blocked
+/// in; `products` holds those products for the source's own weight.
+fn shifted_weight(
+    q: &[f32],
+    entries: &[Shifted],
+    (own, g): (usize, usize),
+    (neighbours, mask): (f32, u64),
+    products: &mut Vec<f32>,
+) -> f32 {
+    if g == own {
+        products.clear();
+        products.extend(q.iter().zip(entries).map(|(&q, e)| q * e.density as f32));
+        own_weight(products, own, neighbours, mask)
+    } else {
+        neighbour_weight(q[own], q[g] * entries[g].density as f32, neighbours)
+    }
 }
 
 /// The pairwise weight of a frame's own record (over its density p_g, see the module's

@@ -99,6 +99,20 @@ impl<'a> ShiftWindow<'a> {
         carries(frame).into_iter().map(|c| c != Carry::No).collect()
     }
 
+    /// True when `v` is a surface point, not on a light, of an instance the shift carries,
+    /// with a BSDF another view can re-evaluate and no delta lobe: a vertex the shift can
+    /// move.
+    fn carries_surface(&self, v: &Vertex) -> bool {
+        v.kind == VertexKind::Surface
+            && v.light.is_none()
+            && v.bsdf
+                .is_some_and(|b| super::record::reusable_bsdf(&b) && b.has_non_delta())
+            && self
+                .carry
+                .get(v.instance as usize)
+                .is_some_and(|&c| c != Carry::No)
+    }
+
     /// The window of `source` over `frames` (camera and scene of each, in slot order).
     pub fn new(
         source: &FrameScene,
@@ -364,17 +378,7 @@ impl Bdpt<'_> {
             // The light end, on a light that moves ([`carry::moving_light`]).
             return (carry::moving_light(frame, b).is_some() && plain(path.z(k - 1)?)).then_some(k);
         }
-        let rough = b
-            .bsdf
-            .is_some_and(|bsdf| super::record::reusable_bsdf(&bsdf) && bsdf.has_non_delta());
-        if b.kind != VertexKind::Surface
-            || b.light.is_some()
-            || !rough
-            || window
-                .carry
-                .get(b.instance as usize)
-                .is_none_or(|&c| c == Carry::No)
-        {
+        if !window.carries_surface(b) {
             return None;
         }
         if !(plain(path.z(k - 1)?) && plain(path.z(k + 1)?)) {
@@ -414,19 +418,7 @@ impl Bdpt<'_> {
         if window.first_kept {
             return false;
         }
-        let carried = window
-            .carry
-            .get(x1.instance as usize)
-            .is_some_and(|&c| c != Carry::No);
-        let rough = x1
-            .bsdf
-            .is_some_and(|b| super::record::reusable_bsdf(&b) && b.has_non_delta());
-        if x1.kind != VertexKind::Surface
-            || x1.light.is_some()
-            || !carried
-            || !rough
-            || self.stable_vertex(x1)
-        {
+        if !window.carries_surface(x1) || self.stable_vertex(x1) {
             return false;
         }
         let on_triangle = carry::SourceTriangle::new();
