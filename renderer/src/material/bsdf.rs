@@ -27,7 +27,7 @@ use crate::geometry::{Frame, Rgb, luminance};
 use crate::sampling::warp::{cosine_hemisphere, cosine_hemisphere_pdf};
 
 /// UsdPreviewSurface's clearcoat is a white dielectric coat of IOR 1.5.
-const CLEARCOAT_F0: f32 = 0.04;
+pub(crate) const CLEARCOAT_F0: f32 = 0.04;
 
 /// The lobes' parameters at a point, before the frame.
 #[derive(Clone, Copy, Debug, PartialEq)]

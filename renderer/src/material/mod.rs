@@ -338,13 +338,25 @@ impl Material {
     }
 
     /// True when some point of the material may focus light into a caustic bright enough for
-    /// light tracing to pay: the smooth dielectric (glass), or a strong specular lobe (a normal
-    /// reflectance of 0.15 or more, about four times a plastic's: a metal, unless its base is
-    /// darker than that; an ior of about 2.3 or more; a specularColor of 0.15 or more) narrower
-    /// than perceptual `roughness`. A textured input
-    /// may take any value. A plastic's or a clearcoat's 4 % reflects too little light to
-    /// focus, and a broad lobe blurs what it reflects: camera paths find that light as well.
-    pub fn may_focus_light(&self, roughness: f32) -> bool {
+    /// light tracing to pay: the smooth dielectric (glass), or a specular lobe narrow and strong
+    /// enough. A textured input may take any value.
+    ///
+    /// On what holds still over the shot (`changing` false) a lobe counts where it is narrower
+    /// than perceptual `roughness` and strong: a normal reflectance of 0.15 or more, about four
+    /// times a plastic's (a metal, unless its base is darker than that; an ior of about 2.3 or
+    /// more; a specularColor of 0.15 or more). A plastic's or a clearcoat's 4 % reflects too
+    /// little light there, and a broad lobe blurs what it reflects: camera paths find that
+    /// light as well, and the multi-frame pass reuses them across the window.
+    ///
+    /// On something that moves, deforms or changes (`changing`), paths through the lobe serve
+    /// their own frame alone, so without light tracing the pass would do worse there than frame
+    /// by frame. A lobe counts there where it focuses as much as a 0.15 lobe at `roughness`
+    /// does: the camera side's variance on the light a lobe reflects grows like its reflectance
+    /// squared over its solid angle (∝ α², α = roughness²), so a lobe of normal reflectance f0
+    /// counts below `roughness · √(f0 / 0.15)` (at most `roughness`): 0.155 for a plastic's or
+    /// a clearcoat's 4 % at 0.3, which takes in the demo's clear-coated ball (coat roughness
+    /// 0.05), whose reflected image of the key light was fireflies on the floor without it.
+    pub fn may_focus_light(&self, roughness: f32, changing: bool) -> bool {
         // The largest value a parameter may take at some point.
         let most = |p: &Param<f32>| match p {
             Param::Constant(v) => clamp01(*v),
@@ -365,8 +377,21 @@ impl Material {
                 _ => dielectric.max(most_rgb(&self.diffuse)),
             }
         };
-        let narrow = !matches!(self.roughness, Param::Constant(r) if clamp01(r) >= roughness);
-        self.may_transmit() || f0 >= STRONG_REFLECTANCE && narrow
+        // Whether a lobe of normal reflectance `f0` and perceptual roughness `r` counts.
+        let focuses = |f0: f32, r: &Param<f32>| {
+            let limit = if changing {
+                roughness * (f0 / STRONG_REFLECTANCE).sqrt().min(1.0)
+            } else if f0 >= STRONG_REFLECTANCE {
+                roughness
+            } else {
+                return false;
+            };
+            f0 > 0.0 && !matches!(r, Param::Constant(r) if clamp01(*r) >= limit)
+        };
+        let coat = bsdf::CLEARCOAT_F0 * most(&self.clearcoat);
+        self.may_transmit()
+            || focuses(f0, &self.roughness)
+            || focuses(coat, &self.clearcoat_roughness)
     }
 
     /// True when some point of the material can blend in the smooth dielectric (opacity below
@@ -476,14 +501,48 @@ mod tests {
 
     /// Which materials may focus light: glass, and strong specular lobes (metals) narrower
     /// than a roughness (a textured roughness may be); never plain Lambert, nor a plastic's or
-    /// a clearcoat's 4 %.
+    /// a clearcoat's 4 % on what holds still.
     #[test]
     fn materials_that_focus_light_are_told_from_the_others() {
-        let focus = |f: &dyn Fn(&mut MaterialDesc)| {
+        let material = |f: &dyn Fn(&mut MaterialDesc)| {
             let mut d = MaterialDesc::preview_surface_default("/Looks/M");
             f(&mut d);
-            Material::new(&d, &mut TextureCache::default()).may_focus_light(0.3)
+            Material::new(&d, &mut TextureCache::default())
         };
+        let focus = |f: &dyn Fn(&mut MaterialDesc)| material(f).may_focus_light(0.3, false);
+        // On something that changes over the shot, a 4 % lobe counts below 0.3 · √(0.04 /
+        // 0.15) ≈ 0.155, a metal below 0.3 as anywhere.
+        let on_moving = |f: &dyn Fn(&mut MaterialDesc)| material(f).may_focus_light(0.3, true);
+        let coat = |r: f32| {
+            move |d: &mut MaterialDesc| {
+                d.clearcoat = Input::Constant(1.0);
+                d.clearcoat_roughness = Input::Constant(r);
+            }
+        };
+        for (r, focuses) in [(0.05, true), (0.15, true), (0.16, false), (0.5, false)] {
+            assert_eq!(on_moving(&coat(r)), focuses, "coat {r}");
+            assert!(!focus(&coat(r)), "coat {r} on what holds still");
+            let plastic = |d: &mut MaterialDesc| d.roughness = Input::Constant(r);
+            assert_eq!(on_moving(&plastic), focuses, "plastic {r}");
+        }
+        // No coat (its weight 0) at the default coat roughness (0.01); the default surface.
+        assert!(!on_moving(&|_| {}));
+        // A coat of textured weight may be whole.
+        assert!(on_moving(&|d| {
+            coat(0.05)(d);
+            d.clearcoat = Input::Primvar {
+                name: "coat".into(),
+                fallback: 0.0,
+            };
+        }));
+        // A metal: the same as on what holds still.
+        let metal_at = |r: f32| {
+            move |d: &mut MaterialDesc| {
+                d.metallic = Input::Constant(1.0);
+                d.roughness = Input::Constant(r);
+            }
+        };
+        assert!(on_moving(&metal_at(0.29)) && !on_moving(&metal_at(0.3)));
         let metal = |d: &mut MaterialDesc| d.metallic = Input::Constant(1.0);
         assert!(!focus(&|d| {
             d.ior = 1.0;

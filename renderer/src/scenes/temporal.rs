@@ -87,6 +87,23 @@ fn add_ball(s: &mut SceneDesc, frames: usize, travel: f64) {
     o.transform = keys;
 }
 
+/// [`ball_box`] with the ball clear-coated like the demo shot's: a red base of roughness 0.3
+/// under a full clearcoat of roughness 0.05. The coat reflects an image of the box's light onto
+/// the walls and floor that moves with the ball: light a narrow lobe on a moving object focuses,
+/// which no frame but its own can reuse.
+pub fn coated_ball_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = ball_box(frames, travel);
+    let mut coat = super::transport::ggx("/Looks/Coat", [0.8, 0.1, 0.05], 0.3, 0.0);
+    coat.clearcoat = crate::scene::Input::Constant(1.0);
+    coat.clearcoat_roughness = crate::scene::Input::Constant(0.05);
+    s.materials.push(coat);
+    let coat = s.materials.len() as u32 - 1;
+    if let Some(o) = s.objects.iter_mut().find(|o| o.path == "/Ball") {
+        o.material = Some(coat);
+    }
+    s
+}
+
 /// [`dolly_box`] with a large ball (radius 0.3, white) in the middle of the box, sliding
 /// `travel` metres sideways and turning a sixteenth of a turn about the vertical over the shot:
 /// a moving object that fills much of the frame, its first hits carried with it.

@@ -162,11 +162,17 @@ impl Scene {
     }
 
     /// True when some bound material may focus light into caustics through lobes narrower
-    /// than perceptual `roughness` ([`Material::may_focus_light`]): light tracing onto the
-    /// lens finds those where camera paths do poorly. (Unbound surfaces' grey fallback, a 4 %
-    /// dielectric, is not counted.)
+    /// than perceptual `roughness` ([`Material::may_focus_light`]; a weaker lobe counts on a
+    /// surface that changes over the shot, whose paths no other frame reuses): light tracing
+    /// onto the lens finds those where camera paths do poorly. (Unbound surfaces' grey
+    /// fallback, a 4 % dielectric at roughness 0.5, is not counted.)
     pub fn may_focus_light(&self, roughness: f32) -> bool {
-        self.materials.iter().any(|m| m.may_focus_light(roughness))
+        self.materials
+            .iter()
+            .any(|m| m.may_focus_light(roughness, false))
+            || changing_surface_binds(&self.desc, &self.in_static_world, &self.materials, |m| {
+                m.may_focus_light(roughness, true)
+            })
     }
 
     /// True when a light without size (a point, or a sun of no angle) may shine on glass (a
@@ -253,33 +259,45 @@ fn emitters_are_stable(
     in_static_world: &[bool],
     materials: &[Arc<Material>],
 ) -> bool {
-    let emits = |mesh: u32, own: Option<u32>| {
+    !changing_surface_binds(desc, in_static_world, materials, Material::is_emissive)
+}
+
+/// True when some object or instance part that is not the same in every frame (placed, shown
+/// or shaded otherwise in some frame) has a triangle whose material (the triangle's, or the
+/// object's or instance's where it has none) is one `pick` picks.
+fn changing_surface_binds(
+    desc: &SceneDesc,
+    in_static_world: &[bool],
+    materials: &[Arc<Material>],
+    pick: impl Fn(&Material) -> bool,
+) -> bool {
+    let binds = |mesh: u32, own: Option<u32>| {
         desc.meshes.get(mesh as usize).is_some_and(|m| {
             (0..m.triangles.len()).any(|t| {
                 m.material_of(t, own)
                     .and_then(|i| materials.get(i as usize))
-                    .is_some_and(|m| m.is_emissive())
+                    .is_some_and(|m| pick(m))
             })
         })
     };
-    let objects = desc.objects.iter().enumerate().all(|(oi, o)| {
-        matches!(o.visible, Animated::Static(false))
-            || build::object_is_stable(desc, in_static_world, oi)
-            || !emits(o.mesh, o.material)
+    let objects = desc.objects.iter().enumerate().any(|(oi, o)| {
+        !matches!(o.visible, Animated::Static(false))
+            && !build::object_is_stable(desc, in_static_world, oi)
+            && binds(o.mesh, o.material)
     });
-    let instancers = desc.instancers.iter().all(|i| {
-        i.prototypes.iter().all(|p| {
-            p.parts.iter().all(|part| {
+    let instancers = desc.instancers.iter().any(|i| {
+        i.prototypes.iter().any(|p| {
+            p.parts.iter().any(|part| {
                 // Each instance may bind its own material to a part without one.
                 let mut bound = vec![part.material];
                 if part.material.is_none() {
                     bound.extend(&i.instance_materials);
                 }
-                build::part_is_stable(desc, i, part) || bound.iter().all(|&m| !emits(part.mesh, m))
+                !build::part_is_stable(desc, i, part) && bound.iter().any(|&m| binds(part.mesh, m))
             })
         })
     });
-    objects && instancers
+    objects || instancers
 }
 
 /// See [`Scene::is_static_shot`].
@@ -413,6 +431,69 @@ mod tests {
             }
         }
         assert!(!Scene::new(card).emitters_stable);
+    }
+
+    /// A clear-coated ball (coat roughness 0.05, 4 %) focuses light light tracing should find
+    /// where it moves, not where it holds still (camera paths reused across the window find
+    /// that light there); the same ball in an instancer likewise, moving or held.
+    #[test]
+    fn a_weak_narrow_lobe_focuses_light_where_it_moves() {
+        let moving = crate::scenes::temporal::coated_ball_box(3, 0.5);
+        let scene = Scene::new(moving.clone());
+        assert!(
+            !scene
+                .materials
+                .iter()
+                .any(|m| m.may_focus_light(0.3, false))
+        );
+        assert!(scene.may_focus_light(0.3));
+        let mut held = moving.clone();
+        let ball = held.objects.iter_mut().find(|o| o.path == "/Ball").unwrap();
+        ball.transform = Animated::Static(*ball.transform.at(0));
+        assert!(!Scene::new(held).may_focus_light(0.3));
+        // The ball hidden over the whole shot focuses nothing.
+        let mut hidden = moving.clone();
+        let ball = hidden
+            .objects
+            .iter_mut()
+            .find(|o| o.path == "/Ball")
+            .unwrap();
+        ball.visible = Animated::Static(false);
+        assert!(!Scene::new(hidden).may_focus_light(0.3));
+        // As an instance, its coat bound by the instance: moving, then held.
+        for (transforms, focuses) in [
+            (
+                Animated::Sampled(
+                    (0..3)
+                        .map(|i| vec![DAffine3::from_translation(DVec3::X * 0.1 * i as f64)])
+                        .collect(),
+                ),
+                true,
+            ),
+            (Animated::Static(vec![DAffine3::IDENTITY]), false),
+        ] {
+            let mut d = moving.clone();
+            let i = d.objects.iter().position(|o| o.path == "/Ball").unwrap();
+            let o = d.objects.remove(i);
+            d.instancers.push(InstancerDesc {
+                path: "/Balls".into(),
+                prototypes: vec![PrototypeDesc {
+                    path: "/Balls/Prototype".into(),
+                    parts: vec![PrototypePart {
+                        mesh: o.mesh,
+                        transform: Animated::Static(DAffine3::IDENTITY),
+                        material: None,
+                        visible: Animated::Static(true),
+                    }],
+                }],
+                proto_indices: vec![0],
+                transforms,
+                visible: Animated::Static(vec![true]),
+                instance_paths: vec![],
+                instance_materials: vec![o.material],
+            });
+            assert_eq!(Scene::new(d).may_focus_light(0.3), focuses);
+        }
     }
 
     #[test]

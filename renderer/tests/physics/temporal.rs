@@ -1165,3 +1165,41 @@ fn a_glowing_panel_beside_a_moving_ball_converges_with_light_tracing() {
     assert!(image_bits(&moving, window(2)) == image_bits(&moving, by_x1));
     assert!(image_bits(&d, window(2)) != image_bits(&d, by_x1));
 }
+
+#[test]
+fn light_a_moving_clear_coat_focuses_is_traced_from_the_light() {
+    // The ball crossing the box clear-coated like the demo's (coat roughness 0.05): the coat
+    // reflects an image of the light onto the walls and floor that moves with the ball. Paths
+    // through the ball serve their own frame alone, and the camera side finds that light only
+    // by rare hits of the coat's narrow lobe, so the pass traces light here
+    // (`Material::may_focus_light` on a moving surface) as frame by frame does. Every frame
+    // converges; at equal own samples (4, one top-up, 8 renders) the middle frame's pixels
+    // have less variance than frame by frame's (measured 0.24–0.39 of it over 6–16 renders).
+    // The negative control, the pass as it was without light tracing here, has more
+    // (1.6–2.1×): fireflies on the floor, as the demo shot had.
+    let d = small(shots::coated_ball_box(5, 0.5));
+    assert!(Scene::new(d.clone()).may_focus_light(MIN_REUSE_ROUGHNESS));
+    assert!(check("coated ball", &converges(&d, window(2))));
+    let fbf = &estimates(&d, Reuse::default(), 4, 8)[2];
+    // The pixels that do not show the light's shape (see `pixel_variance`).
+    let means = pixel_means(fbf);
+    let mut sorted = means.clone();
+    sorted.sort_by(f64::total_cmp);
+    let bright = 4.0 * sorted[sorted.len() / 2];
+    let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
+    let base = variance_over(fbf, &lit);
+    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &lit, 8);
+    let pass = variance(window(2));
+    let untraced = variance(Reuse {
+        no_light_tracing: true,
+        ..window(2)
+    });
+    println!(
+        "coated ball variance: the pass {pass}, without light tracing {untraced}, frame by frame {base}"
+    );
+    assert!(pass < base, "the pass {pass}, frame by frame {base}");
+    assert!(
+        untraced >= base,
+        "without light tracing {untraced}, frame by frame {base}"
+    );
+}
