@@ -59,6 +59,9 @@ fn render(
         // `REEL_FIRST_KEPT=1`: first vertices on moving objects serve their own frame alone
         // (the pass before they were carried with their object).
         first_kept: std::env::var_os("REEL_FIRST_KEPT").is_some(),
+        // `REEL_DEFORMING_CARRIED=1`: first vertices on deforming meshes carried too (the pass
+        // before they were kept to their frame).
+        deforming_carried: std::env::var_os("REEL_DEFORMING_CARRIED").is_some(),
         // `REEL_BLOCKED_DROPPED=1`: connections blocked in their frame by something that moves
         // are dropped there (the pass before they went to the frames that find them clear).
         blocked_dropped: std::env::var_os("REEL_BLOCKED_DROPPED").is_some(),

@@ -27,10 +27,11 @@
 //! frames of the whole range. The films alive are the 2K + 1 targets of the current source,
 //! held by a [`WindowFilms`] ([`crate::film::window`]); [`window`] picks the default K.
 //!
-//! A first hit on an object that moves or deforms is reused carried with its object: x1 placed
+//! A first hit on an object that moves rigidly is reused carried with its object: x1 placed
 //! where each frame poses it, seen from that frame's lens, every strategy through it shifted
 //! with x1 as the moved vertex ([`crate::integrator::bdpt::shift`]; strategies the shift does
-//! not move serve their own frame).
+//! not move serve their own frame). One on a deforming mesh serves its own frame
+//! ([`FirstCarry`]: carried, it did not pay).
 //!
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
 //! lights that change, on moving objects whose texture coordinates or colours animate or
@@ -79,7 +80,7 @@ use crate::camera::Camera;
 use crate::film::{CryptoIds, Tile, WindowFilms, WindowSplats};
 use crate::geometry::Rgb;
 use crate::integrator::bdpt::record::MIN_REUSE_ROUGHNESS;
-use crate::integrator::bdpt::{Bdpt, Record, ShiftWindow};
+use crate::integrator::bdpt::{Bdpt, FirstCarry, Record, ShiftWindow};
 use crate::integrator::{FrameImage, IntegratorKind, RenderSettings, frame_key, tiles};
 use crate::sampling::Sampler;
 use crate::world::{FrameOptions, FrameScene, Scene};
@@ -278,6 +279,10 @@ pub struct Reuse {
     /// did before they were carried with their object ([`reuse`]'s `carried`): the baseline
     /// that is measured against.
     pub first_kept: bool,
+    /// First vertices on deforming meshes are carried too (by triangle and barycentric
+    /// coordinates), not only those on objects that move rigidly
+    /// ([`crate::integrator::bdpt::FirstCarry`]): the variant that was measured against.
+    pub deforming_carried: bool,
     /// A stable path whose connection segment something that moves blocks in the sample's
     /// own frame is dropped there, as before such paths went to the frames that find that
     /// segment clear ([`crate::integrator::bdpt::Connection::source_blocked`]): the baseline
@@ -433,7 +438,15 @@ pub fn render_range<E>(
     // kept for the frames that find it clear (not in shots with cut-outs, whose blockers the
     // multi-frame visibility structure does not model).
     let blocked_kept = per_frame && !reuse.blocked_dropped && !scene.has_cutouts;
-    let carries_first = shifts && !reuse.first_kept;
+    // First hits on moving objects carried with them (on rigid ones, unless asked otherwise:
+    // `FirstCarry`).
+    let carries_first = if !shifts || reuse.first_kept {
+        FirstCarry::None
+    } else if reuse.deforming_carried {
+        FirstCarry::Deforming
+    } else {
+        FirstCarry::Rigid
+    };
     let mut targets = WindowFilms::new(
         aovs,
         w,
@@ -547,7 +560,7 @@ pub fn render_range<E>(
         let shift = shifts.then(|| {
             let mut s = ShiftWindow::new(frame, (lo..=hi).map(|h| (&cameras[h], &built[&h])));
             s.unweighted = reuse.shift_unweighted;
-            s.first_kept = reuse.first_kept;
+            s.first = carries_first;
             s
         });
         let crypto = CryptoIds::new(frame, aovs);

@@ -18,6 +18,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
+use crate::integrator::bdpt::FirstCarry;
 use crate::integrator::bdpt::record::{reusable_lobes, reusable_with_transmission};
 use crate::world::{FrameScene, Intersection};
 
@@ -45,7 +46,7 @@ pub(crate) fn keep_counts(
     fallback: &FrameScene,
     spp: u32,
     factor: u32,
-    (narrow_reused, carries_first): (bool, bool),
+    (narrow_reused, carries_first): (bool, FirstCarry),
 ) {
     samples.retain(|s, _| s >= reach.start());
     for s in reach {
@@ -134,13 +135,9 @@ pub(crate) fn footprints(
     frame: &FrameScene,
     camera: &Camera,
     corners: bool,
-    (holds, carries): (bool, bool),
+    (holds, carries): (bool, FirstCarry),
 ) -> Vec<Footprint> {
-    let carried = if carries {
-        crate::integrator::bdpt::ShiftWindow::carried_instances(frame)
-    } else {
-        Vec::new()
-    };
+    let carried = crate::integrator::bdpt::ShiftWindow::first_carried_instances(frame, carries);
     let [w, h] = camera.resolution();
     let time = camera.time(0.5);
     let probe = |x: f32, y: f32| {
@@ -171,7 +168,7 @@ pub(crate) fn footprints(
                     let transmission = s.material.transmission(&ctx);
                     reusable_lobes(&s.material.lobes(&ctx), transmission)
                 } {
-                    // On an object that moves or deforms, whose first hits the pass carries
+                    // On an object that moves (or deforms), whose first hits the pass carries
                     // with it (`Bdpt::carry_first`): other frames' samples land on it too.
                     Probe::Reusable
                 } else {
@@ -238,10 +235,35 @@ mod tests {
     }
 
     fn counts_by(desc: crate::scene::SceneDesc, corners: bool) -> Vec<u32> {
+        counts_with(desc, corners, FirstCarry::None)
+    }
+
+    fn counts_with(desc: crate::scene::SceneDesc, corners: bool, first: FirstCarry) -> Vec<u32> {
         let (scene, o) = setup(desc);
         let frame = scene.frame(2, &o);
         let camera = Camera::new(&scene.desc, 2, o.resolution);
-        counts_of(&footprints(&frame, &camera, corners, (false, false)), 3, 4)
+        counts_of(&footprints(&frame, &camera, corners, (false, first)), 3, 4)
+    }
+
+    #[test]
+    fn carried_first_hits_take_no_top_up_where_the_pass_carries_them() {
+        // The moving ball's first hits are carried (it moves rigidly): only the pixels on its
+        // silhouette still take more. The deforming blob's are not (`FirstCarry::Rigid`): its
+        // pixels take more, as with nothing carried, unless deforming meshes are carried too.
+        let topped = |desc, first| {
+            counts_with(desc, true, first)
+                .iter()
+                .filter(|&&n| n == 12)
+                .count()
+        };
+        let ball = |first| topped(ball_box(5, 0.5), first);
+        let (kept, carried) = (ball(FirstCarry::None), ball(FirstCarry::Rigid));
+        assert!(carried + 5 < kept, "{carried} {kept}");
+        assert!(carried > 5, "{carried}: the silhouette");
+        assert_eq!(ball(FirstCarry::Deforming), carried);
+        let blob = |first| topped(deforming_box(5, 0.15), first);
+        assert_eq!(blob(FirstCarry::Rigid), blob(FirstCarry::None));
+        assert!(blob(FirstCarry::Deforming) + 5 < blob(FirstCarry::None));
     }
 
     /// Per pixel, what 8 × 8 rays spread over it find, told apart by `kind` (an independent

@@ -5,6 +5,7 @@ use super::{MAX_WINDOW, Reuse};
 use crate::aov::Aov;
 use crate::camera::Camera;
 use crate::film::FrameImage;
+use crate::integrator::bdpt::FirstCarry;
 use crate::world::{FrameOptions, Scene};
 
 /// The most bytes the open films of a default window may hold: 2K + 1 frames of
@@ -75,7 +76,7 @@ pub fn default_window(
     // Narrow lobes count as reusable too where the pass reuses them in every frame (light
     // sampling the same in every frame).
     let holds = cams[0].same_view(&cams[1]) || super::reuses_narrow_lobes(scene, &Reuse::default());
-    let footprints = super::topup::footprints(&frame, &probe, true, (holds, false));
+    let footprints = super::topup::footprints(&frame, &probe, true, (holds, FirstCarry::None));
     let unreusable = footprints.iter().filter(|f| f.own).count();
     if 4 * unreusable > footprints.len() {
         return 0;

@@ -27,7 +27,7 @@ use glam::UVec2;
 
 pub use mis::{LightTracing, MisParts};
 pub use record::{Connection, Record};
-pub use shift::{ShiftWindow, Shifted};
+pub use shift::{FirstCarry, ShiftWindow, Shifted};
 pub use traced::{Traced, TracedView};
 pub use vertex::{Vertex, VertexKind};
 

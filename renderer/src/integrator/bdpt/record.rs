@@ -110,9 +110,10 @@ pub struct Record {
     pub light_chain: Vec<Ray>,
     /// The shifted connections' entries ([`Connection::shift`]).
     pub shifts: Vec<Shifted>,
-    /// Where x1 lies on an object that moves or deforms (the record is then `reusable`
-    /// through the shift alone): x1 carried into each frame of the window, in slot order
-    /// ([`Bdpt::carry_first`]); empty where x1 is the same in every frame.
+    /// Where x1 lies on an object that moves (or deforms, as the window's
+    /// [`super::FirstCarry`] says) and is carried (the record is then `reusable` through the
+    /// shift alone): x1 carried into each frame of the window, in slot order
+    /// ([`Bdpt::carry_first`]); empty where x1 is the same in every frame or not carried.
     pub carried: Vec<Option<CarriedFirst>>,
     /// Caustic light vertices for every lens of the window ([`super::traced`]), whatever x1 is
     /// (the light subpath's segments before them: `light_chain`).

@@ -87,16 +87,52 @@ pub struct ShiftWindow<'a> {
     /// The negative control's wrong variant: the shifted estimate keeps the source's
     /// throughput and weight (B's move ignored but for visibility). Never set it otherwise.
     pub unweighted: bool,
-    /// First vertices are never carried ([`Bdpt::carry_first`]): the baseline.
-    pub first_kept: bool,
+    /// Which first vertices on moving objects are carried ([`Bdpt::carry_first`]).
+    pub first: FirstCarry,
+}
+
+/// Which first vertices on moving objects the pass carries with them into the other frames of
+/// the window ([`Bdpt::carry_first`]); the others serve their own frame alone, and the pixels
+/// that see them take the top-up samples of what no other frame serves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FirstCarry {
+    /// None (the baseline the carry is measured against).
+    None,
+    /// Those on objects that move rigidly (the default). A first vertex on a deforming mesh
+    /// stays with its frame: carried by triangle and barycentric coordinates it cost the real
+    /// skinned shot (`bench/real_skel.sh`) 1.6× the pass's time for 1.5× its squared error
+    /// at equal samples, the top-up it no longer took not made up by the window's samples
+    /// (bench/README.md, "Latest (2026-12-25, session 2)"); on the deforming-blob bench shot it
+    /// was no better than kept.
+    #[default]
+    Rigid,
+    /// Those on deforming meshes too.
+    Deforming,
+}
+
+impl FirstCarry {
+    /// Whether first vertices on an instance carried `c` are carried.
+    fn carries(self, c: Carry) -> bool {
+        match self {
+            FirstCarry::None => false,
+            FirstCarry::Rigid => c == Carry::Rigid,
+            FirstCarry::Deforming => c != Carry::No,
+        }
+    }
 }
 
 impl<'a> ShiftWindow<'a> {
-    /// Per instance of `frame`: true where a shift carries its vertices into other frames
-    /// (an object that moves or deforms, found again by its prim path and mesh, whose
-    /// texture coordinates and colours hold still).
-    pub fn carried_instances(frame: &FrameScene) -> Vec<bool> {
-        carries(frame).into_iter().map(|c| c != Carry::No).collect()
+    /// Per instance of `frame`: true where the pass carries first vertices on it into the
+    /// other frames with `first` (an object that moves or deforms, found again by its prim path
+    /// and mesh, whose texture coordinates and colours hold still, carried as `first` says).
+    pub fn first_carried_instances(frame: &FrameScene, first: FirstCarry) -> Vec<bool> {
+        if first == FirstCarry::None {
+            return Vec::new();
+        }
+        carries(frame)
+            .into_iter()
+            .map(|c| first.carries(c))
+            .collect()
     }
 
     /// True when `v` is a surface point, not on a light, of an instance the shift carries,
@@ -149,7 +185,7 @@ impl<'a> ShiftWindow<'a> {
             carry,
             own,
             unweighted: false,
-            first_kept: false,
+            first: FirstCarry::default(),
         }
     }
 }
@@ -403,7 +439,8 @@ impl Bdpt<'_> {
     }
 
     /// x1 carried into every frame of the window (in its order) onto `out`, where it lies
-    /// on an object the shift carries, is no light, and has lobes another view can
+    /// on an object whose first vertices the window carries ([`ShiftWindow::first`]), is no
+    /// light, and has lobes another view can
     /// re-evaluate (and no delta one): `None` for a frame where the object is absent or its
     /// camera does not see x1 there. False (and `out` empty) where x1 is not carried.
     pub(crate) fn carry_first(
@@ -415,10 +452,11 @@ impl Bdpt<'_> {
         let (Some(window), Some(x1)) = (self.shift, self.camera.get(1)) else {
             return false;
         };
-        if window.first_kept {
-            return false;
-        }
-        if !window.carries_surface(x1) || self.stable_vertex(x1) {
+        let carried = window
+            .carry
+            .get(x1.instance as usize)
+            .is_some_and(|&c| window.first.carries(c));
+        if !carried || !window.carries_surface(x1) || self.stable_vertex(x1) {
             return false;
         }
         let on_triangle = carry::SourceTriangle::new();
