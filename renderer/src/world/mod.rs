@@ -370,17 +370,32 @@ mod tests {
     /// placed by `transforms`, the panel's material bound by the part (`on_part`) or by the
     /// instance.
     fn panel_instanced(transforms: Animated<Vec<DAffine3>>, on_part: bool) -> SceneDesc {
-        let mut d = bounce_card_glowing(3, 0.6);
+        instanced(
+            bounce_card_glowing(3, 0.6),
+            "/Lights/Panel",
+            transforms,
+            on_part,
+        )
+    }
+
+    /// `d` with its object at `path` made instance 0 of an instancer placed by `transforms`,
+    /// the object's material bound by the part (`on_part`) or by the instance.
+    fn instanced(
+        mut d: SceneDesc,
+        path: &str,
+        transforms: Animated<Vec<DAffine3>>,
+        on_part: bool,
+    ) -> SceneDesc {
         let i = d
             .objects
             .iter()
-            .position(|o| o.path == "/Lights/Panel")
-            .expect("the panel");
+            .position(|o| o.path == path)
+            .expect("the object");
         let o = d.objects.remove(i);
         d.instancers.push(InstancerDesc {
-            path: "/Panels".into(),
+            path: format!("{path}Instancer"),
             prototypes: vec![PrototypeDesc {
-                path: "/Panels/Prototype".into(),
+                path: format!("{path}Instancer/Prototype"),
                 parts: vec![PrototypePart {
                     mesh: o.mesh,
                     transform: Animated::Static(DAffine3::IDENTITY),
@@ -472,26 +487,7 @@ mod tests {
             ),
             (Animated::Static(vec![DAffine3::IDENTITY]), false),
         ] {
-            let mut d = moving.clone();
-            let i = d.objects.iter().position(|o| o.path == "/Ball").unwrap();
-            let o = d.objects.remove(i);
-            d.instancers.push(InstancerDesc {
-                path: "/Balls".into(),
-                prototypes: vec![PrototypeDesc {
-                    path: "/Balls/Prototype".into(),
-                    parts: vec![PrototypePart {
-                        mesh: o.mesh,
-                        transform: Animated::Static(DAffine3::IDENTITY),
-                        material: None,
-                        visible: Animated::Static(true),
-                    }],
-                }],
-                proto_indices: vec![0],
-                transforms,
-                visible: Animated::Static(vec![true]),
-                instance_paths: vec![],
-                instance_materials: vec![o.material],
-            });
+            let d = instanced(moving.clone(), "/Ball", transforms, false);
             assert_eq!(Scene::new(d).may_focus_light(0.3), focuses);
         }
     }

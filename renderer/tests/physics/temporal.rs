@@ -296,12 +296,16 @@ fn moving_geometry_and_lights_are_never_reused_stale() {
 /// whose bright edges, served by their own frame, would swamp every other pixel's variance).
 fn pixel_variance(desc: &SceneDesc, reuse: Reuse, spp: u32, runs: u32, frame: usize) -> f64 {
     let e = &estimates(desc, reuse, spp, runs)[frame];
-    let means = pixel_means(e);
-    let mut sorted = means.clone();
+    variance_over(e, &not_lights(&pixel_means(e)))
+}
+
+/// The pixels whose mean (of `means`) is at most 4× the median: those that do not show a
+/// light's shape.
+fn not_lights(means: &[f64]) -> Vec<usize> {
+    let mut sorted = means.to_vec();
     sorted.sort_by(f64::total_cmp);
     let bright = 4.0 * sorted[sorted.len() / 2];
-    let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
-    variance_over(e, &lit)
+    (0..means.len()).filter(|&i| means[i] <= bright).collect()
 }
 
 /// Per pixel: the mean of `e`'s renders.
@@ -1181,12 +1185,7 @@ fn light_a_moving_clear_coat_focuses_is_traced_from_the_light() {
     assert!(Scene::new(d.clone()).may_focus_light(MIN_REUSE_ROUGHNESS));
     assert!(check("coated ball", &converges(&d, window(2))));
     let fbf = &estimates(&d, Reuse::default(), 4, 8)[2];
-    // The pixels that do not show the light's shape (see `pixel_variance`).
-    let means = pixel_means(fbf);
-    let mut sorted = means.clone();
-    sorted.sort_by(f64::total_cmp);
-    let bright = 4.0 * sorted[sorted.len() / 2];
-    let lit: Vec<usize> = (0..means.len()).filter(|&i| means[i] <= bright).collect();
+    let lit = not_lights(&pixel_means(fbf));
     let base = variance_over(fbf, &lit);
     let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &lit, 8);
     let pass = variance(window(2));

@@ -100,7 +100,7 @@ pub enum FirstCarry {
     None,
     /// Those on objects that move rigidly (the default). A first vertex on a deforming mesh
     /// stays with its frame: carried by triangle and barycentric coordinates it cost the real
-    /// skinned shot (`bench/real_skel.sh`) 1.6× the pass's time for 1.5× its squared error
+    /// skinned shot (`bench/real_skel.sh`) 1.4–1.6× the pass's time for 1.5× its squared error
     /// at equal samples, the top-up it no longer took not made up by the window's samples
     /// (bench/README.md, "Latest (2026-12-25, session 2)"); on the deforming-blob bench shot it
     /// was no better than kept.
