@@ -359,6 +359,17 @@ fn pixels_divided_by_what_their_samples_weigh_have_less_noise() {
 /// `wrong` fails to converge.
 fn pays_and_wrong_fails(name: &str, d: &SceneDesc, baseline: Reuse, ratio: f64, wrong: Reuse) {
     let variance = |reuse: Reuse| pixel_variance(d, reuse, 4, 8, 2);
+    pays_by_and_wrong_fails(name, d, variance, (baseline, ratio), wrong);
+}
+
+/// [`pays_and_wrong_fails`] with `variance` measuring each pass (window ±2, then `baseline`).
+fn pays_by_and_wrong_fails(
+    name: &str,
+    d: &SceneDesc,
+    variance: impl Fn(Reuse) -> f64,
+    (baseline, ratio): (Reuse, f64),
+    wrong: Reuse,
+) {
     let (pass, base) = (variance(window(2)), variance(baseline));
     println!("{name} variance: the pass {pass}, the baseline {base}");
     assert!(
@@ -486,14 +497,17 @@ fn light_a_moving_object_blocks_in_one_frame_goes_to_the_frames_it_does_not() {
         blocked_dropped: true,
         ..window(2)
     };
-    let (pass, base) = (variance(window(2)), variance(dropped));
-    println!("floor variance: offered {pass}, dropped {base}");
-    assert!(pass < 0.85 * base, "offered {pass}, dropped {base}");
     let wrong = Reuse {
         blocked_weighed_as_dropped: true,
         ..window(2)
     };
-    assert!(!check("ball, counted twice", &converges(&d, wrong)));
+    pays_by_and_wrong_fails(
+        "ball's floor, blocked offered",
+        &d,
+        variance,
+        (dropped, 0.85),
+        wrong,
+    );
 }
 
 #[test]
@@ -1038,16 +1052,19 @@ fn caustics_traced_onto_every_lens_of_the_window_converge_and_pay() {
         own_lens_tracing: true,
         ..window(2)
     };
-    let (traced, own) = (variance(window(2)), variance(own_lens));
-    println!("caustic variance: traced onto the window {traced}, onto the own lens {own}");
-    assert!(traced < 0.5 * own, "traced {traced}, own lens {own}");
     // ...and the negative control, each source's light tracing onto another lens taking the
     // whole weight instead of its share, fails.
     let unshared = Reuse {
         traced_unshared: true,
         ..window(2)
     };
-    assert!(!check("caustic, unshared", &converges(&d, unshared)));
+    pays_by_and_wrong_fails(
+        "caustic traced onto the window",
+        &d,
+        variance,
+        (own_lens, 0.5),
+        unshared,
+    );
     // So does the source's own share taken as 1 / |W| where the card blocks the subpath in
     // some of its neighbours.
     let blind = Reuse {

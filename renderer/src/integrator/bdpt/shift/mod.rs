@@ -139,6 +139,17 @@ impl<'a> ShiftWindow<'a> {
     /// with a BSDF another view can re-evaluate and no delta lobe: a vertex the shift can
     /// move.
     fn carries_surface(&self, v: &Vertex) -> bool {
+        self.carries_surface_if(v, |c| c != Carry::No)
+    }
+
+    /// [`Self::carries_surface`] where the window also carries first vertices on `v`'s
+    /// instance ([`ShiftWindow::first`]): an x1 the record carries.
+    fn carries_first(&self, v: &Vertex) -> bool {
+        self.carries_surface_if(v, |c| self.first.carries(c))
+    }
+
+    /// [`Self::carries_surface`] with `carried` deciding from how `v`'s instance is carried.
+    fn carries_surface_if(&self, v: &Vertex, carried: impl Fn(Carry) -> bool) -> bool {
         v.kind == VertexKind::Surface
             && v.light.is_none()
             && v.bsdf
@@ -146,7 +157,7 @@ impl<'a> ShiftWindow<'a> {
             && self
                 .carry
                 .get(v.instance as usize)
-                .is_some_and(|&c| c != Carry::No)
+                .is_some_and(|&c| carried(c))
     }
 
     /// The window of `source` over `frames` (camera and scene of each, in slot order).
@@ -452,11 +463,7 @@ impl Bdpt<'_> {
         let (Some(window), Some(x1)) = (self.shift, self.camera.get(1)) else {
             return false;
         };
-        let carried = window
-            .carry
-            .get(x1.instance as usize)
-            .is_some_and(|&c| window.first.carries(c));
-        if !carried || !window.carries_surface(x1) || self.stable_vertex(x1) {
+        if !window.carries_first(x1) || self.stable_vertex(x1) {
             return false;
         }
         let on_triangle = carry::SourceTriangle::new();
