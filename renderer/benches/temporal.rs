@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card flap deform still light glossy flicker caustic glowcard glow glowmetal] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card flap deform still light glossy flicker sky skybox fence caustic glowcard glow glowmetal] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -71,6 +71,9 @@ fn render(
         // `REEL_NO_LIGHT_SCALING=1`: paths from a light whose emission changes serve their own
         // frame alone (the pass before they were reused scaled).
         no_light_scaling: std::env::var_os("REEL_NO_LIGHT_SCALING").is_some(),
+        // `REEL_BACKGROUND_KEPT=1`: camera rays that escape to the background serve their own
+        // frame alone (the pass before it recorded them).
+        background_kept: std::env::var_os("REEL_BACKGROUND_KEPT").is_some(),
         // `REEL_NO_LIGHT_TRACING=1`: no light tracing in the pass (with `REEL_NO_SHIFT=1`, the
         // pass before emissive surfaces beside moving geometry kept light sampling stable).
         no_light_tracing: std::env::var_os("REEL_NO_LIGHT_TRACING").is_some(),
@@ -420,10 +423,10 @@ fn main() {
         .iter()
         .find_map(|a| a.strip_prefix("k=").and_then(|v| v.parse::<u32>().ok()));
     // Shot names after the mode pick a subset: dolly, ball, card, flap, deform, still, light,
-    // glossy, flicker, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
+    // glossy, flicker, sky, skybox, fence, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 16] = [
+    let table: [Shot; 19] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -483,6 +486,24 @@ fn main() {
             "flicker",
             "camera dolly, a practical flickering in the box",
             |n| shots::flicker_box(n, 0.25),
+            k,
+        ),
+        (
+            "sky",
+            "outdoors, camera dolly, the sky dimming and brightening, a steady sun",
+            |n| shots::dimming_sky(n, 0.02 * (n.max(31) - 1) as f64, 5.0),
+            k,
+        ),
+        (
+            "skybox",
+            "camera dolly, the box under a sky dimming and brightening through its open side",
+            |n| shots::dimming_sky_box(n, 0.02 * (n.max(31) - 1) as f64),
+            k,
+        ),
+        (
+            "fence",
+            "a fence of thin slats against the sky, camera dolly",
+            |n| shots::fence_sky(n, 0.02 * (n.max(31) - 1) as f64),
             k,
         ),
         (

@@ -249,6 +249,140 @@ pub fn flicker_box(frames: usize, share: f32) -> SceneDesc {
     s
 }
 
+/// Outdoors under a sky that dims and brightens: a grey ground with a red ball and a white
+/// card, lit by a dome whose intensity changes from frame to frame (clouds passing) and a
+/// steady sun of `sun_angle` degrees, seen by a camera dollying `travel` metres sideways.
+/// Paths that reach the sky or the sun are the same in every frame but for the dome's
+/// emission: the pass reuses them scaled by each light's radiance (the sun's by 1), an escaped
+/// camera path split between the two lights that shine along its direction.
+pub fn dimming_sky(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
+    let mut s = super::empty("<dimming sky>");
+    s.materials = vec![
+        super::lambert("/Looks/Grey", [0.5; 3]),
+        super::lambert("/Looks/Red", [0.7, 0.15, 0.1]),
+        super::lambert("/Looks/White", [0.8; 3]),
+    ];
+    add(&mut s, super::ground("/Ground", 4.0), Some(0));
+    let mut ball = sphere("/Ball", 0.35, 16, 32);
+    if let Animated::Static(p) = &mut ball.points {
+        for q in p.iter_mut() {
+            q[0] -= 0.3;
+            q[1] += 0.35;
+        }
+    }
+    add(&mut s, ball, Some(1));
+    let card = [
+        [0.2, 0., -0.5],
+        [0.9, 0., -0.5],
+        [0.9, 0.6, -0.5],
+        [0.2, 0.6, -0.5],
+    ];
+    add(&mut s, super::quad("/Card", card), Some(2));
+    let mut sky = super::light(
+        "/Lights/Sky",
+        crate::scene::LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.6,
+        false,
+    );
+    let e = *sky.emission.at(0);
+    sky.emission = Animated::Sampled(
+        (0..frames)
+            .map(|i| crate::scene::LightEmission {
+                intensity: 0.6 * (0.35 + 0.65 * (((i * 5 + 2) % 7) as f32 / 6.0)),
+                ..e
+            })
+            .collect(),
+    );
+    s.lights.push(sky);
+    s.lights.push(super::light(
+        "/Lights/Sun",
+        crate::scene::LightShape::Distant { angle: sun_angle },
+        DAffine3::from_rotation_y(0.6) * DAffine3::from_rotation_x(-0.9),
+        2.0,
+        false,
+    ));
+    s.camera = Some(camera(
+        DVec3::new(0.0, 0.9, 2.6),
+        DVec3::new(0.0, 0.3, 0.0),
+        35.0,
+    ));
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        (
+            DVec3::new(travel * (u - 0.5), 0.9, 2.6),
+            DVec3::new(0.0, 0.3, 0.0),
+        )
+    });
+    s.render.resolution = [64, 48];
+    s
+}
+
+/// [`dolly_box`] (its ceiling light steady) with a dome shining in through the open front
+/// that dims and brightens from frame to frame, as [`dimming_sky`]'s: an interior under a
+/// changing sky, the sky's light reaching the walls through the opening.
+pub fn dimming_sky_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = dolly_box(frames, travel);
+    let sky = dimming_sky(frames, 0.0, 0.53)
+        .lights
+        .into_iter()
+        .find(|l| l.path == "/Lights/Sky")
+        .expect("the sky");
+    s.lights.push(sky);
+    s
+}
+
+/// A fence of thin white slats against a steady sky (a dome and a sun of 5°), seen by a
+/// camera dollying `travel` metres sideways: most pixels show both a slat and the sky between
+/// them, so the sky's share of a pixel carries most of its noise (the case the background
+/// records are for, [`crate::integrator::bdpt::record::Record::at_infinity`]).
+pub fn fence_sky(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = super::empty("<fence under the sky>");
+    s.materials = vec![super::lambert("/Looks/White", [0.8; 3])];
+    for i in 0..17 {
+        let x = -1.0 + 0.125 * i as f32;
+        let slat = [
+            [x, 0., 0.],
+            [x + 0.035, 0., 0.],
+            [x + 0.035, 1.2, 0.],
+            [x, 1.2, 0.],
+        ];
+        add(
+            &mut s,
+            super::quad(&format!("/Fence/Slat{i}"), slat),
+            Some(0),
+        );
+    }
+    s.lights.push(super::light(
+        "/Lights/Sky",
+        crate::scene::LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.5,
+        false,
+    ));
+    s.lights.push(super::light(
+        "/Lights/Sun",
+        crate::scene::LightShape::Distant { angle: 5.0 },
+        DAffine3::from_rotation_y(0.4) * DAffine3::from_rotation_x(-0.7),
+        2.0,
+        false,
+    ));
+    s.camera = Some(camera(
+        DVec3::new(0.0, 0.6, 2.4),
+        DVec3::new(0.0, 0.6, 0.0),
+        35.0,
+    ));
+    frames_of(&mut s, frames);
+    animate_camera(&mut s, frames, |u| {
+        (
+            DVec3::new(travel * (u - 0.5), 0.6, 2.4),
+            DVec3::new(0.0, 0.6, 0.0),
+        )
+    });
+    s.render.resolution = [64, 48];
+    s
+}
+
 /// The glossy Cornell box (GGX floor and walls of `roughness`) under a camera panning across.
 pub fn glossy_pan(frames: usize, roughness: f32) -> SceneDesc {
     let mut s = super::transport::glossy_box(roughness);

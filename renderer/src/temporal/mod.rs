@@ -306,6 +306,20 @@ pub struct Reuse {
     /// unscaled (the source's emission kept). Never set it otherwise.
     #[doc(hidden)]
     pub light_scaling_ignored: bool,
+    /// A deliberately wrong variant for the tests' negative controls: a camera path that
+    /// escapes where the lights at infinity scale counted whole as the first one's path, not
+    /// split among them by their radiance along it. Never set it otherwise.
+    #[doc(hidden)]
+    pub escapes_unsplit: bool,
+    /// Camera rays that escape to the background served by their own frame alone, as before
+    /// the pass recorded them (`Bdpt::with_background_records`): the baseline it is measured
+    /// against.
+    pub background_kept: bool,
+    /// A deliberately wrong variant for the tests' negative controls: a background record's
+    /// weights over frames count every frame that sees its direction, not only those that
+    /// record the background at the pixel there. Never set it otherwise.
+    #[doc(hidden)]
+    pub background_unmasked: bool,
     /// Light tracing onto the source's own lens alone, as before it reached every lens of the
     /// window ([`crate::integrator::bdpt::traced`]): the baseline it is measured against.
     pub own_lens_tracing: bool,
@@ -483,6 +497,7 @@ pub fn render_range<E>(
             settings.spp,
             factor,
             (narrow_reused, carries_first),
+            !reuse.background_kept,
         );
         let next_scene = range.next[f].map(|j| scene.frame(j, options));
         let motion = if aovs.contains(&Aov::Motion) {
@@ -525,6 +540,10 @@ pub fn render_range<E>(
             slot_samples: (0..cameras.len())
                 .map(|h| samples.get(&h).map(|s| s.counts.as_slice()))
                 .collect(),
+            slot_background: (0..cameras.len())
+                .map(|h| samples.get(&h).and_then(|s| s.background.as_deref()))
+                .collect(),
+            background_unmasked: reuse.background_unmasked,
             wants_parts: aovs.iter().any(|a| a.light_part().is_some()),
             trust_every_path: reuse.trust_every_path,
             blocked_offered: blocked_kept,
@@ -537,6 +556,7 @@ pub fn render_range<E>(
                 light_scales(scene, range, frame, reuse::window_range(f, k, n))
             },
             light_scaling_ignored: reuse.light_scaling_ignored,
+            escapes_unsplit: reuse.escapes_unsplit,
             traced: !no_light_tracing && !reuse.own_lens_tracing,
             traced_unshared: reuse.traced_unshared,
             traced_blind_share: reuse.traced_blind_share,
@@ -726,6 +746,12 @@ impl TileInputs<'_, '_> {
         if win.no_light_tracing {
             bdpt = bdpt.without_light_tracing();
         }
+        if win.escapes_unsplit {
+            bdpt = bdpt.with_escapes_unsplit();
+        }
+        if win.slot_background[win.source].is_some() {
+            bdpt = bdpt.with_background_records();
+        }
         if win.narrow_reused {
             bdpt = bdpt.with_narrow_reuse();
         }
@@ -759,6 +785,12 @@ impl TileInputs<'_, '_> {
                     sampler.set_sample(index);
                     let pixel = UVec2::new(x, y);
                     let out = bdpt.sample_for_reuse(pixel, &mut sampler, &mut own, &mut record);
+                    // The background is recorded only where the frame's rule says so.
+                    if record.at_infinity
+                        && !win.background_at(win.source, glam::Vec2::new(x as f32, y as f32))
+                    {
+                        record.reusable = false;
+                    }
                     // The AOVs' first hit is the tracer's own camera ray's.
                     if let Some((cam, isect, bsdf)) = bdpt.first_hit() {
                         let hit = first_hit_of(frame, motion, cam, isect, bsdf);

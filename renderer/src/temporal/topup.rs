@@ -29,6 +29,9 @@ use crate::world::{FrameScene, Intersection};
 pub(crate) struct OwnSamples {
     pub counts: Vec<u32>,
     pub all_reused: Vec<bool>,
+    /// Where the frame records its samples that escape to the background
+    /// ([`records_background`]); `None` where it records them nowhere.
+    pub background: Option<Vec<bool>>,
 }
 
 /// Keeps the own samples (by slot) of the slots of `reach` and drops those below it; a
@@ -47,18 +50,64 @@ pub(crate) fn keep_counts(
     spp: u32,
     factor: u32,
     (narrow_reused, carries_first): (bool, FirstCarry),
+    background: bool,
 ) {
     samples.retain(|s, _| s >= reach.start());
     for s in reach {
         samples.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
             let footprints = footprints(scene, &cameras[s], true, (narrow_reused, carries_first));
+            // (Only where the lights at infinity are the same in every frame, and through a
+            // perspective camera: an orthographic one's density of a direction is a delta.)
+            let background = (background
+                && cameras[s].connectible()
+                && !scene.infinite_lights.is_empty()
+                && scene.infinite_lights_stable())
+            .then(|| records_background(&footprints, cameras[s].resolution()));
+            let all_reused = match &background {
+                Some(b) => footprints
+                    .iter()
+                    .zip(b)
+                    .map(|(f, &b)| !f.own && (!f.background || b))
+                    .collect(),
+                None => footprints.iter().map(|f| f.all_reused()).collect(),
+            };
             OwnSamples {
                 counts: counts_of(&footprints, spp, factor),
-                all_reused: footprints.iter().map(|f| f.all_reused()).collect(),
+                all_reused,
+                background,
             }
         });
     }
+}
+
+/// Per pixel of `footprints` (`resolution`), whether the frame records its samples that
+/// escape to the background there: where its probes or its neighbours' (the 3 × 3 pixels
+/// around it, so that geometry thinner than the probes' spacing is not missed) find both the
+/// background and something else. The background's share of such a pixel then gets the
+/// window's samples as the rest does: kept to the frame's own samples, that share's coverage
+/// noise would be the background's whole radiance, not its contrast with what it borders
+/// (as it is frame by frame, where one sample finds one or the other). A pixel with nothing
+/// but background around it does not record (every sample there finds the same sky: its own
+/// suffice). The rule is the frame's own, and every frame counts only the frames that record
+/// at the pixel where they see a direction.
+pub(crate) fn records_background(footprints: &[Footprint], [w, h]: [u32; 2]) -> Vec<bool> {
+    let (w, h) = (w as usize, h as usize);
+    let other = |f: &Footprint| f.surface || f.emitter || f.own;
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let (mut background, mut something) = (false, false);
+            for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let f = &footprints[ny * w + nx];
+                    background |= f.background;
+                    something |= other(f);
+                }
+            }
+            background && something
+        })
+        .collect()
 }
 
 /// What a probe ray from the camera finds first, for the top-up rule.
@@ -67,8 +116,9 @@ enum Probe {
     /// A surface with a BSDF another view can re-evaluate, stable or carried with its moving
     /// object: another frame's samples can land on it.
     Reusable,
-    /// The background: the same from every frame and cheap, but taken whole by the frame's
-    /// own samples (no record to reuse).
+    /// The background: the same from every frame and cheap; reused where the pixel borders
+    /// something else ([`records_background`]), else taken whole by the frame's own
+    /// samples.
     Background,
     /// A stable light's shape: reused, but seen directly it is far brighter than its
     /// surroundings.
@@ -104,7 +154,8 @@ impl Footprint {
     }
 
     /// Every probe on something the window's frames reuse (no background, which the frame's
-    /// own samples take whole, and nothing only they serve), still or carried.
+    /// own samples take whole unless the frame records it there: [`records_background`],
+    /// and nothing only they serve), still or carried.
     pub fn all_reused(self) -> bool {
         !self.own && !self.background
     }

@@ -532,24 +532,55 @@ pub(crate) fn emission_scales(l: &crate::scene::LightDesc, samples: usize) -> bo
     if l.emission.is_static() || !l.transform.is_static() || !l.visible.is_static() {
         return false;
     }
-    // Not a light at infinity: a camera path that escapes sees every light at infinity at
-    // once, so its paths and theirs could not be told apart.
-    if matches!(
-        l.shape,
-        crate::scene::LightShape::Dome { .. } | crate::scene::LightShape::Distant { .. }
-    ) {
-        return false;
-    }
     let keys = emission_keys(l, samples);
     let Some(first) = keys.first().copied() else {
         // Animated without keys the bridge could list (a spline): not followed.
         return false;
     };
+    // A textured dome would be sampled by its picture times its colour: only a grey factor
+    // (intensity, exposure) leaves that distribution, and the paths' densities, the same.
+    let grey_only = matches!(l.shape, crate::scene::LightShape::Dome { texture: Some(_) });
     keys.iter().all(|e| {
         e.diffuse == first.diffuse
             && e.specular == first.specular
+            && (!grey_only
+                || (e.color == first.color && e.color_temperature == first.color_temperature))
             && build_light_with(l, 0, e).is_some_and(|m| m.radiance.min_element() > 0.0)
     })
+}
+
+/// `scaled` (per UsdLux light of `lights`, its peak emission where its emission alone changes)
+/// with the lights at infinity taken as one class: a camera path that escapes sees all of them
+/// at once, and its estimate is split among them by their radiance along its direction
+/// (`Bdpt::record_strategy`), each part scaled by its light's. So where one of them scales,
+/// each of the others must scale or hold still — one that holds still then counts as scaling
+/// by 1 (its emission its peak) — or none of them counts as scaling.
+pub(crate) fn infinite_lights_scale_together(
+    lights: &[crate::scene::LightDesc],
+    mut scaled: Vec<Option<crate::scene::LightEmission>>,
+) -> Vec<Option<crate::scene::LightEmission>> {
+    let at_infinity = |l: &crate::scene::LightDesc| {
+        matches!(
+            l.shape,
+            crate::scene::LightShape::Dome { .. } | crate::scene::LightShape::Distant { .. }
+        )
+    };
+    let still = |l: &crate::scene::LightDesc| {
+        l.transform.is_static() && l.emission.is_static() && l.visible.is_static()
+    };
+    let infinite = || lights.iter().zip(0..).filter(|(l, _)| at_infinity(l));
+    if !infinite().any(|(_, i)| scaled[i].is_some()) {
+        return scaled;
+    }
+    let together = infinite().all(|(l, i)| scaled[i].is_some() || still(l));
+    for (l, i) in infinite() {
+        scaled[i] = if together {
+            scaled[i].or(Some(*l.emission.at(0)))
+        } else {
+            None
+        };
+    }
+    scaled
 }
 
 /// The emission, among UsdLux light `l`'s keys over the shot, of the brightest radiance (by

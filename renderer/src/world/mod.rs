@@ -86,15 +86,17 @@ impl Scene {
         let has_cutouts = materials.iter().any(|m| m.is_cutout());
         let static_shot = static_shot(&desc, &in_static_world);
         let samples = desc.time.samples.len();
-        let scaled_lights: Vec<_> = desc
-            .lights
-            .iter()
-            .map(|l| {
-                build::emission_scales(l, samples)
-                    .then(|| build::peak_emission(l, samples))
-                    .flatten()
-            })
-            .collect();
+        let scaled_lights = build::infinite_lights_scale_together(
+            &desc.lights,
+            desc.lights
+                .iter()
+                .map(|l| {
+                    build::emission_scales(l, samples)
+                        .then(|| build::peak_emission(l, samples))
+                        .flatten()
+                })
+                .collect(),
+        );
         let lights_sample_alike = desc
             .lights
             .iter()
@@ -410,6 +412,47 @@ mod tests {
             instance_materials: if on_part { vec![] } else { vec![o.material] },
         });
         d
+    }
+
+    #[test]
+    fn lights_at_infinity_scale_together_or_not_at_all() {
+        use crate::scene::LightShape;
+        use crate::scenes::temporal::dimming_sky;
+        let scaled = |d: &SceneDesc| {
+            let scene = Scene::new(d.clone());
+            let s: Vec<bool> = scene.scaled_lights.iter().map(Option::is_some).collect();
+            (s, scene.lights_sample_alike)
+        };
+        // The dimming dome scales; the steady sun beside it counts as scaling by 1.
+        let d = dimming_sky(4, 0.5, 5.0);
+        assert_eq!(scaled(&d), (vec![true, true], true));
+        // With the dome steady, nothing scales.
+        let mut steady = d.clone();
+        steady.lights[0].emission = Animated::Static(*d.lights[0].emission.at(0));
+        assert_eq!(scaled(&steady), (vec![false, false], true));
+        // A sun that turns cannot be scaled: then neither is the dome (an escaped path sees
+        // both), and the lights no longer sample alike.
+        let mut turning = d.clone();
+        turning.lights[1].transform = Animated::Sampled(
+            (0..4)
+                .map(|i| DAffine3::from_rotation_x(-0.9 + 0.05 * i as f64))
+                .collect(),
+        );
+        assert_eq!(scaled(&turning), (vec![false, false], false));
+        // A textured dome scales by a grey factor only (its picture times its colour is what
+        // it is sampled by).
+        let mut tinted = d.clone();
+        tinted.lights[0].shape = LightShape::Dome {
+            texture: Some("sky.exr".into()),
+        };
+        assert_eq!(scaled(&tinted), (vec![true, true], true));
+        if let Animated::Sampled(keys) = &mut tinted.lights[0].emission {
+            keys[2].color = [1.0, 0.8, 0.6];
+        }
+        assert_eq!(scaled(&tinted), (vec![false, false], false));
+        // An area light's changing emission is none of theirs.
+        let flicker = crate::scenes::temporal::flicker_box(4, 0.5);
+        assert_eq!(scaled(&flicker), (vec![false, true], true));
     }
 
     #[test]

@@ -1106,6 +1106,80 @@ fn paths_from_a_flickering_light_are_reused_scaled_and_converge() {
 }
 
 #[test]
+fn paths_to_a_dimming_sky_are_reused_scaled_and_converge() {
+    // Outdoors under a dome whose intensity changes from frame to frame and a steady, soft
+    // sun of 90° (so big that camera paths escaping into it carry a good share of its light,
+    // against next-event estimates of it), under a camera dolly. Until 2026-12-25 a light at infinity whose emission changed made
+    // the shot's lights "change" (window 0 by default: frame by frame). Now the lights at
+    // infinity scale together (the sun by 1), every path to them is reused scaled, and an
+    // escaped camera path is split between the two by their radiance along it.
+    let d = small(shots::dimming_sky(5, 0.5, 90.0));
+    let scene = Scene::new(d.clone());
+    assert!(scene.light_sampling_is_stable() && scene.geometry_is_static());
+    assert!(!renderer::temporal::a_light_changes(&scene));
+    // Every frame converges to its own answer...
+    assert!(check("sky", &converges(&d, window(2))));
+    // ...with less variance than a pass that keeps those paths to their own frame...
+    let own = Reuse {
+        no_light_scaling: true,
+        ..window(2)
+    };
+    let (scaled, kept) = (
+        pixel_variance(&d, window(2), 4, 8, 2),
+        pixel_variance(&d, own, 4, 8, 2),
+    );
+    println!("sky variance: scaled {scaled}, kept to their frame {kept}");
+    assert!(scaled < 0.7 * kept, "scaled {scaled}, kept {kept}");
+    // ...and the negative controls fail: those paths reused with the source's emission, and
+    // escaped paths scaled whole by the dome's radiance (the sun's share of them too).
+    let unscaled = Reuse {
+        light_scaling_ignored: true,
+        ..window(2)
+    };
+    assert!(!check("sky, unscaled", &converges(&d, unscaled)));
+    let unsplit = Reuse {
+        escapes_unsplit: true,
+        ..window(2)
+    };
+    assert!(!check("sky, escapes unsplit", &converges(&d, unsplit)));
+}
+
+#[test]
+fn the_sky_between_thin_slats_is_reused_and_converges() {
+    // A fence of thin slats against a steady sky under a camera dolly: most pixels show a
+    // slat and the sky beside it. Until 2026-12-25 a camera ray that escaped to the sky served
+    // its own frame alone while the slat's share of the pixel got the window's samples: the
+    // sky's coverage noise was then its whole radiance, not its contrast with the slats, and
+    // the pass was noisier than frame by frame there (its error at 1 sample 2.4× frame by
+    // frame's, at equal samples). Now such pixels record their escaped rays too.
+    let d = small(shots::fence_sky(5, 0.5));
+    // Every frame converges to its own answer...
+    assert!(check("fence", &converges(&d, window(2))));
+    // ...with far less variance than the pass that keeps the sky to its own frame...
+    let kept = Reuse {
+        background_kept: true,
+        ..window(2)
+    };
+    let (reused, own) = (
+        pixel_variance(&d, window(2), 2, 8, 2),
+        pixel_variance(&d, kept, 2, 8, 2),
+    );
+    let fbf = pixel_variance(&d, Reuse::default(), 2, 8, 2);
+    println!(
+        "fence variance: sky reused {reused}, sky kept to its frame {own}, frame by frame {fbf}"
+    );
+    assert!(reused < 0.3 * own, "reused {reused}, kept {own}");
+    assert!(reused < fbf, "reused {reused}, frame by frame {fbf}");
+    // ...and the negative control fails: weights over frames that count every frame seeing
+    // a direction, not only those recording the sky at the pixel there.
+    let unmasked = Reuse {
+        background_unmasked: true,
+        ..window(2)
+    };
+    assert!(!check("fence, unmasked", &converges(&d, unmasked)));
+}
+
+#[test]
 fn light_bounced_off_a_moving_card_from_a_glowing_panel_converges_when_shifted() {
     // The card shot lit by a glowing panel (an emissive mesh) instead of a rect light. Its
     // triangles are the same lights in every frame whatever the card does, so light sampling is

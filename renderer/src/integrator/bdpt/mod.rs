@@ -69,6 +69,12 @@ pub struct Bdpt<'a> {
     narrow_records: bool,
     /// Reuse mode: light tracing onto the lens (t = 1) on (off only for a negative control).
     light_tracing: bool,
+    /// Reuse mode: escaped camera paths not split among the lights at infinity (a negative
+    /// control: [`Bdpt::with_escapes_unsplit`]).
+    escapes_unsplit: bool,
+    /// Reuse mode: camera rays that escape to the lights at infinity are recorded
+    /// ([`Bdpt::with_background_records`]).
+    background_records: bool,
     /// Reuse mode: first vertices with narrow lobes are recorded for every frame of the window,
     /// like broad ones ([`Bdpt::with_narrow_reuse`]).
     narrow_reuse: bool,
@@ -105,6 +111,8 @@ impl<'a> Bdpt<'a> {
             still: false,
             narrow_records: false,
             light_tracing: true,
+            escapes_unsplit: false,
+            background_records: false,
             narrow_reuse: false,
             shift: None,
             shift_buffers: Default::default(),
@@ -152,6 +160,28 @@ impl<'a> Bdpt<'a> {
     #[doc(hidden)]
     pub fn without_light_tracing(mut self) -> Self {
         self.light_tracing = false;
+        self
+    }
+
+    /// Reuse mode: a camera ray that escapes to the lights at infinity, where they are the
+    /// same in every frame, is recorded ([`record::Record::at_infinity`]): the background seen
+    /// past thin geometry then gets other frames' samples as the geometry does, instead of
+    /// its own frame's alone (whose coverage noise would dominate such a pixel).
+    pub fn with_background_records(mut self) -> Self {
+        assert!(
+            self.reuse,
+            "background records are for a tracer in reuse mode"
+        );
+        self.background_records = true;
+        self
+    }
+
+    /// Reuse mode: a camera path that escapes where the lights at infinity scale is recorded
+    /// whole as the first one's path, not split among them by their radiance along it: wrong
+    /// wherever another of them shines along it (a negative control of the tests).
+    #[doc(hidden)]
+    pub fn with_escapes_unsplit(mut self) -> Self {
+        self.escapes_unsplit = true;
         self
     }
 

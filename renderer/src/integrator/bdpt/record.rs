@@ -91,6 +91,12 @@ pub struct Record {
     /// ([`Connection::share`]; broad lobes by the densities of x1, which measured the same
     /// errors for less work).
     pub weighed_by_path: bool,
+    /// True when the sample's camera ray escaped to the lights at infinity (the same in every
+    /// frame): x1 is the background along −`wo`, `p` a point so far along it
+    /// ([`BACKGROUND_DISTANCE`]) that every camera of the window sees it along the same
+    /// direction, `ng` = `wo`, and the frames' densities of it are solid-angle densities of
+    /// that direction. Its estimate is `emitted`.
+    pub at_infinity: bool,
     pub p: Vec3,
     pub ng: Vec3,
     /// Unit direction from x1 toward the sample's own lens point.
@@ -125,6 +131,7 @@ impl Record {
         self.reusable = false;
         self.narrow = false;
         self.weighed_by_path = false;
+        self.at_infinity = false;
         self.bsdf = None;
         self.emitted = Rgb::ZERO;
         self.connections.clear();
@@ -160,6 +167,12 @@ pub(crate) fn reusable_from_the_same_view(b: &Bsdf) -> bool {
 pub(crate) fn reusable_with_transmission(transmission: f32) -> bool {
     transmission <= 0.0
 }
+
+/// How far a background record's point lies ([`Record::at_infinity`]), in units of the scene
+/// sphere's radius plus the camera's distance from its centre: far enough that any camera
+/// within that reach sees it along the same direction to about 1e-5 radians, near enough
+/// that f32 still resolves that direction.
+pub const BACKGROUND_DISTANCE: f32 = 1e5;
 
 /// Which cameras reuse a sample's first vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -202,6 +215,17 @@ impl Bdpt<'_> {
         r.u_lens = u_lens;
         r.p_own = v.pdf_fwd;
         r.time = v.time;
+        if v.kind == (VertexKind::Light { light: None }) {
+            // The background: a point far along the camera ray, facing back along it.
+            let lens = self.camera[0].p;
+            let d = (v.p - lens).normalize_or_zero();
+            let reach = frame.sphere.radius + (lens - frame.sphere.center).length();
+            r.at_infinity = true;
+            r.p = lens + d * (BACKGROUND_DISTANCE * reach);
+            r.ng = -d;
+            r.wo = -d;
+            return;
+        }
         if frame.geometry_is_static() {
             return;
         }
@@ -228,6 +252,15 @@ impl Bdpt<'_> {
     /// re-evaluate, or a light's shape (its emission is all a record holds); only frames that
     /// see it along the same direction where its lobe is narrow.
     pub(super) fn first_vertex_reuse(&self, v: &Vertex) -> FirstVertexReuse {
+        if v.kind == (VertexKind::Light { light: None }) {
+            // The background, where the lights at infinity are the same in every frame and
+            // the pass records it ([`Bdpt::with_background_records`]).
+            return if self.background_records && self.frame.infinite_lights_stable() {
+                FirstVertexReuse::AnyView
+            } else {
+                FirstVertexReuse::None
+            };
+        }
         if v.kind != VertexKind::Surface || !self.stable_vertex(v) {
             return FirstVertexReuse::None;
         }
@@ -301,7 +334,12 @@ impl Bdpt<'_> {
         }
     }
 
-    /// Adds strategy (s, t)'s weighted contribution `value` to the record.
+    /// Adds strategy (s, t)'s weighted contribution `value` to the record. A camera path that
+    /// escapes where the lights at infinity scale (`build::infinite_lights_scale_together`)
+    /// is added as one part per light at infinity, its share of the radiance along the
+    /// path's direction: each part is then that light's path, reused scaled by its radiance
+    /// as the light's other strategies' paths are (next-event estimates of it, light subpaths
+    /// from it).
     pub(super) fn record_strategy(
         &self,
         r: &mut Record,
@@ -310,6 +348,51 @@ impl Bdpt<'_> {
         sampled: Option<&Vertex>,
         (value, blocked): (Rgb, bool),
         mis: &MisParts,
+    ) {
+        let frame = self.frame;
+        let escaped = s == 0
+            && t >= 3
+            && self.camera[t - 1].kind == (VertexKind::Light { light: None })
+            && !frame.infinite_lights_stable()
+            && frame
+                .infinite_lights
+                .iter()
+                .all(|&l| frame.light_is_scaled(l));
+        if !escaped {
+            return self.record_part(r, (s, t), sampled, (value, blocked), (mis, None));
+        }
+        if self.escapes_unsplit {
+            let first = frame.infinite_lights.first().copied();
+            return self.record_part(r, (s, t), sampled, (value, blocked), (mis, first));
+        }
+        // The direction the path leaves along, as `Vertex::le` finds it.
+        let (end, before) = (&self.camera[t - 1], &self.camera[t - 2]);
+        let dir = -(before.p - end.p).normalize_or_zero();
+        let total = frame.escaped(dir);
+        let share = |a: f32, b: f32, c: f32| if c > 0.0 { a * b / c } else { 0.0 };
+        for &l in &frame.infinite_lights {
+            let le = frame.lights[l as usize].radiance_escaping(dir);
+            if le == Rgb::ZERO {
+                continue;
+            }
+            let part = Rgb::new(
+                share(value.x, le.x, total.x),
+                share(value.y, le.y, total.y),
+                share(value.z, le.z, total.z),
+            );
+            self.record_part(r, (s, t), sampled, (part, blocked), (mis, Some(l)));
+        }
+    }
+
+    /// [`Self::record_strategy`] of one part: `escape`, for an escaped path's part, the light
+    /// at infinity it is the radiance of.
+    fn record_part(
+        &self,
+        r: &mut Record,
+        (s, t): (usize, usize),
+        sampled: Option<&Vertex>,
+        (value, blocked): (Rgb, bool),
+        (mis, escape): (&MisParts, Option<u32>),
     ) {
         let first = &self.camera[1];
         let next = self.next_after_first(s, t, sampled);
@@ -380,7 +463,7 @@ impl Bdpt<'_> {
         let scaled = if stable || moved.is_some() {
             None
         } else {
-            self.scaled_light_end(s, t, sampled)
+            self.scaled_light_end(s, t, sampled, escape)
         };
         r.connections.push(Connection {
             wi,
@@ -402,8 +485,15 @@ impl Bdpt<'_> {
     /// The light strategy (s, t)'s path ends on where that light's emission alone changes
     /// over the shot ([`FrameScene::light_is_scaled`](crate::world::FrameScene::light_is_scaled))
     /// and every other vertex of the path is the same in every frame: the path is then the
-    /// same in every frame, its contribution scaled by the light's radiance.
-    fn scaled_light_end(&self, s: usize, t: usize, sampled: Option<&Vertex>) -> Option<u32> {
+    /// same in every frame, its contribution scaled by the light's radiance. `escape`: for a
+    /// camera path that escapes, the light at infinity whose part of its estimate this is.
+    fn scaled_light_end(
+        &self,
+        s: usize,
+        t: usize,
+        sampled: Option<&Vertex>,
+        escape: Option<u32>,
+    ) -> Option<u32> {
         let end = match s {
             0 => self.camera.get(t.checked_sub(1)?)?,
             1 => sampled?,
@@ -411,6 +501,7 @@ impl Bdpt<'_> {
         };
         let l = match end.kind {
             VertexKind::Light { light: Some(l) } => l,
+            VertexKind::Light { light: None } => escape?,
             VertexKind::Surface if end.bsdf.is_none() => end.light?,
             _ => return None,
         };

@@ -73,6 +73,11 @@ pub(crate) struct Window<'c> {
     /// Own camera samples per pixel of every frame ([`super::topup`]), by slot (`None`: the
     /// nominal samples everywhere).
     pub slot_samples: Vec<Option<&'c [u32]>>,
+    /// Where every frame records its samples that escape to the background
+    /// ([`super::topup::Footprint::records_background`]), by slot (`None`: nowhere).
+    pub slot_background: Vec<Option<&'c [bool]>>,
+    /// The negative control's wrong variant (see `Reuse::background_unmasked`).
+    pub background_unmasked: bool,
     pub wants_parts: bool,
     /// The negative controls' wrong variant (see `Reuse::trust_every_path`).
     pub trust_every_path: bool,
@@ -101,6 +106,8 @@ pub(crate) struct Window<'c> {
     pub light_scales: Vec<Vec<Rgb>>,
     /// The negative control's wrong variant (see `Reuse::light_scaling_ignored`).
     pub light_scaling_ignored: bool,
+    /// Another (see `Reuse::escapes_unsplit`).
+    pub escapes_unsplit: bool,
     /// The nominal samples per pixel (light tracing's splats are normalised by the source's
     /// mean: `light_tracing_scale` over this).
     pub spp: u32,
@@ -281,6 +288,18 @@ struct View {
 
 impl Window<'_> {
     /// Slot `h`'s own samples in the pixel at `raster`.
+    /// True when slot `h` records its samples that escape to the background at `raster`
+    /// ([`Self::slot_background`]).
+    pub fn background_at(&self, h: usize, raster: glam::Vec2) -> bool {
+        let [w, hgt] = self.cameras[h].resolution();
+        let x = (raster.x.max(0.0) as u32).min(w - 1);
+        let y = (raster.y.max(0.0) as u32).min(hgt - 1);
+        self.slot_background[h]
+            .and_then(|c| c.get((y * w + x) as usize))
+            .copied()
+            .unwrap_or(false)
+    }
+
     fn samples_at(&self, h: usize, raster: glam::Vec2) -> u32 {
         let [w, hgt] = self.cameras[h].resolution();
         let x = (raster.x.max(0.0) as u32).min(w - 1);
@@ -416,6 +435,22 @@ impl Window<'_> {
             if !(cam.exposure() > 0.0) {
                 return None;
             }
+            if rec.at_infinity {
+                // The background: a direction, taken by the frames that record the background
+                // at the pixel where they see it (the others neither produce nor receive
+                // it), its density the camera's of that direction; seen where the camera ray
+                // along it escapes.
+                if !self.background_unmasked && !self.background_at(h, c.raster) {
+                    return None;
+                }
+                let density = c.pdf_dir;
+                if !(density > 0.0) || !density.is_finite() {
+                    return None;
+                }
+                let n = self.samples_at(h, c.raster) as f32;
+                let ray = Ray::new(c.near_point, -c.wi, f32::INFINITY, rec.time);
+                return Some((View { c, density, n }, ray));
+            }
             let cos = rec.ng.dot(c.wi).abs();
             let density = c.pdf_dir * cos / (c.dist * c.dist);
             if !(density > 0.0) || !density.is_finite() {
@@ -440,7 +475,16 @@ impl Window<'_> {
         }
         // Whether each frame sees x1: one predicate for every frame, the source's own
         // included (the frames counted for a path must not depend on which frame produced
-        // it), the segments from each side of x1 tested as fans first.
+        // it), the segments from each side of x1 tested as fans first; the background's rays
+        // from each lens, each in its own frame.
+        if rec.at_infinity {
+            for (h, ray) in pending.iter() {
+                if !vis.unoccluded(*h, ray) {
+                    views[*h - lo] = None;
+                }
+            }
+            pending.clear();
+        }
         let mut front_side = 0;
         for j in 0..pending.len() {
             if pending[j].1.origin == origins[0] {
