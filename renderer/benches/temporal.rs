@@ -503,7 +503,7 @@ fn main() {
         (
             "fence",
             "a fence of thin slats against the sky, camera dolly",
-            |n| shots::fence_sky(n, 0.02 * (n.max(31) - 1) as f64),
+            |n| shots::fence_sky(n, 0.02 * (n.max(31) - 1) as f64, false),
             k,
         ),
         (

@@ -332,11 +332,12 @@ pub fn dimming_sky_box(frames: usize, travel: f64) -> SceneDesc {
     s
 }
 
-/// A fence of thin white slats against a steady sky (a dome and a sun of 5°), seen by a
-/// camera dollying `travel` metres sideways: most pixels show both a slat and the sky between
-/// them, so the sky's share of a pixel carries most of its noise (the case the background
-/// records are for, [`crate::integrator::bdpt::record::Record::at_infinity`]).
-pub fn fence_sky(frames: usize, travel: f64) -> SceneDesc {
+/// A fence of thin white slats against the sky (a dome and a sun of 5°), seen by a camera
+/// dollying `travel` metres sideways: most pixels show both a slat and the sky between them,
+/// so the sky's share of a pixel carries most of its noise (the case the background records
+/// are for, [`crate::integrator::bdpt::record::Record::at_infinity`]). With `dimming`, the
+/// dome dims and brightens as [`dimming_sky`]'s.
+pub fn fence_sky(frames: usize, travel: f64, dimming: bool) -> SceneDesc {
     let mut s = super::empty("<fence under the sky>");
     s.materials = vec![super::lambert("/Looks/White", [0.8; 3])];
     for i in 0..17 {
@@ -353,13 +354,22 @@ pub fn fence_sky(frames: usize, travel: f64) -> SceneDesc {
             Some(0),
         );
     }
-    s.lights.push(super::light(
-        "/Lights/Sky",
-        crate::scene::LightShape::Dome { texture: None },
-        DAffine3::IDENTITY,
-        0.5,
-        false,
-    ));
+    let sky = if dimming {
+        dimming_sky(frames, 0.0, 5.0)
+            .lights
+            .into_iter()
+            .find(|l| l.path == "/Lights/Sky")
+            .expect("the sky")
+    } else {
+        super::light(
+            "/Lights/Sky",
+            crate::scene::LightShape::Dome { texture: None },
+            DAffine3::IDENTITY,
+            0.5,
+            false,
+        )
+    };
+    s.lights.push(sky);
     s.lights.push(super::light(
         "/Lights/Sun",
         crate::scene::LightShape::Distant { angle: 5.0 },

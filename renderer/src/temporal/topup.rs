@@ -57,13 +57,12 @@ pub(crate) fn keep_counts(
         samples.entry(s).or_insert_with(|| {
             let scene = built.get(&s).unwrap_or(fallback);
             let footprints = footprints(scene, &cameras[s], true, (narrow_reused, carries_first));
-            // (Only where the lights at infinity are the same in every frame, and through a
-            // perspective camera: an orthographic one's density of a direction is a delta.)
-            let background = (background
-                && cameras[s].connectible()
-                && !scene.infinite_lights.is_empty()
-                && scene.infinite_lights_stable())
-            .then(|| records_background(&footprints, cameras[s].resolution()));
+            // (Only where the lights at infinity are the same in every frame or scale
+            // together, and through a perspective camera: an orthographic one's density of a
+            // direction is a delta.)
+            let background =
+                (background && cameras[s].connectible() && scene.infinite_lights_reusable())
+                    .then(|| records_background(&footprints, cameras[s].resolution()));
             let all_reused = match &background {
                 Some(b) => footprints
                     .iter()

@@ -185,6 +185,17 @@ impl FrameScene<'_> {
             .all(|&l| self.light_is_stable(l))
     }
 
+    /// True when the background can be reused: there are lights at infinity, the same in
+    /// every frame or scaling together (`Scene::scaled_lights`).
+    pub fn infinite_lights_reusable(&self) -> bool {
+        !self.infinite_lights.is_empty()
+            && (self.infinite_lights_stable()
+                || self
+                    .infinite_lights
+                    .iter()
+                    .all(|&l| self.light_is_scaled(l)))
+    }
+
     /// Sample index (into `time.samples`) of this frame.
     pub fn sample_key(&self) -> usize {
         self.scene

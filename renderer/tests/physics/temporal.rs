@@ -1152,7 +1152,7 @@ fn the_sky_between_thin_slats_is_reused_and_converges() {
     // sky's coverage noise was then its whole radiance, not its contrast with the slats, and
     // the pass was noisier than frame by frame there (its error at 1 sample 2.4× frame by
     // frame's, at equal samples). Now such pixels record their escaped rays too.
-    let d = small(shots::fence_sky(5, 0.5));
+    let d = small(shots::fence_sky(5, 0.5, false));
     // Every frame converges to its own answer...
     assert!(check("fence", &converges(&d, window(2))));
     // ...with far less variance than the pass that keeps the sky to its own frame...
@@ -1177,6 +1177,23 @@ fn the_sky_between_thin_slats_is_reused_and_converges() {
         ..window(2)
     };
     assert!(!check("fence, unmasked", &converges(&d, unmasked)));
+    // Under a dimming sky the background records carry the sky's and the sun's shares
+    // apart, each scaled by its light in every frame; the negative control, the source's
+    // emission kept, fails.
+    let dimming = small(shots::fence_sky(5, 0.5, true));
+    assert!(check("fence, dimming", &converges(&dimming, window(2))));
+    let v = pixel_variance(&dimming, window(2), 2, 8, 2);
+    let v_kept = pixel_variance(&dimming, kept, 2, 8, 2);
+    println!("fence under a dimming sky: variance {v}, the sky kept to its frame {v_kept}");
+    assert!(v < 0.3 * v_kept, "reused {v}, kept {v_kept}");
+    let unscaled = Reuse {
+        light_scaling_ignored: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "fence, dimming, unscaled",
+        &converges(&dimming, unscaled)
+    ));
 }
 
 #[test]

@@ -110,6 +110,10 @@ pub struct Record {
     /// Emission of x1 toward the camera (strategy s = 0, t = 2; its weight is 1). Emitters are
     /// Lambertian, so another camera on the same side sees the same.
     pub emitted: Rgb,
+    /// For a background record where the lights at infinity scale (`at_infinity`), `emitted`
+    /// by light: each one's share along the direction, which another frame scales by that
+    /// light's radiance there (empty otherwise).
+    pub sky: Vec<(u32, Rgb)>,
     pub connections: Vec<Connection>,
     /// Segments of the camera chain x1 → x2 → …, then of the light chain y0 → y1 → …
     pub camera_chain: Vec<Ray>,
@@ -134,6 +138,7 @@ impl Record {
         self.at_infinity = false;
         self.bsdf = None;
         self.emitted = Rgb::ZERO;
+        self.sky.clear();
         self.connections.clear();
         self.camera_chain.clear();
         self.light_chain.clear();
@@ -253,9 +258,9 @@ impl Bdpt<'_> {
     /// see it along the same direction where its lobe is narrow.
     pub(super) fn first_vertex_reuse(&self, v: &Vertex) -> FirstVertexReuse {
         if v.kind == (VertexKind::Light { light: None }) {
-            // The background, where the lights at infinity are the same in every frame and
-            // the pass records it ([`Bdpt::with_background_records`]).
-            return if self.background_records && self.frame.infinite_lights_stable() {
+            // The background, where the lights at infinity are the same in every frame (or
+            // scale together) and the pass records it ([`Bdpt::with_background_records`]).
+            return if self.background_records && self.frame.infinite_lights_reusable() {
                 FirstVertexReuse::AnyView
             } else {
                 FirstVertexReuse::None
@@ -350,6 +355,26 @@ impl Bdpt<'_> {
         mis: &MisParts,
     ) {
         let frame = self.frame;
+        if s == 0 && t == 2 && r.at_infinity && !frame.infinite_lights_stable() {
+            // The background itself, where the lights at infinity scale: its emission by
+            // light, as an escaped path's below.
+            let dir = -(self.camera[0].p - self.camera[1].p).normalize_or_zero();
+            let total = frame.escaped(dir);
+            let share = |a: f32, b: f32, c: f32| if c > 0.0 { a * b / c } else { 0.0 };
+            for &l in &frame.infinite_lights {
+                let le = frame.lights[l as usize].radiance_escaping(dir);
+                if le != Rgb::ZERO {
+                    let part = Rgb::new(
+                        share(value.x, le.x, total.x),
+                        share(value.y, le.y, total.y),
+                        share(value.z, le.z, total.z),
+                    );
+                    r.sky.push((l, part));
+                }
+            }
+            r.emitted += value;
+            return;
+        }
         let escaped = s == 0
             && t >= 3
             && self.camera[t - 1].kind == (VertexKind::Light { light: None })

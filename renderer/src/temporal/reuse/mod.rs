@@ -348,6 +348,19 @@ impl Window<'_> {
             .unwrap_or(Rgb::ONE)
     }
 
+    /// What `rec`'s first vertex emits toward slot `g`'s camera: its emission, or for a
+    /// background record where the lights at infinity scale, each one's share scaled by its
+    /// radiance in `g`.
+    fn background_emission(&self, rec: &Record, g: usize) -> Rgb {
+        if rec.sky.is_empty() || self.light_scaling_ignored {
+            return rec.emitted;
+        }
+        rec.sky
+            .iter()
+            .map(|&(l, e)| e * self.light_scale(l, g))
+            .fold(Rgb::ZERO, |a, b| a + b)
+    }
+
     /// How many frames' samples reach a reusable point in frame `g`: its window's.
     pub fn window_frames(&self, g: usize) -> f32 {
         let (lo, hi) = self.range(g, self.k);
@@ -657,7 +670,7 @@ impl Window<'_> {
             } else {
                 view.density * clear
             };
-            let mut value = rec.emitted * (scale * clear);
+            let mut value = self.background_emission(rec, g) * (scale * clear);
             let mut parts = LightParts::default();
             let mut cached: Option<(u64, f32)> = None;
             let Some(bsdf) = bsdf.as_ref() else {
