@@ -201,7 +201,8 @@ pub struct RenderArgs {
     pub reuse: Option<Switch>,
     /// Frames each side a sample is reused in (at most 15; 0: frame by frame). Default:
     /// `reel:window`, else `--handles` where given (0 when a light changes other than by
-    /// moving or by its intensity or colour), else from the
+    /// moving or by its intensity or colour; a light at infinity, other than by its intensity
+    /// or colour), else from the
     /// screen motion of the frames the run holds: the frames over which the scene moves half
     /// the picture's width (1 to 15, and what a 16 GiB budget holds of the window's films; 4
     /// at most with moving geometry; 0 when such a light changes or a quarter of the first
