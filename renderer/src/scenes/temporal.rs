@@ -295,27 +295,35 @@ pub fn dimming_sky(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
             .collect(),
     );
     s.lights.push(sky);
+    let sun = DAffine3::from_rotation_y(0.6) * DAffine3::from_rotation_x(-0.9);
+    outdoors(&mut s, frames, travel, (sun_angle, sun), [0.9, 2.6, 0.3]);
+    s
+}
+
+/// `s` under a sun of `angle` degrees turned by `turn` (intensity 2), seen at 64 × 48 by a
+/// 35 mm camera at height `eye_y` and depth `eye_z` looking at (0, `target_y`, 0), dollying
+/// `travel` metres sideways over `frames` frames.
+fn outdoors(
+    s: &mut SceneDesc,
+    frames: usize,
+    travel: f64,
+    (angle, turn): (f32, DAffine3),
+    [eye_y, eye_z, target_y]: [f64; 3],
+) {
     s.lights.push(super::light(
         "/Lights/Sun",
-        crate::scene::LightShape::Distant { angle: sun_angle },
-        DAffine3::from_rotation_y(0.6) * DAffine3::from_rotation_x(-0.9),
+        crate::scene::LightShape::Distant { angle },
+        turn,
         2.0,
         false,
     ));
-    s.camera = Some(camera(
-        DVec3::new(0.0, 0.9, 2.6),
-        DVec3::new(0.0, 0.3, 0.0),
-        35.0,
-    ));
-    frames_of(&mut s, frames);
-    animate_camera(&mut s, frames, |u| {
-        (
-            DVec3::new(travel * (u - 0.5), 0.9, 2.6),
-            DVec3::new(0.0, 0.3, 0.0),
-        )
+    let target = DVec3::new(0.0, target_y, 0.0);
+    s.camera = Some(camera(DVec3::new(0.0, eye_y, eye_z), target, 35.0));
+    frames_of(s, frames);
+    animate_camera(s, frames, |u| {
+        (DVec3::new(travel * (u - 0.5), eye_y, eye_z), target)
     });
     s.render.resolution = [64, 48];
-    s
 }
 
 /// [`dolly_box`] (its ceiling light steady) with a dome shining in through the open front
@@ -370,26 +378,8 @@ pub fn fence_sky(frames: usize, travel: f64, dimming: bool) -> SceneDesc {
         )
     };
     s.lights.push(sky);
-    s.lights.push(super::light(
-        "/Lights/Sun",
-        crate::scene::LightShape::Distant { angle: 5.0 },
-        DAffine3::from_rotation_y(0.4) * DAffine3::from_rotation_x(-0.7),
-        2.0,
-        false,
-    ));
-    s.camera = Some(camera(
-        DVec3::new(0.0, 0.6, 2.4),
-        DVec3::new(0.0, 0.6, 0.0),
-        35.0,
-    ));
-    frames_of(&mut s, frames);
-    animate_camera(&mut s, frames, |u| {
-        (
-            DVec3::new(travel * (u - 0.5), 0.6, 2.4),
-            DVec3::new(0.0, 0.6, 0.0),
-        )
-    });
-    s.render.resolution = [64, 48];
+    let sun = DAffine3::from_rotation_y(0.4) * DAffine3::from_rotation_x(-0.7);
+    outdoors(&mut s, frames, travel, (5.0, sun), [0.6, 2.4, 0.6]);
     s
 }
 

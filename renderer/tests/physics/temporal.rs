@@ -1080,63 +1080,56 @@ fn paths_from_a_flickering_light_are_reused_scaled_and_converge() {
     // A practical flickering beside the box's steady ceiling light, under a camera dolly: the
     // paths it ends are the same in every frame but for its emission, so the pass reuses them
     // scaled by its radiance in each frame (light choice by peak power, the same in every
-    // frame). Every frame converges to its own answer...
+    // frame).
     let d = small(shots::flicker_box(5, 0.5));
     let scene = Scene::new(d.clone());
     assert!(scene.light_sampling_is_stable() && scene.geometry_is_static());
     assert!(!scene.is_static_shot());
-    assert!(check("flicker", &converges(&d, window(2))));
-    // ...with less variance than a pass that keeps those paths to their own frame...
+    scaled_paths_pay_and_converge("flicker", &d);
+}
+
+/// `d`'s paths from lights whose emission alone changes, reused scaled: every frame converges
+/// to its own answer, with less variance (at 4 own samples, frame 2) than a pass that keeps
+/// those paths to their own frame; the negative control, those paths reused with the
+/// source's emission, fails.
+fn scaled_paths_pay_and_converge(name: &str, d: &SceneDesc) {
+    assert!(check(name, &converges(d, window(2))));
     let own = Reuse {
         no_light_scaling: true,
         ..window(2)
     };
     let (scaled, kept) = (
-        pixel_variance(&d, window(2), 4, 8, 2),
-        pixel_variance(&d, own, 4, 8, 2),
+        pixel_variance(d, window(2), 4, 8, 2),
+        pixel_variance(d, own, 4, 8, 2),
     );
-    println!("flicker variance: scaled {scaled}, kept to their frame {kept}");
-    assert!(scaled < 0.7 * kept, "scaled {scaled}, kept {kept}");
-    // ...and the negative control, those paths reused with the source's emission, fails.
+    println!("{name} variance: scaled {scaled}, kept to their frame {kept}");
+    assert!(scaled < 0.7 * kept, "{name}: scaled {scaled}, kept {kept}");
     let unscaled = Reuse {
         light_scaling_ignored: true,
         ..window(2)
     };
-    assert!(!check("flicker, unscaled", &converges(&d, unscaled)));
+    assert!(!check(
+        &format!("{name}, unscaled"),
+        &converges(d, unscaled)
+    ));
 }
 
 #[test]
 fn paths_to_a_dimming_sky_are_reused_scaled_and_converge() {
     // Outdoors under a dome whose intensity changes from frame to frame and a steady, soft
     // sun of 90° (so big that camera paths escaping into it carry a good share of its light,
-    // against next-event estimates of it), under a camera dolly. Until 2026-12-25 a light at infinity whose emission changed made
-    // the shot's lights "change" (window 0 by default: frame by frame). Now the lights at
-    // infinity scale together (the sun by 1), every path to them is reused scaled, and an
-    // escaped camera path is split between the two by their radiance along it.
+    // against next-event estimates of it), under a camera dolly. Until 2026-12-25 a light at
+    // infinity whose emission changed made the shot's lights "change" (window 0 by default:
+    // frame by frame). Now the lights at infinity scale together (the sun by 1), every path
+    // to them is reused scaled, and an escaped camera path is split between the two by their
+    // radiance along it.
     let d = small(shots::dimming_sky(5, 0.5, 90.0));
     let scene = Scene::new(d.clone());
     assert!(scene.light_sampling_is_stable() && scene.geometry_is_static());
     assert!(!renderer::temporal::a_light_changes(&scene));
-    // Every frame converges to its own answer...
-    assert!(check("sky", &converges(&d, window(2))));
-    // ...with less variance than a pass that keeps those paths to their own frame...
-    let own = Reuse {
-        no_light_scaling: true,
-        ..window(2)
-    };
-    let (scaled, kept) = (
-        pixel_variance(&d, window(2), 4, 8, 2),
-        pixel_variance(&d, own, 4, 8, 2),
-    );
-    println!("sky variance: scaled {scaled}, kept to their frame {kept}");
-    assert!(scaled < 0.7 * kept, "scaled {scaled}, kept {kept}");
-    // ...and the negative controls fail: those paths reused with the source's emission, and
-    // escaped paths scaled whole by the dome's radiance (the sun's share of them too).
-    let unscaled = Reuse {
-        light_scaling_ignored: true,
-        ..window(2)
-    };
-    assert!(!check("sky, unscaled", &converges(&d, unscaled)));
+    scaled_paths_pay_and_converge("sky", &d);
+    // Another negative control fails too: escaped paths scaled whole by the dome's radiance
+    // (the sun's share of them too).
     let unsplit = Reuse {
         escapes_unsplit: true,
         ..window(2)

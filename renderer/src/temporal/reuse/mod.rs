@@ -287,25 +287,27 @@ struct View {
 }
 
 impl Window<'_> {
-    /// Slot `h`'s own samples in the pixel at `raster`.
-    /// True when slot `h` records its samples that escape to the background at `raster`
-    /// ([`Self::slot_background`]).
-    pub fn background_at(&self, h: usize, raster: glam::Vec2) -> bool {
+    /// The index of slot `h`'s pixel at `raster` (clamped to its film).
+    fn pixel_at(&self, h: usize, raster: glam::Vec2) -> usize {
         let [w, hgt] = self.cameras[h].resolution();
         let x = (raster.x.max(0.0) as u32).min(w - 1);
         let y = (raster.y.max(0.0) as u32).min(hgt - 1);
+        (y * w + x) as usize
+    }
+
+    /// True when slot `h` records its samples that escape to the background at `raster`
+    /// ([`Self::slot_background`]).
+    pub fn background_at(&self, h: usize, raster: glam::Vec2) -> bool {
         self.slot_background[h]
-            .and_then(|c| c.get((y * w + x) as usize))
+            .and_then(|c| c.get(self.pixel_at(h, raster)))
             .copied()
             .unwrap_or(false)
     }
 
+    /// Slot `h`'s own samples in the pixel at `raster`.
     fn samples_at(&self, h: usize, raster: glam::Vec2) -> u32 {
-        let [w, hgt] = self.cameras[h].resolution();
-        let x = (raster.x.max(0.0) as u32).min(w - 1);
-        let y = (raster.y.max(0.0) as u32).min(hgt - 1);
         self.slot_samples[h]
-            .and_then(|c| c.get((y * w + x) as usize))
+            .and_then(|c| c.get(self.pixel_at(h, raster)))
             .copied()
             .unwrap_or(1)
     }
