@@ -355,58 +355,53 @@ impl Bdpt<'_> {
         mis: &MisParts,
     ) {
         let frame = self.frame;
-        if s == 0 && t == 2 && r.at_infinity && !frame.infinite_lights_stable() {
-            // The background itself, where the lights at infinity scale: its emission by
-            // light, as an escaped path's below.
-            let dir = -(self.camera[0].p - self.camera[1].p).normalize_or_zero();
-            let total = frame.escaped(dir);
-            let share = |a: f32, b: f32, c: f32| if c > 0.0 { a * b / c } else { 0.0 };
-            for &l in &frame.infinite_lights {
-                let le = frame.lights[l as usize].radiance_escaping(dir);
-                if le != Rgb::ZERO {
-                    let part = Rgb::new(
-                        share(value.x, le.x, total.x),
-                        share(value.y, le.y, total.y),
-                        share(value.z, le.z, total.z),
-                    );
-                    r.sky.push((l, part));
-                }
-            }
-            r.emitted += value;
-            return;
-        }
-        let escaped = s == 0
-            && t >= 3
+        // A camera path that escapes, where the lights at infinity scale together.
+        let scaled_escape = s == 0
+            && t >= 2
             && self.camera[t - 1].kind == (VertexKind::Light { light: None })
             && !frame.infinite_lights_stable()
             && frame
                 .infinite_lights
                 .iter()
                 .all(|&l| frame.light_is_scaled(l));
-        if !escaped {
+        if !scaled_escape {
             return self.record_part(r, (s, t), sampled, (value, blocked), (mis, None));
+        }
+        if t == 2 {
+            // The background itself (`Record::at_infinity`): its emission, and by light.
+            r.sky.extend(self.escape_shares(t, value));
+            r.emitted += value;
+            return;
         }
         if self.escapes_unsplit {
             let first = frame.infinite_lights.first().copied();
             return self.record_part(r, (s, t), sampled, (value, blocked), (mis, first));
         }
-        // The direction the path leaves along, as `Vertex::le` finds it.
+        for (l, part) in self.escape_shares(t, value) {
+            self.record_part(r, (s, t), sampled, (part, blocked), (mis, Some(l)));
+        }
+    }
+
+    /// `value`, of the camera path that escapes at vertex t − 1, split among the lights at
+    /// infinity by their radiance along its direction (as `Vertex::le` finds it): each light
+    /// that shines along it, and its share.
+    fn escape_shares(&self, t: usize, value: Rgb) -> impl Iterator<Item = (u32, Rgb)> + '_ {
+        let frame = self.frame;
         let (end, before) = (&self.camera[t - 1], &self.camera[t - 2]);
         let dir = -(before.p - end.p).normalize_or_zero();
         let total = frame.escaped(dir);
         let share = |a: f32, b: f32, c: f32| if c > 0.0 { a * b / c } else { 0.0 };
-        for &l in &frame.infinite_lights {
+        frame.infinite_lights.iter().filter_map(move |&l| {
             let le = frame.lights[l as usize].radiance_escaping(dir);
-            if le == Rgb::ZERO {
-                continue;
-            }
-            let part = Rgb::new(
-                share(value.x, le.x, total.x),
-                share(value.y, le.y, total.y),
-                share(value.z, le.z, total.z),
-            );
-            self.record_part(r, (s, t), sampled, (part, blocked), (mis, Some(l)));
-        }
+            (le != Rgb::ZERO).then(|| {
+                let part = Rgb::new(
+                    share(value.x, le.x, total.x),
+                    share(value.y, le.y, total.y),
+                    share(value.z, le.z, total.z),
+                );
+                (l, part)
+            })
+        })
     }
 
     /// [`Self::record_strategy`] of one part: `escape`, for an escaped path's part, the light
