@@ -9,7 +9,7 @@
 use glam::{Vec2, Vec3};
 use wide::{CmpGe, CmpGt, CmpLe, CmpLt, f32x8};
 
-use super::{Camera, CameraView, Projection};
+use super::{Camera, CameraView, Depth, Projection};
 
 /// A group of at most eight cameras in lanes.
 #[derive(Clone, Debug)]
@@ -92,10 +92,11 @@ impl ViewLanes {
     }
 
     /// Calls `each(i, view)` for every camera i of the run in order, with its view of world
-    /// point `p` (`None` where it does not see it): [`Camera::view`]`(p, _, _)` of each.
-    pub fn views(&self, p: Vec3, mut each: impl FnMut(usize, Option<CameraView>)) {
+    /// point `p` (`None` where it does not see it): [`Camera::view`]`(p, _, _, depth_of)` of
+    /// each.
+    pub fn views(&self, p: Vec3, depth_of: Depth, mut each: impl FnMut(usize, Option<CameraView>)) {
         for (gi, g) in self.groups.iter().enumerate() {
-            let v = g.views(p);
+            let v = g.views(p, depth_of);
             for (lane, view) in v.into_iter().take(g.count).enumerate() {
                 each(gi * 8 + lane, view);
             }
@@ -114,14 +115,17 @@ fn transform(a: &[[f32x8; 3]; 4], k: usize, p: [f32x8; 3]) -> f32x8 {
 }
 
 impl Group {
-    fn views(&self, p: Vec3) -> [Option<CameraView>; 8] {
+    fn views(&self, p: Vec3, depth_of: Depth) -> [Option<CameraView>; 8] {
         let zero = f32x8::splat(0.0);
         let one = f32x8::splat(1.0);
         let pw = [p.x, p.y, p.z].map(f32x8::splat);
         // Camera::sight: the point in camera space, its depth, the near and far planes.
         let p_cam: [f32x8; 3] = std::array::from_fn(|k| transform(&self.inv, k, pw));
         let depth = neg(p_cam[2]);
-        let mut ok = !(depth.cmp_lt(self.near) | depth.cmp_gt(self.far));
+        let mut ok = !depth.cmp_lt(self.near);
+        if depth_of == Depth::Scene {
+            ok &= !depth.cmp_gt(self.far);
+        }
         // Camera::film_position with the lens centre and focus distance 1.
         let depth2 = zero - p_cam[2];
         ok &= !depth2.cmp_le(zero);
@@ -151,6 +155,7 @@ impl Group {
         let lens: [f32x8; 3] = std::array::from_fn(|k| transform(&self.m, k, [zero; 3]));
         let wi: [f32x8; 3] = std::array::from_fn(|k| (lens[k] - pw[k]) / dist);
         let pdf_dir = one / (self.film_area * cos * cos * cos);
+        let near_to_far = ((self.far - self.near) / cos).to_array();
         let ok = ok.to_array();
         let (rx, ry) = (raster[0].to_array(), raster[1].to_array());
         let wi = wi.map(|c| c.to_array());
@@ -162,6 +167,7 @@ impl Group {
                 wi: Vec3::new(wi[0][i], wi[1][i], wi[2][i]),
                 dist: dist[i],
                 near_point: Vec3::new(np[0][i], np[1][i], np[2][i]),
+                near_to_far: near_to_far[i],
                 pdf_dir: pdf_dir[i],
             })
         })
@@ -173,7 +179,7 @@ mod tests {
     use super::*;
     use crate::scenes::temporal::dolly_box;
 
-    fn bits(v: &Option<CameraView>) -> Option<[u32; 10]> {
+    fn bits(v: &Option<CameraView>) -> Option<[u32; 11]> {
         v.map(|v| {
             [
                 v.raster.x,
@@ -185,6 +191,7 @@ mod tests {
                 v.near_point.x,
                 v.near_point.y,
                 v.near_point.z,
+                v.near_to_far,
                 v.pdf_dir,
             ]
             .map(f32::to_bits)
@@ -194,9 +201,16 @@ mod tests {
     #[test]
     fn eight_lanes_answer_what_each_camera_answers_bit_for_bit() {
         // Eleven frames of a dollying camera (a full group and a partial one), at points in
-        // and around the box, behind the cameras and off their films: every view, and every
-        // refusal, is the scalar view's.
-        let desc = dolly_box(11, 0.8);
+        // and around the box, behind the cameras, off their films and behind a far clipping
+        // plane: every view, and every refusal, is the scalar view's, for points of the scene
+        // and for the background's far points (which the far plane does not clip).
+        let mut desc = dolly_box(11, 0.8);
+        if let Some(c) = desc.camera.as_mut() {
+            c.lens = crate::scene::Animated::Static(crate::scene::LensDesc {
+                clipping_range_m: [0.05, 2.5],
+                ..*c.lens.at(0)
+            });
+        }
         let cameras: Vec<Camera> = (0..11).map(|f| Camera::new(&desc, f, [37, 29])).collect();
         let lanes = ViewLanes::new(&cameras).expect("still pinholes");
         let mut next = {
@@ -208,22 +222,32 @@ mod tests {
                 s as f32 / u32::MAX as f32
             }
         };
-        let (mut seen, mut unseen) = (0, 0);
+        let (mut seen, mut unseen, mut beyond_far) = (0, 0, 0);
         for _ in 0..4000 {
             let p = Vec3::new(3.0 * next() - 1.0, 3.0 * next() - 1.0, 4.0 * next() - 1.0);
-            let mut count = 0;
-            lanes.views(p, |i, v| {
-                let want = cameras[i].view(p, Vec2::splat(0.5), 0.0);
-                assert_eq!(bits(&v), bits(&want), "camera {i} at {p}");
-                if v.is_some() {
-                    seen += 1;
-                } else {
-                    unseen += 1;
-                }
-                count += 1;
-            });
-            assert_eq!(count, cameras.len());
+            for depth_of in [Depth::Scene, Depth::Background] {
+                let mut count = 0;
+                lanes.views(p, depth_of, |i, v| {
+                    let want = cameras[i].view(p, Vec2::splat(0.5), 0.0, depth_of);
+                    assert_eq!(bits(&v), bits(&want), "camera {i} at {p}, {depth_of:?}");
+                    match (depth_of, v.is_some()) {
+                        (Depth::Scene, true) => seen += 1,
+                        (Depth::Scene, false) => unseen += 1,
+                        (Depth::Background, true) => {
+                            let scene = cameras[i].view(p, Vec2::splat(0.5), 0.0, Depth::Scene);
+                            beyond_far += usize::from(scene.is_none());
+                        }
+                        (Depth::Background, false) => {}
+                    }
+                    count += 1;
+                });
+                assert_eq!(count, cameras.len());
+            }
         }
+        assert!(
+            beyond_far > 1000,
+            "{beyond_far} seen only as the background"
+        );
         assert!(seen > 1000 && unseen > 1000, "{seen} {unseen}");
         // A camera with a lens is not a pinhole: no lanes.
         let mut lens = desc.clone();

@@ -98,6 +98,18 @@ struct Sight {
     raster: Vec2,
 }
 
+/// What a point a camera looks at stands for, to [`Camera::view`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Depth {
+    /// A point of the scene: seen between the clipping planes.
+    Scene,
+    /// A far point standing for a direction (a background record's,
+    /// `integrator::bdpt::Record::at_infinity`): the background lies behind every far plane
+    /// (a camera ray that meets nothing before the far plane sees it), so only the near plane
+    /// clips it.
+    Background,
+}
+
 /// Camera's view of a world point for the multi-frame pass ([`Camera::view`]): the parts of a
 /// [`CameraConnection`] that reuse needs.
 #[derive(Clone, Copy, Debug)]
@@ -109,6 +121,9 @@ pub struct CameraView {
     pub dist: f32,
     /// Where the segment to the lens point crosses the near clipping plane.
     pub near_point: Vec3,
+    /// How far the camera ray through the point runs from `near_point` to the far clipping
+    /// plane (a camera ray that meets nothing there sees the background).
+    pub near_to_far: f32,
     /// Solid-angle density of the direction `-wi` among the camera's rays from the lens point.
     pub pdf_dir: f32,
 }
@@ -452,9 +467,10 @@ impl Camera {
     }
 
     /// What [`Camera::connect`] and [`Camera::view`] share: the camera's pose at `time`, the
-    /// lens point for `u_lens` and `p` in camera space, `p`'s depth (`None` outside the
-    /// clipping range) and where it lands on the film (`None` off the film). Perspective only.
-    fn sight(&self, p: Vec3, u_lens: Vec2, time: f32) -> Option<Sight> {
+    /// lens point for `u_lens` and `p` in camera space, `p`'s depth (`None` in front of the
+    /// near plane or, for a point in the scene, behind the far one) and where it lands on the
+    /// film (`None` off the film). Perspective only.
+    fn sight(&self, p: Vec3, u_lens: Vec2, time: f32, depth_of: Depth) -> Option<Sight> {
         let m = self.world_from_camera(time);
         let lens_cam = if self.lens_radius > 0.0 {
             let l = concentric_disk(u_lens) * self.lens_radius;
@@ -465,7 +481,7 @@ impl Camera {
         let inv = self.fixed.map_or_else(|| m.inverse(), |(_, inv)| inv);
         let p_cam = inv.transform_point3(p);
         let depth = -p_cam.z;
-        if depth < self.near || depth > self.far {
+        if depth < self.near || (depth > self.far && depth_of == Depth::Scene) {
             return None;
         }
         let raster = self.film_position(lens_cam, p_cam)?;
@@ -491,7 +507,7 @@ impl Camera {
             p_cam,
             depth,
             raster,
-        } = self.sight(p, u_lens, time)?;
+        } = self.sight(p, u_lens, time, Depth::Scene)?;
         let lens_point = m.transform_point3(lens_cam);
         let near_point = m.transform_point3(lens_cam + (p_cam - lens_cam) * (self.near / depth));
         let to_lens = lens_point - p;
@@ -525,7 +541,9 @@ impl Camera {
     /// of a window that look at each reused point: the same lens point, raster position and
     /// direction density (to rounding), without the importance, taking the point to camera
     /// space once and the lens direction's cosine from there.
-    pub fn view(&self, p: Vec3, u_lens: Vec2, time: f32) -> Option<CameraView> {
+    /// `depth_of` says what `p` is: a point of the scene, which the clipping planes clip, or
+    /// one standing for a direction (the background), which the far plane does not.
+    pub fn view(&self, p: Vec3, u_lens: Vec2, time: f32, depth_of: Depth) -> Option<CameraView> {
         if self.projection != Projection::Perspective {
             return None;
         }
@@ -536,7 +554,7 @@ impl Camera {
             depth,
             raster,
             ..
-        } = self.sight(p, u_lens, time)?;
+        } = self.sight(p, u_lens, time, depth_of)?;
         // Camera poses are rigid: distances are the same in camera and world space.
         let to_p = p_cam - lens_cam;
         let dist = to_p.length();
@@ -551,6 +569,7 @@ impl Camera {
             wi,
             dist,
             near_point,
+            near_to_far: (self.far - self.near) / cos,
             pdf_dir: 1.0 / (self.film_area() * cos * cos * cos),
         })
     }

@@ -82,29 +82,30 @@ pub(crate) fn keep_counts(
 
 /// Per pixel of `footprints` (`resolution`), whether the frame records its samples that
 /// escape to the background there: where its probes or its neighbours' (the 3 × 3 pixels
-/// around it, so that geometry thinner than the probes' spacing is not missed) find both the
-/// background and something else. The background's share of such a pixel then gets the
-/// window's samples as the rest does: kept to the frame's own samples, that share's coverage
-/// noise would be the background's whole radiance, not its contrast with what it borders
-/// (as it is frame by frame, where one sample finds one or the other). A pixel with nothing
-/// but background around it does not record (every sample there finds the same sky: its own
-/// suffice). The rule is the frame's own, and every frame counts only the frames that record
-/// at the pixel where they see a direction.
+/// around it) find something other than the background, whether or not any probe finds the
+/// background itself (sky between geometry finer than the probes' spacing, as between the
+/// real PointInstancer grid's cubes, is seen by no probe: requiring one kept that sky to the
+/// frame's own samples). The background's share of such a pixel then gets the window's
+/// samples as the rest does: kept to the frame's own samples, that share's coverage noise
+/// would be the background's whole radiance, not its contrast with what it borders (as it is
+/// frame by frame, where one sample finds one or the other). A pixel with nothing but
+/// background around it does not record (every sample there finds the same sky: its own
+/// suffice); one that no sample leaves for the sky records nothing, so the rule costs only
+/// where the sky is seen. The rule is the frame's own, and every frame counts only the frames
+/// that record at the pixel where they see a direction.
 pub(crate) fn records_background(footprints: &[Footprint], [w, h]: [u32; 2]) -> Vec<bool> {
     let (w, h) = (w as usize, h as usize);
     let other = |f: &Footprint| f.surface || f.emitter || f.own;
     (0..w * h)
         .map(|i| {
             let (x, y) = (i % w, i / w);
-            let (mut background, mut something) = (false, false);
+            let mut something = false;
             for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
                 for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                    let f = &footprints[ny * w + nx];
-                    background |= f.background;
-                    something |= other(f);
+                    something |= other(&footprints[ny * w + nx]);
                 }
             }
-            background && something
+            something
         })
         .collect()
 }

@@ -1,18 +1,25 @@
 //! The camera: USD's lens parameters, and light tracing's view of it.
 
 use glam::{DVec3, Vec2, Vec3};
-use renderer::camera::Camera;
+use renderer::camera::{Camera, Depth};
 use renderer::scene::Animated;
 use renderer::scenes;
 
 use crate::util::*;
 
 fn camera(focal: f32, f_stop: f32, res: [u32; 2]) -> Camera {
+    clipped_camera(focal, f_stop, res, None)
+}
+
+fn clipped_camera(focal: f32, f_stop: f32, res: [u32; 2], clip: Option<[f32; 2]>) -> Camera {
     let mut d = scenes::empty("cam");
     let mut c = scenes::camera(DVec3::new(1.0, 2.0, 3.0), DVec3::new(0.0, 0.5, 0.0), focal);
     if let Animated::Static(l) = &mut c.lens {
         l.f_stop = f_stop;
         l.focus_distance_m = 2.5;
+        if let Some(clip) = clip {
+            l.clipping_range_m = clip;
+        }
     }
     d.camera = Some(c);
     Camera::new(&d, 0, res)
@@ -91,7 +98,7 @@ fn the_pass_sees_points_as_connecting_to_the_lens_does() {
         for _ in 0..2000 {
             let p = Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 8.0 - Vec3::splat(4.0);
             let u = rng.vec2();
-            let (c, v) = (cam.connect(p, u, 1.0), cam.view(p, u, 1.0));
+            let (c, v) = (cam.connect(p, u, 1.0), cam.view(p, u, 1.0, Depth::Scene));
             assert_eq!(c.is_some(), v.is_some(), "{p}");
             let (Some(c), Some(v)) = (c, v) else { continue };
             seen += 1;
@@ -103,4 +110,34 @@ fn the_pass_sees_points_as_connecting_to_the_lens_does() {
         }
     }
     assert!(seen > 200, "{seen} points seen");
+}
+
+#[test]
+fn the_background_is_seen_past_the_far_plane_along_the_camera_ray() {
+    // A background record stands for a direction by a point far along it, far behind any far
+    // clipping plane: `Camera::view` of it as the background sees it (as a camera ray that
+    // meets nothing before its far plane sees the sky), as a point of the scene does not, and
+    // the camera ray through where it lands leaves from the view's near point along its
+    // direction and runs to the far plane for the view's `near_to_far`.
+    let mut rng = Pcg::new(21);
+    let mut seen = 0;
+    for f_stop in [0.0, 2.0] {
+        let cam = clipped_camera(35.0, f_stop, [64, 48], Some([0.2, 3.0]));
+        let lens = cam.world_from_camera(1.0).transform_point3(Vec3::ZERO);
+        for _ in 0..2000 {
+            let d = renderer::sampling::warp::uniform_sphere(rng.vec2());
+            let p = lens + d * 1e6;
+            let u = rng.vec2();
+            assert!(cam.view(p, u, 1.0, Depth::Scene).is_none(), "{d}");
+            let Some(v) = cam.view(p, u, 1.0, Depth::Background) else {
+                continue;
+            };
+            seen += 1;
+            let r = cam.generate_ray(v.raster, u, 1.0).ray;
+            assert!((r.origin - v.near_point).length() < 1e-4, "{d}");
+            assert!((r.dir - -v.wi).length() < 1e-4, "{d}");
+            assert!((r.t_max - v.near_to_far).abs() < 1e-4 * r.t_max, "{d}");
+        }
+    }
+    assert!(seen > 100, "{seen} directions seen");
 }

@@ -1190,6 +1190,86 @@ fn the_sky_between_thin_slats_is_reused_and_converges() {
 }
 
 #[test]
+fn the_sky_behind_a_far_clipping_plane_is_reused() {
+    // The fence under a camera whose far clipping plane lies between the fence and a wall
+    // behind it: the camera sees the sky through the slats, not the wall. Until 2026-12-25 the
+    // background's far point (`BACKGROUND_DISTANCE` out) lay behind every camera's far plane,
+    // so no frame saw it and the sky served its own frame alone wherever a shot set a
+    // clipping range (the real PointInstancer grid under a still camera: 0.65 of frame by
+    // frame's variance at ±15 frames, its sky between the cubes kept to each frame's own
+    // samples), and its visibility ray ran on past the far plane into what the camera does not
+    // see. Either fault keeps the sky's coverage to each frame's own samples here.
+    use renderer::scene::{Animated, LensDesc};
+    let mut d = small(shots::fence_sky(5, 0.5, false));
+    let wall = [
+        [-6., -3., -4.],
+        [6., -3., -4.],
+        [6., 5., -4.],
+        [-6., 5., -4.],
+    ];
+    renderer::scenes::add(&mut d, renderer::scenes::quad("/Wall", wall), Some(0));
+    let c = d.camera.as_mut().expect("a camera");
+    c.lens = Animated::Static(LensDesc {
+        clipping_range_m: [0.05, 4.0],
+        ..*c.lens.at(0)
+    });
+    assert!(check("fence, clipped", &converges(&d, window(2))));
+    // (Either fault: 0.53 of frame by frame's variance; without them 0.18.)
+    let reused = pixel_variance(&d, window(2), 2, 8, 2);
+    let fbf = pixel_variance(&d, Reuse::default(), 2, 8, 2);
+    println!("fence behind a far plane: variance {reused}, frame by frame {fbf}");
+    assert!(reused < 0.25 * fbf, "reused {reused}, frame by frame {fbf}");
+}
+
+#[test]
+fn the_sky_in_gaps_that_every_probe_misses_is_reused() {
+    // A still camera square on to a fence of vertical slats two to a pixel, each centred on a
+    // column of the top-up rule's probes (the pixels' centres and corners) and 60 % of their
+    // spacing wide: every probe finds a slat, yet 40 % of every pixel is sky. Until 2026-12-25
+    // the pass recorded escaped camera rays only where a probe of the 3 × 3 pixels around
+    // found the sky, here nowhere: the sky's share of every pixel was then measured by each
+    // frame's own samples alone (as between the real PointInstancer grid's cubes, where no
+    // probe sees the sky either). Now a pixel records them wherever something is near (the
+    // old rule: 0.41 of frame by frame's variance; this one 0.17).
+    use glam::{Vec2, Vec3};
+    use renderer::camera::{Camera, Depth};
+    let mut d = small(shots::fence_sky(5, 0.0, false));
+    d.meshes.clear();
+    d.objects.clear();
+    let [w, _] = d.render.resolution;
+    let cam = Camera::new(&d, 0, d.render.resolution);
+    let raster_x = |x: f32| {
+        let p = Vec3::new(x, 0.6, 0.0);
+        cam.view(p, Vec2::splat(0.5), 0.0, Depth::Scene)
+            .expect("on the film")
+            .raster
+            .x
+    };
+    let per_unit = raster_x(1.0) - raster_x(0.0);
+    let spacing = 0.5 / per_unit;
+    let left = -raster_x(0.0) / per_unit;
+    for k in 0..=2 * w {
+        let (x, half) = (left + k as f32 * spacing, 0.3 * spacing);
+        let slat = [
+            [x - half, -3., 0.],
+            [x + half, -3., 0.],
+            [x + half, 5., 0.],
+            [x - half, 5., 0.],
+        ];
+        renderer::scenes::add(
+            &mut d,
+            renderer::scenes::quad(&format!("/Slat{k}"), slat),
+            Some(0),
+        );
+    }
+    assert!(check("fine fence", &converges(&d, window(2))));
+    let reused = pixel_variance(&d, window(2), 2, 8, 2);
+    let fbf = pixel_variance(&d, Reuse::default(), 2, 8, 2);
+    println!("fence finer than the probes: variance {reused}, frame by frame {fbf}");
+    assert!(reused < 0.25 * fbf, "reused {reused}, frame by frame {fbf}");
+}
+
+#[test]
 fn light_bounced_off_a_moving_card_from_a_glowing_panel_converges_when_shifted() {
     // The card shot lit by a glowing panel (an emissive mesh) instead of a rect light. Its
     // triangles are the same lights in every frame whatever the card does, so light sampling is

@@ -55,7 +55,7 @@ mod carried;
 
 use super::visibility::WindowVisibility;
 use crate::aov::LightParts;
-use crate::camera::{Camera, CameraView, ViewLanes};
+use crate::camera::{Camera, CameraView, Depth, ViewLanes};
 use crate::geometry::{Ray, Rgb, offset_origin};
 use crate::integrator::bdpt::{Connection, Record, Shifted};
 
@@ -463,7 +463,9 @@ impl Window<'_> {
                     return None;
                 }
                 let n = self.samples_at(h, c.raster) as f32;
-                let ray = Ray::new(c.near_point, -c.wi, f32::INFINITY, rec.time);
+                // (Its camera ray runs to the far plane: what lies behind it, that ray does
+                // not meet.)
+                let ray = Ray::new(c.near_point, -c.wi, c.near_to_far, rec.time);
                 return Some((View { c, density, n }, ray));
             }
             let cos = rec.ng.dot(c.wi).abs();
@@ -482,11 +484,20 @@ impl Window<'_> {
                 view
             }))
         };
+        // (The background's far point lies behind any far clipping plane.)
+        let depth_of = if rec.at_infinity {
+            Depth::Background
+        } else {
+            Depth::Scene
+        };
         match &self.lanes {
-            Some(lanes) => lanes.views(rec.p, |i, c| put(lo + i, c)),
-            None => {
-                (lo..=hi).for_each(|h| put(h, self.cameras[h].view(rec.p, rec.u_lens, rec.time)))
-            }
+            Some(lanes) => lanes.views(rec.p, depth_of, |i, c| put(lo + i, c)),
+            None => (lo..=hi).for_each(|h| {
+                put(
+                    h,
+                    self.cameras[h].view(rec.p, rec.u_lens, rec.time, depth_of),
+                )
+            }),
         }
         // Whether each frame sees x1: one predicate for every frame, the source's own
         // included (the frames counted for a path must not depend on which frame produced

@@ -57,7 +57,7 @@ use self::throughput::ratio_of;
 use super::Bdpt;
 use super::mis::LightTracing;
 use super::vertex::{Vertex, VertexKind};
-use crate::camera::Camera;
+use crate::camera::{Camera, Depth};
 use crate::geometry::{Ray, Rgb};
 use crate::world::FrameScene;
 
@@ -472,7 +472,7 @@ impl Bdpt<'_> {
             let lens = |p: Vec3| {
                 target
                     .camera
-                    .view(p, u_lens, time)
+                    .view(p, u_lens, time, Depth::Scene)
                     .map(|v| p + v.wi * v.dist)
             };
             let moved = if window.own == Some(i) {
@@ -482,7 +482,7 @@ impl Bdpt<'_> {
                     .and_then(|placement| self.carried(target, x1, (placement, &on_triangle), lens))
             };
             out.push(moved.and_then(|(mut vertex, jacobian)| {
-                let view = target.camera.view(vertex.p, u_lens, time)?;
+                let view = target.camera.view(vertex.p, u_lens, time, Depth::Scene)?;
                 vertex.wo = view.wi;
                 vertex.pdf_fwd =
                     view.pdf_dir * vertex.ng.dot(view.wi).abs() / (view.dist * view.dist);
@@ -552,8 +552,8 @@ impl Bdpt<'_> {
                 });
                 continue;
             }
-            let view =
-                *cache.views[i].get_or_insert_with(|| target.camera.view(x1.p, u_lens, x1.time));
+            let view = *cache.views[i]
+                .get_or_insert_with(|| target.camera.view(x1.p, u_lens, x1.time, Depth::Scene));
             let mut carried = |b: &Vertex| {
                 if light_end {
                     return self.carried_light(target, b, prev);
