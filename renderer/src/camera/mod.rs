@@ -111,7 +111,7 @@ pub enum Depth {
 }
 
 /// Camera's view of a world point for the multi-frame pass ([`Camera::view`]): the parts of a
-/// [`CameraConnection`] that reuse needs.
+/// [`CameraConnection`] that reuse needs, and how far the camera ray through it runs.
 #[derive(Clone, Copy, Debug)]
 pub struct CameraView {
     /// Film position in pixels.
@@ -538,11 +538,12 @@ impl Camera {
     }
 
     /// What [`Camera::connect`] answers that the multi-frame pass needs, for the many cameras
-    /// of a window that look at each reused point: the same lens point, raster position and
-    /// direction density (to rounding), without the importance, taking the point to camera
-    /// space once and the lens direction's cosine from there.
-    /// `depth_of` says what `p` is: a point of the scene, which the clipping planes clip, or
-    /// one standing for a direction (the background), which the far plane does not.
+    /// of a window that look at each reused point: for a point of the scene the same lens
+    /// point, raster position and direction density (to rounding), without the importance,
+    /// taking the point to camera space once and the lens direction's cosine from there.
+    /// `depth_of` says what `p` is: a point of the scene, which the clipping planes clip (as
+    /// `connect` does), or one standing for a direction (the background), which the far
+    /// plane does not.
     pub fn view(&self, p: Vec3, u_lens: Vec2, time: f32, depth_of: Depth) -> Option<CameraView> {
         if self.projection != Projection::Perspective {
             return None;

@@ -35,8 +35,9 @@
 //!
 //! What is not reused (served by the sample's own frame only, so never stale): first hits on
 //! lights that change, on moving objects whose texture coordinates or colours animate or
-//! whose lobes are narrow, on glass, on the background (a stable light's shape is
-//! reused: its emission is the whole estimate), on narrow specular lobes except in frames
+//! whose lobes are narrow, on glass, on the background where nothing but the background is
+//! near or where a light at infinity changes other than by scaling with the others (a stable
+//! light's shape is reused: its emission is the whole estimate), on narrow specular lobes except in frames
 //! whose whole window's camera holds still (every frame there sees them along the same
 //! direction); paths through lights whose visibility or size changes, or whose emission
 //! changes other than by a positive factor per channel, or blocked in the target frame. A path

@@ -74,7 +74,7 @@ pub(crate) struct Window<'c> {
     /// nominal samples everywhere).
     pub slot_samples: Vec<Option<&'c [u32]>>,
     /// Where every frame records its samples that escape to the background
-    /// ([`super::topup::Footprint::records_background`]), by slot (`None`: nowhere).
+    /// ([`super::topup::records_background`]), by slot (`None`: nowhere).
     pub slot_background: Vec<Option<&'c [bool]>>,
     /// The negative control's wrong variant (see `Reuse::background_unmasked`).
     pub background_unmasked: bool,
