@@ -507,6 +507,12 @@ fn main() {
             k,
         ),
         (
+            "sunball",
+            "a ball flying over the ground under a sun of zero angle and a steady sky, still camera",
+            |n| shots::sunlit_ball(n, 0.6, 0.0),
+            k.min(8),
+        ),
+        (
             "caustic",
             "a glass ball's caustic, close-up dolly",
             |n| shots::caustic_closeup(n, 0.01 * (n.max(31) - 1) as f64, false),

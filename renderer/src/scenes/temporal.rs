@@ -300,6 +300,29 @@ pub fn dimming_sky(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
     s
 }
 
+/// [`ball_box`]'s ball flying `travel` metres over a grey ground under a still camera, a steady
+/// dome and a sun of `sun_angle` degrees (0: a delta direction, a distant light's default in
+/// Maya and Arnold): sunlight on a moving object, and bounced off it onto the ground.
+pub fn sunlit_ball(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
+    let mut s = super::empty("<sunlit ball>");
+    s.materials = vec![
+        super::lambert("/Looks/White", [0.8; 3]),
+        super::lambert("/Looks/Grey", [0.5; 3]),
+    ];
+    add(&mut s, super::ground("/Ground", 3.0), Some(1));
+    add_ball(&mut s, frames, travel);
+    s.lights.push(super::light(
+        "/Lights/Sky",
+        crate::scene::LightShape::Dome { texture: None },
+        DAffine3::IDENTITY,
+        0.3,
+        false,
+    ));
+    let sun = DAffine3::from_rotation_y(0.5) * DAffine3::from_rotation_x(-0.8);
+    outdoors(&mut s, frames, 0.0, (sun_angle, sun), [0.8, 2.2, 0.3]);
+    s
+}
+
 /// `s` under a sun of `angle` degrees turned by `turn` (intensity 2), seen at 64 × 48 by a
 /// 35 mm camera at height `eye_y` and depth `eye_z` looking at (0, `target_y`, 0), dollying
 /// `travel` metres sideways over `frames` frames.

@@ -409,6 +409,52 @@ fn light_bounced_off_a_moving_card_converges_when_shifted() {
 }
 
 #[test]
+fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
+    // A ball flying over the ground under a distant light of angle 0 (a delta direction, the
+    // default of Maya's and Arnold's distant lights) and a steady dome. Until 2026-12-25 the
+    // shift left out every path whose next-event estimate from the moving vertex sampled
+    // such a light (its emission there was read as the sky's radiance along its direction,
+    // none): the ball's own sunlight and the light it bounces onto the ground served their
+    // own frame alone.
+    use glam::{Vec2, Vec3};
+    use renderer::camera::{Camera, Depth};
+    let d = small(shots::sunlit_ball(5, 0.6, 0.0));
+    // The ball's pixels in the middle frame (its centre there at (0.5, 0.3, 0.45), radius
+    // 0.15), with what lies within half a pixel of its outline.
+    let [w, h] = d.render.resolution;
+    let cam = Camera::new(&d, 2, d.render.resolution);
+    let raster = |p: Vec3| {
+        cam.view(p, Vec2::splat(0.5), 0.0, Depth::Scene)
+            .expect("on the film")
+            .raster
+    };
+    let centre = raster(Vec3::new(0.5, 0.3, 0.45));
+    let radius = (raster(Vec3::new(0.65, 0.3, 0.45)) - centre).length() + 0.5;
+    let ball: Vec<usize> = (0..(w * h) as usize)
+        .filter(|&i| {
+            let p = Vec2::new((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
+            (p - centre).length() < radius
+        })
+        .collect();
+    assert!(ball.len() > 8, "{} pixels", ball.len());
+    // There, at equal samples (no top-up, which gives the ball's pixels 4× the samples where
+    // their paths serve their frame alone), the shifted pass has less than half the variance
+    // of one that keeps those paths to their frame (0.25 of it; 0.80 before); the negative
+    // control, shifted paths that keep the source's throughput and weight, fails.
+    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &ball, 8);
+    let kept = Reuse {
+        no_shift: true,
+        ..window(2)
+    };
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    assert!(check("sunlit ball", &converges(&d, window(2))));
+    pays_by_and_wrong_fails("sunlit ball", &d, variance, (kept, 0.5), unweighted);
+}
+
+#[test]
 fn light_bounced_off_a_deforming_card_converges_when_shifted() {
     // The card shot with a card whose points slide and bend (its transform still): paths
     // through it are shifted by carrying the card's vertex with its triangle and barycentric

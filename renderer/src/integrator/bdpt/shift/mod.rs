@@ -435,7 +435,9 @@ impl Bdpt<'_> {
             // The light end next to B: a light the shift can re-evaluate from B's new place.
             let end = path.z(n)?;
             let ok = match path.at(n) {
-                At::Sampled => light_of(frame, end).is_some_and(|l| !l.is_delta_direction()),
+                // (A delta direction too: the shifted connection keeps it, as it keeps a sun
+                // disk's sampled direction.)
+                At::Sampled => light_of(frame, end).is_some(),
                 At::Light(_) => {
                     light_of(frame, end).is_some_and(|l| !l.is_delta() && !l.is_infinite())
                 }

@@ -97,9 +97,12 @@ impl Bdpt<'_> {
             } else if i == n {
                 if s == 1 && delta_point(v) {
                     // A point light's radiance at the point it lights, 1/d² included (from
-                    // the vertex, which a moved copy places where the light is in its frame).
+                    // the vertex, which a moved copy places where the light is in its frame);
+                    // a delta direction's, whatever the distance (no direction escaping
+                    // toward it finds it: `le` would read none).
                     let d2 = (v.p - z(i - 1).p).length_squared();
                     match light_of(frame, v) {
+                        Some(l) if l.is_delta_direction() => l.radiance,
                         Some(l) if d2 > 0.0 => l.radiance / d2,
                         _ => Rgb::ZERO,
                     }
