@@ -426,7 +426,7 @@ fn main() {
     // glossy, flicker, sky, skybox, fence, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 19] = [
+    let table: [Shot; 20] = [
         (
             "dolly",
             "camera dolly, static box",
