@@ -426,7 +426,7 @@ fn main() {
     // glossy, flicker, sky, skybox, fence, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 20] = [
+    let table: [Shot; 21] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -505,6 +505,12 @@ fn main() {
             "a fence of thin slats against the sky, camera dolly",
             |n| shots::fence_sky(n, 0.02 * (n.max(31) - 1) as f64, false),
             k,
+        ),
+        (
+            "flickerball",
+            "a large ball sliding across the box under its ceiling light flickering",
+            |n| shots::flicker_ball_box(n, 0.3),
+            k.min(8),
         ),
         (
             "sunball",

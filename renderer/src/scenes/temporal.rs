@@ -300,6 +300,24 @@ pub fn dimming_sky(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
     s
 }
 
+/// [`big_ball_box`] with its ceiling light flickering from frame to frame (between 0.3 and 1 of
+/// its intensity, [`flicker_box`]'s pattern): every path through the moving ball ends on a
+/// light whose emission alone changes.
+pub fn flicker_ball_box(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = big_ball_box(frames, travel);
+    let light = &mut s.lights[0];
+    let e = *light.emission.at(0);
+    light.emission = Animated::Sampled(
+        (0..frames)
+            .map(|i| crate::scene::LightEmission {
+                intensity: e.intensity * (0.3 + 0.7 * (((i * 7 + 3) % 11) as f32 / 10.0)),
+                ..e
+            })
+            .collect(),
+    );
+    s
+}
+
 /// [`ball_box`]'s ball flying `travel` metres over a grey ground under a still camera, a steady
 /// dome and a sun of `sun_angle` degrees (0: a delta direction, a distant light's default in
 /// Maya and Arnold): sunlight on a moving object, and bounced off it onto the ground.

@@ -45,7 +45,8 @@
 //! practical, a light fading up) is the same path in every frame: it is reused scaled by that
 //! light's radiance in the target frame over the source's (the pass picks such lights by
 //! their peak power over the shot, so light selection is the same in every frame). A path
-//! whose one vertex that changes (x1 included) lies on an object that moves or deforms, or
+//! whose one vertex that changes besides such a light's emission (a light at a finite place:
+//! it is then shifted and scaled both) (x1 included) lies on an object that moves or deforms, or
 //! is its light end on a light that moves, is reused shifted: that vertex
 //! carried with its object (by its transform, or by its triangle and barycentric coordinates
 //! on a deforming mesh) or its light (by its place on the light's shape) into the target

@@ -408,6 +408,33 @@ fn light_bounced_off_a_moving_card_converges_when_shifted() {
     shifts_pay_and_converge("card", &small(shots::bounce_card(5, 0.6)));
 }
 
+/// The pixels of `d`'s middle frame (of five) that show a ball of `radius` whose centre is
+/// there at `centre`, with what lies within half a pixel of its outline.
+fn ball_pixels(d: &SceneDesc, centre: [f32; 3], radius: f32) -> Vec<usize> {
+    use glam::{Vec2, Vec3};
+    use renderer::camera::{Camera, Depth};
+    let [w, h] = d.render.resolution;
+    let cam = Camera::new(d, 2, d.render.resolution);
+    let raster = |p: Vec3| {
+        cam.view(p, Vec2::splat(0.5), 0.0, Depth::Scene)
+            .expect("on the film")
+            .raster
+    };
+    let centre = Vec3::from(centre);
+    let (centre, radius) = (
+        raster(centre),
+        (raster(centre + Vec3::new(radius, 0.0, 0.0)) - raster(centre)).length() + 0.5,
+    );
+    let ball: Vec<usize> = (0..(w * h) as usize)
+        .filter(|&i| {
+            let p = Vec2::new((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
+            (p - centre).length() < radius
+        })
+        .collect();
+    assert!(ball.len() > 8, "{} pixels", ball.len());
+    ball
+}
+
 #[test]
 fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
     // A ball flying over the ground under a distant light of angle 0 (a delta direction, the
@@ -416,27 +443,8 @@ fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
     // such a light (its emission there was read as the sky's radiance along its direction,
     // none): the ball's own sunlight and the light it bounces onto the ground served their
     // own frame alone.
-    use glam::{Vec2, Vec3};
-    use renderer::camera::{Camera, Depth};
     let d = small(shots::sunlit_ball(5, 0.6, 0.0));
-    // The ball's pixels in the middle frame (its centre there at (0.5, 0.3, 0.45), radius
-    // 0.15), with what lies within half a pixel of its outline.
-    let [w, h] = d.render.resolution;
-    let cam = Camera::new(&d, 2, d.render.resolution);
-    let raster = |p: Vec3| {
-        cam.view(p, Vec2::splat(0.5), 0.0, Depth::Scene)
-            .expect("on the film")
-            .raster
-    };
-    let centre = raster(Vec3::new(0.5, 0.3, 0.45));
-    let radius = (raster(Vec3::new(0.65, 0.3, 0.45)) - centre).length() + 0.5;
-    let ball: Vec<usize> = (0..(w * h) as usize)
-        .filter(|&i| {
-            let p = Vec2::new((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
-            (p - centre).length() < radius
-        })
-        .collect();
-    assert!(ball.len() > 8, "{} pixels", ball.len());
+    let ball = ball_pixels(&d, [0.5, 0.3, 0.45], 0.15);
     // There, at equal samples (no top-up, which gives the ball's pixels 4× the samples where
     // their paths serve their frame alone), the shifted pass has less than half the variance
     // of one that keeps those paths to their frame (0.25 of it; 0.80 before); the negative
@@ -452,6 +460,39 @@ fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
     };
     assert!(check("sunlit ball", &converges(&d, window(2))));
     pays_by_and_wrong_fails("sunlit ball", &d, variance, (kept, 0.5), unweighted);
+}
+
+#[test]
+fn paths_through_a_moving_ball_to_a_flickering_light_are_shifted_and_scaled() {
+    // The box with its ceiling light flickering, a large ball sliding across it: every path
+    // through the ball ends on a light whose emission alone changes. Until 2026-12-25 such a
+    // path had two vertices that change (the ball's and the light's emission) and served its
+    // own frame; now it is shifted and scaled by the light's radiance in the target frame.
+    // Every frame converges; at equal own samples the ball's pixels have less than half the
+    // variance of the pass that keeps paths through the ball to their frame (0.38 of it, as
+    // under a steady light; 1.09 before); the negative controls, shifted paths left unscaled
+    // and shifted paths keeping the source's throughput and weight, fail.
+    let d = small(shots::flicker_ball_box(5, 0.3));
+    let ball = ball_pixels(&d, [0.5, 0.35, 0.5], 0.3);
+    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &ball, 8);
+    let kept = Reuse {
+        no_shift: true,
+        ..window(2)
+    };
+    let unscaled = Reuse {
+        light_scaling_ignored: true,
+        ..window(2)
+    };
+    assert!(check("flickering ball", &converges(&d, window(2))));
+    assert!(!check(
+        "flickering ball, unscaled",
+        &converges(&d, unscaled)
+    ));
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    pays_by_and_wrong_fails("flickering ball", &d, variance, (kept, 0.5), unweighted);
 }
 
 #[test]

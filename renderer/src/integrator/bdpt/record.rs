@@ -480,10 +480,10 @@ impl Bdpt<'_> {
                 }
             }
         }
-        let scaled = if stable || moved.is_some() {
+        let scaled = if stable || (moved.is_some() && escape.is_some()) {
             None
         } else {
-            self.scaled_light_end(s, t, sampled, escape)
+            self.scaled_light_end(s, t, sampled, escape, moved.is_some())
         };
         r.connections.push(Connection {
             wi,
@@ -507,12 +507,15 @@ impl Bdpt<'_> {
     /// and every other vertex of the path is the same in every frame: the path is then the
     /// same in every frame, its contribution scaled by the light's radiance. `escape`: for a
     /// camera path that escapes, the light at infinity whose part of its estimate this is.
+    /// `shifted`: the path is shifted (its one other vertex that changes carried with its
+    /// object), and reused scaled too.
     fn scaled_light_end(
         &self,
         s: usize,
         t: usize,
         sampled: Option<&Vertex>,
         escape: Option<u32>,
+        shifted: bool,
     ) -> Option<u32> {
         let end = match s {
             0 => self.camera.get(t.checked_sub(1)?)?,
@@ -530,10 +533,11 @@ impl Bdpt<'_> {
         }
         let camera = &self.camera[1..if s == 0 { t - 1 } else { t }];
         let light = if s >= 2 { &self.light[1..s] } else { &[][..] };
-        camera
+        let changing = camera
             .iter()
             .chain(light)
-            .all(|v| self.stable_vertex(v))
-            .then_some(l)
+            .filter(|v| !self.stable_vertex(v))
+            .count();
+        (changing <= usize::from(shifted)).then_some(l)
     }
 }

@@ -405,7 +405,11 @@ impl Bdpt<'_> {
         let mut moved = None;
         for i in 1..=n {
             let v = path.z(i)?;
-            if !self.stable_vertex(v) {
+            // A light end whose emission alone changes (a flickering practical) is the same
+            // place in every frame: the shifted path is reused scaled by its radiance there
+            // (`Connection::scaled`).
+            let same_place = self.stable_vertex(v) || (i == n && self.scaled_place(v));
+            if !same_place {
                 if moved.is_some() {
                     return None;
                 }
@@ -449,6 +453,27 @@ impl Bdpt<'_> {
             }
         }
         Some(k)
+    }
+
+    /// True when `v` is a point on a light at a finite place whose emission alone changes over
+    /// the shot ([`FrameScene::light_is_scaled`]): its shape, the sample on it or a light
+    /// subpath's origin. (Not a light at infinity: those scale as one class, and a camera
+    /// path escaping toward them is split among them, which the shift does not do.)
+    pub(super) fn scaled_place(&self, v: &Vertex) -> bool {
+        let l = match v.kind {
+            VertexKind::Light { light: Some(l) } => l,
+            VertexKind::Surface if v.bsdf.is_none() => match v.light {
+                Some(l) => l,
+                None => return false,
+            },
+            _ => return false,
+        };
+        self.frame.light_is_scaled(l)
+            && self
+                .frame
+                .lights
+                .get(l as usize)
+                .is_some_and(|x| !x.is_infinite())
     }
 
     /// x1 carried into every frame of the window (in its order) onto `out`, where it lies
