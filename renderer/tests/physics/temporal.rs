@@ -435,6 +435,26 @@ fn ball_pixels(d: &SceneDesc, centre: [f32; 3], radius: f32) -> Vec<usize> {
     ball
 }
 
+/// A shot with a moving ball (`ball`: its centre in the middle frame, and radius) whose paths
+/// the pass shifts (window ±2): every frame converges to its own answer; at equal own samples
+/// (no top-up) the ball's pixels in the middle frame have less than half the variance of a
+/// pass that keeps paths through the ball to their frame; and the negative control, shifted
+/// paths that keep the source's throughput and weight, fails.
+fn ball_shifts_pay_and_converge(name: &str, d: &SceneDesc, (centre, radius): ([f32; 3], f32)) {
+    let ball = ball_pixels(d, centre, radius);
+    let variance = |reuse: Reuse| middle_frame_variance(d, reuse, &ball, 8);
+    let kept = Reuse {
+        no_shift: true,
+        ..window(2)
+    };
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    assert!(check(name, &converges(d, window(2))));
+    pays_by_and_wrong_fails(name, d, variance, (kept, 0.5), unweighted);
+}
+
 #[test]
 fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
     // A ball flying over the ground under a distant light of angle 0 (a delta direction, the
@@ -443,23 +463,11 @@ fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
     // such a light (its emission there was read as the sky's radiance along its direction,
     // none): the ball's own sunlight and the light it bounces onto the ground served their
     // own frame alone.
+    // At equal samples (no top-up, which gives the ball's pixels 4× the samples where their
+    // paths serve their frame alone) its pixels have 0.25 of the variance of the pass that
+    // keeps those paths to their frame (0.80 before).
     let d = small(shots::sunlit_ball(5, 0.6, 0.0));
-    let ball = ball_pixels(&d, [0.5, 0.3, 0.45], 0.15);
-    // There, at equal samples (no top-up, which gives the ball's pixels 4× the samples where
-    // their paths serve their frame alone), the shifted pass has less than half the variance
-    // of one that keeps those paths to their frame (0.25 of it; 0.80 before); the negative
-    // control, shifted paths that keep the source's throughput and weight, fails.
-    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &ball, 8);
-    let kept = Reuse {
-        no_shift: true,
-        ..window(2)
-    };
-    let unweighted = Reuse {
-        shift_unweighted: true,
-        ..window(2)
-    };
-    assert!(check("sunlit ball", &converges(&d, window(2))));
-    pays_by_and_wrong_fails("sunlit ball", &d, variance, (kept, 0.5), unweighted);
+    ball_shifts_pay_and_converge("sunlit ball", &d, ([0.5, 0.3, 0.45], 0.15));
 }
 
 #[test]
@@ -468,31 +476,19 @@ fn paths_through_a_moving_ball_to_a_flickering_light_are_shifted_and_scaled() {
     // through the ball ends on a light whose emission alone changes. Until 2026-12-25 such a
     // path had two vertices that change (the ball's and the light's emission) and served its
     // own frame; now it is shifted and scaled by the light's radiance in the target frame.
-    // Every frame converges; at equal own samples the ball's pixels have less than half the
-    // variance of the pass that keeps paths through the ball to their frame (0.38 of it, as
-    // under a steady light; 1.09 before); the negative controls, shifted paths left unscaled
-    // and shifted paths keeping the source's throughput and weight, fail.
+    // The ball's pixels have 0.38 of the variance of the pass that keeps paths through the
+    // ball to their frame, as under a steady light (1.09 before); the negative control,
+    // shifted paths left unscaled, fails too.
     let d = small(shots::flicker_ball_box(5, 0.3));
-    let ball = ball_pixels(&d, [0.5, 0.35, 0.5], 0.3);
-    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &ball, 8);
-    let kept = Reuse {
-        no_shift: true,
-        ..window(2)
-    };
+    ball_shifts_pay_and_converge("flickering ball", &d, ([0.5, 0.35, 0.5], 0.3));
     let unscaled = Reuse {
         light_scaling_ignored: true,
         ..window(2)
     };
-    assert!(check("flickering ball", &converges(&d, window(2))));
     assert!(!check(
         "flickering ball, unscaled",
         &converges(&d, unscaled)
     ));
-    let unweighted = Reuse {
-        shift_unweighted: true,
-        ..window(2)
-    };
-    pays_by_and_wrong_fails("flickering ball", &d, variance, (kept, 0.5), unweighted);
 }
 
 #[test]
