@@ -37,17 +37,17 @@
 //! lights that change, on moving objects whose texture coordinates or colours animate or
 //! whose lobes are narrow, on glass, on the background where nothing but the background is
 //! near or where a light at infinity changes other than by scaling with the others (a stable
-//! light's shape is reused: its emission is the whole estimate), on narrow specular lobes except in frames
-//! whose whole window's camera holds still (every frame there sees them along the same
-//! direction); paths through lights whose visibility or size changes, or whose emission
+//! light's shape is reused: its emission is the whole estimate), on narrow specular lobes
+//! except in frames whose whole window's camera holds still (every frame there sees them
+//! along the same direction); paths through lights whose visibility or size changes, or whose emission
 //! changes other than by a positive factor per channel, or blocked in the target frame. A path
 //! whose only change over the shot is the emission of the light it ends on (a flickering
 //! practical, a light fading up) is the same path in every frame: it is reused scaled by that
 //! light's radiance in the target frame over the source's (the pass picks such lights by
 //! their peak power over the shot, so light selection is the same in every frame). A path
-//! whose one vertex that changes besides such a light's emission (a light at a finite place:
-//! it is then shifted and scaled both) (x1 included) lies on an object that moves or deforms, or
-//! is its light end on a light that moves, is reused shifted: that vertex
+//! whose one vertex that changes (x1 included; the emission of a light at a finite place, as
+//! above, not counted: the path is then shifted and scaled both) lies on an object that moves
+//! or deforms, or is its light end on a light that moves, is reused shifted: that vertex
 //! carried with its object (by its transform, or by its triangle and barycentric coordinates
 //! on a deforming mesh) or its light (by its place on the light's shape) into the target
 //! frame, the path re-evaluated and re-weighted there ([`crate::integrator::bdpt::shift`]).

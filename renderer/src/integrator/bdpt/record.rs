@@ -523,10 +523,8 @@ impl Bdpt<'_> {
             _ => self.light.first()?,
         };
         let l = match end.kind {
-            VertexKind::Light { light: Some(l) } => l,
             VertexKind::Light { light: None } => escape?,
-            VertexKind::Surface if end.bsdf.is_none() => end.light?,
-            _ => return None,
+            _ => end.light_end()?,
         };
         if !self.frame.light_is_scaled(l) {
             return None;

@@ -237,6 +237,19 @@ impl Vertex {
         pdf_pos * frame.selector.pmf(light as usize)
     }
 
+    /// The light this vertex is as a path's light end: a light's vertex (its shape, a point
+    /// sampled on it, a light subpath's origin) or an emitting surface without a BSDF; `None`
+    /// for the background and anything else. A light whose emission alone changes scales the
+    /// paths that end here (`Bdpt::scaled_light_end`), and is the same place in every frame to
+    /// the shift (`Bdpt::moved_vertex`).
+    pub fn light_end(&self) -> Option<u32> {
+        match self.kind {
+            VertexKind::Light { light } => light,
+            VertexKind::Surface if self.bsdf.is_none() => self.light,
+            _ => None,
+        }
+    }
+
     fn light_index(&self) -> Option<u32> {
         match self.kind {
             VertexKind::Light { light } => light,

@@ -129,10 +129,7 @@ impl Window<'_> {
                 } else {
                     1.0
                 };
-                let mut v = bsdf.eval(wo, wi) * rest * (scale * w * to_g);
-                if let Some(l) = c.scaled.filter(|_| !self.light_scaling_ignored) {
-                    v *= self.light_scale(l, g);
-                }
+                let v = bsdf.eval(wo, wi) * rest * (scale * w * to_g) * self.connection_scale(c, g);
 
                 if !v.is_finite() || v == Rgb::ZERO {
                     continue;

@@ -336,6 +336,17 @@ impl Window<'_> {
         })
     }
 
+    /// What connection `c`'s estimate is scaled by in slot `g`: its light's radiance there over
+    /// the source's where its path ends on a light whose emission alone changes
+    /// (`Connection::scaled`, shifted or not), else 1 (and in the negative control that
+    /// ignores the scaling).
+    pub(super) fn connection_scale(&self, c: &Connection, g: usize) -> Rgb {
+        match c.scaled.filter(|_| !self.light_scaling_ignored) {
+            Some(l) => self.light_scale(l, g),
+            None => Rgb::ONE,
+        }
+    }
+
     /// Light `l`'s radiance in slot `g` over the source's (1 in the source's own slot, and for
     /// a light whose emission does not change).
     fn light_scale(&self, l: u32, g: usize) -> Rgb {
@@ -853,10 +864,11 @@ impl Window<'_> {
                     } else {
                         1.0
                     };
-                    let mut v = (d + s) * lobes_weight * e.rest * (scale * w * to_g);
-                    if let Some(l) = c.scaled.filter(|_| !self.light_scaling_ignored) {
-                        v *= self.light_scale(l, g);
-                    }
+                    let v = (d + s)
+                        * lobes_weight
+                        * e.rest
+                        * (scale * w * to_g)
+                        * self.connection_scale(c, g);
                     if v.is_finite() && v != Rgb::ZERO {
                         value += v;
                         if self.wants_parts {
@@ -893,10 +905,7 @@ impl Window<'_> {
                     c.tracing
                         .factor(view.density, pdf, g_frames(c), self.power_heuristic)
                 };
-                let mut v = f * c.rest * (scale * w * to_g);
-                if let Some(l) = c.scaled.filter(|_| !self.light_scaling_ignored) {
-                    v *= self.light_scale(l, g);
-                }
+                let v = f * c.rest * (scale * w * to_g) * self.connection_scale(c, g);
                 if !v.is_finite() || v == Rgb::ZERO {
                     continue;
                 }

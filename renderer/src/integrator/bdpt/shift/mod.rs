@@ -460,20 +460,14 @@ impl Bdpt<'_> {
     /// subpath's origin. (Not a light at infinity: those scale as one class, and a camera
     /// path escaping toward them is split among them, which the shift does not do.)
     pub(super) fn scaled_place(&self, v: &Vertex) -> bool {
-        let l = match v.kind {
-            VertexKind::Light { light: Some(l) } => l,
-            VertexKind::Surface if v.bsdf.is_none() => match v.light {
-                Some(l) => l,
-                None => return false,
-            },
-            _ => return false,
-        };
-        self.frame.light_is_scaled(l)
-            && self
-                .frame
-                .lights
-                .get(l as usize)
-                .is_some_and(|x| !x.is_infinite())
+        v.light_end().is_some_and(|l| {
+            self.frame.light_is_scaled(l)
+                && self
+                    .frame
+                    .lights
+                    .get(l as usize)
+                    .is_some_and(|x| !x.is_infinite())
+        })
     }
 
     /// x1 carried into every frame of the window (in its order) onto `out`, where it lies
