@@ -64,6 +64,18 @@ pub struct SceneSphere {
     pub radius: f32,
 }
 
+impl SceneSphere {
+    /// True when a ray from a light at infinity travelling along `dir` can reach `p`: its
+    /// origin on the disk of this sphere's radius perpendicular to `dir`, a radius upstream
+    /// of the centre (`Light::sample_emission`), so `p` within the disk's radius of the line
+    /// through the centre along `dir`, and downstream of the disk.
+    pub fn reached_from_infinity(&self, p: Vec3, dir: Vec3) -> bool {
+        let v = p - self.center;
+        let along = v.dot(dir);
+        along > -self.radius && v.length_squared() - along * along <= self.radius * self.radius
+    }
+}
+
 /// The UsdLux radiance scale of a light's emission parameters.
 pub fn usdlux_radiance(e: &crate::scene::LightEmission) -> Rgb {
     let mut c = Vec3::from(e.color) * e.intensity * e.exposure.exp2();

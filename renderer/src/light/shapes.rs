@@ -836,6 +836,50 @@ mod tests {
         lights
     }
 
+    /// `SceneSphere::reached_from_infinity` answers for the rays a dome and a distant light
+    /// emit: every point of a sampled ray downstream of its origin is reached along its
+    /// direction; a point beside the disk's reach, or upstream of the disk, is not.
+    #[test]
+    fn rays_from_infinity_reach_what_the_sphere_says() {
+        let sphere = SceneSphere {
+            center: Vec3::new(0.3, -2.0, 5.0),
+            radius: 1.7,
+        };
+        let lights = [
+            area_light(LightShapeKind::Dome),
+            area_light(LightShapeKind::Distant {
+                toward: Vec3::new(0.3, 0.8, -0.2).normalize(),
+                versine: 0.0,
+            }),
+        ];
+        let mut rng = Rng(7);
+        let mut beside = 0;
+        for light in &lights {
+            for _ in 0..2000 {
+                let u = (
+                    Vec2::new(rng.f32(), rng.f32()),
+                    Vec2::new(rng.f32(), rng.f32()),
+                );
+                let e = light.sample_emission(u.0, u.1, &sphere, 0.0).expect("a ray");
+                let t = (0.02 + 0.96 * rng.f32()) * 2.0 * sphere.radius;
+                let p = e.origin + e.dir * t;
+                assert!(sphere.reached_from_infinity(p, e.dir), "{p} along {}", e.dir);
+                // Upstream of the origin's plane.
+                let up = e.origin - e.dir * (0.01 + rng.f32());
+                assert!(!sphere.reached_from_infinity(up, e.dir), "{up}");
+                // Pushed off the line through the centre past the disk's radius.
+                let off = p - sphere.center;
+                let side = off - e.dir * off.dot(e.dir);
+                if side.length() > 1e-3 {
+                    let far = p + side.normalize() * (sphere.radius * 1.01);
+                    assert!(!sphere.reached_from_infinity(far, e.dir), "{far}");
+                    beside += 1;
+                }
+            }
+        }
+        assert!(beside > 3000, "{beside}");
+    }
+
     #[test]
     fn intersect_is_bit_identical_to_the_division_form() {
         let mut rng = Rng(11);

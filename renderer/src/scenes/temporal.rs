@@ -678,6 +678,24 @@ pub fn bounce_card(frames: usize, travel: f64) -> SceneDesc {
     s
 }
 
+/// [`bounce_card`] lit by a sun of `sun_angle` degrees shining straight up onto the card's
+/// underside instead of its rect light: the wall, edge-on to the sun, is lit only by sunlight
+/// the moving card bounces onto it, and a light subpath from the sun reaches it only through
+/// the card.
+pub fn sunlit_card(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
+    let mut s = bounce_card(frames, travel);
+    s.lights.clear();
+    // A distant light shines along its local −Z: turned to shine up (+Y).
+    s.lights.push(super::light(
+        "/Lights/Sun",
+        crate::scene::LightShape::Distant { angle: sun_angle },
+        DAffine3::from_rotation_x(std::f64::consts::FRAC_PI_2),
+        3.0,
+        false,
+    ));
+    s
+}
+
 /// [`bounce_card`] whose key is a glowing panel (an emissive mesh, facing up, the rect light's
 /// size, place and radiance) instead of a rect light: paths through the moving card end on
 /// emissive triangles that are the same lights in every frame.

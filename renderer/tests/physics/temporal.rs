@@ -471,6 +471,24 @@ fn sunlight_on_a_moving_ball_is_shifted_under_a_sun_of_zero_angle() {
 }
 
 #[test]
+fn light_subpaths_from_the_sun_through_a_moving_card_are_shifted() {
+    // A wall edge-on to a sun shining straight up, lit only by the sunlight a card sliding
+    // above the camera's view bounces onto it. A light subpath from the sun reaches the wall
+    // only through the card. Until 2026-12-25 such a subpath (from a light at infinity, its
+    // first vertex on a moving object) served its own frame: the origin on the sun's disk has
+    // to follow the moved vertex along the direction it is lit from. At equal samples the
+    // wall's variance is 0.17 of the pass that keeps paths through the card to their frame
+    // (0.67 before), under a sun of angle 0 (a delta direction) and of 4 degrees (radiance
+    // read along the kept direction, as a dome's is).
+    for angle in [0.0, 4.0] {
+        shifts_pay_and_converge(
+            &format!("sunlit card, sun of {angle} degrees"),
+            &small(shots::sunlit_card(5, 0.6, angle)),
+        );
+    }
+}
+
+#[test]
 fn paths_through_a_moving_ball_to_a_flickering_light_are_shifted_and_scaled() {
     // The box with its ceiling light flickering, a large ball sliding across it: every path
     // through the ball ends on a light whose emission alone changes. Until 2026-12-25 such a
@@ -1466,3 +1484,4 @@ fn light_a_moving_clear_coat_focuses_is_traced_from_the_light() {
         "without light tracing {untraced}, frame by frame {base}"
     );
 }
+

@@ -369,6 +369,18 @@ impl<'v> Path<'v> {
     }
 }
 
+/// True where B = z_k is the first vertex of a light subpath from a light at infinity (its
+/// neighbour z_{k+1} that origin).
+fn origin_at_infinity(frame: &FrameScene, path: &Path, k: usize) -> bool {
+    path.s >= 2
+        && k + 1 == path.last()
+        && path
+            .light
+            .first()
+            .and_then(|y| light_of(frame, y))
+            .is_some_and(|l| l.is_infinite())
+}
+
 /// The light a light vertex or an emitting surface vertex is, if any.
 fn light_of<'f>(frame: &'f FrameScene, v: &Vertex) -> Option<&'f crate::light::Light> {
     match v.kind {
@@ -442,8 +454,11 @@ impl Bdpt<'_> {
                 // (A delta direction too: the shifted connection keeps it, as it keeps a sun
                 // disk's sampled direction.)
                 At::Sampled => light_of(frame, end).is_some(),
+                // A light subpath's origin: on a light's shape, or at infinity (a dome, a
+                // distant light of any angle), whose origin follows B along the direction the
+                // shift keeps (`shift_into`).
                 At::Light(_) => {
-                    light_of(frame, end).is_some_and(|l| !l.is_delta() && !l.is_infinite())
+                    light_of(frame, end).is_some_and(|l| l.is_infinite() || !l.is_delta())
                 }
                 // A camera subpath that reached a light: its shape, or the lights at infinity.
                 At::Camera(_) => end.is_light(),
@@ -555,6 +570,10 @@ impl Bdpt<'_> {
         // neighbour where B is the light end).
         let light_end = k == path.last();
         let prev = path.z(if k < t || light_end { k - 1 } else { k + 1 })?.p;
+        // Where that neighbour is a light subpath's origin at infinity, it follows B (B keeps
+        // the direction it is lit from).
+        let from_infinity = origin_at_infinity(self.frame, &path, k);
+        let prev_of = |p: Vec3| Some(if from_infinity { p + (prev - b.p) } else { prev });
         for (i, target) in window.targets.iter().enumerate() {
             if k == 1 {
                 // x1 carried: the record placed it in every frame, with that frame's view.
@@ -581,7 +600,7 @@ impl Bdpt<'_> {
                 }
                 let placement =
                     (*cache.placements[i].get_or_insert_with(|| self.placement(target, b)))?;
-                self.carried(target, b, (placement, &on_triangle), |_| Some(prev))
+                self.carried(target, b, (placement, &on_triangle), prev_of)
             };
             let shifted = view
                 .and_then(|view| {
@@ -677,6 +696,16 @@ impl Bdpt<'_> {
         if k > t {
             let a = s + t - 1 - (k - 1);
             light[a].wo = (bh.p - light[a].p).normalize_or_zero();
+        }
+        if origin_at_infinity(frame, path, k) {
+            // The light subpath's origin at infinity, moved with B: the same direction, the
+            // same density on the scene's disk, where that frame's light subpaths along it
+            // reach B's new place (the pass's sphere is the same in every frame).
+            light[0] = far(&light[0], b, bh.p);
+            let dir = (bh.p - light[0].p).normalize_or_zero();
+            if !frame.sphere.reached_from_infinity(bh.p, dir) {
+                return None;
+            }
         }
         let moved = Path {
             cam,

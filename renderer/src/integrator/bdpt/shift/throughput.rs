@@ -81,7 +81,6 @@ impl Bdpt<'_> {
         let n = path.last();
         let (s, t) = (path.s, path.t);
         let z = |i: usize| path.z(i).expect("a vertex of the path");
-        let delta_point = |y: &Vertex| light_of(frame, y).is_some_and(|l| l.is_delta());
         let mut f = Rgb::ONE;
         for i in (k - 1)..=(k + 1).min(n) {
             if i < 2 {
@@ -95,19 +94,18 @@ impl Bdpt<'_> {
                     v.f(z(i + 1), false)
                 }
             } else if i == n {
-                if s == 1 && delta_point(v) {
+                match light_of(frame, v) {
+                    // A delta direction's radiance, whatever the distance, sampled from the
+                    // vertex before it or the origin of the light subpath (no direction
+                    // escaping toward it finds it: `le` would read none).
+                    Some(l) if l.is_delta_direction() => l.radiance,
                     // A point light's radiance at the point it lights, 1/d² included (from
-                    // the vertex, which a moved copy places where the light is in its frame);
-                    // a delta direction's, whatever the distance (no direction escaping
-                    // toward it finds it: `le` would read none).
-                    let d2 = (v.p - z(i - 1).p).length_squared();
-                    match light_of(frame, v) {
-                        Some(l) if l.is_delta_direction() => l.radiance,
-                        Some(l) if d2 > 0.0 => l.radiance / d2,
-                        _ => Rgb::ZERO,
+                    // the vertex, which a moved copy places where the light is in its frame).
+                    Some(l) if s == 1 && l.is_delta() => {
+                        let d2 = (v.p - z(i - 1).p).length_squared();
+                        if d2 > 0.0 { l.radiance / d2 } else { Rgb::ZERO }
                     }
-                } else {
-                    v.le(frame, z(i - 1))
+                    _ => v.le(frame, z(i - 1)),
                 }
             } else {
                 v.f(z(i - 1), true)
@@ -137,8 +135,14 @@ impl Bdpt<'_> {
                     a.ns.dot(w).abs() * b.ns.dot(w).abs() / d2
                 }
             } else if i + 1 == n {
-                // Sampled from the light's origin.
-                b.ng.dot(w).abs() * a.ng.dot(w).abs() / d2
+                // Sampled from the light's origin: on a shape, or on the disk of a light at
+                // infinity (a density per area perpendicular to its direction: the receiver's
+                // cosine alone).
+                if light_of(frame, b).is_some_and(|l| l.is_infinite()) {
+                    a.ng.dot(w).abs()
+                } else {
+                    b.ng.dot(w).abs() * a.ng.dot(w).abs() / d2
+                }
             } else {
                 // Sampled from b by the light walk.
                 b.ns.dot(w).abs() * a.ng.dot(w).abs() / d2
