@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card flap deform still light glossy flicker sky skybox fence caustic glowcard glow glowmetal] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card suncard flap deform still light glossy flicker sky skybox fence flickerball sunball caustic glowcard glow glowmetal plastic room] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -426,7 +426,7 @@ fn main() {
     // glossy, flicker, sky, skybox, fence, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 21] = [
+    let table: [Shot; 22] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -450,6 +450,12 @@ fn main() {
             "card",
             "wall lit by a sliding card",
             |n| shots::bounce_card(n, 0.6),
+            k.min(8),
+        ),
+        (
+            "suncard",
+            "wall lit by a sliding card bouncing an upward sun of zero angle",
+            |n| shots::sunlit_card(n, 0.6, 0.0),
             k.min(8),
         ),
         (

@@ -860,10 +860,16 @@ mod tests {
                     Vec2::new(rng.f32(), rng.f32()),
                     Vec2::new(rng.f32(), rng.f32()),
                 );
-                let e = light.sample_emission(u.0, u.1, &sphere, 0.0).expect("a ray");
+                let e = light
+                    .sample_emission(u.0, u.1, &sphere, 0.0)
+                    .expect("a ray");
                 let t = (0.02 + 0.96 * rng.f32()) * 2.0 * sphere.radius;
                 let p = e.origin + e.dir * t;
-                assert!(sphere.reached_from_infinity(p, e.dir), "{p} along {}", e.dir);
+                assert!(
+                    sphere.reached_from_infinity(p, e.dir),
+                    "{p} along {}",
+                    e.dir
+                );
                 // Upstream of the origin's plane.
                 let up = e.origin - e.dir * (0.01 + rng.f32());
                 assert!(!sphere.reached_from_infinity(up, e.dir), "{up}");

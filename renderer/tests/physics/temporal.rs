@@ -1484,4 +1484,3 @@ fn light_a_moving_clear_coat_focuses_is_traced_from_the_light() {
         "without light tracing {untraced}, frame by frame {base}"
     );
 }
-

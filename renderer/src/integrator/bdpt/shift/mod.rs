@@ -573,7 +573,13 @@ impl Bdpt<'_> {
         // Where that neighbour is a light subpath's origin at infinity, it follows B (B keeps
         // the direction it is lit from).
         let from_infinity = origin_at_infinity(self.frame, &path, k);
-        let prev_of = |p: Vec3| Some(if from_infinity { p + (prev - b.p) } else { prev });
+        let prev_of = |p: Vec3| {
+            Some(if from_infinity {
+                p + (prev - b.p)
+            } else {
+                prev
+            })
+        };
         for (i, target) in window.targets.iter().enumerate() {
             if k == 1 {
                 // x1 carried: the record placed it in every frame, with that frame's view.
