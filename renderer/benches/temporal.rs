@@ -1,6 +1,6 @@
 //! The multi-frame pass against frame by frame at equal error, and its flicker.
 //!
-//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card suncard flap deform still light glossy flicker sky skybox fence flickerball sunball caustic glowcard glow glowmetal plastic room] [k=N] [short-fbf]
+//!     cargo bench -p renderer --bench temporal [-- quick|medium|long] [dolly ball bigball card suncard flap deform still light glossy flicker sky skybox fence flickerball sunball dimball caustic glowcard glow glowmetal plastic room] [k=N] [short-fbf]
 //!     cargo bench -p renderer --bench temporal -- bias
 //!
 //! For each shot: a converged frame-by-frame BDPT reference per frame; then frame-by-frame BDPT
@@ -426,7 +426,7 @@ fn main() {
     // glossy, flicker, sky, skybox, fence, caustic, glowcard, glow, glowmetal, plastic, room, bigball.
     let picks: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
     type Shot = (&'static str, &'static str, fn(usize) -> SceneDesc, u32);
-    let table: [Shot; 22] = [
+    let table: [Shot; 23] = [
         (
             "dolly",
             "camera dolly, static box",
@@ -522,6 +522,12 @@ fn main() {
             "sunball",
             "a ball flying over the ground under a sun of zero angle and a steady sky, still camera",
             |n| shots::sunlit_ball(n, 0.6, 0.0),
+            k.min(8),
+        ),
+        (
+            "dimball",
+            "a ball flying over the ground under a sun of zero angle and a sky dimming and brightening, still camera",
+            |n| shots::dimming_sunlit_ball(n, 0.6),
             k.min(8),
         ),
         (

@@ -341,6 +341,28 @@ pub fn sunlit_ball(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
     s
 }
 
+/// [`sunlit_ball`] (a sun of zero angle) with its dome dimming and brightening from frame to
+/// frame as [`dimming_sky`]'s (clouds passing): sky light on a moving object, and bounced off
+/// it, from a light at infinity whose emission alone changes.
+pub fn dimming_sunlit_ball(frames: usize, travel: f64) -> SceneDesc {
+    let mut s = sunlit_ball(frames, travel, 0.0);
+    let sky = s
+        .lights
+        .iter_mut()
+        .find(|l| l.path == "/Lights/Sky")
+        .expect("the sky");
+    let e = *sky.emission.at(0);
+    sky.emission = Animated::Sampled(
+        (0..frames)
+            .map(|i| crate::scene::LightEmission {
+                intensity: e.intensity * (0.35 + 0.65 * (((i * 5 + 2) % 7) as f32 / 6.0)),
+                ..e
+            })
+            .collect(),
+    );
+    s
+}
+
 /// `s` under a sun of `angle` degrees turned by `turn` (intensity 2), seen at 64 × 48 by a
 /// 35 mm camera at height `eye_y` and depth `eye_z` looking at (0, `target_y`, 0), dollying
 /// `travel` metres sideways over `frames` frames.

@@ -489,6 +489,32 @@ fn light_subpaths_from_the_sun_through_a_moving_card_are_shifted() {
 }
 
 #[test]
+fn paths_through_a_moving_ball_to_a_dimming_sky_are_shifted_and_scaled() {
+    // The sunlit ball with its dome dimming and brightening from frame to frame (clouds
+    // passing): the lights at infinity scale as one class, the steady sun by 1. Until
+    // 2026-12-25 a path through the moving ball to either (a next-event estimate of it, a light
+    // subpath from it) had two vertices that change and served its own frame, while the
+    // ball's pixels, carried with it, took no top-up. Now such a path is shifted and scaled by
+    // its light's radiance in the target frame. The ball's pixels have 0.34 of the variance
+    // of the pass that keeps paths through the ball to their frame (1.06 before); the
+    // negative control, shifted paths left unscaled, fails too.
+    let d = small(shots::dimming_sunlit_ball(5, 0.6));
+    let ball = ball_pixels(&d, [0.5, 0.3, 0.45], 0.15);
+    let variance = |reuse: Reuse| middle_frame_variance(&d, reuse, &ball, 8);
+    let kept = Reuse {
+        no_shift: true,
+        ..window(2)
+    };
+    let unscaled = Reuse {
+        light_scaling_ignored: true,
+        ..window(2)
+    };
+    let name = "ball under a dimming sky";
+    assert!(check(name, &converges(&d, window(2))));
+    pays_by_and_wrong_fails(name, &d, variance, (kept, 0.5), unscaled);
+}
+
+#[test]
 fn paths_through_a_moving_ball_to_a_flickering_light_are_shifted_and_scaled() {
     // The box with its ceiling light flickering, a large ball sliding across it: every path
     // through the ball ends on a light whose emission alone changes. Until 2026-12-25 such a

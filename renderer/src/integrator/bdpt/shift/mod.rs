@@ -470,19 +470,14 @@ impl Bdpt<'_> {
         Some(k)
     }
 
-    /// True when `v` is a point on a light at a finite place whose emission alone changes over
-    /// the shot ([`FrameScene::light_is_scaled`]): its shape, the sample on it or a light
-    /// subpath's origin. (Not a light at infinity: those scale as one class, and a camera
-    /// path escaping toward them is split among them, which the shift does not do.)
+    /// True when `v` is a point on a light whose emission alone changes over the shot
+    /// ([`FrameScene::light_is_scaled`]): its shape, the sample on it or a light subpath's
+    /// origin, at a finite place or at infinity (a dome dimming, or a steady sun beside it,
+    /// which scales by 1: the lights at infinity scale as one class). Not a camera path that
+    /// escapes: it sees every light at infinity at once, and is split among them
+    /// (`Bdpt::record_strategy`), which the shift does not do.
     pub(super) fn scaled_place(&self, v: &Vertex) -> bool {
-        v.light_end().is_some_and(|l| {
-            self.frame.light_is_scaled(l)
-                && self
-                    .frame
-                    .lights
-                    .get(l as usize)
-                    .is_some_and(|x| !x.is_infinite())
-        })
+        v.light_end().is_some_and(|l| self.frame.light_is_scaled(l))
     }
 
     /// x1 carried into every frame of the window (in its order) onto `out`, where it lies
@@ -705,13 +700,10 @@ impl Bdpt<'_> {
         }
         if origin_at_infinity(frame, path, k) {
             // The light subpath's origin at infinity, moved with B: the same direction, the
-            // same density on the scene's disk, where that frame's light subpaths along it
-            // reach B's new place (the pass's sphere is the same in every frame).
+            // same density on the scene's disk where that frame's light subpaths along it
+            // reach B's new place (the pass's sphere is the same in every frame), 0 where they
+            // do not (`Vertex::pdf_light`: `redo_densities` then refuses the shift).
             light[0] = far(&light[0], b, bh.p);
-            let dir = (bh.p - light[0].p).normalize_or_zero();
-            if !frame.sphere.reached_from_infinity(bh.p, dir) {
-                return None;
-            }
         }
         let moved = Path {
             cam,
