@@ -627,10 +627,24 @@ fn light_scales(
                 return Vec::new();
             }
             let own = frame.lights[l as usize].radiance;
-            // (Where a frame's radiance cannot be found, the light's paths stay unscaled,
-            // kept to their own frame.)
+            // (Where a frame's radiance cannot be found, or is not the source's times a
+            // factor per channel, the light's paths stay unscaled, kept to their own frame. A
+            // channel the light never emits scales by 1: a steady sun beside a dimming dome
+            // scales by 1 in every channel, whatever its colour.)
+            let ratio = |r: f32, o: f32| match (o > 0.0, r == 0.0) {
+                (true, _) => Some(r / o),
+                (false, true) => Some(1.0),
+                (false, false) => None,
+            };
             (lo..=hi)
-                .map(|h| scene.light_radiance(l, range.frames[h]).map(|r| r / own))
+                .map(|h| {
+                    let r = scene.light_radiance(l, range.frames[h])?;
+                    Some(Rgb::new(
+                        ratio(r.x, own.x)?,
+                        ratio(r.y, own.y)?,
+                        ratio(r.z, own.z)?,
+                    ))
+                })
                 .collect::<Option<Vec<Rgb>>>()
                 .unwrap_or_default()
         })
@@ -750,6 +764,9 @@ impl TileInputs<'_, '_> {
         }
         if win.escapes_unsplit {
             bdpt = bdpt.with_escapes_unsplit();
+        }
+        if win.lacks_light_scales(frame) {
+            bdpt = bdpt.with_scaled_lights_unshifted();
         }
         if win.slot_background[win.source].is_some() {
             bdpt = bdpt.with_background_records();

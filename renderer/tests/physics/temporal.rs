@@ -515,6 +515,59 @@ fn paths_through_a_moving_ball_to_a_dimming_sky_are_shifted_and_scaled() {
 }
 
 #[test]
+fn a_steady_sun_of_a_colour_with_a_black_channel_beside_a_dimming_sky_converges() {
+    // The lights at infinity scale as one class: the steady sun by 1. Its radiance in another
+    // frame over the source's was 0 / 0 in a channel it does not emit, so every path to it
+    // was lost (rel 0.27–0.42, worst block 270–360 before the fix).
+    let mut yellow = small(shots::dimming_sunlit_ball(5, 0.6));
+    for l in yellow.lights.iter_mut().filter(|l| l.path == "/Lights/Sun") {
+        let e = *l.emission.at(0);
+        l.emission = renderer::scene::Animated::Static(renderer::scene::LightEmission {
+            color: [1.0, 0.8, 0.0],
+            ..e
+        });
+    }
+    assert!(check(
+        "ball under a dimming sky and a yellow sun",
+        &converges(&yellow, window(2))
+    ));
+}
+
+#[test]
+fn the_baseline_without_light_scaling_keeps_paths_to_scaled_lights_to_their_frame() {
+    // `Reuse::no_light_scaling`, the baseline the scaling is measured against, must be
+    // unbiased too. Until a review found it, it reused the background of a dimming sky and
+    // paths shifted through a moving object to a scaled light with the source's emission
+    // (worst block 17–19 on the ball under the dimming sky, and on the card under a dimming
+    // sun).
+    let no_scaling = Reuse {
+        no_light_scaling: true,
+        ..window(2)
+    };
+    let ball = small(shots::dimming_sunlit_ball(5, 0.6));
+    assert!(check(
+        "ball under a dimming sky, no scaling",
+        &converges(&ball, no_scaling)
+    ));
+    let mut card = small(shots::sunlit_card(5, 0.6, 0.0));
+    let e = *card.lights[0].emission.at(0);
+    card.lights[0].emission = renderer::scene::Animated::Sampled(
+        (0..5)
+            .map(|i| renderer::scene::LightEmission {
+                intensity: e.intensity * [1.0, 0.4, 0.8, 0.3, 0.6][i],
+                ..e
+            })
+            .collect(),
+    );
+    // (Its wall is lit by a card's bounce alone, noisy at the test's samples: the means within
+    // 5 %, z < 4. Unfixed: 23–71 %, z 27–63.)
+    for (i, a) in converges(&card, no_scaling).iter().enumerate() {
+        println!("card under a dimming sun, no scaling, frame {i}: {a:?}");
+        assert!(agrees(a, 0.05), "frame {i}: {a:?}");
+    }
+}
+
+#[test]
 fn paths_through_a_moving_ball_to_a_flickering_light_are_shifted_and_scaled() {
     // The box with its ceiling light flickering, a large ball sliding across it: every path
     // through the ball ends on a light whose emission alone changes. Until 2026-12-25 such a

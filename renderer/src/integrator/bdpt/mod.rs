@@ -72,6 +72,9 @@ pub struct Bdpt<'a> {
     /// Reuse mode: escaped camera paths not split among the lights at infinity (a negative
     /// control: [`Bdpt::with_escapes_unsplit`]).
     escapes_unsplit: bool,
+    /// Reuse mode: paths to a light whose emission alone changes are not shifted (the window
+    /// cannot scale them: [`Bdpt::with_scaled_lights_unshifted`]).
+    scaled_unshifted: bool,
     /// Reuse mode: camera rays that escape to the lights at infinity are recorded
     /// ([`Bdpt::with_background_records`]).
     background_records: bool,
@@ -112,6 +115,7 @@ impl<'a> Bdpt<'a> {
             narrow_records: false,
             light_tracing: true,
             escapes_unsplit: false,
+            scaled_unshifted: false,
             background_records: false,
             narrow_reuse: false,
             shift: None,
@@ -182,6 +186,15 @@ impl<'a> Bdpt<'a> {
     #[doc(hidden)]
     pub fn with_escapes_unsplit(mut self) -> Self {
         self.escapes_unsplit = true;
+        self
+    }
+
+    /// Reuse mode: a path through a moving object to a light whose emission alone changes
+    /// serves its own frame, not shifted: for a window that has no scales for such a light
+    /// (`Reuse::no_light_scaling`, the baseline the scaling is measured against), which would
+    /// otherwise reuse the shifted path with the source's emission.
+    pub fn with_scaled_lights_unshifted(mut self) -> Self {
+        self.scaled_unshifted = true;
         self
     }
 

@@ -117,11 +117,9 @@ impl Bdpt<'_> {
     /// True when strategy (s, 1) goes to every lens of the window ([`Traced`]): a tracer told
     /// so ([`Bdpt::with_traced_window`]), a caustic (y reached by a delta scattering at the
     /// surface before it), y connectible, on a path the same in every frame, and reused as a
-    /// first vertex by any view. A function of the light subpath alone. (Where the pass traces
-    /// light at all, every light at infinity is the same in every frame,
-    /// `Scene::light_sampling_is_stable`, a light at infinity never changing its emission alone
-    /// for the pass: a light subpath from one is stable exactly when a camera path that
-    /// escapes is.)
+    /// first vertex by any view. A function of the light subpath alone. (A light subpath from
+    /// a light at infinity is stable exactly when a camera path that escapes is: the lights at
+    /// infinity count as one class, `Bdpt::stable_vertex`.)
     pub(super) fn traces_onto_window(&self, s: usize) -> bool {
         if !self.traced_window || s < 3 {
             return false;

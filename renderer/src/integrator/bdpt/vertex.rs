@@ -205,12 +205,6 @@ impl Vertex {
         }
         let w = w / d2.sqrt();
         let mut pdf = if self.is_infinite_light(frame) {
-            // Light subpaths from infinity start on a disk of the scene's sphere: none reaches
-            // a point beside it or upstream of it (moving geometry can lie there in the pass,
-            // whose sphere bounds only what never changes).
-            if !frame.sphere.reached_from_infinity(next.p, w) {
-                return 0.0;
-            }
             1.0 / (std::f32::consts::PI * frame.sphere.radius * frame.sphere.radius)
         } else {
             let Some(light) = self.light_index() else {

@@ -336,6 +336,19 @@ impl Window<'_> {
         })
     }
 
+    /// True when a light of `frame` (the source's) whose emission alone changes has no scales
+    /// here (`Reuse::no_light_scaling`, or a frame's radiance not a factor of the source's):
+    /// its paths serve their own frame, shifted ones too (`Bdpt::with_scaled_lights_unshifted`).
+    pub(crate) fn lacks_light_scales(&self, frame: &crate::world::FrameScene) -> bool {
+        (0..frame.lights.len() as u32).any(|l| {
+            frame.light_is_scaled(l)
+                && self
+                    .light_scales
+                    .get(l as usize)
+                    .is_none_or(|s| s.is_empty())
+        })
+    }
+
     /// What connection `c`'s estimate is scaled by in slot `g`: its light's radiance there over
     /// the source's where its path ends on a light whose emission alone changes
     /// (`Connection::scaled`, shifted or not), else 1 (and in the negative control that
@@ -447,6 +460,13 @@ impl Window<'_> {
         let (lo, hi) = self.range(f, self.k);
         // The segments to the lenses leave x1 from one of its two sides.
         let origins = [offset_origin(rec.p, rec.ng), offset_origin(rec.p, -rec.ng)];
+        // A background record whose lights at infinity scale, where this window has no scales
+        // for them (`Reuse::no_light_scaling`): its own frame's alone.
+        let sky_unscaled = rec.sky.iter().any(|&(l, _)| {
+            self.light_scales
+                .get(l as usize)
+                .is_none_or(|s| s.is_empty())
+        });
         // Slot h's view of x1, `c` its camera's (`Camera::view`).
         let see = |h: usize, c: Option<crate::camera::CameraView>| {
             let cam = &self.cameras[h];
@@ -466,7 +486,9 @@ impl Window<'_> {
                 // at the pixel where they see it (the others neither produce nor receive
                 // it), its density the camera's of that direction; seen where the camera ray
                 // along it escapes.
-                if !self.background_unmasked && !self.background_at(h, c.raster) {
+                if !self.background_unmasked && !self.background_at(h, c.raster)
+                    || sky_unscaled && h != f
+                {
                     return None;
                 }
                 let density = c.pdf_dir;

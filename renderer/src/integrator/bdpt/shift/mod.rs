@@ -477,7 +477,7 @@ impl Bdpt<'_> {
     /// escapes: it sees every light at infinity at once, and is split among them
     /// (`Bdpt::record_strategy`), which the shift does not do.
     pub(super) fn scaled_place(&self, v: &Vertex) -> bool {
-        v.light_end().is_some_and(|l| self.frame.light_is_scaled(l))
+        !self.scaled_unshifted && v.light_end().is_some_and(|l| self.frame.light_is_scaled(l))
     }
 
     /// x1 carried into every frame of the window (in its order) onto `out`, where it lies
@@ -700,10 +700,13 @@ impl Bdpt<'_> {
         }
         if origin_at_infinity(frame, path, k) {
             // The light subpath's origin at infinity, moved with B: the same direction, the
-            // same density on the scene's disk where that frame's light subpaths along it
-            // reach B's new place (the pass's sphere is the same in every frame), 0 where they
-            // do not (`Vertex::pdf_light`: `redo_densities` then refuses the shift).
+            // same density on the scene's disk, where that frame's light subpaths along it
+            // reach B's new place (the pass's sphere is the same in every frame).
             light[0] = far(&light[0], b, bh.p);
+            let dir = (bh.p - light[0].p).normalize_or_zero();
+            if !frame.sphere.reached_from_infinity(bh.p, dir) {
+                return None;
+            }
         }
         let moved = Path {
             cam,
