@@ -72,10 +72,9 @@ impl Scene {
     /// probability) bounds only what is the same in every frame — the static world and the
     /// UsdLux lights — so it does not change from frame to frame while geometry moves. Light
     /// paths from infinity then cover the static world's sphere; what moves outside its reach
-    /// is lit through the other strategies, whose MIS weights still count the light subpaths
-    /// from infinity as able to reach it (`Vertex::pdf_light`): such a point comes out a
-    /// little dark where those subpaths would carry much of its light (the shift refuses to
-    /// carry a vertex there, `SceneSphere::reached_from_infinity`).
+    /// (`SceneSphere::reached_from_infinity`) is lit through the other strategies, whose MIS
+    /// weights count the light subpaths from infinity as taking nothing there
+    /// (`Bdpt::mis_parts_of`), and the shift carries no light subpath's vertex there.
     pub fn frame_for_reuse(&self, frame_index: usize, options: &FrameOptions) -> FrameScene<'_> {
         self.build_frame_with(frame_index, options, false, true)
     }

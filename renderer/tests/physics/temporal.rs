@@ -489,6 +489,37 @@ fn light_subpaths_from_the_sun_through_a_moving_card_are_shifted() {
 }
 
 #[test]
+fn moving_geometry_beyond_the_static_worlds_sphere_is_lit_from_infinity_in_full() {
+    // The pass's lights at infinity start their light subpaths on a disk of the sphere around
+    // what never changes (the wall), so a moving object reaching beyond it (the sun's card,
+    // stretched to 4 m deep) can be lit there by the other strategies alone. Their MIS weights
+    // counted the light subpaths as able to reach it: the wall it lights came out 21 % dark
+    // (z 30–55) until 2026-12-25; now those strategies take nothing there. Negative control:
+    // shifted paths that keep the source's throughput and weight fail.
+    let mut d = small(shots::sunlit_card(5, 0.6, 0.0));
+    let card = d
+        .meshes
+        .iter()
+        .position(|m| m.path == "/Card")
+        .expect("the card");
+    let renderer::scene::Animated::Static(points) = &mut d.meshes[card].points else {
+        panic!("the card's points are static");
+    };
+    for p in points.iter_mut().filter(|p| p[2] > 1.0) {
+        p[2] = 4.0;
+    }
+    assert!(check("card beyond the sphere", &converges(&d, window(2))));
+    let unweighted = Reuse {
+        shift_unweighted: true,
+        ..window(2)
+    };
+    assert!(!check(
+        "card beyond the sphere, wrong variant",
+        &converges(&d, unweighted)
+    ));
+}
+
+#[test]
 fn paths_through_a_moving_ball_to_a_dimming_sky_are_shifted_and_scaled() {
     // The sunlit ball with its dome dimming and brightening from frame to frame (clouds
     // passing): the lights at infinity scale as one class, the steady sun by 1. Until

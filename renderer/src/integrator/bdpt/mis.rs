@@ -200,6 +200,23 @@ impl Bdpt<'_> {
             _ => None,
         };
 
+        // A light subpath from a light at infinity starts on a disk of the scene's sphere: it
+        // cannot reach a point beside or upstream of it (in the pass the sphere bounds only
+        // the static world, and moving geometry can lie there). The strategies that would have
+        // it reach the path's camera-side end (s = 1: pt; s = 0, pt the light at infinity: the
+        // vertex before it) take nothing of the path, nor those with more light vertices.
+        let unreached = |origin: &Vertex, v: &Vertex| {
+            origin.is_infinite_light(frame)
+                && !frame
+                    .sphere
+                    .reached_from_infinity(v.p, (v.p - origin.p).normalize_or_zero())
+        };
+        let unreached_from = match (s, qs, pt_minus) {
+            (1, Some(q), _) if unreached(q, pt) => Some(t - 1),
+            (0, _, Some(pm)) if unreached(pt, pm) => Some(t - 2),
+            _ => None,
+        };
+
         let term = |x: f32| self.settings.mis_term(x);
         let mut sum = 0.0f32;
         // In reuse mode: light tracing's ratio, and the other terms by where the strategy's
@@ -226,7 +243,11 @@ impl Bdpt<'_> {
             };
             let delta_i = i != t - 1 && cam[i].delta;
             let delta_prev = cam[i - 1].delta;
-            ri *= remap0(rev) / remap0(fwd);
+            ri = if unreached_from.is_some_and(|from| i <= from) {
+                0.0
+            } else {
+                ri * remap0(rev) / remap0(fwd)
+            };
             if delta_i || delta_prev {
                 continue;
             }
