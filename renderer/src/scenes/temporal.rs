@@ -236,15 +236,7 @@ pub fn flicker_box(frames: usize, share: f32) -> SceneDesc {
         peak,
         false,
     );
-    let e = *bulb.emission.at(0);
-    bulb.emission = Animated::Sampled(
-        (0..frames)
-            .map(|i| crate::scene::LightEmission {
-                intensity: peak * (0.3 + 0.7 * (((i * 7 + 3) % 11) as f32 / 10.0)),
-                ..e
-            })
-            .collect(),
-    );
+    key_intensity(&mut bulb, frames, flickering);
     s.lights.push(bulb);
     s
 }
@@ -285,15 +277,7 @@ pub fn dimming_sky(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
         0.6,
         false,
     );
-    let e = *sky.emission.at(0);
-    sky.emission = Animated::Sampled(
-        (0..frames)
-            .map(|i| crate::scene::LightEmission {
-                intensity: 0.6 * (0.35 + 0.65 * (((i * 5 + 2) % 7) as f32 / 6.0)),
-                ..e
-            })
-            .collect(),
-    );
+    key_intensity(&mut sky, frames, dimming);
     s.lights.push(sky);
     let sun = DAffine3::from_rotation_y(0.6) * DAffine3::from_rotation_x(-0.9);
     outdoors(&mut s, frames, travel, (sun_angle, sun), [0.9, 2.6, 0.3]);
@@ -305,16 +289,7 @@ pub fn dimming_sky(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
 /// light whose emission alone changes.
 pub fn flicker_ball_box(frames: usize, travel: f64) -> SceneDesc {
     let mut s = big_ball_box(frames, travel);
-    let light = &mut s.lights[0];
-    let e = *light.emission.at(0);
-    light.emission = Animated::Sampled(
-        (0..frames)
-            .map(|i| crate::scene::LightEmission {
-                intensity: e.intensity * (0.3 + 0.7 * (((i * 7 + 3) % 11) as f32 / 10.0)),
-                ..e
-            })
-            .collect(),
-    );
+    key_intensity(&mut s.lights[0], frames, flickering);
     s
 }
 
@@ -341,6 +316,29 @@ pub fn sunlit_ball(frames: usize, travel: f64, sun_angle: f32) -> SceneDesc {
     s
 }
 
+/// Keys `light`'s intensity over `frames` frames: its own times `factor(frame)`.
+fn key_intensity(light: &mut crate::scene::LightDesc, frames: usize, factor: fn(usize) -> f32) {
+    let e = *light.emission.at(0);
+    light.emission = Animated::Sampled(
+        (0..frames)
+            .map(|i| crate::scene::LightEmission {
+                intensity: e.intensity * factor(i),
+                ..e
+            })
+            .collect(),
+    );
+}
+
+/// A practical flickering: between 0.3 and 1 of its intensity, in no simple order.
+fn flickering(frame: usize) -> f32 {
+    0.3 + 0.7 * (((frame * 7 + 3) % 11) as f32 / 10.0)
+}
+
+/// A sky dimming and brightening (clouds passing): between 0.35 and 1 of its intensity.
+fn dimming(frame: usize) -> f32 {
+    0.35 + 0.65 * (((frame * 5 + 2) % 7) as f32 / 6.0)
+}
+
 /// [`sunlit_ball`] (a sun of zero angle) with its dome dimming and brightening from frame to
 /// frame as [`dimming_sky`]'s (clouds passing): sky light on a moving object, and bounced off
 /// it, from a light at infinity whose emission alone changes.
@@ -351,15 +349,7 @@ pub fn dimming_sunlit_ball(frames: usize, travel: f64) -> SceneDesc {
         .iter_mut()
         .find(|l| l.path == "/Lights/Sky")
         .expect("the sky");
-    let e = *sky.emission.at(0);
-    sky.emission = Animated::Sampled(
-        (0..frames)
-            .map(|i| crate::scene::LightEmission {
-                intensity: e.intensity * (0.35 + 0.65 * (((i * 5 + 2) % 7) as f32 / 6.0)),
-                ..e
-            })
-            .collect(),
-    );
+    key_intensity(sky, frames, dimming);
     s
 }
 
