@@ -329,24 +329,22 @@ impl Window<'_> {
     /// True when connection `c`'s path ends on a light whose emission alone changes and the
     /// pass reuses it scaled ([`Self::light_scale`]).
     fn scales(&self, c: &crate::integrator::bdpt::Connection) -> bool {
-        c.scaled.is_some_and(|l| {
-            self.light_scales
-                .get(l as usize)
-                .is_some_and(|s| !s.is_empty())
-        })
+        c.scaled.is_some_and(|l| self.has_scales(l))
+    }
+
+    /// True when light `l`'s radiance in each frame of the window over the source's is here
+    /// (`light_scales`).
+    fn has_scales(&self, l: u32) -> bool {
+        self.light_scales
+            .get(l as usize)
+            .is_some_and(|s| !s.is_empty())
     }
 
     /// True when a light of `frame` (the source's) whose emission alone changes has no scales
     /// here (`Reuse::no_light_scaling`, or a frame's radiance not a factor of the source's):
     /// its paths serve their own frame, shifted ones too (`Bdpt::with_scaled_lights_unshifted`).
     pub(crate) fn lacks_light_scales(&self, frame: &crate::world::FrameScene) -> bool {
-        (0..frame.lights.len() as u32).any(|l| {
-            frame.light_is_scaled(l)
-                && self
-                    .light_scales
-                    .get(l as usize)
-                    .is_none_or(|s| s.is_empty())
-        })
+        (0..frame.lights.len() as u32).any(|l| frame.light_is_scaled(l) && !self.has_scales(l))
     }
 
     /// What connection `c`'s estimate is scaled by in slot `g`: its light's radiance there over
@@ -462,11 +460,7 @@ impl Window<'_> {
         let origins = [offset_origin(rec.p, rec.ng), offset_origin(rec.p, -rec.ng)];
         // A background record whose lights at infinity scale, where this window has no scales
         // for them (`Reuse::no_light_scaling`): its own frame's alone.
-        let sky_unscaled = rec.sky.iter().any(|&(l, _)| {
-            self.light_scales
-                .get(l as usize)
-                .is_none_or(|s| s.is_empty())
-        });
+        let sky_unscaled = rec.sky.iter().any(|&(l, _)| !self.has_scales(l));
         // Slot h's view of x1, `c` its camera's (`Camera::view`).
         let see = |h: usize, c: Option<crate::camera::CameraView>| {
             let cam = &self.cameras[h];
