@@ -111,6 +111,13 @@ fn check(name: &str, results: &[Agreement]) -> bool {
     ok
 }
 
+/// `d` converges in every frame under the pass at ±2 (`name`), and does not under `wrong`
+/// (the negative control, `wrong_name`).
+fn converges_but_not(name: &str, d: &SceneDesc, (wrong_name, wrong): (&str, Reuse)) {
+    assert!(check(name, &converges(d, window(2))));
+    assert!(!check(wrong_name, &converges(d, wrong)));
+}
+
 #[test]
 fn a_camera_move_converges_to_every_frames_own_answer() {
     // Plain Lambert walls: no light tracing in the pass (nothing can focus light). The camera
@@ -508,15 +515,15 @@ fn moving_geometry_beyond_the_static_worlds_sphere_is_lit_from_infinity_in_full(
     for p in points.iter_mut().filter(|p| p[2] > 1.0) {
         p[2] = 4.0;
     }
-    assert!(check("card beyond the sphere", &converges(&d, window(2))));
     let unweighted = Reuse {
         shift_unweighted: true,
         ..window(2)
     };
-    assert!(!check(
-        "card beyond the sphere, wrong variant",
-        &converges(&d, unweighted)
-    ));
+    converges_but_not(
+        "card beyond the sphere",
+        &d,
+        ("card beyond the sphere, wrong variant", unweighted),
+    );
 }
 
 #[test]
@@ -1187,13 +1194,12 @@ fn caustics_of_delta_lights_converge_in_the_pass() {
         resolution: [24, 24],
     };
     assert!(reuse_blocker(&Scene::new(d.clone()), &s, &o).is_none());
-    assert!(check("caustic", &converges(&d, window(2))));
     // ...and the same test catches a pass without light tracing (negative control).
     let without = Reuse {
         no_light_tracing: true,
         ..window(2)
     };
-    assert!(!check("caustic, no light tracing", &converges(&d, without)));
+    converges_but_not("caustic", &d, ("caustic, no light tracing", without));
     // Beside a glowing card that slides, light sampling changes between frames and the pass
     // would have to leave light tracing out: it renders frame by frame instead. Held still,
     // the card leaves the pass its light tracing.
@@ -1502,12 +1508,11 @@ fn a_glowing_panel_beside_a_moving_ball_converges_with_light_tracing() {
     let d = small(shots::glowing_panel_ball(5, 0.5, 0.2, 1.0));
     let scene = Scene::new(d.clone());
     assert!(scene.light_sampling_is_stable() && scene.may_focus_light(MIN_REUSE_ROUGHNESS));
-    assert!(check("glowing panel", &converges(&d, window(2))));
     let trusting = Reuse {
         trust_every_path: true,
         ..window(2)
     };
-    assert!(!check("glowing panel, trusting", &converges(&d, trusting)));
+    converges_but_not("glowing panel", &d, ("glowing panel, trusting", trusting));
     // A panel that moves, blinks or changes colour is not the same lights in every frame: the
     // pass keeps light tracing and shifts out, and still converges. (With the plastic wall:
     // without light tracing the metal's caustics speckle too much for this test.)
