@@ -512,11 +512,27 @@ mod default_window_tests {
             m.opacity = crate::scene::Input::Constant(0.0);
         }
         assert_eq!(window(glass), 0);
-        // A light that only moves: the paths it ends are shifted, the shot takes the window
-        // of moving geometry; one whose intensity changes (the paths it ends reused scaled)
-        // that of a still world; one that goes dark, or hides, renders frame by frame.
-        let moving = window(moving_light_box(9, 0.4));
-        assert!((1..=4).contains(&moving), "{moving}");
+        // A light that only moves: the paths it ends are shifted; where such lights carry
+        // most of the light, the window is `MOVING_LIGHT_WINDOW`, where they carry little,
+        // that of moving geometry (here the same static light beside it, nine times as
+        // bright). One whose intensity changes (the paths it ends reused scaled) takes that of
+        // a still world; one that goes dark, or hides, renders frame by frame.
+        assert_eq!(
+            window(moving_light_box(9, 0.4)),
+            crate::temporal::MOVING_LIGHT_WINDOW
+        );
+        let mut faint = moving_light_box(9, 0.4);
+        let mut key = faint.lights[0].clone();
+        key.path = "/Lights/Key".into();
+        key.transform = crate::scene::Animated::Static(*key.transform.at(0));
+        let e = *key.emission.at(0);
+        key.emission = crate::scene::Animated::Static(crate::scene::LightEmission {
+            intensity: 9.0 * e.intensity,
+            ..e
+        });
+        faint.lights.push(key);
+        let faint = window(faint);
+        assert!((2..=4).contains(&faint), "{faint}");
         let dimmed = |to: f32| {
             let mut d = dolly_box(9, 0.6);
             for l in &mut d.lights {

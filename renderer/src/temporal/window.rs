@@ -28,9 +28,9 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// a shot with moving geometry gets at most 4 (its per-frame visibility costs more, and
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
 /// `aovs` at the shot's resolution (a light that only moves counts as moving geometry: the
-/// paths it ends are shifted; on the bench's sliding light at ±4 the pass matched frame by
-/// frame at equal error, 1.0–1.1×, with 2.6× less flicker; a light whose intensity or colour
-/// alone changes moves nothing). One with a light the pass cannot follow
+/// paths it ends are shifted; where the lights that move carry more than half the shot's light,
+/// at most [`MOVING_LIGHT_WINDOW`]; a light whose intensity or colour alone changes moves
+/// nothing). One with a light the pass cannot follow
 /// ([`a_light_changes`]), or whose first frame shows
 /// mostly surfaces no other frame can reuse (narrow lobes count as reusable where the camera
 /// holds still there, or where the pass reuses them: no light tracing), renders frame by
@@ -58,6 +58,11 @@ pub fn default_window(
     .min(fits as u32)
     .max(1);
     let frame = scene.frame(frames[0], options);
+    let cap = if moving_lights_share(&frame) > 0.5 {
+        cap.min(MOVING_LIGHT_WINDOW)
+    } else {
+        cap
+    };
     // Where a quarter of the picture or more is something no other frame can reuse (glossy or
     // glass surfaces, moving objects), the pass pays its window for little: measured at 0.7×
     // the efficiency of frame by frame on `scenes::temporal::glossy_pan` (a glossy block and
@@ -116,6 +121,26 @@ pub fn default_window(
         cap as f32
     };
     (k.floor() as u32).clamp(1, cap)
+}
+
+/// The most frames each side where the lights that move carry most of the shot's light: the
+/// paths such a light ends are shifted into every frame of the window (`shift/carry.rs`), each
+/// shift costing a re-evaluation and a visibility test per frame, and what they gain falls with
+/// how far the light has moved. On the bench's sliding light
+/// (`cargo bench -p renderer --bench temporal -- medium light k=K`, 2026-12-25, four runs of ±1,
+/// three of ±2 and of ±4), speed-up at equal error at 1 / 2 / 4 / 8 spp: ±1 1.0–1.1 / 0.9–1.1
+/// / 1.1–1.5 / 1.2–1.4×, ±2 0.9–1.1 / 0.9–1.0 / 1.2–1.4 / 1.1–1.3×, ±4 0.8–0.9 / 0.8 / 1.0–1.1 /
+/// 0.8–1.0×.
+pub const MOVING_LIGHT_WINDOW: u32 = 1;
+
+/// The share of the frame's light selection (by power) that goes to lights that move: UsdLux
+/// lights not the same in every frame whose emission does not merely scale (where the lights
+/// sample alike, such a light only moves).
+fn moving_lights_share(frame: &crate::world::FrameScene) -> f32 {
+    (0..frame.lights.len() as u32)
+        .filter(|&l| !frame.light_is_stable(l) && !frame.light_is_scaled(l))
+        .map(|l| frame.selector.pmf(l as usize))
+        .sum()
 }
 
 /// True when a light changes over the shot in a way the pass cannot follow: its visibility,
