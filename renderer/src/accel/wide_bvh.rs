@@ -278,6 +278,22 @@ pub fn traverse(
     traverse_prefetching(bvh, ray, Lanes, t_max, |_, _| {}, leaf);
 }
 
+/// [`traverse`] with the box test in AVX2 where the CPU has it ([`super::avx2`]: the same
+/// answers), for walks whose leaves are cheap next to their box tests (a top level over
+/// clusters or instances).
+#[inline(always)]
+pub fn traverse_dispatched(
+    bvh: &WideBvh,
+    ray: &BoxRay,
+    t_max: &mut f32,
+    leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+) {
+    match super::avx2::Avx2::detect() {
+        Some(avx2) => avx2.run(|| traverse_prefetching(bvh, ray, avx2, t_max, |_, _| {}, leaf)),
+        None => traverse(bvh, ray, t_max, leaf),
+    }
+}
+
 /// [`traverse`] with the box test `test`, calling `prefetch(first, count)` for each leaf the ray
 /// enters that waits on the stack, so its items are fetched while the nearer children are tested.
 #[inline(always)]

@@ -11,6 +11,7 @@ use super::swept::SweptMesh;
 use super::{Cluster, DynamicInstance, MAX_WINDOW, Mfvds, MfvdsError, NO_MEMBER, Placement};
 use crate::accel::bvh::Bvh;
 use crate::accel::tlas::Accel;
+use crate::accel::wide_bvh::WideBvh;
 use crate::geometry::Aabb;
 
 /// How the dynamic instances are clustered.
@@ -106,7 +107,8 @@ impl Mfvds {
                 .for_each(|(c, run)| c.swept = SweptMesh::build(&placements[run.clone()]));
         }
         let swept: Vec<Aabb> = clusters.iter().map(|c| c.bvh.bounds()).collect();
-        let top = Bvh::build(&swept);
+        let binary = Bvh::build(&swept);
+        let top = WideBvh::from_binary(&binary, |first, count| (first, count));
         let per_frame = per_frame_raw
             .into_iter()
             .map(|slot| {
@@ -124,6 +126,7 @@ impl Mfvds {
             placements,
             clusters,
             top,
+            top_order: binary.indices,
             per_frame,
         })
     }

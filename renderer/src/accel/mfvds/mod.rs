@@ -18,7 +18,7 @@
 //!    where the cluster is a deforming mesh's (one transform, the same triangles, a bottom
 //!    level per frame) also one BVH over its triangles swept across its placements, whose
 //!    packet tests answer four placements at once (`swept`, for queries over many frames);
-//! 3. builds the top BVH over the clusters' swept boxes.
+//! 3. builds the top BVH over the clusters' swept boxes (8-wide, as the static world's top level).
 //!
 //! A query for one or two frames looks each cluster's placement in those frames up (one
 //! object's cluster holds at most one per frame) rather than walking the cluster's BVH.
@@ -90,6 +90,7 @@ use glam::Affine3A;
 use super::blas::Blas;
 use super::bvh::Bvh;
 use super::tlas::Accel;
+use super::wide_bvh::WideBvh;
 use crate::geometry::Aabb;
 
 pub use build::BuildOptions;
@@ -180,8 +181,11 @@ pub struct Mfvds {
     /// Grouped by cluster.
     placements: Vec<Placement>,
     clusters: Vec<Cluster>,
-    /// Over the clusters' swept boxes.
-    top: Bvh,
+    /// Over the clusters' swept boxes: the binary SAH tree collapsed to eight children a node,
+    /// tested at once in SIMD lanes, as the static world's top level is.
+    top: WideBvh,
+    /// The top tree's leaf order: leaf item `k` is cluster `top_order[k]`.
+    top_order: Vec<u32>,
     /// Per frame slot: (id, placement index), sorted by id.
     per_frame: Vec<Vec<(u32, u32)>>,
 }

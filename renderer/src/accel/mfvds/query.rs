@@ -10,6 +10,7 @@ use glam::Affine3A;
 
 use super::{Cluster, Mfvds, Placement, swept};
 use crate::accel::traverse::traverse;
+use crate::accel::wide_bvh::{self, BoxRay};
 use crate::accel::triangle::RayPrep;
 use crate::geometry::Ray;
 
@@ -240,14 +241,13 @@ impl Mfvds {
         reached: &mut Reached,
     ) -> Option<MfHit> {
         let mut best = None;
-        traverse(
+        wide_bvh::traverse_dispatched(
             &self.top,
-            world.org,
-            world.inv_dir,
+            &BoxRay::new(world.org, world.inv_dir),
             t_max,
             |first, count, t_max| {
                 for k in first..first + count {
-                    let index = self.top.indices[k as usize];
+                    let index = self.top_order[k as usize];
                     reached.push(index);
                     let c = &self.clusters[index as usize];
                     // One object's cluster holds at most one placement per frame.
@@ -287,14 +287,13 @@ impl Mfvds {
         }
         let mut blocked = 0u64;
         let mut t = t_max;
-        traverse(
+        wide_bvh::traverse_dispatched(
             &self.top,
-            world.org,
-            world.inv_dir,
+            &BoxRay::new(world.org, world.inv_dir),
             &mut t,
             |first, count, t_max| {
                 (first..first + count).any(|k| {
-                    let c = &self.clusters[self.top.indices[k as usize] as usize];
+                    let c = &self.clusters[self.top_order[k as usize] as usize];
                     self.blocked_in_cluster(c, ray, world, *t_max, todo, skip, &mut blocked)
                 })
             },
