@@ -10,7 +10,7 @@ use super::blas::Blas;
 use super::bvh::Bvh;
 use super::fan::{Fan, Touched};
 use super::triangle::RayPrep;
-use super::wide_bvh::{BoxRay, WideBvh, traverse};
+use super::wide_bvh::{BoxRay, WideBvh, traverse_dispatched};
 use crate::geometry::{Aabb, Motion, Ray};
 
 /// One placed bottom-level structure.
@@ -102,7 +102,7 @@ impl Accel {
                 prim,
             });
         }
-        traverse(
+        traverse_dispatched(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
             &mut t_max,
@@ -136,7 +136,7 @@ impl Accel {
             return self.blas[inst.blas as usize].occluded(&prep, t_max);
         }
         let mut hit = false;
-        traverse(
+        traverse_dispatched(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
             &mut t_max,
