@@ -51,18 +51,6 @@ impl Node {
     pub fn is_leaf(&self) -> bool {
         self.count > 0
     }
-
-    /// Entry distance of the ray into the node's box, if it enters before `t_max`.
-    #[inline(always)]
-    pub fn hit(&self, org: Vec3A, inv_dir: Vec3A, t_max: f32) -> Option<f32> {
-        let t0 = (Vec3A::from(self.min) - org) * inv_dir;
-        let t1 = (Vec3A::from(self.max) - org) * inv_dir;
-        let near = t0.min(t1).max_element().max(0.0);
-        // A robust far bound: scaled by 1 + 2γ(3) so rounding never culls a grazing hit
-        // (Ize, "Robust BVH Ray Traversal", JCGT 2013).
-        let far = t0.max(t1).min_element() * 1.000_000_4;
-        (near <= far && near < t_max).then_some(near)
-    }
 }
 
 /// Two sibling nodes in one cache line.

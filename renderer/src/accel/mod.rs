@@ -2,11 +2,10 @@
 //!
 //! - [`bvh`]: the binned-SAH binary BVH both levels are built as, in parallel.
 //! - [`wide_bvh`]: that tree collapsed to eight children per node, and the traversal loop shared
-//!   by both levels and by closest-hit and any-hit queries: eight child boxes per SIMD test,
-//!   nearest child first, any-hit stopping at the first hit.
+//!   by both levels, the multi-frame structure's and closest-hit and any-hit queries: eight child
+//!   boxes per SIMD test, nearest child first, any-hit stopping at the first hit.
 //! - `avx2`: the wide box test in AVX2 behind run-time detection (the one module allowed
 //!   `unsafe`).
-//! - `traverse`: the traversal loop of the binary tree, for structures that keep it binary.
 //! - [`triangle`]: watertight ray/triangle intersection; [`triangle_packet`]: the same test on
 //!   four triangles at once, bit for bit.
 //! - [`blas`]: the bottom level, one per mesh or prototype mesh, in object space; static meshes are
@@ -24,7 +23,6 @@ pub mod bvh;
 pub mod fan;
 pub mod mfvds;
 pub mod tlas;
-mod traverse;
 pub mod triangle;
 pub mod triangle_packet;
 pub mod wide_bvh;

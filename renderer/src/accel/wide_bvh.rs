@@ -13,8 +13,9 @@
 //! Traversal ([`traverse`]) is ordered: the children a ray enters are visited nearest first, the
 //! others wait on a stack with their entry distance, so a subtree that a closer hit has since ruled
 //! out is dropped without a box test. The box test keeps the robust far bound of the binary
-//! kernel (a box is entered exactly when the binary kernel entered it), so the wide tree answers
-//! every query as the binary one did, up to which of two triangles hit at the same distance wins.
+//! kernel it replaced (Ize, "Robust BVH Ray Traversal", JCGT 2013: a box is entered exactly when
+//! that kernel entered it), so the wide tree answers every query as the binary one did, up to
+//! which of two triangles hit at the same distance wins.
 
 use glam::Vec3A;
 use wide::{CmpLe, CmpLt, f32x8};

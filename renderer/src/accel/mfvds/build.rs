@@ -89,10 +89,12 @@ impl Mfvds {
                     new_index.insert(Arc::as_ptr(p), placements.len() as u32);
                     placements.push(Placement::clone(p));
                 }
+                let binary = Bvh::build(&boxes);
                 clusters.push(Cluster {
                     first,
                     frames,
-                    bvh: Bvh::build(&boxes),
+                    bvh: WideBvh::from_binary(&binary, |first, count| (first, count)),
+                    order: binary.indices,
                     by_frame,
                     swept: None,
                 });

@@ -88,7 +88,6 @@ use std::sync::Arc;
 use glam::Affine3A;
 
 use super::blas::Blas;
-use super::bvh::Bvh;
 use super::tlas::Accel;
 use super::wide_bvh::WideBvh;
 use crate::geometry::Aabb;
@@ -145,12 +144,15 @@ impl Placement {
 /// Placements of one id in a run of frames, with a BVH over them.
 #[derive(Debug)]
 struct Cluster {
-    /// The cluster's placements are `placements[first..first + count]`; the BVH's indices are
-    /// relative to `first`.
+    /// The cluster's placements are `placements[first..first + count]`; the BVH's leaf items
+    /// index `order`, whose entries are relative to `first`.
     first: u32,
     /// Union of the placements' frames: a query for one frame skips clusters without it.
     frames: u64,
-    bvh: Bvh,
+    /// Over the placements' boxes, 8-wide.
+    bvh: WideBvh,
+    /// The BVH's leaf order: leaf item `k` is placement `first + order[k]`.
+    order: Vec<u32>,
     /// Per frame slot: the placement (relative to `first`) that holds the frame, or
     /// [`NO_MEMBER`]. A cluster is one object's, so each frame has at most one; a query for a
     /// frame or two looks its placements up instead of walking the cluster's BVH (whose boxes,

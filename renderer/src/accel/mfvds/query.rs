@@ -9,9 +9,8 @@
 use glam::Affine3A;
 
 use super::{Cluster, Mfvds, Placement, swept};
-use crate::accel::traverse::traverse;
-use crate::accel::wide_bvh::{self, BoxRay};
 use crate::accel::triangle::RayPrep;
+use crate::accel::wide_bvh::{self, BoxRay};
 use crate::geometry::Ray;
 
 /// What a hit lies on.
@@ -359,13 +358,12 @@ impl Mfvds {
             return *blocked == todo;
         }
         let mut t = t_max;
-        traverse(
+        wide_bvh::traverse_dispatched(
             &c.bvh,
-            world.org,
-            world.inv_dir,
+            &BoxRay::new(world.org, world.inv_dir),
             &mut t,
             |first, count, _| {
-                (first..first + count).any(|j| test(c.first + c.bvh.indices[j as usize], blocked))
+                (first..first + count).any(|j| test(c.first + c.order[j as usize], blocked))
             },
         );
         *blocked == todo
