@@ -75,7 +75,7 @@ use glam::UVec2;
 use rayon::prelude::*;
 
 pub use reuse::ReuseCounts;
-pub use window::{FILM_BUDGET, MOVING_LIGHT_WINDOW, a_light_changes, default_window};
+pub use window::{FILM_BUDGET, MOVING_LIGHT_TURN, a_light_changes, default_window};
 
 use crate::aov::{Aov, MotionVectors, first_hit_of};
 use crate::camera::Camera;

@@ -512,15 +512,17 @@ mod default_window_tests {
             m.opacity = crate::scene::Input::Constant(0.0);
         }
         assert_eq!(window(glass), 0);
-        // A light that only moves: the paths it ends are shifted; where such lights carry
-        // most of the light, the window is `MOVING_LIGHT_WINDOW`, where they carry little,
-        // that of moving geometry (here the same static light beside it, nine times as
-        // bright). One whose intensity changes (the paths it ends reused scaled) takes that of
-        // a still world; one that goes dark, or hides, renders frame by frame.
-        assert_eq!(
-            window(moving_light_box(9, 0.4)),
-            crate::temporal::MOVING_LIGHT_WINDOW
-        );
+        // A light that only moves: the paths it ends are shifted. Where such lights carry
+        // most of the light, the window spans the frames over which they turn by
+        // `MOVING_LIGHT_TURN` seen from the scene: the box's light sliding 0.05 a frame across
+        // its ceiling (0.04 rad a frame) gets ±1, sliding an eighth as fast the window of
+        // moving geometry; where they carry little (the same static light beside it, nine
+        // times as bright), that of moving geometry too. One whose intensity changes (the
+        // paths it ends reused scaled) takes the window of a still world; one that goes dark,
+        // or hides, renders frame by frame.
+        assert_eq!(window(moving_light_box(9, 0.4)), 1);
+        let slow = window(moving_light_box(9, 0.05));
+        assert!((3..=4).contains(&slow), "{slow}");
         let mut faint = moving_light_box(9, 0.4);
         let mut key = faint.lights[0].clone();
         key.path = "/Lights/Key".into();
@@ -532,7 +534,7 @@ mod default_window_tests {
         });
         faint.lights.push(key);
         let faint = window(faint);
-        assert!((2..=4).contains(&faint), "{faint}");
+        assert!((3..=4).contains(&faint), "{faint}");
         let dimmed = |to: f32| {
             let mut d = dolly_box(9, 0.6);
             for l in &mut d.lights {

@@ -29,8 +29,8 @@ pub const FILM_BUDGET: u64 = 16 << 30;
 /// disocclusions cut reuse short); and at most what [`FILM_BUDGET`] holds of frames with
 /// `aovs` at the shot's resolution (a light that only moves counts as moving geometry: the
 /// paths it ends are shifted; where the lights that move carry more than half the shot's light,
-/// at most [`MOVING_LIGHT_WINDOW`]; a light whose intensity or colour alone changes moves
-/// nothing). One with a light the pass cannot follow
+/// at most the frames over which they turn by [`MOVING_LIGHT_TURN`] seen from the scene; a light
+/// whose intensity or colour alone changes moves nothing). One with a light the pass cannot follow
 /// ([`a_light_changes`]), or whose first frame shows
 /// mostly surfaces no other frame can reuse (narrow lobes count as reusable where the camera
 /// holds still there, or where the pass reuses them: no light tracing), renders frame by
@@ -58,11 +58,6 @@ pub fn default_window(
     .min(fits as u32)
     .max(1);
     let frame = scene.frame(frames[0], options);
-    let cap = if moving_lights_share(&frame) > 0.5 {
-        cap.min(MOVING_LIGHT_WINDOW)
-    } else {
-        cap
-    };
     // Where a quarter of the picture or more is something no other frame can reuse (glossy or
     // glass surfaces, moving objects), the pass pays its window for little: measured at 0.7×
     // the efficiency of frame by frame on `scenes::temporal::glossy_pan` (a glossy block and
@@ -101,6 +96,11 @@ pub fn default_window(
         })
         .chain([0.5 * (lo + hi)])
         .collect();
+    let cap = if moving_lights_share(&frame) > 0.5 {
+        moving_light_window(scene, frames, &corners).map_or(cap, |k| k.clamp(1, cap))
+    } else {
+        cap
+    };
     let mut moves: Vec<f32> = Vec::new();
     for pair in cams.windows(2) {
         for &c in &corners {
@@ -123,15 +123,58 @@ pub fn default_window(
     (k.floor() as u32).clamp(1, cap)
 }
 
-/// The most frames each side where the lights that move carry most of the shot's light: the
-/// paths such a light ends are shifted into every frame of the window (`shift/carry.rs`), each
-/// shift costing a re-evaluation and a visibility test per frame, and what they gain falls with
-/// how far the light has moved. On the bench's sliding light
-/// (`cargo bench -p renderer --bench temporal -- medium light k=K`, 2026-12-25, four runs of ±1,
-/// three of ±2 and of ±4), speed-up at equal error at 1 / 2 / 4 / 8 spp: ±1 1.0–1.1 / 0.9–1.1
-/// / 1.1–1.5 / 1.2–1.4×, ±2 0.9–1.1 / 0.9–1.0 / 1.2–1.4 / 1.1–1.3×, ±4 0.8–0.9 / 0.8 / 1.0–1.1 /
-/// 0.8–1.0×.
-pub const MOVING_LIGHT_WINDOW: u32 = 1;
+/// The most a light that moves may turn, seen from the scene, between a source frame and the
+/// farthest frame of its window (radians), where the lights that move carry most of the shot's
+/// light: the paths such a light ends are shifted into every frame of the window
+/// (`shift/carry.rs`), each shift costing a re-evaluation and a visibility test per frame, and
+/// what a shift gains falls as the light's direction from what it lights turns away from the
+/// source's. Measured (2026-12-25, speed-up at equal error at 1 / 2 / 4 / 8 spp): the bench's
+/// light sliding along the box's ceiling (`cargo bench -p renderer --bench temporal -- medium
+/// light k=K`, 0.021 rad a frame by [`default_window`]'s median) gains most at ±1 (1.0–1.1 /
+/// 0.9–1.1 / 1.1–1.5 / 1.2–1.4× over four runs; ±2 0.9–1.1 / 0.9–1.0 / 1.2–1.4 / 1.1–1.3×,
+/// ±4 0.8 / 0.8 / 1.0 / 0.9×); the real shader ball's light rig sliding above it
+/// (`bench/real_rig.sh`, 0.0049 rad a frame) at ±4, the most moving geometry gets (0.98 /
+/// 1.34× at 4 / 8 spp; ±2 0.91 / 1.05×, ±1 0.89 / 0.96×). This turn gives them ±1 and ±4.
+pub const MOVING_LIGHT_TURN: f32 = 0.03;
+
+/// The window over which the lights that move turn by [`MOVING_LIGHT_TURN`] seen from
+/// `points` (the scene box's corners and centre): the median over the lights, the points and
+/// the shot's frame steps of the angle a light's position turns by in one step. `None` where no
+/// light moves.
+fn moving_light_window(scene: &Scene, frames: &[usize], points: &[glam::Vec3]) -> Option<u32> {
+    let time = &scene.desc.time;
+    let mut turns: Vec<f32> = Vec::new();
+    for l in scene
+        .desc
+        .lights
+        .iter()
+        .filter(|l| !l.transform.is_static())
+    {
+        let at = |f: usize| {
+            let key = time.frame_sample_index(f).unwrap_or(0);
+            l.transform.at(key).translation.as_vec3()
+        };
+        for pair in frames.windows(2) {
+            let (a, b) = (at(pair[0]), at(pair[1]));
+            for &p in points {
+                let (da, db) = (a - p, b - p);
+                if da.length() > 0.0 && db.length() > 0.0 {
+                    turns.push(da.angle_between(db));
+                }
+            }
+        }
+    }
+    if turns.is_empty() {
+        return None;
+    }
+    turns.sort_by(f32::total_cmp);
+    let median = turns[turns.len() / 2];
+    Some(if median > 0.0 {
+        (MOVING_LIGHT_TURN / median).floor().min(MAX_WINDOW as f32) as u32
+    } else {
+        MAX_WINDOW
+    })
+}
 
 /// The share of the frame's light selection (by power) that goes to lights that move: UsdLux
 /// lights not the same in every frame whose emission does not merely scale (where the lights
