@@ -525,7 +525,7 @@ mod default_window_tests {
         assert!((3..=4).contains(&slow), "{slow}");
         let mut faint = moving_light_box(9, 0.4);
         let mut key = faint.lights[0].clone();
-        key.path = "/Lights/Key".into();
+        key.path = "/Lights/Fill".into();
         key.transform = crate::scene::Animated::Static(*key.transform.at(0));
         let e = *key.emission.at(0);
         key.emission = crate::scene::Animated::Static(crate::scene::LightEmission {
@@ -535,6 +535,30 @@ mod default_window_tests {
         faint.lights.push(key);
         let faint = window(faint);
         assert!((3..=4).contains(&faint), "{faint}");
+        // The turn is weighed by each light's share: the fast light beside a slow one nine
+        // times as bright takes the slow one's window. A light turning in place (0.1 rad a
+        // frame about its own axis) turns as it lights: ±1.
+        let mut pair = moving_light_box(9, 0.4);
+        let mut slow_key = moving_light_box(9, 0.05).lights[0].clone();
+        slow_key.path = "/Lights/Fill".into();
+        let e = *slow_key.emission.at(0);
+        slow_key.emission = crate::scene::Animated::Static(crate::scene::LightEmission {
+            intensity: 9.0 * e.intensity,
+            ..e
+        });
+        pair.lights.push(slow_key);
+        let pair = window(pair);
+        assert!((3..=4).contains(&pair), "{pair}");
+        let mut turning = moving_light_box(9, 0.0);
+        for l in &mut turning.lights {
+            let m = *l.transform.at(0);
+            l.transform = crate::scene::Animated::Sampled(
+                (0..9)
+                    .map(|i| m * glam::DAffine3::from_rotation_y(0.1 * i as f64))
+                    .collect(),
+            );
+        }
+        assert_eq!(window(turning), 1);
         let dimmed = |to: f32| {
             let mut d = dolly_box(9, 0.6);
             for l in &mut d.lights {

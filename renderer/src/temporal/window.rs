@@ -97,7 +97,7 @@ pub fn default_window(
         .chain([0.5 * (lo + hi)])
         .collect();
     let cap = if moving_lights_share(&frame) > 0.5 {
-        moving_light_window(scene, frames, &corners).map_or(cap, |k| k.clamp(1, cap))
+        moving_light_window(scene, &frame, frames, &corners).map_or(cap, |k| k.clamp(1, cap))
     } else {
         cap
     };
@@ -137,51 +137,88 @@ pub fn default_window(
 /// 1.34× at 4 / 8 spp; ±2 0.91 / 1.05×, ±1 0.89 / 0.96×). This turn gives them ±1 and ±4.
 pub const MOVING_LIGHT_TURN: f32 = 0.03;
 
-/// The window over which the lights that move turn by [`MOVING_LIGHT_TURN`] seen from
-/// `points` (the scene box's corners and centre): the median over the lights, the points and
-/// the shot's frame steps of the angle a light's position turns by in one step. `None` where no
-/// light moves.
-fn moving_light_window(scene: &Scene, frames: &[usize], points: &[glam::Vec3]) -> Option<u32> {
+/// The window over which the lights that move turn by [`MOVING_LIGHT_TURN`]: the median, each
+/// light weighted by its share of the frame's light selection, over the lights, the shot's
+/// frame steps and `points` (the scene box's corners and centre) of how far a light turns in
+/// one step, seen from the point: the angle its position turns by from there, or the angle its
+/// own axes turn by where that is larger (a light turning in place). `None` where no light
+/// moves. The lights are `frame`'s UsdLux lights that move (as [`moving_lights_share`] counts
+/// them), found in the shot by their prims.
+fn moving_light_window(
+    scene: &Scene,
+    frame: &crate::world::FrameScene,
+    frames: &[usize],
+    points: &[glam::Vec3],
+) -> Option<u32> {
     let time = &scene.desc.time;
-    let mut turns: Vec<f32> = Vec::new();
-    for l in scene
-        .desc
-        .lights
-        .iter()
-        .filter(|l| !l.transform.is_static())
-    {
-        let at = |f: usize| {
-            let key = time.frame_sample_index(f).unwrap_or(0);
-            l.transform.at(key).translation.as_vec3()
+    // (turn, weight) of every light, step and point.
+    let mut turns: Vec<(f64, f64)> = Vec::new();
+    for l in moving_lights(frame) {
+        let light = &frame.lights[l as usize];
+        let Some(desc) = scene.desc.lights.iter().find(|d| d.path == light.path) else {
+            continue;
         };
+        let pose = |f: usize| *desc.transform.at(time.frame_sample_index(f).unwrap_or(0));
+        let mut own: Vec<f64> = Vec::new();
         for pair in frames.windows(2) {
-            let (a, b) = (at(pair[0]), at(pair[1]));
+            let (a, b) = (pose(pair[0]), pose(pair[1]));
+            let axes = [glam::DVec3::X, glam::DVec3::Z]
+                .map(|axis| {
+                    let (u, v) = (a.transform_vector3(axis), b.transform_vector3(axis));
+                    if u.length() > 0.0 && v.length() > 0.0 {
+                        u.angle_between(v)
+                    } else {
+                        0.0
+                    }
+                })
+                .into_iter()
+                .fold(0.0, f64::max);
             for &p in points {
-                let (da, db) = (a - p, b - p);
-                if da.length() > 0.0 && db.length() > 0.0 {
-                    turns.push(da.angle_between(db));
-                }
+                let p = p.as_dvec3();
+                let (da, db) = (a.translation - p, b.translation - p);
+                let seen = if da.length() > 0.0 && db.length() > 0.0 {
+                    da.angle_between(db)
+                } else {
+                    0.0
+                };
+                own.push(seen.max(axes));
             }
         }
+        let weight = f64::from(frame.selector.pmf(l as usize)) / own.len().max(1) as f64;
+        turns.extend(own.into_iter().map(|t| (t, weight)));
     }
-    if turns.is_empty() {
+    let total: f64 = turns.iter().map(|&(_, w)| w).sum();
+    if turns.is_empty() || !(total > 0.0) {
         return None;
     }
-    turns.sort_by(f32::total_cmp);
-    let median = turns[turns.len() / 2];
+    turns.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut below = 0.0;
+    let median = turns
+        .iter()
+        .find(|&&(_, w)| {
+            below += w;
+            below >= 0.5 * total
+        })
+        .map_or(0.0, |&(t, _)| t);
     Some(if median > 0.0 {
-        (MOVING_LIGHT_TURN / median).floor().min(MAX_WINDOW as f32) as u32
+        (f64::from(MOVING_LIGHT_TURN) / median)
+            .floor()
+            .min(f64::from(MAX_WINDOW)) as u32
     } else {
         MAX_WINDOW
     })
 }
 
-/// The share of the frame's light selection (by power) that goes to lights that move: UsdLux
-/// lights not the same in every frame whose emission does not merely scale (where the lights
-/// sample alike, such a light only moves).
-fn moving_lights_share(frame: &crate::world::FrameScene) -> f32 {
-    (0..frame.lights.len() as u32)
+/// The frame's UsdLux lights (first in its list) that move: not the same in every frame, their
+/// emission not merely scaled (where the lights sample alike, such a light only moves).
+fn moving_lights<'f>(frame: &'f crate::world::FrameScene<'_>) -> impl Iterator<Item = u32> + 'f {
+    (0..frame.scaled_lights.len() as u32)
         .filter(|&l| !frame.light_is_stable(l) && !frame.light_is_scaled(l))
+}
+
+/// The share of the frame's light selection (by power) that goes to [`moving_lights`].
+fn moving_lights_share(frame: &crate::world::FrameScene) -> f32 {
+    moving_lights(frame)
         .map(|l| frame.selector.pmf(l as usize))
         .sum()
 }
