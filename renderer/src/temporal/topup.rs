@@ -523,15 +523,20 @@ mod default_window_tests {
         assert_eq!(window(moving_light_box(9, 0.4)), 1);
         let slow = window(moving_light_box(9, 0.05));
         assert!((3..=4).contains(&slow), "{slow}");
+        // A second light, /Lights/Fill: `light` nine times as bright.
+        let nine_times = |light: &crate::scene::LightDesc| {
+            let mut fill = light.clone();
+            fill.path = "/Lights/Fill".into();
+            let e = *fill.emission.at(0);
+            fill.emission = crate::scene::Animated::Static(crate::scene::LightEmission {
+                intensity: 9.0 * e.intensity,
+                ..e
+            });
+            fill
+        };
         let mut faint = moving_light_box(9, 0.4);
-        let mut key = faint.lights[0].clone();
-        key.path = "/Lights/Fill".into();
+        let mut key = nine_times(&faint.lights[0]);
         key.transform = crate::scene::Animated::Static(*key.transform.at(0));
-        let e = *key.emission.at(0);
-        key.emission = crate::scene::Animated::Static(crate::scene::LightEmission {
-            intensity: 9.0 * e.intensity,
-            ..e
-        });
         faint.lights.push(key);
         let faint = window(faint);
         assert!((3..=4).contains(&faint), "{faint}");
@@ -539,14 +544,8 @@ mod default_window_tests {
         // times as bright takes the slow one's window. A light turning in place (0.1 rad a
         // frame about its own axis) turns as it lights: ±1.
         let mut pair = moving_light_box(9, 0.4);
-        let mut slow_key = moving_light_box(9, 0.05).lights[0].clone();
-        slow_key.path = "/Lights/Fill".into();
-        let e = *slow_key.emission.at(0);
-        slow_key.emission = crate::scene::Animated::Static(crate::scene::LightEmission {
-            intensity: 9.0 * e.intensity,
-            ..e
-        });
-        pair.lights.push(slow_key);
+        pair.lights
+            .push(nine_times(&moving_light_box(9, 0.05).lights[0]));
         let pair = window(pair);
         assert!((3..=4).contains(&pair), "{pair}");
         let mut turning = moving_light_box(9, 0.0);
