@@ -1,4 +1,4 @@
-//! The top level: a 4-wide BVH over placed instances of bottom-level structures, each with its
+//! The top level: an 8-wide BVH over placed instances of bottom-level structures, each with its
 //! transform at the frame or its transforms at the motion keys inside the shutter. A ray is taken
 //! into an instance's object space once per visit of its top-level leaf.
 
@@ -7,10 +7,9 @@ use std::sync::Arc;
 use glam::{Affine3A, Vec3};
 
 use super::blas::Blas;
-use super::bvh::Bvh;
 use super::fan::{Fan, Touched};
 use super::triangle::RayPrep;
-use super::wide_bvh::{BoxRay, WideBvh, traverse_dispatched};
+use super::wide_bvh::{BoxRay, WideBvh, traverse};
 use crate::geometry::{Aabb, Motion, Ray};
 
 /// One placed bottom-level structure.
@@ -53,8 +52,7 @@ impl Accel {
                     .map_or(Aabb::EMPTY, |b| i.motion.bounds(b.bounds()))
             })
             .collect();
-        let binary = Bvh::build(&bounds);
-        let top = WideBvh::from_binary(&binary, |first, count| (first, count));
+        let (top, order) = WideBvh::over_boxes(&bounds);
         let identity = instances
             .iter()
             .map(|i| {
@@ -66,7 +64,7 @@ impl Accel {
             blas,
             instances,
             top,
-            order: binary.indices,
+            order,
             identity,
         }
     }
@@ -102,7 +100,7 @@ impl Accel {
                 prim,
             });
         }
-        traverse_dispatched(
+        traverse(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
             &mut t_max,
@@ -136,7 +134,7 @@ impl Accel {
             return self.blas[inst.blas as usize].occluded(&prep, t_max);
         }
         let mut hit = false;
-        traverse_dispatched(
+        traverse(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
             &mut t_max,

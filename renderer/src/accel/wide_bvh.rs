@@ -91,6 +91,14 @@ impl Default for WideBvh {
 }
 
 impl WideBvh {
+    /// The binned-SAH tree over `boxes`, collapsed, each leaf a run of the returned order:
+    /// leaf item `k` is box `order[k]`.
+    pub fn over_boxes(boxes: &[Aabb]) -> (Self, Vec<u32>) {
+        let binary = Bvh::build(boxes);
+        let wide = Self::from_binary(&binary, |first, count| (first, count));
+        (wide, binary.indices)
+    }
+
     /// Collapses `bvh`. `leaf(first, count)` maps a binary leaf's run of `bvh.indices` to the run
     /// of items the wide leaf names (it must name at least one).
     pub fn from_binary(bvh: &Bvh, mut leaf: impl FnMut(u32, u32) -> (u32, u32)) -> Self {
@@ -268,7 +276,8 @@ fn prefetch(node: &WideNode) {
 
 /// Visits the leaves of `bvh` whose boxes the ray enters before the current `t_max`, nearest
 /// child first. `leaf(first, count, t_max)` tests a leaf's items, may shrink `t_max`, and returns
-/// `true` to stop the traversal (any-hit queries).
+/// `true` to stop the traversal (any-hit queries). The box test runs in AVX2 where the CPU has
+/// it ([`super::avx2`]: the same answers), else in the portable lanes.
 #[inline(always)]
 pub fn traverse(
     bvh: &WideBvh,
@@ -276,22 +285,9 @@ pub fn traverse(
     t_max: &mut f32,
     leaf: impl FnMut(u32, u32, &mut f32) -> bool,
 ) {
-    traverse_prefetching(bvh, ray, Lanes, t_max, |_, _| {}, leaf);
-}
-
-/// [`traverse`] with the box test in AVX2 where the CPU has it ([`super::avx2`]: the same
-/// answers), for walks whose leaves are cheap next to their box tests (a top level over
-/// clusters or instances).
-#[inline(always)]
-pub fn traverse_dispatched(
-    bvh: &WideBvh,
-    ray: &BoxRay,
-    t_max: &mut f32,
-    leaf: impl FnMut(u32, u32, &mut f32) -> bool,
-) {
     match super::avx2::Avx2::detect() {
         Some(avx2) => avx2.run(|| traverse_prefetching(bvh, ray, avx2, t_max, |_, _| {}, leaf)),
-        None => traverse(bvh, ray, t_max, leaf),
+        None => traverse_prefetching(bvh, ray, Lanes, t_max, |_, _| {}, leaf),
     }
 }
 

@@ -151,6 +151,14 @@ fn moving_light_window(
     points: &[glam::Vec3],
 ) -> Option<u32> {
     let time = &scene.desc.time;
+    // The angle between two directions, 0 where either is none.
+    let angle = |u: glam::DVec3, v: glam::DVec3| {
+        if u.length() > 0.0 && v.length() > 0.0 {
+            u.angle_between(v)
+        } else {
+            0.0
+        }
+    };
     // (turn, weight) of every light, step and point.
     let mut turns: Vec<(f64, f64)> = Vec::new();
     for l in moving_lights(frame) {
@@ -163,25 +171,12 @@ fn moving_light_window(
         for pair in frames.windows(2) {
             let (a, b) = (pose(pair[0]), pose(pair[1]));
             let axes = [glam::DVec3::X, glam::DVec3::Z]
-                .map(|axis| {
-                    let (u, v) = (a.transform_vector3(axis), b.transform_vector3(axis));
-                    if u.length() > 0.0 && v.length() > 0.0 {
-                        u.angle_between(v)
-                    } else {
-                        0.0
-                    }
-                })
+                .map(|axis| angle(a.transform_vector3(axis), b.transform_vector3(axis)))
                 .into_iter()
                 .fold(0.0, f64::max);
             for &p in points {
                 let p = p.as_dvec3();
-                let (da, db) = (a.translation - p, b.translation - p);
-                let seen = if da.length() > 0.0 && db.length() > 0.0 {
-                    da.angle_between(db)
-                } else {
-                    0.0
-                };
-                own.push(seen.max(axes));
+                own.push(angle(a.translation - p, b.translation - p).max(axes));
             }
         }
         let weight = f64::from(frame.selector.pmf(l as usize)) / own.len().max(1) as f64;

@@ -9,7 +9,6 @@ use rayon::prelude::*;
 
 use super::swept::SweptMesh;
 use super::{Cluster, DynamicInstance, MAX_WINDOW, Mfvds, MfvdsError, NO_MEMBER, Placement};
-use crate::accel::bvh::Bvh;
 use crate::accel::tlas::Accel;
 use crate::accel::wide_bvh::WideBvh;
 use crate::geometry::Aabb;
@@ -89,12 +88,12 @@ impl Mfvds {
                     new_index.insert(Arc::as_ptr(p), placements.len() as u32);
                     placements.push(Placement::clone(p));
                 }
-                let binary = Bvh::build(&boxes);
+                let (bvh, order) = WideBvh::over_boxes(&boxes);
                 clusters.push(Cluster {
                     first,
                     frames,
-                    bvh: WideBvh::from_binary(&binary, |first, count| (first, count)),
-                    order: binary.indices,
+                    bvh,
+                    order,
                     by_frame,
                     swept: None,
                 });
@@ -109,8 +108,7 @@ impl Mfvds {
                 .for_each(|(c, run)| c.swept = SweptMesh::build(&placements[run.clone()]));
         }
         let swept: Vec<Aabb> = clusters.iter().map(|c| c.bvh.bounds()).collect();
-        let binary = Bvh::build(&swept);
-        let top = WideBvh::from_binary(&binary, |first, count| (first, count));
+        let (top, top_order) = WideBvh::over_boxes(&swept);
         let per_frame = per_frame_raw
             .into_iter()
             .map(|slot| {
@@ -128,7 +126,7 @@ impl Mfvds {
             placements,
             clusters,
             top,
-            top_order: binary.indices,
+            top_order,
             per_frame,
         })
     }

@@ -240,7 +240,7 @@ impl Mfvds {
         reached: &mut Reached,
     ) -> Option<MfHit> {
         let mut best = None;
-        wide_bvh::traverse_dispatched(
+        wide_bvh::traverse(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
             t_max,
@@ -286,7 +286,7 @@ impl Mfvds {
         }
         let mut blocked = 0u64;
         let mut t = t_max;
-        wide_bvh::traverse_dispatched(
+        wide_bvh::traverse(
             &self.top,
             &BoxRay::new(world.org, world.inv_dir),
             &mut t,
@@ -358,7 +358,7 @@ impl Mfvds {
             return *blocked == todo;
         }
         let mut t = t_max;
-        wide_bvh::traverse_dispatched(
+        wide_bvh::traverse(
             &c.bvh,
             &BoxRay::new(world.org, world.inv_dir),
             &mut t,
